@@ -1,0 +1,61 @@
+"""An analytic jaw-and-object plant for tests, examples and the controller-only demo.
+
+The jaw gap moves at exactly the commanded velocity; the object is Hookean, F = k * delta with
+delta = max(0, D - gap); the effort sensor reads I = I_idle + alpha * F + N(0, sigma^2). It is
+the plant the paper's guarantee is stated for, with none of the simulator's contact dynamics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class HookeanPlant:
+    k: float  # object stiffness, N/m
+    diameter_m: float  # object size D along the grasp axis, m
+    alpha: float  # true effort units per newton
+    i_idle: float = 0.12  # free-closing effort
+    sigma: float = 0.0  # effort noise standard deviation
+    gap0_m: float | None = None  # starting gap; default D + 2 mm
+    control_period_s: float = 0.02
+    seed: int = 0
+    gap_m: float = field(init=False)
+    _rng: np.random.Generator = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.gap_m = self.diameter_m + 2e-3 if self.gap0_m is None else self.gap0_m
+        self._rng = np.random.default_rng(self.seed)
+
+    @property
+    def force(self) -> float:
+        return self.k * max(0.0, self.diameter_m - self.gap_m)
+
+    @property
+    def true_strain(self) -> float:
+        return max(0.0, self.diameter_m - self.gap_m) / self.diameter_m
+
+    def read(self) -> tuple[float, float]:
+        """(gap, effort) as the controller would sample them this tick."""
+        noise = self._rng.normal(0.0, self.sigma) if self.sigma > 0 else 0.0
+        return self.gap_m, self.i_idle + self.alpha * self.force + noise
+
+    def advance(self, closing_velocity: float) -> None:
+        self.gap_m = max(0.0, self.gap_m - closing_velocity * self.control_period_s)
+
+
+def run_closed_loop(controller, plant: HookeanPlant, n_ticks: int) -> dict[str, np.ndarray]:
+    """Run controller and plant for n_ticks; returns the per-tick trace."""
+    keys = ("gap_m", "effort", "command", "r_hat", "f_hat", "true_strain", "phase")
+    trace = {key: np.empty(n_ticks) for key in keys}
+    s = controller.state
+    for t in range(n_ticks):
+        gap, effort = plant.read()
+        v = controller.step(gap, effort)
+        plant.advance(v)
+        row = (gap, effort, v, s.r_hat, s.f_hat, plant.true_strain, int(s.phase))
+        for key, value in zip(keys, row, strict=True):
+            trace[key][t] = value
+    return trace
