@@ -340,6 +340,50 @@ def floor_fits(rows: Sequence[dict[str, Any]]) -> list[FloorFit]:
     return fits
 
 
+def analytic_floor_pct(rows: Sequence[dict[str, Any]], v_close_mm_s: float,
+                       v_persist_mm_s: float | None) -> float:
+    """Paper 6.3 floor (control core's noise-free bound) at the rows' preset, mean k and D."""
+    from lerobot_dsgrasp.control import ControllerConfig, detection_floor
+    from lerobot_dsgrasp.sim.effort import get_preset
+
+    strain_rows = [r for r in rows if r["method"] == "strain"]
+    preset = get_preset(strain_rows[0].get("effort_preset", "paper"))
+    ctrl = ControllerConfig()
+    d_mm = _nanmean([r.get("cube_diameter_mm") or r.get("diameter_mm") for r in strain_rows])
+    k = _nanmean([r["k_n_per_m"] for r in strain_rows])
+    return 100.0 * detection_floor(
+        threshold=preset.threshold, alpha=preset.alpha, k=k,
+        diameter_m=(d_mm if math.isfinite(d_mm) else 40.0) * 1e-3,
+        v_close=v_close_mm_s * 1e-3, control_period_s=ctrl.control_period_s,
+        n_persist=ctrl.detector.n_persist,
+        v_persist=None if v_persist_mm_s is None else v_persist_mm_s * 1e-3,
+    )
+
+
+def analytic_floor_fit(rows: Sequence[dict[str, Any]], v_persist_mm_s: float | None,
+                       speeds: Sequence[float]) -> FloorFit:
+    """The analytic floor is linear in v_close too; its intercept and slope, for the legend."""
+    v = np.asarray(sorted(speeds), dtype=float)
+    y = [analytic_floor_pct(rows, x, None if v_persist_mm_s is None else min(v_persist_mm_s, x))
+         for x in v]
+    slope, intercept = np.polyfit(v, y, 1)
+    return FloorFit(v_persist_mm_s, float(intercept), float(slope), 0)
+
+
+def floor_fit_markdown(rows: Sequence[dict[str, Any]], fits: Sequence[FloorFit]) -> str:
+    lines = ["Settled strain at stop vs closing speed, least-squares line over all trials:", ""]
+    speeds = sorted({float(r["v_close_mm_s"]) for r in rows if r["method"] == "strain"})
+    for f in fits:
+        lines.append(f"- measured, {f.text()}")
+        try:
+            a = analytic_floor_fit(rows, f.v_persist_mm_s, speeds)
+        except (ImportError, ValueError, KeyError):
+            continue
+        lines.append(f"  - analytic (control.detection_floor at the mean k and D): "
+                     f"{a.intercept_pct:.3f} % + {a.slope_pct_per_mm_s:.4f} % per mm/s")
+    return "\n".join(lines) + "\n"
+
+
 def floor_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Paper Fig. floor-speed: strain at stop vs closing speed, mean +- std, with the fit."""
     plt = _plt()
@@ -365,6 +409,14 @@ def floor_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
             xs = np.linspace(0, v.max(), 50)
             ax.plot(xs, f.intercept_pct + f.slope_pct_per_mm_s * xs, "-", color=color,
                     label=f"fit {f.intercept_pct:.3f} % + {f.slope_pct_per_mm_s:.4f} %·v")
+        try:
+            a = analytic_floor_fit(rows, vp, list(by_v))
+        except (ImportError, ValueError, KeyError):
+            continue  # rows without an effort preset the sim knows: no analytic line
+        xs = np.linspace(0, v.max(), 50)
+        ax.plot(xs, a.intercept_pct + a.slope_pct_per_mm_s * xs, "--", color=color, lw=1,
+                label=f"analytic floor (noise-free bound) {a.intercept_pct:.3f} % + "
+                      f"{a.slope_pct_per_mm_s:.4f} %·v")
     for eps in sorted(eps_values):
         ax.axhline(eps, color="k", ls=":", lw=1, label=f"bound ε = {fmt_eps(eps)} %")
     ax.set_xlabel("closing speed v_close (mm/s)")
@@ -500,8 +552,7 @@ def write_reports(
     if "floor" in wanted:
         fits = floor_fits(rows)
         files.append(floor_png(rows, out_dir / "floor_vs_speed.png"))
-        files.append(_write(out_dir / "floor_fit.md",
-                            "\n".join(f"- {f.text()}" for f in fits) + "\n"))
+        files.append(_write(out_dir / "floor_fit.md", floor_fit_markdown(rows, fits)))
         files.append(_write(out_dir / "floor_fit.json",
                             json.dumps([f.__dict__ for f in fits], indent=2)))
     if "bound" in wanted:
