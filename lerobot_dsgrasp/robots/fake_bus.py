@@ -1,0 +1,127 @@
+"""A register-level stand-in for the SO-101's FeetechMotorsBus, for tests and benchmarks.
+
+It answers `sync_read` by register (Present_Position in LeRobot's normalised units, the
+gripper's signed Present_Load) and records every `sync_write`/`write`, with a scripted
+gripper: the jaw follows its goal until it meets an object at `contact_pos`; past that the
+goal squeezes, and the load rises with the squeeze (a position-mode servo's force grows with
+its position error). Faults can be scripted per register.
+
+Used with `unittest.mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus")`,
+as LeRobot's own tests mock the bus; see `attach`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot_dsgrasp.robots.telemetry import MOTORS
+
+
+@dataclass
+class ScriptedGripper:
+    """Object at contact_pos (gripper units; closing lowers the position)."""
+
+    start_pos: float = 36.0
+    contact_pos: float | None = 30.0
+    baseline_load: float = 4.0
+    # load units per gripper unit of goal past contact
+    load_per_unit: float = 40.0
+    # fraction of the squeeze the jaw actually travels (the rest is servo position error)
+    compliance: float = 0.3
+
+
+@dataclass
+class FakeFeetechBus:
+    gripper: ScriptedGripper = field(default_factory=ScriptedGripper)
+    is_connected: bool = False
+    writes: list[tuple[str, str, float]] = field(default_factory=list)
+    gripper_goals: list[float] = field(default_factory=list)
+    # number of upcoming reads of each register that raise ConnectionError
+    fail_next: dict[str, int] = field(default_factory=dict)
+    # a value the next Present_Load read returns instead of the plant's
+    bad_load: list[float] = field(default_factory=list)
+    n_reads: int = 0
+
+    def __post_init__(self) -> None:
+        self.pos = dict.fromkeys(MOTORS, 0.0)
+        self.pos["gripper"] = self.gripper.start_pos
+        self.goal = dict(self.pos)
+
+    # -- the bus API the follower uses ---------------------------------------------------------
+    def connect(self, *args, **kwargs) -> None:
+        self.is_connected = True
+
+    def disconnect(self, *args, **kwargs) -> None:
+        self.is_connected = False
+
+    def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
+        self.n_reads += 1
+        if self.fail_next.get(data_name, 0) > 0:
+            self.fail_next[data_name] -= 1
+            raise ConnectionError(f"Failed to sync read '{data_name}' after {num_retry + 1} tries.")
+        names = (
+            list(MOTORS) if motors is None else ([motors] if isinstance(motors, str) else motors)
+        )
+        if data_name == "Present_Position":
+            return {m: self.pos[m] for m in names}
+        if data_name == "Present_Load":
+            if self.bad_load:
+                return {"gripper": self.bad_load.pop(0)}
+            return {"gripper": self.load()}
+        raise KeyError(data_name)
+
+    def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
+        if data_name != "Goal_Position":
+            return
+        self.goal.update(values)
+        for m, v in values.items():
+            if m != "gripper":
+                self.pos[m] = v
+        if "gripper" in values:
+            self.gripper_goals.append(values["gripper"])
+            self.pos["gripper"] = self._jaw_pos(values["gripper"])
+
+    def write(self, data_name, motor, value, *, normalize=True, num_retry=0) -> None:
+        self.writes.append((data_name, motor, value))
+
+    # -- the scripted gripper ------------------------------------------------------------------
+    def squeeze(self) -> float:
+        g = self.gripper
+        if g.contact_pos is None:
+            return 0.0
+        return max(0.0, g.contact_pos - self.goal["gripper"])
+
+    def load(self) -> float:
+        return self.gripper.baseline_load + self.gripper.load_per_unit * self.squeeze()
+
+    def _jaw_pos(self, goal: float) -> float:
+        g = self.gripper
+        if g.contact_pos is None or goal >= g.contact_pos:
+            return goal
+        return g.contact_pos - g.compliance * (g.contact_pos - goal)
+
+
+def attach(mock_bus_cls, fake: FakeFeetechBus):
+    """Route a patched FeetechMotorsBus class's instance to `fake`; returns the mock instance.
+
+    Call after the robot is constructed (the follower passes its motor table then).
+    """
+    bus = mock_bus_cls.return_value
+    bus.motors = mock_bus_cls.call_args.kwargs["motors"]
+    bus.is_connected = False
+    bus.is_calibrated = True
+
+    def _connect(*args, **kwargs):
+        fake.connect()
+        bus.is_connected = True
+
+    def _disconnect(*args, **kwargs):
+        fake.disconnect()
+        bus.is_connected = False
+
+    bus.connect.side_effect = _connect
+    bus.disconnect.side_effect = _disconnect
+    bus.sync_read.side_effect = fake.sync_read
+    bus.sync_write.side_effect = fake.sync_write
+    bus.write.side_effect = fake.write
+    return bus

@@ -1,0 +1,227 @@
+"""The gripper command path shared by both robots and the processor step.
+
+Each tick a gripper request (a position in LeRobot's 0-100 units, or in `epsilon` mode a
+strain bound in percent) becomes the goal position actually sent:
+
+- a request to close further than the jaw is now starts (or continues) a grasp: the grasp
+  controller of `lerobot_dsgrasp.control` closes at full speed to contact, then follows the
+  strain law, then holds. Its velocity command is realised by moving the goal position each
+  tick (the STS3215 has no current mode), never further closed than the request itself;
+- a request to open passes through unchanged and ends the grasp; the next close re-arms the
+  controller (new baseline, detector disarmed);
+- a request inside the dead-band around the present position keeps whatever is going on.
+
+Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
+never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
+samples in a row during a grasp, `GripperFaultError` is raised.
+
+Everything here is plain Python on top of the control core; the robots supply the samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+from lerobot_dsgrasp.control import ControllerConfig, GraspController, StrainController
+from lerobot_dsgrasp.robots import telemetry as tm
+
+CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
+ACTION_MODES = ("position", "epsilon")
+POS_MIN, POS_MAX = 0.0, 100.0
+
+_isfinite = math.isfinite
+
+
+class GripperFaultError(RuntimeError):
+    """The gripper could not be sensed for too long during a grasp (it was held meanwhile)."""
+
+
+def build_controller(control: ControllerConfig, controller: str) -> GraspController:
+    """The controller for `controller` (the robot config's choice), from the embedded config.
+
+    `off` still runs a strain controller, as an observer: its command is ignored, so the
+    telemetry shows what the strain estimate would have been. It may sit below the floor.
+    """
+    if controller == "off":
+        shadow = dataclasses.replace(control, method="strain", allow_below_floor=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return shadow.build()
+    return dataclasses.replace(control, method=controller).build()
+
+
+class GripperGate:
+    """Gripper request in, goal position out; see the module docstring."""
+
+    def __init__(
+        self,
+        control: ControllerConfig,
+        *,
+        controller: str = "strain",
+        action_mode: str = "position",
+        close_dir: float = -1.0,
+        units_per_m: float,
+        closed_pos: float = 0.0,
+        open_deadband: float = 1.0,
+        open_pos: float = 50.0,
+        epsilon_open_below_pct: float = 0.1,
+        max_consecutive_faults: int = 5,
+    ):
+        self.controller_name = controller
+        self.action_mode = action_mode
+        self.ctrl = build_controller(control, controller)
+        self.dt = control.control_period_s
+        self.close_dir = close_dir
+        self.units_per_m = units_per_m
+        self.z_closed = close_dir * closed_pos
+        self.open_deadband = open_deadband
+        self.open_pos = open_pos
+        self.epsilon_open_below_pct = epsilon_open_below_pct
+        self.max_consecutive_faults = max_consecutive_faults
+        if isinstance(self.ctrl, StrainController):
+            lo, hi = self.ctrl.certified_epsilon_range
+            self.epsilon_range = (lo, hi)
+        else:
+            self.epsilon_range = None
+        self.active = False
+        self.n_grasps = 0  # grasps started so far; the sim robot respawns its object on a new one
+        self.n_releases = 0
+        self.sample_fault = False
+        self.consecutive_faults = 0
+        self._pos: float | None = None
+        self._gap: float | None = None
+        self._effort: float | None = None
+        self._z_goal = 0.0
+        self._last_sent: float | None = None
+
+    # -- per tick ----------------------------------------------------------------------------
+    def observe(self, pos: float | None, gap_m: float | None, effort: float | None) -> None:
+        """This tick's gripper sample; None (or non-finite) for anything unreadable."""
+        ok = all(v is not None and _isfinite(v) for v in (pos, gap_m, effort))
+        self.sample_fault = not ok
+        if ok:
+            self._pos, self._gap, self._effort = float(pos), float(gap_m), float(effort)
+            self.consecutive_faults = 0
+        else:
+            self.consecutive_faults += 1
+        if self.active:
+            self._step()
+            if self.consecutive_faults >= self.max_consecutive_faults:
+                raise GripperFaultError(
+                    f"gripper position/effort unreadable for {self.consecutive_faults} "
+                    f"consecutive ticks during a grasp (max_consecutive_faults="
+                    f"{self.max_consecutive_faults}); the jaw was held at goal "
+                    f"{self._last_sent}, last fault: {self.ctrl.state.fault or 'sample rejected'}"
+                )
+
+    def command(self, request: float | None) -> float:
+        """The gripper goal to send for this tick's request."""
+        if request is None or not _isfinite(request):
+            # A broken request never moves the jaw: keep the goal in force.
+            hold = self._last_sent if self._last_sent is not None else self._pos
+            if hold is None:
+                raise ValueError(
+                    f"gripper request={request!r} is invalid: expected a finite number "
+                    "(and nothing has been sensed or sent yet to hold instead)"
+                )
+            return self._send(hold)
+        if self._pos is None:
+            # Nothing sensed yet: behave as the plain follower does.
+            return self._send(request)
+        if self.action_mode == "epsilon":
+            return self._send(self._command_epsilon(request))
+        return self._send(self._command_position(request))
+
+    # -- the two request encodings -----------------------------------------------------------
+    def _command_position(self, request: float) -> float:
+        cd = self.close_dir
+        z_r, z_p = cd * request, cd * self._pos
+        if self.active:
+            if z_r < z_p - self.open_deadband:
+                self._release()
+                return request
+            self._z_goal = min(self._z_goal, z_r)
+        elif z_r > z_p + self.open_deadband and not self.sample_fault:
+            self._start()
+            self._z_goal = min(self._z_goal, z_r)
+        else:
+            return request
+        if self.controller_name == "off":
+            return request
+        return cd * self._z_goal
+
+    def _command_epsilon(self, request_pct: float) -> float:
+        if request_pct < self.epsilon_open_below_pct:
+            if self.active:
+                self._release()
+            return self.open_pos
+        lo, hi = self.epsilon_range
+        # Every value a policy can emit maps into the certified range (paper 6.6): below
+        # the detection floor it is raised to the floor, above the maximum clipped.
+        eps = min(max(request_pct / 100.0, lo), hi)
+        if not self.active:
+            if self.sample_fault:
+                return self._last_sent if self._last_sent is not None else self._pos
+            self._start(epsilon=eps)
+        elif eps != self.ctrl.state.epsilon:
+            self.ctrl.set_epsilon(eps)
+        self._z_goal = min(self._z_goal, self.z_closed)
+        return self.close_dir * self._z_goal
+
+    # -- grasp lifecycle ---------------------------------------------------------------------
+    def _start(self, epsilon: float | None = None) -> None:
+        self.ctrl.reset()
+        if epsilon is not None:
+            self.ctrl.set_epsilon(epsilon)
+        self.active = True
+        self.n_grasps += 1
+        self._z_goal = self.close_dir * self._pos
+        # The sample that triggered the close is this tick's: act on it now, not a tick late.
+        self._step()
+
+    def _release(self) -> None:
+        self.active = False
+        self.n_releases += 1
+
+    def _step(self) -> None:
+        if self.sample_fault:
+            v = self.ctrl.step(None, None)
+        else:
+            v = self.ctrl.step(self._gap, self._effort)
+        self._z_goal += v * self.dt * self.units_per_m
+
+    def _send(self, goal: float) -> float:
+        goal = min(max(goal, POS_MIN), POS_MAX)
+        self._last_sent = goal
+        return goal
+
+    def note_sent(self, goal: float) -> None:
+        """What the bus actually got (a follower may clip it further)."""
+        self._last_sent = goal
+
+    def reset(self) -> None:
+        """Forget the grasp in progress (a new episode or a reconnect)."""
+        self.active = False
+        self.sample_fault = False
+        self.consecutive_faults = 0
+        self.ctrl.reset()
+
+    # -- telemetry ---------------------------------------------------------------------------
+    def telemetry(self) -> dict[str, float]:
+        s = self.ctrl.state
+        active = self.active
+        goal = self._last_sent if self._last_sent is not None else (self._pos or 0.0)
+        return {
+            tm.EFFORT: self._effort if self._effort is not None else 0.0,
+            tm.GAP_MM: self._gap * 1e3 if self._gap is not None else 0.0,
+            tm.STRAIN_HAT: float(s.r_hat) if active else 0.0,
+            tm.FORCE_HAT: float(s.f_hat) if active else 0.0,
+            tm.EPSILON: float(s.epsilon),
+            tm.CONTACT: 1.0 if active and s.latched else 0.0,
+            tm.PHASE: float(s.phase) if active else 0.0,
+            tm.FAULT: 1.0 if self.sample_fault else 0.0,
+            tm.GRIPPER_GOAL: float(goal),
+            tm.ACTIVE: 1.0 if active else 0.0,
+        }

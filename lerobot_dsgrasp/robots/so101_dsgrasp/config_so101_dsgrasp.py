@@ -1,0 +1,65 @@
+"""Config of the real SO-101 follower with the dsgrasp gripper (`--robot.type=so101_dsgrasp`).
+
+It carries every field of LeRobot's SO follower (port, cameras, use_degrees, PID gains,
+max_relative_target, num_read_retries, ...), so the same flags work, plus the gripper
+controller. Calibration is the inner SOFollower's: `id` and `calibration_dir` point at the
+file `lerobot-calibrate --robot.type=so101_follower --robot.id=<id>` wrote, by default
+~/.cache/huggingface/lerobot/calibration/robots/so_follower/<id>.json.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.robots.config import RobotConfig
+from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
+
+from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control.validation import require_in_range, require_int_at_least
+from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig, hardware_control_defaults
+from lerobot_dsgrasp.robots.jaw import JawGeometry
+
+# What LeRobot's SOFollower.configure() hard-codes for the gripper.
+LEROBOT_MAX_TORQUE_LIMIT = 500
+LEROBOT_PROTECTION_CURRENT = 250
+LEROBOT_OVERLOAD_TORQUE = 25
+# Present_Load is sign-magnitude with the sign at bit 10: |load| <= 1023 by construction,
+# and the servo's own scale tops out at 1000 (0.1 % duty); anything above is a bad read.
+MAX_ABS_LOAD = 1000.0
+
+
+@RobotConfig.register_subclass("so101_dsgrasp")
+@dataclass(kw_only=True)
+class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
+    control: ControllerConfig = field(default_factory=hardware_control_defaults)
+    jaw: JawGeometry = field(default_factory=JawGeometry)
+    # +1 if Present_Load rises while the jaw squeezes (the stock SO-101 gripper), -1 if
+    # your servo reports squeezing as negative. Check: close on an object with
+    # controller=off and watch gripper.effort.
+    effort_sign: float = 1.0
+    # Gripper protection registers LeRobot hard-codes (EPROM; written at every connect).
+    gripper_max_torque_limit: int = LEROBOT_MAX_TORQUE_LIMIT  # 0.1 % of max torque
+    gripper_protection_current: int = LEROBOT_PROTECTION_CURRENT  # 6.5 mA units
+    gripper_overload_torque: int = LEROBOT_OVERLOAD_TORQUE  # % of max torque once overloaded
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._validate_gripper()
+        if self.effort_sign not in (1, -1):
+            raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")
+        require_in_range("gripper_max_torque_limit", self.gripper_max_torque_limit, 0, 1000)
+        require_in_range("gripper_protection_current", self.gripper_protection_current, 0, 1000)
+        require_in_range("gripper_overload_torque", self.gripper_overload_torque, 0, 100)
+        for name in (
+            "gripper_max_torque_limit",
+            "gripper_protection_current",
+            "gripper_overload_torque",
+        ):
+            require_int_at_least(name, getattr(self, name), 1)
+        require_int_at_least("num_read_retries", self.num_read_retries, 0)
+        # Build once so a bad controller config (epsilon below the floor, kp too high, ...)
+        # fails here, at construction, with the field named.
+        jaw = self.jaw.resolved(None)
+        self.make_gate(
+            close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
+        )

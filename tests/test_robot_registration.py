@@ -1,0 +1,77 @@
+"""Plugin discovery through the installed distribution, LeRobot's factories, YAML round trip."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
+
+import draccus
+import pytest
+from lerobot.robots import RobotConfig, make_robot_from_config
+
+import lerobot_robot_dsgrasp  # noqa: F401  (what discovery imports)
+from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
+
+DISCOVERY = """
+import json, sys
+from lerobot.utils.import_utils import register_third_party_plugins
+register_third_party_plugins()
+from lerobot.robots import RobotConfig
+from lerobot.teleoperators import TeleoperatorConfig
+print(json.dumps({
+    "robots": sorted(RobotConfig.get_known_choices()),
+    "teleops": sorted(TeleoperatorConfig.get_known_choices()),
+}))
+"""
+
+
+def test_types_register_through_plugin_discovery_alone():
+    # A fresh interpreter that imports nothing of ours: only LeRobot's discovery runs.
+    out = subprocess.run(
+        [sys.executable, "-c", DISCOVERY], capture_output=True, text=True, check=True, cwd="/"
+    )
+    known = json.loads(out.stdout.strip().splitlines()[-1])
+    assert "so101_dsgrasp" in known["robots"]
+
+
+def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
+    robot = make_robot_from_config(
+        SO101DsgraspConfig(port="/dev/none", id="x", calibration_dir=tmp_path)
+    )
+    assert isinstance(robot, SO101Dsgrasp)
+    assert robot.name == "so101_dsgrasp"
+    assert not robot.is_connected
+    assert "dsgrasp.strain_hat" in robot.observation_features
+    assert set(robot.action_features) == {
+        f"{m}.pos"
+        for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+    } | {"gripper.pos"}
+
+
+@dataclass
+class _Holder:
+    robot: RobotConfig
+
+
+def test_yaml_round_trip_keeps_every_field():
+    cfg = SO101DsgraspConfig(port="/dev/x", id="a", controller="fixed_high", effort_sign=-1.0)
+    cfg.control.detector.threshold = 18.0
+    text = io.StringIO()
+    draccus.dump(_Holder(robot=cfg), text)
+    assert "type: so101_dsgrasp" in text.getvalue()
+    text.seek(0)
+    back = draccus.load(_Holder, text).robot
+    assert back == cfg
+    assert back.control.method == "fixed_high"
+
+
+def test_yaml_with_an_invalid_field_is_refused(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("robot:\n  type: so101_dsgrasp\n  port: /dev/x\n  controller: gentle\n")
+    with pytest.raises(Exception) as info:
+        draccus.parse(_Holder, config_path=str(path), args=[])
+    # draccus wraps our ValueError; the traceback a user sees shows it as the cause.
+    assert "controller='gentle' is invalid" in str(info.value.__cause__)

@@ -1,0 +1,228 @@
+"""The real-robot type against a mocked FeetechMotorsBus (no hardware): what goal positions
+reach the bus for a scripted contact, an open, and read faults."""
+
+from __future__ import annotations
+
+import json
+from unittest import mock
+
+import pytest
+
+from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
+from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+from lerobot_dsgrasp.robots.gripper_gate import GripperFaultError
+
+BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+ARM = {f"{m}.pos": 0.0 for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex")}
+ARM["wrist_roll.pos"] = 0.0
+
+
+def action(gripper: float) -> dict[str, float]:
+    return {**ARM, "gripper.pos": gripper}
+
+
+@pytest.fixture
+def rig(tmp_path):
+    """A connected robot on a fake bus; yields (robot, fake, mock bus instance)."""
+
+    def make(gripper: ScriptedGripper | None = None, **cfg):
+        fake = FakeFeetechBus(gripper=gripper or ScriptedGripper())
+        with mock.patch(BUS) as bus_cls:
+            robot = SO101Dsgrasp(
+                SO101DsgraspConfig(port="/dev/fake", id="t", calibration_dir=tmp_path, **cfg)
+            )
+            bus = attach(bus_cls, fake)
+            robot.connect(calibrate=False)
+        return robot, fake, bus
+
+    return make
+
+
+def run(robot, request: float, ticks: int) -> list[dict]:
+    observations = []
+    for _ in range(ticks):
+        observations.append(robot.get_observation())
+        robot.send_action(action(request))
+    return observations
+
+
+def test_full_speed_to_contact_then_hold_at_the_bound(rig):
+    robot, fake, _ = rig()
+    cfg = robot.config.control
+    per_tick = cfg.v_close_mm_s * 1e-3 * cfg.control_period_s * robot.jaw.units_per_m
+    obs = run(robot, 0.0, 300)
+    goals = fake.gripper_goals
+    # Baseline at rest: the first N_warm goals hold the jaw where it is.
+    n_warm = cfg.detector.n_warm
+    assert goals[:n_warm] == [pytest.approx(36.0)] * n_warm
+    # Then full closing speed, realised as a goal step per tick, until the load clears the
+    # contact threshold (the persistence ticks still close at full speed).
+    steps = [a - b for a, b in zip(goals[n_warm - 1 :], goals[n_warm:], strict=False)]
+    free = [s for s, o in zip(steps, obs[n_warm + 1 :], strict=False) if o["dsgrasp.contact"] == 0]
+    assert len(free) > 50
+    assert free == [pytest.approx(per_tick, rel=1e-9)] * len(free)
+    latch = next(i for i, o in enumerate(obs) if o["dsgrasp.contact"] == 1.0)
+    assert goals[latch] < 30.0  # it really closed onto the object
+    # Hold at the bound: r_hat settles just under epsilon and the goal stops moving.
+    eps = cfg.epsilon_pct / 100
+    last = obs[-1]
+    assert last["dsgrasp.phase"] == 4.0
+    assert eps * 0.9 < last["dsgrasp.strain_hat"] <= eps
+    assert max(o["dsgrasp.strain_hat"] for o in obs) <= eps
+    assert abs(goals[-1] - goals[-20]) < 1e-3
+    # The load the fake servo reports at the hold is the one epsilon allows:
+    # eps * k_min * D * alpha above the baseline.
+    allowed = eps * cfg.k_min_n_per_m * cfg.diameter_mm * 1e-3 * cfg.alpha
+    assert fake.load() - fake.gripper.baseline_load <= allowed
+    assert fake.load() - fake.gripper.baseline_load > 0.9 * allowed
+
+
+def test_open_passes_through_and_rearms(rig):
+    robot, fake, _ = rig()
+    run(robot, 0.0, 200)
+    assert robot.gate.active
+    robot.get_observation()
+    sent = robot.send_action(action(60.0))
+    assert sent["gripper.pos"] == 60.0
+    assert fake.gripper_goals[-1] == 60.0
+    assert not robot.gate.active
+    # Re-armed: the next close starts with a fresh baseline at rest.
+    obs = run(robot, 0.0, 5)
+    assert fake.gripper_goals[-5:] == [pytest.approx(60.0)] * 5
+    assert robot.telemetry["dsgrasp.phase"] == 0.0 and robot.telemetry["dsgrasp.contact"] == 0.0
+    assert obs[-1]["dsgrasp.active"] == 1.0
+
+
+def test_request_is_an_upper_bound_on_closure(rig):
+    robot, fake, _ = rig(ScriptedGripper(contact_pos=None))
+    run(robot, 45.0, 400)
+    assert min(fake.gripper_goals) == pytest.approx(45.0)
+
+
+def test_no_further_close_on_effort_faults_then_a_clear_error(rig):
+    robot, fake, _ = rig(max_consecutive_faults=4)
+    run(robot, 0.0, 40)  # warm-up done, closing at full speed
+    before = fake.gripper_goals[-1]
+    fake.fail_next["Present_Load"] = 3
+    run(robot, 0.0, 3)
+    assert fake.gripper_goals[-3:] == [before] * 3
+    assert robot.telemetry["dsgrasp.fault"] == 1.0
+    run(robot, 0.0, 1)  # a good sample resumes the close
+    assert fake.gripper_goals[-1] < before
+    held = fake.gripper_goals[-1]
+    fake.fail_next["Present_Load"] = 10
+    with pytest.raises(GripperFaultError, match="4 consecutive ticks"):
+        run(robot, 0.0, 10)
+    assert max(fake.gripper_goals[-3:]) == min(fake.gripper_goals[-3:]) == held
+
+
+def test_implausible_load_and_position_reads_hold(rig):
+    robot, fake, _ = rig()
+    run(robot, 0.0, 40)
+    before = fake.gripper_goals[-1]
+    fake.bad_load.extend([1500.0, float("nan")])
+    run(robot, 0.0, 2)
+    assert fake.gripper_goals[-2:] == [before] * 2
+    fake.fail_next["Present_Position"] = 2
+    obs = run(robot, 0.0, 2)
+    assert fake.gripper_goals[-2:] == [before] * 2
+    assert all(o["dsgrasp.fault"] == 1.0 for o in obs)
+
+
+def test_position_read_failure_outside_a_grasp_is_raised(rig):
+    robot, fake, _ = rig()
+    fake.fail_next["Present_Position"] = 5
+    with pytest.raises(ConnectionError):
+        robot.get_observation()
+
+
+def test_protection_registers_are_config_fields(rig):
+    robot, fake, _ = rig()
+    written = {(n, m): v for n, m, v in fake.writes if m == "gripper"}
+    assert written[("Max_Torque_Limit", "gripper")] == 500
+    assert written[("Protection_Current", "gripper")] == 250
+    assert written[("Overload_Torque", "gripper")] == 25
+    robot, fake, _ = rig(
+        gripper_max_torque_limit=300, gripper_protection_current=120, gripper_overload_torque=15
+    )
+    last = {}
+    for n, m, v in fake.writes:
+        if m == "gripper":
+            last[n] = v  # LeRobot's configure() writes its values first, ours after
+    assert (last["Max_Torque_Limit"], last["Protection_Current"], last["Overload_Torque"]) == (
+        300,
+        120,
+        15,
+    )
+
+
+def test_controller_off_passes_through_but_reports_the_estimate(rig):
+    robot, fake, _ = rig(controller="off")
+    obs = run(robot, 10.0, 30)
+    assert fake.gripper_goals == [10.0] * 30
+    assert obs[-1]["dsgrasp.strain_hat"] > 0.0  # the shadow estimator saw the squeeze
+
+
+def test_epsilon_mode_every_request_is_certified(rig):
+    robot, fake, _ = rig(gripper_action_mode="epsilon")
+    lo, hi = robot.gate.epsilon_range
+    run(robot, 0.01, 3)  # below epsilon_open_below_pct: open
+    assert fake.gripper_goals[-1] == robot.config.open_pos
+    obs = run(robot, 0.2, 5)  # below the floor: raised to it
+    assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(lo)
+    obs = run(robot, 99.0, 2)
+    assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(hi)
+
+
+def test_telemetry_can_be_left_out_of_the_state(rig):
+    robot, _, _ = rig(telemetry_in_state=False)
+    obs = robot.get_observation()
+    assert set(obs) == set(robot.observation_features)
+    assert all(k.endswith(".pos") for k in obs)
+
+
+def test_existing_so_follower_calibration_is_reused(tmp_path):
+    cal = {
+        m: {"id": i + 1, "drive_mode": 0, "homing_offset": 0, "range_min": 1000, "range_max": 3048}
+        for i, m in enumerate(
+            ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper"]
+        )
+    }
+    (tmp_path / "follower1.json").write_text(json.dumps(cal))
+    with mock.patch(BUS) as bus_cls:
+        robot = SO101Dsgrasp(
+            SO101DsgraspConfig(port="/dev/fake", id="follower1", calibration_dir=tmp_path)
+        )
+    assert bus_cls.call_args.kwargs["calibration"]["gripper"].range_max == 3048
+    # 2048 ticks = half a turn over 100 units -> pi/100 rad per unit, 69 mm/rad
+    assert robot.jaw.m_per_unit == pytest.approx(0.069 * 3.141592653589793 / 100)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("controller", "gentle"),
+        ("gripper_action_mode", "velocity"),
+        ("effort_sign", 0.5),
+        ("gripper_max_torque_limit", 5000),
+        ("gripper_overload_torque", 0),
+        ("max_consecutive_faults", 0),
+        ("open_pos", 140.0),
+    ],
+)
+def test_invalid_config_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        SO101DsgraspConfig(port="/dev/fake", **{field: value})
+
+
+def test_epsilon_below_the_floor_fails_at_construction():
+    from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
+
+    control = ControllerConfig(epsilon_pct=0.5, alpha=33.3, detector=DetectorConfig(threshold=20.0))
+    with pytest.raises(ValueError, match="control.epsilon_pct"):
+        SO101DsgraspConfig(port="/dev/fake", control=control)
+
+
+def test_epsilon_mode_needs_the_strain_controller():
+    with pytest.raises(ValueError, match="gripper_action_mode"):
+        SO101DsgraspConfig(port="/dev/fake", gripper_action_mode="epsilon", controller="fixed_low")
