@@ -1,0 +1,110 @@
+"""The grasp controller as a LeRobot robot-action ProcessorStep (`dsgrasp_gripper`).
+
+For users who build their own pipelines: put the step in the robot-action pipeline (the one
+lerobot-record and lerobot-teleoperate run between the teleop and `send_action`) and it
+rewrites the action's `gripper.pos` exactly as the so101_dsgrasp robots do, reading the
+gripper position and effort from the tick's observation. The robot must report the effort:
+`so101_dsgrasp` / `so101_dsgrasp_sim` with `controller: off` (pass-through, so the
+controller does not run twice) do, or any robot with a `gripper.effort` observation key.
+
+    pipeline = RobotProcessorPipeline[tuple[RobotAction, RobotObservation], RobotAction](
+        steps=[DsgraspGripperStep(control=ControllerConfig(...))],
+        to_transition=robot_action_observation_to_transition,
+        to_output=transition_to_robot_action,
+    )
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import draccus
+from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.processor import (
+    ProcessorStepRegistry,
+    RobotAction,
+    RobotActionProcessorStep,
+    TransitionKey,
+)
+
+from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
+from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+from lerobot_dsgrasp.robots.jaw import JawGeometry
+
+STEP_NAME = "dsgrasp_gripper"
+
+
+@ProcessorStepRegistry.register(STEP_NAME)
+@dataclass(kw_only=True)
+class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
+    """Gripper request -> epsilon-bounded goal, from the observation's position and effort.
+
+    Fields are those of the robots' gripper config (controller, gripper_action_mode,
+    control, ...) plus the jaw mapping and where to read the sample.
+    """
+
+    jaw: JawGeometry = field(default_factory=JawGeometry)
+    position_key: str = "gripper.pos"
+    effort_key: str = "gripper.effort"
+    effort_sign: float = 1.0
+
+    def __post_init__(self) -> None:
+        # from_pretrained passes the saved get_config() back, nested configs as dicts.
+        if isinstance(self.control, dict):
+            self.control = draccus.decode(ControllerConfig, self.control)
+        if isinstance(self.jaw, dict):
+            self.jaw = draccus.decode(JawGeometry, self.jaw)
+        self._validate_gripper()
+        if self.effort_sign not in (1, -1):
+            raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")
+        jaw = self.jaw.resolved(None)
+        self._jaw = jaw
+        self.gate: GripperGate = self.make_gate(
+            close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
+        )
+
+    def action(self, action: RobotAction) -> RobotAction:
+        observation = self.transition.get(TransitionKey.OBSERVATION) or {}
+        for key in (self.position_key, self.effort_key):
+            if key not in observation:
+                raise ValueError(
+                    f"{STEP_NAME}: the observation has no {key!r}; this step needs the "
+                    "gripper position and effort each tick (so101_dsgrasp or "
+                    "so101_dsgrasp_sim with controller=off report both)"
+                )
+        if self.position_key not in action:
+            return action
+        pos = _finite_or_none(observation[self.position_key])
+        effort = _finite_or_none(observation[self.effort_key])
+        if effort is not None:
+            effort *= self.effort_sign
+        gap = self._jaw.gap_m(pos) if pos is not None else None
+        self.gate.observe(pos, gap, effort)
+        action[self.position_key] = self.gate.command(_finite_or_none(action[self.position_key]))
+        return action
+
+    @property
+    def telemetry(self) -> dict[str, float]:
+        return self.gate.telemetry()
+
+    def reset(self) -> None:
+        self.gate.reset()
+
+    def get_config(self) -> dict[str, Any]:
+        return {f.name: draccus.encode(getattr(self, f.name)) for f in fields(self) if f.init}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features  # same keys in and out; only the gripper value changes
+
+
+def _finite_or_none(value: Any) -> float | None:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
