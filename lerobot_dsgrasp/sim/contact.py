@@ -20,6 +20,12 @@ the closing speeds used here, so what the controller squeezes is (nearly) the sp
 
 from __future__ import annotations
 
+# Friction rows have no position term: in MuJoCo a stuck contact creeps at
+# v = f_t * R_t / B, with R_t = R_normal / impratio and B the friction rows' damping. The
+# normal rows' B (from the ~1 ms damping time) leaves a squeezed 50 g cube creeping down the
+# pads at 0.3 mm/s at k = 2000; a separate, stiff friction reference (time constant 4 ms, two
+# steps, B = 2 / (d * 0.004) = 1000 /s) cuts that ~20x. Positive solref = (timeconst, dampratio).
+FRICTION_SOLREF = (0.004, 1.0)
 IMPEDANCE = 0.5  # d: flat impedance across the whole (tiny) width
 SOLIMP_WIDTH_M = 0.001
 POINTS_PER_PAD = 4  # box-on-larger-face: one contact per pad face corner

@@ -13,13 +13,19 @@ added (DESIGN.md section 8):
 - pad-cube contact calibrated to F = k * delta (sim/contact.py);
 - a 2 ms timestep, 10 substeps per 50 Hz control tick.
 
-Which pad carries the force (DESIGN.md section 8, point 1): the cube is placed resting on the
-table with its face against the fixed pad (20 um clear). The moving pad therefore squeezes it
-against a wall instead of dragging it across the table, table friction never has to be
-overcome, and both pads carry the same normal force from first contact on. The "true force"
-F is the squeeze through the object, the mean of the two pads' normal forces (equal to each
-within solver noise), so r_hook = F / (k D) is exactly the geometric strain delta / D. The
-effort signal sees the moving pad's force, the only load on the gripper motor.
+Which pad carries the force (DESIGN.md section 8, point 1). Decided: the cube rests on the
+table with its face against the fixed pad (20 um clear), and the table is frictionless by
+default (`ObjectParams.table_friction = 0`). The moving pad then squeezes the cube against a
+wall instead of pushing it across the table, and both pads carry the same normal force from
+first contact to the top of the lift (within 1 %). With table friction (say 0.3) the moving
+pad's arc, gripping the cube at friction 5, drags it against the table and the pads' forces
+part: at k = 2000 N/m the fixed pad then carries up to ~30 % more than the moving one while
+the cube is on the table. Since the effort sees only the moving pad, r_hat would then read
+low against the true strain for a reason the paper does not describe, so that is opt-in.
+The "true force" F is the squeeze through the object, the mean of the two pads' normal
+forces, so r_hook = F / (k D) is exactly the geometric strain delta / D (total compression
+delta = F_fixed / 2k + F_moving / 2k). The effort signal sees the moving pad's force, the
+only load on the gripper motor.
 
 Driving the scene (one call per 50 Hz tick):
 
@@ -40,13 +46,14 @@ from __future__ import annotations
 import copy
 import importlib.util
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from .contact import hookean_solimp, hookean_solref, pad_stiffness
+from .contact import FRICTION_SOLREF, hookean_solimp, hookean_solref, pad_stiffness
 from .effort import EffortModel, get_preset
 from .kinematics import JawGapMap, solve_grasp_pose
 
@@ -144,7 +151,7 @@ class ObjectParams:
     diameter_m: float
     mass_kg: float = 0.05
     friction: float = 5.0
-    table_friction: float = 0.3
+    table_friction: float = 0.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -312,6 +319,7 @@ class GraspScene:
                 condim=3,
                 friction=[5.0, 5.0, 0.005, 0.0001, 0.0001],
                 solref=[-1000.0, -1.0],  # replaced per trial by the Hookean calibration
+                solreffriction=list(FRICTION_SOLREF),
                 solimp=hookean_solimp(),
             )
 
@@ -372,7 +380,7 @@ class GraspScene:
         if q_init is None:
             q_init = np.array([0.0, -0.6, 1.0, 0.6, math.pi / 2])
         return solve_grasp_pose(
-            self.model,
+            self._pristine,
             self._gripper_body,
             self.grasp_center_local,
             self._joint_ids[:-1],
@@ -421,11 +429,13 @@ class GraspScene:
         self,
         obj: ObjectParams,
         *,
-        seed: int,
+        seed: int | Sequence[int],
         effort_preset: str = "paper",
         opening_m: float = 0.002,
     ) -> None:
         """Place a new cube between jaws opened `opening_m` wider than it; seed the effort noise.
+
+        `seed` is anything numpy.random.default_rng accepts as entropy (an int or ints).
 
         The cube rests on the table with one face against the fixed pad (see the module
         docstring for why). Nothing of the previous trial survives a reset.
