@@ -500,12 +500,20 @@ def _as_pct(trace: dict[str, np.ndarray], names: Sequence[str]) -> tuple[str, np
     return None
 
 
+SEGMENT_NAMES = ("closing", "hold", "lift", "top hold")  # the trial's trace["segment"] codes
+
+
 def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> Path:
-    """True and estimated strain per tick for one trial, with eps, damage line and latch."""
+    """One trial per tick: true and estimated strain against eps and the damage line (top),
+    effort and jaw gap (bottom), protocol segments shaded, contact latch marked."""
     plt = _plt()
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     n = len(next(iter(trace.values())))
-    t = np.asarray(trace.get("tick", np.arange(n)), dtype=float)
+    if "t_s" in trace and n > 1:
+        t = np.asarray(trace["t_s"], dtype=float)
+        xlabel, per_tick = "time from start of closing (s)", float(t[1] - t[0])
+    else:
+        t, xlabel, per_tick = np.arange(n, dtype=float), "control tick", 1.0
     for names, style, label in ((_TRUE_STRAIN_KEYS, "-", "true strain r_hook"),
                                 (_HAT_STRAIN_KEYS, "--", "estimate r_hat")):
         got = _as_pct(trace, names)
@@ -514,24 +522,46 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
     if row.get("method") == "strain":
         ax.axhline(float(row["epsilon_pct"]), color="k", ls=":", label="ε")
     ax.axhline(float(row.get("damage_strain_pct", 1.5)), color="r", ls=":", label="damage line")
-    if row.get("contact_tick", -1) is not None and row.get("contact_tick", -1) >= 0 \
-            and "tick" not in trace:
-        ax.axvline(row["contact_tick"], color="g", lw=0.8, label="contact latch")
+    contact = row.get("contact_tick")
+    for a in (ax, ax2):
+        if contact is not None and contact >= 0:
+            a.axvline(contact * per_tick, color="g", lw=0.8,
+                      label="contact latch" if a is ax else None)
+        if "segment" in trace:
+            seg = np.asarray(trace["segment"])
+            for code in np.unique(seg)[1::2]:  # shade every other segment
+                idx = np.flatnonzero(seg == code)
+                a.axvspan(t[idx[0]], t[idx[-1]], color="0.92", zorder=0)
     ax.set_ylabel("strain (%)")
-    ax.legend(fontsize=8)
-    for key in ("gap_mm", "effort"):
-        if key in trace:
-            ax2.plot(t[: len(trace[key])], trace[key], label=key)
-    ax2.set_xlabel("tick" if "tick" in trace else "sample")
-    ax2.legend(fontsize=8)
-    ax.set_title(
-        f"{row.get('method')} ε={row.get('epsilon_pct')} % k={row.get('k_n_per_m'):g} "
-        f"seed={row.get('seed')}: success={row.get('success')} damage={row.get('damage')}"
-    )
+    ax.legend(fontsize=8, loc="upper left")
+    if "effort" in trace:
+        ax2.plot(t[: len(trace["effort"])], trace["effort"], color="C2", label="effort")
+        ax2.set_ylabel("effort (sensor units)")
+    gap = trace.get("gap_mm")
+    if gap is None and "gap_m" in trace:
+        gap = 1e3 * np.asarray(trace["gap_m"], dtype=float)
+    if gap is not None:
+        twin = ax2.twinx()
+        twin.plot(t[: len(gap)], gap, color="C4", label="jaw gap")
+        twin.set_ylabel("jaw gap (mm)")
+        twin.legend(fontsize=8, loc="lower right")
+    ax2.set_xlabel(xlabel + ("; shaded: " + ", ".join(SEGMENT_NAMES[1::2])
+                             if "segment" in trace else ""))
+    ax2.legend(fontsize=8, loc="upper left")
+    what = report_label(row)
+    ax.set_title(f"{what}, k = {float(row.get('k_n_per_m', 0)):g} N/m, seed {row.get('seed')}: "
+                 f"success={row.get('success')}, damage={row.get('damage')}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def report_label(row: dict[str, Any]) -> str:
+    try:
+        return setting_of(row).label()
+    except (KeyError, TypeError, ValueError):
+        return str(row.get("method"))
 
 
 # --------------------------------------------------------------------------------- driver
