@@ -122,3 +122,14 @@ def test_result_row_is_flat_scalars() -> None:
 def test_bad_config_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         TrialConfig(**{field: value})
+
+
+def test_model_path_points_at_another_mjcf_of_the_arm() -> None:
+    from lerobot_dsgrasp.sim.scene import menagerie_so101_path
+
+    cfg = TrialConfig(k_n_per_m=6000.0, seed=0, **SHORT)
+    explicit = run_trial(dataclasses.replace(cfg, model_path=str(menagerie_so101_path())))
+    default = run_trial(cfg)
+    assert explicit.strain_at_stop_pct == default.strain_at_stop_pct
+    with pytest.raises(ValueError, match="model_path"):
+        run_trial(dataclasses.replace(cfg, model_path="/no/such/so101.xml"))

@@ -237,6 +237,10 @@ class GraspScene:
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, np.asarray(pad.spec.quat, dtype=float))
             pad.face_dir = pad.spec.face_sign * rot.reshape(3, 3)[:, 0]
+        self._pad_fixed_geom = self._pads["fixed"].geom
+        self._pad_moving_geom = self._pads["moving"].geom
+        self._act_is_identity = bool(np.array_equal(self._act, np.arange(m.nu)))
+        self._fractions = np.arange(1, cfg.substeps + 1) / cfg.substeps
         self._base_pad_geometry = {
             key: (m.geom_pos[p.geom].copy(), m.geom_size[p.geom].copy())
             for key, p in self._pads.items()
@@ -536,31 +540,41 @@ class GraspScene:
     def step(self) -> None:
         """One control tick: `substeps` physics steps with goals interpolated across them."""
         m, d = self.model, self.data
-        n = self.config.substeps
-        prev, goal, act = self._goal_prev, self._goal, self._act
+        prev, goal = self._goal_prev, self._goal
         delta = goal - prev
-        for i in range(1, n + 1):
-            d.ctrl[act] = prev + delta * (i / n)
-            mujoco.mj_step(m, d)
+        if not delta.any():
+            d.ctrl[self._act] = goal
+            mujoco.mj_step(m, d, self.config.substeps)
+        else:
+            # rows of ctrl for substeps 1..n, built once per tick: Python per substep is the
+            # sweep's overhead over the physics
+            rows = prev + self._fractions[:, None] * delta
+            if self._act_is_identity:
+                ctrl = d.ctrl
+                for row in rows:
+                    ctrl[:] = row
+                    mujoco.mj_step(m, d)
+            else:
+                for row in rows:
+                    d.ctrl[self._act] = row
+                    mujoco.mj_step(m, d)
         self._goal_prev = goal.copy()
         self.tick += 1
         self._read_sensors()
 
     def _read_sensors(self) -> None:
         d = self.data
-        forces = {"fixed": 0.0, "moving": 0.0}
-        ncon = d.ncon
-        if ncon:
+        fixed = moving = 0.0
+        if d.ncon:
             con = d.contact
-            geoms = con.geom[:ncon]
-            adr = con.efc_address[:ncon]
-            for key, pad in self._pads.items():
-                sel = (geoms[:, 0] == pad.geom) & (geoms[:, 1] == self._cube_geom) & (adr >= 0)
-                if sel.any():
-                    # elliptic cone: a contact's first constraint row is its normal force
-                    forces[key] = float(d.efc_force[adr[sel]].sum())
-        self.pad_forces = (forces["fixed"], forces["moving"])
-        self.effort = self._effort_model.sample(forces["moving"])
+            first = con.geom[:, 0]
+            adr = con.efc_address
+            # pairs list the pad first and the cube second; only pads touch the cube that way.
+            # Elliptic cone: a contact's first constraint row is its normal force.
+            fixed = float(d.efc_force[adr[(first == self._pad_fixed_geom) & (adr >= 0)]].sum())
+            moving = float(d.efc_force[adr[(first == self._pad_moving_geom) & (adr >= 0)]].sum())
+        self.pad_forces = (fixed, moving)
+        self.effort = self._effort_model.sample(moving)
 
     # -- readings -------------------------------------------------------------------------------
     @property

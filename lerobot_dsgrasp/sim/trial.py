@@ -264,6 +264,13 @@ def get_scene(model_path: str | None = None) -> GraspScene:
     return scene
 
 
+def prepare_worker(model_path: str | None = None) -> None:
+    """Compile the scene and warm its caches in a sweep worker before the first trial."""
+    defaults = TrialConfig()
+    scene = get_scene(model_path)
+    scene.lift_path(defaults.lift_height_mm * 1e-3, defaults.lift_ticks)
+
+
 def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
     """The control core's controller for this trial, unchanged, fed the trial's D."""
     preset = get_preset(cfg.effort_preset)
@@ -404,8 +411,8 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         scene.close_gripper(v)
         scene.step()
 
-    # 2. closing
-    while not (state.committed or state.timed_out):
+    # 2. closing (the cap only guards against a controller that stopped counting ticks)
+    while not (state.committed or state.timed_out) and len(rec.r_hook) < 2 * cfg.timeout_ticks:
         tick(CLOSING)
     end_of_closing = len(rec.r_hook) - 1
     grip_force = rec.force[end_of_closing]
