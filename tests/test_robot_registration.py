@@ -13,7 +13,12 @@ import pytest
 from lerobot.robots import RobotConfig, make_robot_from_config
 
 import lerobot_robot_dsgrasp  # noqa: F401  (what discovery imports)
-from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
+from lerobot_dsgrasp.robots import (
+    SO101Dsgrasp,
+    SO101DsgraspConfig,
+    SO101DsgraspSim,
+    SO101DsgraspSimConfig,
+)
 
 DISCOVERY = """
 import json, sys
@@ -34,7 +39,16 @@ def test_types_register_through_plugin_discovery_alone():
         [sys.executable, "-c", DISCOVERY], capture_output=True, text=True, check=True, cwd="/"
     )
     known = json.loads(out.stdout.strip().splitlines()[-1])
-    assert "so101_dsgrasp" in known["robots"]
+    assert {"so101_dsgrasp", "so101_dsgrasp_sim"} <= set(known["robots"])
+    assert "dsgrasp_scripted" in known["teleops"]
+
+
+def test_discovery_keeps_mujoco_out_until_the_sim_connects():
+    code = DISCOVERY + "print('mujoco' in sys.modules)"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd="/"
+    )
+    assert out.stdout.strip().splitlines()[-1] == "False"
 
 
 def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
@@ -49,6 +63,12 @@ def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
         f"{m}.pos"
         for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
     } | {"gripper.pos"}
+
+
+def test_make_robot_from_config_builds_the_sim_robot():
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="s"))
+    assert isinstance(robot, SO101DsgraspSim) and robot.name == "so101_dsgrasp_sim"
+    assert "dsgrasp.true_strain" in robot.observation_features
 
 
 @dataclass
@@ -66,6 +86,14 @@ def test_yaml_round_trip_keeps_every_field():
     back = draccus.load(_Holder, text).robot
     assert back == cfg
     assert back.control.method == "fixed_high"
+
+
+def test_sim_yaml_round_trip():
+    cfg = SO101DsgraspSimConfig(object_diameter_mm=None, seed=4, gripper_action_mode="epsilon")
+    text = io.StringIO()
+    draccus.dump(_Holder(robot=cfg), text)
+    text.seek(0)
+    assert draccus.load(_Holder, text).robot == cfg
 
 
 def test_yaml_with_an_invalid_field_is_refused(tmp_path):

@@ -5,5 +5,6 @@ Importing this package registers both config types with LeRobot's RobotConfig re
 """
 
 from .so101_dsgrasp import SO101Dsgrasp, SO101DsgraspConfig
+from .so101_dsgrasp_sim import SO101DsgraspSim, SO101DsgraspSimConfig
 
-__all__ = ["SO101Dsgrasp", "SO101DsgraspConfig"]
+__all__ = ["SO101Dsgrasp", "SO101DsgraspConfig", "SO101DsgraspSim", "SO101DsgraspSimConfig"]

@@ -71,8 +71,7 @@ class GripperGate:
     ):
         self.controller_name = controller
         self.action_mode = action_mode
-        self.ctrl = build_controller(control, controller)
-        self.dt = control.control_period_s
+        self._install(control)
         self.close_dir = close_dir
         self.units_per_m = units_per_m
         self.z_closed = close_dir * closed_pos
@@ -80,11 +79,6 @@ class GripperGate:
         self.open_pos = open_pos
         self.epsilon_open_below_pct = epsilon_open_below_pct
         self.max_consecutive_faults = max_consecutive_faults
-        if isinstance(self.ctrl, StrainController):
-            lo, hi = self.ctrl.certified_epsilon_range
-            self.epsilon_range = (lo, hi)
-        else:
-            self.epsilon_range = None
         self.active = False
         self.n_grasps = 0  # grasps started so far; the sim robot respawns its object on a new one
         self.n_releases = 0
@@ -95,6 +89,20 @@ class GripperGate:
         self._effort: float | None = None
         self._z_goal = 0.0
         self._last_sent: float | None = None
+
+    def _install(self, control: ControllerConfig) -> None:
+        self.ctrl = build_controller(control, self.controller_name)
+        self.dt = control.control_period_s
+        if isinstance(self.ctrl, StrainController):
+            self.epsilon_range = self.ctrl.certified_epsilon_range
+        else:
+            self.epsilon_range = None
+
+    def replace_controller(self, control: ControllerConfig) -> None:
+        """Swap in a new controller config between grasps (the sim gives each cube its D)."""
+        if self.active:
+            raise RuntimeError("cannot replace the grasp controller during a grasp")
+        self._install(control)
 
     # -- per tick ----------------------------------------------------------------------------
     def observe(self, pos: float | None, gap_m: float | None, effort: float | None) -> None:

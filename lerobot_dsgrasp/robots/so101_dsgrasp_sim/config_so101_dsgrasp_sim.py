@@ -1,0 +1,96 @@
+"""Config of the simulated SO-101 (`--robot.type=so101_dsgrasp_sim`): the MuJoCo grasp scene
+of lerobot_dsgrasp.sim behind the same observation/action interface as the real robot.
+
+Each grasp gets a fresh cube: on every release (an open request ending a grasp) the scene is
+reset with a new object drawn from these parameters and the next per-grasp seed, so a
+multi-episode recording is a series of independent grasps. Run it at 50 Hz
+(`--dataset.fps=50`): one action advances the physics by one 20 ms control tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.robots.config import RobotConfig
+
+from lerobot_dsgrasp.control.validation import (
+    require_choice,
+    require_in_range,
+    require_int_at_least,
+    require_non_negative,
+    require_positive,
+)
+from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
+
+EFFORT_PRESETS = ("paper", "feetech")
+# Drawn per grasp when object_diameter_mm is None (paper 4.1).
+PAPER_DIAMETERS_MM = (35.0, 40.0, 45.0)
+# Gripper position (0-100 over the joint range) just past the parallel pad opening, where the
+# scene always makes contact: 36 opens a few mm wider than any cube it spawns.
+SIM_OPEN_POS = 36.0
+
+
+@RobotConfig.register_subclass("so101_dsgrasp_sim")
+@dataclass(kw_only=True)
+class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
+    open_pos: float = SIM_OPEN_POS
+    # -- the object, respawned per grasp --
+    object_k_n_per_m: float = 4000.0
+    object_diameter_mm: float | None = 40.0  # None: drawn per grasp from 35 / 40 / 45 mm
+    object_mass_kg: float = 0.05
+    object_friction: float = 5.0
+    table_friction: float = 0.0  # the scene's default: see lerobot_dsgrasp.sim.scene
+    # Seed of the first grasp; grasp i uses the pair (seed, i): effort noise and drawn size.
+    seed: int = 0
+    # Effort model: "paper" (amperes, sigma 0.003 A) matches the default `control`;
+    # "feetech" (Present_Load units) needs control.alpha / detector.threshold to match.
+    effort_preset: str = "paper"
+    # Give the controller each cube's true D, as the paper's trials do; false keeps
+    # control.diameter_mm (a deliberate mismatch, or "auto").
+    match_controller_diameter: bool = True
+    # A respawned cube sits between jaws this much wider than it.
+    respawn_opening_mm: float = 2.0
+    # None: the Menagerie SO-101 of so101-nexus; else an MJCF of the same arm.
+    model_path: str | None = None
+    # Sleep so the simulation never runs ahead of the wall clock (lerobot-record and
+    # lerobot-teleoperate pace their loops already; this is for plain scripts).
+    realtime: bool = False
+    # Open MuJoCo's passive viewer (needs a display).
+    viewer: bool = False
+    # Add a rendered RGB image to the observation (needs an OpenGL backend, e.g. MUJOCO_GL=egl).
+    camera: bool = False
+    camera_key: str = "front"
+    camera_width: int = 128
+    camera_height: int = 96
+    camera_name: str | None = None  # a camera of the model; None: a free camera on the grasp
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._validate_gripper()
+        require_positive("object_k_n_per_m", self.object_k_n_per_m, "N/m")
+        if self.object_diameter_mm is not None:
+            require_in_range("object_diameter_mm", self.object_diameter_mm, 30.0, 50.0, "mm", False)
+        require_in_range("object_mass_kg", self.object_mass_kg, 0.0, 1.0, "kg")
+        require_positive("object_friction", self.object_friction)
+        require_non_negative("table_friction", self.table_friction)
+        require_int_at_least("seed", self.seed, 0)
+        require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
+        require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
+        require_int_at_least("camera_width", self.camera_width, 8)
+        require_int_at_least("camera_height", self.camera_height, 8)
+        if self.control.control_period_s != 0.02:
+            raise ValueError(
+                f"control.control_period_s={self.control.control_period_s!r} is invalid for "
+                "the simulation: expected 0.02 (one 50 Hz tick = 10 physics steps of 2 ms)"
+            )
+        self.make_gate(close_dir=-1.0, units_per_m=1.0 / 1.4e-3, closed_pos=0.0)
+
+    @property
+    def object_diameters_mm(self) -> tuple[float, ...]:
+        if self.object_diameter_mm is None:
+            return PAPER_DIAMETERS_MM
+        return (float(self.object_diameter_mm),)
+
+    @property
+    def control_period_s(self) -> float:
+        return self.control.control_period_s

@@ -1,0 +1,245 @@
+"""The simulated SO-101 with the epsilon-bounded gripper, as a LeRobot Robot.
+
+Units are LeRobot's: arm joints in degrees (the model's joint angles; the zero of a real
+arm's calibration is elsewhere, so real datasets replay with an offset), gripper 0-100 over
+the model's gripper joint range (0 = the closed end). `get_observation` reads the scene;
+`send_action` sets the goals and advances the physics one 20 ms control tick.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from functools import cached_property
+
+import numpy as np
+from lerobot.robots.robot import Robot
+from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
+
+from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+
+from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
+
+logger = logging.getLogger(__name__)
+
+ARM = tm.MOTORS[:-1]
+GRIPPER_POS = "gripper.pos"
+
+
+class SimCamera:
+    """A rendered view of the scene; lerobot-record counts `robot.cameras` for its writers."""
+
+    def __init__(self, scene, width: int, height: int, camera_name: str | None):
+        import mujoco
+
+        self.width, self.height = width, height
+        try:
+            self._renderer = mujoco.Renderer(scene.model, height, width)
+        except Exception as e:  # mujoco raises several types when no GL context exists
+            raise RuntimeError(
+                "so101_dsgrasp_sim camera=true needs an OpenGL backend for MuJoCo rendering "
+                f"(set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or camera=false): {e}"
+            ) from e
+        self._scene = scene
+        if camera_name is not None:
+            self._camera = camera_name
+        else:
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            cam.lookat[:] = scene.grasp_center_pos
+            cam.distance, cam.azimuth, cam.elevation = 0.35, 135.0, -25.0
+            self._camera = cam
+        self.is_connected = True
+
+    def read_latest(self) -> np.ndarray:
+        self._renderer.update_scene(self._scene.data, camera=self._camera)
+        return self._renderer.render().copy()
+
+    def disconnect(self) -> None:
+        self._renderer.close()
+        self.is_connected = False
+
+
+class SO101DsgraspSim(Robot):
+    config_class = SO101DsgraspSimConfig
+    name = "so101_dsgrasp_sim"
+
+    def __init__(self, config: SO101DsgraspSimConfig):
+        super().__init__(config)
+        self.config = config
+        self.scene = None
+        self.cameras: dict[str, SimCamera] = {}
+        self._viewer = None
+        # Placeholder slope until connect() reads the model's jaw; recomputed every tick.
+        self.gate: GripperGate = config.make_gate(
+            close_dir=-1.0, units_per_m=1.0 / 1.4e-3, closed_pos=0.0
+        )
+        self.n_objects = 0  # cubes spawned so far
+        self._releases_seen = 0
+        self._next_tick_t: float | None = None
+
+    # -- features ----------------------------------------------------------------------------
+    @cached_property
+    def observation_features(self) -> dict[str, type | tuple]:
+        features: dict[str, type | tuple] = dict(tm.motor_features())
+        if self.config.telemetry_in_state:
+            features.update(tm.telemetry_features(sim=True))
+        if self.config.camera:
+            cfg = self.config
+            features[cfg.camera_key] = (cfg.camera_height, cfg.camera_width, 3)
+        return features
+
+    @cached_property
+    def action_features(self) -> dict[str, type]:
+        return tm.motor_features()
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    @property
+    def is_connected(self) -> bool:
+        return self.scene is not None
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True
+
+    def calibrate(self) -> None:
+        pass  # the model's joint ranges are its calibration
+
+    def configure(self) -> None:
+        pass
+
+    @check_if_already_connected
+    def connect(self, calibrate: bool = True) -> None:
+        from lerobot_dsgrasp.sim.scene import GraspScene, SceneConfig
+
+        cfg = self.config
+        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path))
+        m = scene.model
+        lo, hi = m.jnt_range[m.joint("gripper").id]
+        self._q_lo, self._q_span = float(lo), float(hi - lo)
+        self.n_objects = 0
+        self._releases_seen = self.gate.n_releases
+        self._spawn()
+        if cfg.camera:
+            self.cameras = {
+                cfg.camera_key: SimCamera(
+                    scene, cfg.camera_width, cfg.camera_height, cfg.camera_name
+                )
+            }
+        if cfg.viewer:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(m, scene.data)
+        self._next_tick_t = None
+        logger.info("%s connected (MuJoCo scene %s)", self, scene.model_path)
+
+    @check_if_not_connected
+    def disconnect(self) -> None:
+        for cam in self.cameras.values():
+            cam.disconnect()
+        self.cameras = {}
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        self.scene = None
+
+    # -- objects -----------------------------------------------------------------------------
+    def _spawn(self) -> None:
+        """A fresh cube between the open jaws, arm at the grasp pose (scene.reset)."""
+        from lerobot_dsgrasp.sim.scene import ObjectParams
+
+        cfg = self.config
+        seed = int(np.random.SeedSequence([cfg.seed, self.n_objects]).generate_state(1)[0])
+        sizes = cfg.object_diameters_mm
+        diameter_mm = sizes[np.random.default_rng(seed).integers(len(sizes))]
+        obj = ObjectParams(
+            k_n_per_m=cfg.object_k_n_per_m,
+            diameter_m=diameter_mm * 1e-3,
+            mass_kg=cfg.object_mass_kg,
+            friction=cfg.object_friction,
+            table_friction=cfg.table_friction,
+        )
+        self.scene.reset(
+            obj,
+            seed=seed,
+            effort_preset=cfg.effort_preset,
+            opening_m=max(cfg.respawn_opening_mm, 0.1) * 1e-3,
+        )
+        if cfg.match_controller_diameter and not self.gate.active:
+            import dataclasses
+
+            self.gate.replace_controller(
+                dataclasses.replace(cfg.control, diameter_mm=float(diameter_mm))
+            )
+        self.n_objects += 1
+        self.object_diameter_mm = float(diameter_mm)
+
+    # -- unit conversions --------------------------------------------------------------------
+    def _units(self, q: float) -> float:
+        return 100.0 * (q - self._q_lo) / self._q_span
+
+    def _q(self, units: float) -> float:
+        return self._q_lo + units / 100.0 * self._q_span
+
+    # -- the tick ----------------------------------------------------------------------------
+    @check_if_not_connected
+    def get_observation(self) -> dict:
+        scene = self.scene
+        q = scene.joint_positions
+        obs = {f"{name}.pos": math.degrees(float(q[i])) for i, name in enumerate(ARM)}
+        obs[GRIPPER_POS] = self._units(float(q[-1]))
+        # The jaw is a hinge: its gap-per-unit changes with the opening, so the velocity
+        # command is converted at the slope where the goal now is.
+        slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
+        self.gate.units_per_m = 100.0 / self._q_span / max(slope_m_per_rad, 1e-4)
+        self.gate.observe(obs[GRIPPER_POS], scene.gap_m, scene.effort)
+        if self.config.telemetry_in_state:
+            obs.update(self.telemetry)
+        for key, cam in self.cameras.items():
+            obs[key] = cam.read_latest()
+        return obs
+
+    @check_if_not_connected
+    def send_action(self, action: dict) -> dict:
+        scene = self.scene
+        goal = scene.arm_goal
+        for i, name in enumerate(ARM):
+            value = action.get(f"{name}.pos")
+            if value is not None and math.isfinite(float(value)):
+                goal[i] = math.radians(float(value))
+        sent = {f"{name}.pos": math.degrees(goal[i]) for i, name in enumerate(ARM)}
+        if GRIPPER_POS in action:
+            gripper_goal = self.gate.command(float(action[GRIPPER_POS]))
+            if self.gate.n_releases != self._releases_seen:
+                # A release ends the grasp: the next one gets a fresh cube.
+                self._releases_seen = self.gate.n_releases
+                self._spawn()
+            scene.set_gripper_goal(self._q(gripper_goal))
+            sent[GRIPPER_POS] = gripper_goal
+        scene.set_arm_goal(goal)
+        scene.step()
+        if self._viewer is not None:
+            self._viewer.sync()
+        if self.config.realtime:
+            self._pace()
+        return sent
+
+    def _pace(self) -> None:
+        period = self.config.control_period_s
+        now = time.perf_counter()
+        if self._next_tick_t is None or now > self._next_tick_t + period:
+            self._next_tick_t = now  # first tick, or we fell behind: do not try to catch up
+        else:
+            time.sleep(max(0.0, self._next_tick_t - now))
+        self._next_tick_t += period
+
+    @property
+    def telemetry(self) -> dict[str, float]:
+        """Controller telemetry plus the simulator's ground truth."""
+        out = self.gate.telemetry()
+        if self.scene is not None:
+            out[tm.TRUE_STRAIN] = float(self.scene.true_strain)
+            out[tm.TRUE_FORCE] = float(self.scene.force_n)
+        return out

@@ -1,0 +1,90 @@
+"""Config of the scripted grasp teleoperator (`--teleop.type=dsgrasp_scripted`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.teleoperators.config import TeleoperatorConfig
+
+from lerobot_dsgrasp.control.validation import (
+    require_choice,
+    require_in_range,
+    require_int_at_least,
+    require_non_negative,
+)
+
+ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+PHASES = ("approach", "close", "lift", "hold", "lower", "open")
+
+# The simulated scene's grasp pose (lerobot_dsgrasp.sim.scene: grasp centre at x = 0.24 m,
+# z = 0.045 m, pitch -0.6 rad) and the same pose raised 60 mm, in degrees; a test keeps them
+# equal to what the scene solves.
+SIM_GRASP_POSE_DEG = {
+    "shoulder_pan": 0.0,
+    "shoulder_lift": -36.754,
+    "elbow_flex": 59.781,
+    "wrist_flex": 32.596,
+    "wrist_roll": 92.789,
+}
+SIM_LIFT_POSE_DEG = {
+    "shoulder_pan": 0.0,
+    "shoulder_lift": -41.058,
+    "elbow_flex": 36.591,
+    "wrist_flex": 60.090,
+    "wrist_roll": 92.789,
+}
+
+
+@TeleoperatorConfig.register_subclass("dsgrasp_scripted")
+@dataclass(kw_only=True)
+class ScriptedGraspTeleopConfig(TeleoperatorConfig):
+    # The script is timed in ticks of this rate: set it to the loop's fps (lerobot-record's
+    # --dataset.fps); one get_action() call is one tick.
+    fps: int = 50
+    # Phase durations, seconds. One cycle = one grasp; record with
+    # --dataset.episode_time_s=<cycle_s> and --dataset.reset_time_s=0 for a grasp per episode.
+    approach_s: float = 0.3
+    close_s: float = 1.6
+    lift_s: float = 1.0
+    hold_s: float = 1.0
+    lower_s: float = 1.0
+    open_s: float = 0.1
+    repeat: bool = True  # false: after one cycle keep sending the final (open) command
+    grasp_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_GRASP_POSE_DEG))
+    lift_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_LIFT_POSE_DEG))
+    # What the gripper channel carries: "position" requests (open / fully closed; the
+    # robot's controller decides where to stop) or "epsilon" bounds in percent (the robot's
+    # gripper_action_mode=epsilon), 0 meaning open.
+    gripper_mode: str = "position"
+    gripper_open: float = 36.0
+    gripper_close: float = 0.0
+    epsilon_pct: float = 1.5
+
+    def __post_init__(self) -> None:
+        require_int_at_least("fps", self.fps, 1)
+        for phase in PHASES:
+            require_non_negative(f"{phase}_s", getattr(self, f"{phase}_s"), "s")
+        if self.cycle_ticks < 1:
+            raise ValueError("the phase durations add up to less than one tick: nothing to do")
+        for name in ("grasp_pose_deg", "lift_pose_deg"):
+            pose = getattr(self, name)
+            if set(pose) != set(ARM):
+                raise ValueError(
+                    f"{name}={pose!r} is invalid: expected one angle (deg) for each of "
+                    + ", ".join(ARM)
+                )
+        require_choice("gripper_mode", self.gripper_mode, ("position", "epsilon"))
+        require_in_range("gripper_open", self.gripper_open, 0.0, 100.0, "gripper units", False)
+        require_in_range("gripper_close", self.gripper_close, 0.0, 100.0, "gripper units", False)
+        require_in_range("epsilon_pct", self.epsilon_pct, 0.0, 20.0, "%")
+
+    def ticks(self, phase: str) -> int:
+        return round(getattr(self, f"{phase}_s") * self.fps)
+
+    @property
+    def cycle_ticks(self) -> int:
+        return sum(self.ticks(p) for p in PHASES)
+
+    @property
+    def cycle_s(self) -> float:
+        return self.cycle_ticks / self.fps

@@ -1,0 +1,168 @@
+"""The simulated robot type: LeRobot interface, grasps through the controller, respawn."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from lerobot.robots import make_robot_from_config
+from lerobot.teleoperators import make_teleoperator_from_config
+
+from lerobot_dsgrasp.control import detection_floor
+from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
+from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
+
+
+def run_cycles(robot, teleop, n_ticks):
+    rows = []
+    for _ in range(n_ticks):
+        obs = robot.get_observation()
+        sent = robot.send_action(teleop.get_action())
+        rows.append((obs, sent, robot.scene.object_pos[2]))
+    return rows
+
+
+@pytest.fixture(scope="module")
+def grasp_run():
+    """Two scripted grasps on the simulated robot (k = 4000 N/m, D drawn per grasp)."""
+    robot = make_robot_from_config(
+        SO101DsgraspSimConfig(id="t", object_diameter_mm=None, object_k_n_per_m=4000.0, seed=3)
+    )
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+    robot.connect()
+    teleop.connect()
+    rows = run_cycles(robot, teleop, 2 * teleop.config.cycle_ticks)
+    yield robot, teleop, rows
+    robot.disconnect()
+
+
+def test_factory_and_features_while_disconnected():
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="x"))
+    assert isinstance(robot, SO101DsgraspSim) and not robot.is_connected
+    feats = robot.observation_features
+    for key in (*tm.CONTROLLER_KEYS, *tm.SIM_KEYS, "gripper.pos", "wrist_roll.pos"):
+        assert feats[key] is float
+    assert set(robot.action_features) == {f"{m}.pos" for m in tm.MOTORS}
+
+
+def test_each_grasp_closes_to_contact_holds_within_the_bound_and_lifts(grasp_run):
+    robot, teleop, rows = grasp_run
+    cfg = robot.config.control
+    n = teleop.config.cycle_ticks
+    for cycle in range(2):
+        part = rows[cycle * n : (cycle + 1) * n]
+        hold = [r for r in part if teleop.phase_at(part.index(r) + cycle * n)[0] == "hold"]
+        obs = [r[0] for r in part]
+        assert any(o[tm.CONTACT] == 1.0 for o in obs), f"grasp {cycle}: no contact"
+        assert all(o[tm.PHASE] == 4.0 for o in (r[0] for r in hold)), "not holding at the top"
+        # carried: the cube rose with the gripper (60 mm lift)
+        z_start = part[0][2]
+        assert min(r[2] for r in hold) - z_start > 0.05
+        # certified bound: true strain <= max(eps k_min / k, detection floor at k)
+        d = robot.config.object_diameters_mm
+        floor = max(
+            detection_floor(
+                threshold=cfg.detector.threshold,
+                alpha=cfg.alpha,
+                k=robot.config.object_k_n_per_m,
+                diameter_m=di * 1e-3,
+                v_close=cfg.v_close_mm_s * 1e-3,
+                control_period_s=cfg.control_period_s,
+                n_persist=cfg.detector.n_persist,
+            )
+            for di in d
+        )
+        bound = max(
+            cfg.epsilon_pct / 100 * cfg.k_min_n_per_m / robot.config.object_k_n_per_m, floor
+        )
+        at_stop = [o[tm.TRUE_STRAIN] for o in obs if o[tm.PHASE] == 4.0][:10]
+        assert max(at_stop) <= bound * 1.1
+        assert max(at_stop) > 0.0
+
+
+def test_a_release_respawns_a_fresh_cube_with_its_own_size(grasp_run):
+    robot, teleop, rows = grasp_run
+    assert robot.n_objects == 3  # connect + one per release
+    # the controller is given each cube's D (as the paper's trials are)
+    assert robot.gate.ctrl.spec.diameter_m == pytest.approx(robot.object_diameter_mm * 1e-3)
+    assert robot.object_diameter_mm in (35.0, 40.0, 45.0)
+
+
+def test_sent_action_is_what_the_scene_got(grasp_run):
+    robot, _, rows = grasp_run
+    obs, sent, _ = rows[-1]
+    assert set(sent) == set(robot.action_features)
+    assert sent["gripper.pos"] == pytest.approx(robot._units(robot.scene.gripper_goal_q))
+
+
+def test_same_seed_same_recording():
+    def telemetry(seed):
+        robot = make_robot_from_config(SO101DsgraspSimConfig(id="d", seed=seed))
+        teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+        robot.connect()
+        teleop.connect()
+        rows = run_cycles(robot, teleop, 90)
+        robot.disconnect()
+        return [r[0][tm.EFFORT] for r in rows]
+
+    assert telemetry(5) == telemetry(5)
+    assert telemetry(5) != telemetry(6)
+
+
+def test_nan_request_holds_and_telemetry_can_be_left_out():
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="n", telemetry_in_state=False))
+    robot.connect()
+    obs = robot.get_observation()
+    assert set(obs) == set(robot.observation_features)
+    assert all(k.endswith(".pos") for k in obs)
+    first = robot.send_action({**obs, "gripper.pos": 36.0})["gripper.pos"]
+    robot.get_observation()
+    held = robot.send_action({**obs, "gripper.pos": math.nan})["gripper.pos"]
+    assert held == first
+    robot.disconnect()
+
+
+def test_epsilon_mode_grasps_with_the_requested_bound():
+    robot = make_robot_from_config(
+        SO101DsgraspSimConfig(id="e", gripper_action_mode="epsilon", object_k_n_per_m=2000.0)
+    )
+    teleop = make_teleoperator_from_config(
+        ScriptedGraspTeleopConfig(gripper_mode="epsilon", epsilon_pct=1.6)
+    )
+    robot.connect()
+    teleop.connect()
+    rows = run_cycles(robot, teleop, 100)
+    robot.disconnect()
+    last = rows[-1][0]
+    assert last[tm.EPSILON] == pytest.approx(0.016)
+    assert last[tm.CONTACT] == 1.0
+    assert 0.005 < last[tm.TRUE_STRAIN] <= 0.016 * 1.1  # k = k_min: the bound is tight
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("object_diameter_mm", 80.0),
+        ("object_k_n_per_m", -1.0),
+        ("effort_preset", "pressure"),
+        ("seed", -2),
+        ("controller", "max"),
+    ],
+)
+def test_invalid_sim_config_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        SO101DsgraspSimConfig(**{field: value})
+
+
+def test_rendered_camera_feature():
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="c", camera=True, camera_width=64))
+    assert robot.observation_features["front"] == (96, 64, 3)
+    try:
+        robot.connect()
+    except RuntimeError as e:
+        assert "MUJOCO_GL" in str(e)  # the error says how to get a GL backend
+        pytest.skip(f"no OpenGL backend on this machine: {e}")
+    img = robot.get_observation()["front"]
+    assert img.shape == (96, 64, 3) and img.dtype.name == "uint8"
+    robot.disconnect()

@@ -1,0 +1,89 @@
+"""The scripted grasp teleoperator."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from lerobot.teleoperators import make_teleoperator_from_config
+
+from lerobot_dsgrasp.teleop import ScriptedGraspTeleop, ScriptedGraspTeleopConfig
+from lerobot_dsgrasp.teleop.config_scripted_grasp import (
+    ARM,
+    SIM_GRASP_POSE_DEG,
+    SIM_LIFT_POSE_DEG,
+)
+
+
+def actions(cfg: ScriptedGraspTeleopConfig, n: int) -> list[dict[str, float]]:
+    teleop = make_teleoperator_from_config(cfg)
+    teleop.connect()
+    return [teleop.get_action() for _ in range(n)]
+
+
+def test_factory_builds_it():
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+    assert isinstance(teleop, ScriptedGraspTeleop)
+    assert set(teleop.action_features) == {f"{j}.pos" for j in (*ARM, "gripper")}
+
+
+def test_one_cycle_follows_the_script():
+    cfg = ScriptedGraspTeleopConfig(
+        approach_s=0.1, close_s=0.2, lift_s=0.2, hold_s=0.1, lower_s=0.2, open_s=0.1
+    )
+    acts = actions(cfg, cfg.cycle_ticks)
+    assert cfg.cycle_ticks == 45
+    phases = [ScriptedGraspTeleop(cfg).phase_at(t)[0] for t in range(cfg.cycle_ticks)]
+    grip = [a["gripper.pos"] for a in acts]
+    for phase, g in zip(phases, grip, strict=True):
+        expected = cfg.gripper_open if phase in ("approach", "open") else cfg.gripper_close
+        assert g == expected, phase
+    lift_end = phases.index("hold") - 1
+    for j in ARM:
+        assert acts[0][f"{j}.pos"] == cfg.grasp_pose_deg[j]
+        # the lift and the lowering end exactly on their poses
+        assert acts[lift_end][f"{j}.pos"] == pytest.approx(cfg.lift_pose_deg[j])
+        assert acts[phases.index("open") - 1][f"{j}.pos"] == pytest.approx(cfg.grasp_pose_deg[j])
+    # minimum-jerk timing: the elbow moves one way only during the lift
+    lift = [a["elbow_flex.pos"] for a, p in zip(acts, phases, strict=True) if p == "lift"]
+    assert all(b <= a for a, b in zip(lift, lift[1:], strict=False))
+
+
+def test_repeat_and_single_shot():
+    cfg = ScriptedGraspTeleopConfig()
+    acts = actions(cfg, 2 * cfg.cycle_ticks)
+    assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
+    once = ScriptedGraspTeleopConfig(repeat=False)
+    tail = actions(once, once.cycle_ticks + 30)[once.cycle_ticks - 1 :]
+    assert all(a == tail[0] for a in tail) and tail[0]["gripper.pos"] == once.gripper_open
+
+
+def test_epsilon_mode_sends_the_bound():
+    cfg = ScriptedGraspTeleopConfig(gripper_mode="epsilon", epsilon_pct=0.9)
+    grip = {a["gripper.pos"] for a in actions(cfg, cfg.cycle_ticks)}
+    assert grip == {0.0, 0.9}
+
+
+def test_default_poses_are_the_scenes():
+    from lerobot_dsgrasp.sim.scene import GraspScene
+
+    scene = GraspScene()
+    grasp = [math.degrees(q) for q in scene.grasp_pose]
+    top = [math.degrees(q) for q in scene.lift_path(0.06, 50)[-1]]
+    for i, j in enumerate(ARM):
+        assert SIM_GRASP_POSE_DEG[j] == pytest.approx(grasp[i], abs=0.01)
+        assert SIM_LIFT_POSE_DEG[j] == pytest.approx(top[i], abs=0.01)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"lift_s": -1.0}, "lift_s"),
+        ({"grasp_pose_deg": {"shoulder_pan": 0.0}}, "grasp_pose_deg"),
+        ({"gripper_mode": "torque"}, "gripper_mode"),
+        ({"fps": 0}, "fps"),
+    ],
+)
+def test_invalid_config_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        ScriptedGraspTeleopConfig(**kwargs)
