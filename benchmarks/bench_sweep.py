@@ -4,10 +4,17 @@
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50    # the full paper preset (2000)
     .venv/bin/python benchmarks/bench_sweep.py --workers=1 --n_seeds=1
 
-Prints the machine, the sweep's wall time, trials/s/core, the projection to the full 2000-trial
-paper preset, and the ratio of the sweep's wall time to raw `mj_step` time of the same number
-of physics steps spread over the same number of cores (target: <= 1.5x; the full preset in
-under 3 min on 2 cores). Nothing is asserted: numbers depend on the machine.
+One sweep, as users run it (process pool, results written, progress off), with
+`mujoco.mj_step` wrapped by a timer inside every worker, so the same run gives
+- wall time, trials/s/core and the projection to the full 2000-trial paper preset
+  (target < 3 min on 2 cores);
+- the time spent inside mj_step alone for exactly the steps the sweep made, under the same
+  load: "physics alone" on the sweep's cores is that time / workers (target: sweep wall time
+  within 1.5x of it), split into the trial's own Python work around mj_step (controller,
+  scene I/O, metrics) and the sweep's (pool, pickling, JSONL).
+The timer costs two perf_counter calls per mj_step (~0.1 us against ~25 us). Nothing is
+asserted: numbers depend on the machine and on what else runs on it, so the load average is
+printed too.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ import numpy as np
 
 from lerobot_dsgrasp.cli.sweep import parse_args
 from lerobot_dsgrasp.sim import trial as trial_module
-from lerobot_dsgrasp.sim.sweep import expand_trials, run_sweep
+from lerobot_dsgrasp.sim.sweep import run_sweep
 
 PAPER_TRIALS = 2000
 
@@ -43,44 +50,47 @@ def machine() -> str:
             f"mujoco {mujoco.__version__}, numpy {np.__version__}")
 
 
-def physics_steps(row: dict) -> tuple[int, bool]:
-    """mj_step calls of one trial: the trial's own count, else the protocol's tick count."""
-    if row.get("n_physics_steps") is not None:
-        return int(row["n_physics_steps"]), True
-    substeps = int(getattr(trial_module, "SUBSTEPS", 10))
-    warm = int(getattr(trial_module, "WARMUP_TICKS", 10))
-    closing = row.get("closing_time_s")
-    closing_ticks = int(round(closing * 50)) if closing == closing and closing else 0
-    ticks = warm + closing_ticks + row["hold_ticks"] + row["lift_ticks"] + row["top_hold_ticks"]
-    return ticks * substeps, False
+def load() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "n/a"
 
 
-def scene_for_timing(cfg) -> tuple[mujoco.MjModel, mujoco.MjData, str]:
-    """The trial's own scene (arm, pads, cube) if the trial module can build it alone."""
-    for name in ("build_scene", "build_model"):
-        fn = getattr(trial_module, name, None)
-        if callable(fn):
-            built = fn(cfg)
-            model = getattr(built, "model", None) or (built[0] if isinstance(built, tuple)
-                                                      else built)
-            data = getattr(built, "data", None) or (built[1] if isinstance(built, tuple)
-                                                    else mujoco.MjData(model))
-            return model, data, f"trial.{name}(cfg)"
-    raise RuntimeError("lerobot_dsgrasp.sim.trial exposes no build_scene/build_model")
+class _TimedStep:
+    """Stand-in for mujoco.mj_step that adds up the time spent inside the real one."""
 
+    def __init__(self):
+        self.real = mujoco.mj_step
+        self.seconds = 0.0
+        self.calls = 0
 
-def time_mj_step(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> float:
-    """Seconds per mj_step, best of 3 runs of n steps from the scene's start state."""
-    best = float("inf")
-    start = mujoco.MjData(model)
-    mujoco.mj_copyData(start, model, data)
-    for _ in range(3):
-        mujoco.mj_copyData(data, model, start)
+    def __call__(self, m, d, nstep: int = 1):
         t0 = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(model, data)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
+        self.real(m, d, nstep)
+        self.seconds += time.perf_counter() - t0
+        self.calls += nstep
+
+
+# Installed before the pool forks, so every worker inherits its own copy of the counter.
+TIMER = _TimedStep()
+
+
+class _Timed:
+    """A TrialResult whose row also carries the mj_step time and calls of its trial."""
+
+    def __init__(self, result, seconds: float, calls: int):
+        self.result, self.trace = result, result.trace
+        self.seconds, self.calls = seconds, calls
+
+    def as_row(self) -> dict:
+        return {**self.result.as_row(), "physics_s": self.seconds, "physics_calls": self.calls}
+
+
+def timed_trial(cfg):
+    s0, c0 = TIMER.seconds, TIMER.calls
+    result = trial_module.run_trial(cfg)
+    return _Timed(result, TIMER.seconds - s0, TIMER.calls - c0)
 
 
 def main() -> None:
@@ -88,47 +98,46 @@ def main() -> None:
     ap.add_argument("--preset", default="paper")
     ap.add_argument("--n_seeds", type=int, default=4)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--step_samples", type=int, default=5000)
     args = ap.parse_args()
 
     print(f"machine: {machine()}")
+    print(f"load average before: {load()}")
     with tempfile.TemporaryDirectory() as tmp:
         cfg, _ = parse_args([f"--preset={args.preset}", f"--n_seeds={args.n_seeds}",
                              f"--workers={args.workers}", f"--output_dir={tmp}/out",
                              "--resume=false", "--show_progress=false", "--n_traces=0",
                              "--reports=[]"])
-        trials = expand_trials(cfg)
-        outcome = run_sweep(cfg, write_reports=False)
+        mujoco.mj_step = TIMER
+        try:
+            outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
+        finally:
+            mujoco.mj_step = TIMER.real
     if outcome.failures:
         print(f"warning: {len(outcome.failures)} trials raised: {outcome.failures[0][1]}")
     rows = outcome.rows
     n, w, wall = len(rows), outcome.workers, outcome.wall_s
-    steps = [physics_steps(r) for r in rows]
-    total_steps = sum(s for s, _ in steps)
-    counted = all(c for _, c in steps)
     per_trial = [r["trial_wall_s"] for r in rows]
+    in_workers = sum(per_trial)
 
-    model, data, source = scene_for_timing(trials[len(trials) // 2])
-    t_step = time_mj_step(model, data, args.step_samples)
-    physics_alone = total_steps * t_step / w
-    in_trial_physics = [r.get("physics_time_s") for r in rows]
-
-    print(f"sweep: preset {args.preset}, {n} of {len(trials)} trials, {w} workers, "
-          f"wall {wall:.2f} s")
-    print(f"  throughput {n / wall:.2f} trials/s = {n / wall / w:.2f} trials/s/core; "
+    print(f"1. sweep: preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
+          f"(includes each worker compiling its scene once)")
+    print(f"   throughput {n / wall:.2f} trials/s = {n / wall / w:.2f} trials/s/core; "
           f"per trial median {statistics.median(per_trial) * 1e3:.0f} ms "
-          f"(p90 {np.percentile(per_trial, 90) * 1e3:.0f} ms) inside the worker")
-    print(f"  projected full paper preset ({PAPER_TRIALS} trials) on {w} workers: "
+          f"(p90 {np.percentile(per_trial, 90) * 1e3:.0f} ms) inside the workers")
+    print(f"   projected full paper preset ({PAPER_TRIALS} trials) on {w} workers: "
           f"{PAPER_TRIALS / (n / wall):.0f} s (target < 180 s)")
-    print(f"physics: {total_steps} mj_step calls "
-          f"({'counted by the trial' if counted else 'estimated from the protocol ticks'}), "
-          f"{total_steps / n:.0f} per trial; raw mj_step {t_step * 1e6:.1f} us on {source}")
-    print(f"  physics alone over {w} cores: {physics_alone:.2f} s; "
-          f"sweep / physics = {wall / physics_alone:.2f}x (target <= 1.5x)")
-    if all(v is not None for v in in_trial_physics):
-        inside = sum(in_trial_physics)
-        print(f"  mj_step time measured inside the trials: {inside:.2f} s CPU, "
-              f"sweep wall x workers / that = {wall * w / inside:.2f}x")
+
+    phys = sum(r["physics_s"] for r in rows)
+    calls = sum(r["physics_calls"] for r in rows)
+    alone = phys / w
+    print(f"2. physics: {calls} mj_step calls ({calls / n:.0f} per trial, scene compile and "
+          f"settling included), {phys / calls * 1e6:.1f} us each, {phys:.2f} s in total")
+    print(f"   physics alone over {w} cores: {alone:.2f} s; "
+          f"sweep wall / physics alone = {wall / alone:.2f}x (target <= 1.5x)")
+    print(f"   = trial Python around mj_step {in_workers / phys:.2f}x (time inside the "
+          f"workers / its mj_step time) x sweep machinery {wall * w / in_workers:.2f}x "
+          f"(sweep wall x workers / time inside the workers)")
+    print(f"load average after: {load()}")
 
 
 if __name__ == "__main__":

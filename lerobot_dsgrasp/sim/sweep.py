@@ -214,10 +214,11 @@ class ResultStore:
         return rows
 
     def append(self, row: dict[str, Any]) -> None:
+        # One line per trial, handed to the OS at once: a killed or interrupted sweep keeps
+        # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
+        # trial here, which a 2000-trial sweep would feel.
         with self.path.open("a") as f:
             f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
 
     def trace_path(self, key: str) -> Path:
         return self.trace_dir / f"{key}.npz"
