@@ -4,14 +4,18 @@ Jaw gap mapping. The moving jaw turns about one hinge, so any point of it, proje
 fixed pad's normal, moves as A + B cos q + C sin q with q the gripper joint angle (rad). The
 gap is measured from the fixed pad's face plane to the centre of the moving pad's face, so it
 is the distance a cube of that size fills when the faces are parallel. For the Menagerie
-SO-101 with the DESIGN.md section 8 pads (40 mm reference opening):
+SO-101 with the DESIGN.md section 8 pads (printed by
+`python -c "from lerobot_dsgrasp.sim.scene import GraspScene; print(GraspScene().jaw)"`):
 
-    gap(q) = A + B cos q + C sin q      A, B, C from `JawGapMap.from_model`, about
-    gap(0.46 rad) = 40.0 mm (faces parallel), d gap / d q ~ 75 mm/rad there,
-    gap(0) ~ 5.3 mm, gap closes to 0 just below q = 0 (closing = decreasing q).
+    gap(q) = 21.700 mm - 16.362 mm * cos q + 74.252 mm * sin q
+    faces parallel at q = 0.4600 rad, gap 40.00 mm there, d gap / d q = 73.8 mm/rad;
+    gap(0) = 5.34 mm, gap = 0 at q = -0.0725 rad, gap(1.7453 rad, fully open) = 97.7 mm.
+    Closing is decreasing q. The joint range is [-0.1745, 1.7453] rad; below q = -0.0725 the
+    formula goes negative (the pads would interpenetrate; the real jaws touch first).
 
 A scene thickens both pads by (40 mm - D) / 2 per trial, which shifts the whole curve by
--(40 mm - D): `GraspScene.gap_from_q` includes that shift.
+-(40 mm - D): `GraspScene.gap_from_q` / `q_from_gap` include that shift, `GraspScene.jaw`
+does not.
 """
 
 from __future__ import annotations

@@ -376,6 +376,11 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     A timed-out close still goes through 3-5, so its damage and success are measured too.
     Damage looks at every tick of the trial. Ticks are counted from the first closing sample.
     Deterministic: the seed draws D (when diameter_mm is None) and the effort noise.
+
+    With record_trace, `trace` holds one entry per tick (the sample the controller saw and
+    the true state at that instant): t_s, segment (CLOSING=0, HOLD=1, LIFT=2, TOP_HOLD=3),
+    phase (controller Phase code), gap_m, effort, command_m_s, r_hat, f_hat_n, force_n,
+    force_fixed_n, force_moving_n, r_hook (fractions), cube_z_m, gripper_z_m.
     """
     preset = get_preset(cfg.effort_preset)
     diameter_mm = draw_diameter_mm(cfg.seed) if cfg.diameter_mm is None else cfg.diameter_mm
