@@ -547,7 +547,8 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
         twin.legend(fontsize=8, loc="lower right")
     ax2.set_xlabel(xlabel + ("; shaded: " + ", ".join(SEGMENT_NAMES[1::2])
                              if "segment" in trace else ""))
-    ax2.legend(fontsize=8, loc="upper left")
+    if ax2.get_legend_handles_labels()[0]:
+        ax2.legend(fontsize=8, loc="upper left")
     what = report_label(row)
     ax.set_title(f"{what}, k = {float(row.get('k_n_per_m', 0)):g} N/m, seed {row.get('seed')}: "
                  f"success={row.get('success')}, damage={row.get('damage')}", fontsize=10)

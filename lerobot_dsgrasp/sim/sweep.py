@@ -250,7 +250,7 @@ class SweepOutcome:
     report_files: list[Path] = field(default_factory=list)
 
 
-def _worker_init() -> None:
+def _worker_init(model_path: str | None) -> None:
     # Ctrl-C goes to the whole process group; only the parent handles it, so a worker never
     # dies half-way through writing nothing useful.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -258,7 +258,7 @@ def _worker_init() -> None:
 
     prepare = getattr(trial_module, "prepare_worker", None)
     if callable(prepare):
-        prepare()
+        prepare(model_path)  # compile the scene once per worker, before the first trial
 
 
 def _run_one(trial_fn: TrialFn, key: str, tc: TrialConfig) -> tuple[str, dict, dict | None, float]:
@@ -311,7 +311,9 @@ def run_sweep(
     t0 = time.perf_counter()
     interrupted = False
     # The pool forks before tqdm starts its monitor thread (fork after threads can deadlock).
-    pool, futures = _start_pool(trial_fn, todo, workers) if workers > 1 else (None, {})
+    pool, futures = (
+        _start_pool(trial_fn, todo, workers, cfg.trial.model_path) if workers > 1 else (None, {})
+    )
     progress = _progress(cfg, total=len(trials), initial=n_resumed)
 
     def accept(index: int, key: str, row: dict, trace: dict | None, dt: float) -> None:
@@ -373,13 +375,18 @@ def run_sweep(
 
 
 def _start_pool(
-    trial_fn: TrialFn, todo: list[tuple[int, str, TrialConfig]], workers: int
+    trial_fn: TrialFn,
+    todo: list[tuple[int, str, TrialConfig]],
+    workers: int,
+    model_path: str | None,
 ) -> tuple[cf.ProcessPoolExecutor, dict[cf.Future, tuple[int, str]]]:
     # fork: workers inherit the imported modules (mujoco, the trial module and its caches), so
     # start-up costs nothing per trial, and each long-lived worker keeps its own model cache
     # for the whole sweep.
     ctx = mp.get_context("fork")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    pool = cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(model_path,)
+    )
     futures = {pool.submit(_run_one, trial_fn, key, tc): (i, key) for i, key, tc in todo}
     return pool, futures
 

@@ -1,0 +1,54 @@
+"""The `quick` preset end to end through the console entry point, with the real MuJoCo trial."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from lerobot_dsgrasp.cli import sweep as cli
+
+
+def test_quick_preset_end_to_end_and_resume(tmp_path, capsys):
+    out = tmp_path / "quick"
+    args = ["--preset=quick", f"--output_dir={out}", "--workers=2", "--show_progress=false"]
+    assert cli.main(args) == 0
+    text = capsys.readouterr().out
+    assert "sweep done: 3/3 trials on disk (3 run now, 0 resumed)" in text
+
+    with (out / "trials.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["method"] for r in rows] == ["strain", "fixed_low", "fixed_high"]
+    assert all(r["k_n_per_m"] == "4000.0" for r in rows)
+    table1 = (out / "table1.md").read_text()
+    assert "| Method | F at term. | Grasp | Damage |" in table1
+    for label in ("Proposed (ε = 1.4 %)", "Aggressive (fixed_high)", "Gentle (stop on contact)"):
+        assert label in table1
+    assert "k = 4000" in (out / "table2.md").read_text()
+    for png in ["grid_heatmap.png", *(p.name for p in out.glob("trace_*.png"))]:
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+    assert len(list(out.glob("trace_*.png"))) == 2
+
+    # The strain law at 1.4 % on a k = 4000 cube (k_min = 2000) stops well inside the bound;
+    # the aggressive baseline grips harder than it.
+    by_method = {r["method"]: r for r in rows}
+    assert float(by_method["strain"]["strain_at_stop_pct"]) < 1.4
+    assert float(by_method["fixed_high"]["grip_force_n"]) > float(
+        by_method["strain"]["grip_force_n"])
+
+    before = (out / "trials.jsonl").read_text()
+    assert cli.main(args) == 0
+    assert "(0 run now, 3 resumed)" in capsys.readouterr().out
+    assert (out / "trials.jsonl").read_text() == before
+
+    # Determinism across processes: a serial rerun elsewhere gives the same numbers.
+    serial = tmp_path / "serial"
+    assert cli.main(["--preset=quick", f"--output_dir={serial}", "--workers=1",
+                     "--show_progress=false", "--n_traces=0"]) == 0
+
+    def numbers(path):
+        rows = [json.loads(line) for line in (path / "trials.jsonl").read_text().splitlines()]
+        return sorted((r["key"], json.dumps({k: v for k, v in r.items()
+                                             if k not in ("trial_wall_s", "grid_index")}))
+                      for r in rows)
+
+    assert numbers(serial) == numbers(out)
