@@ -1,0 +1,135 @@
+"""`dsgrasp-trial`: the paper's hardware protocol (section 4.2) on your SO-101 or in simulation.
+
+    dsgrasp-trial --config_path=configs/trial/sim.yaml              # whole protocol, simulated
+    dsgrasp-trial --config_path=configs/trial/hardware.yaml \\
+        --robot.port=/dev/ttyACM0 --robot.id=my_follower              # the real arm, with prompts
+    dsgrasp-trial --config_path=... --protocol.methods='[strain@1.3, fixed_low]' \\
+        --protocol.seeds='[0, 1]'
+
+Each finished trial is appended to --csv_path at once; rerunning the same command resumes
+(trials already in the CSV are skipped). --dataset_root also records every trial as an
+episode of a LeRobot dataset, which `dsgrasp-audit --root=...` reads back.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.robots.config import RobotConfig
+
+import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
+from lerobot_dsgrasp.hardware_trial import ProtocolConfig
+
+
+@dataclass
+class TrialCLIConfig:
+    robot: RobotConfig
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    # Robot config fields per object label, applied to every trial with that object
+    # (simulation: {soft: {object_k_n_per_m: 2000}, ...}; hardware: usually none).
+    object_overrides: dict[str, dict[str, float]] = field(default_factory=dict)
+    csv_path: str = "dsgrasp_trials/trials.csv"
+    dataset_root: str | None = None  # also record each trial as a LeRobot episode
+    dataset_repo_id: str | None = None
+    # The paper runs epsilon = 0.7 and 1.3 % below the certified detection floor of its
+    # hardware settings; true runs them with a warning, false refuses them.
+    allow_below_floor: bool = True
+
+
+def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
+    import draccus
+    from draccus.utils import ParsingError
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    config_path = None
+    for i, a in enumerate(args):
+        if a.startswith("--config_path="):
+            config_path = a.split("=", 1)[1]
+            del args[i]
+            break
+        if a == "--config_path" and i + 1 < len(args):
+            config_path = args[i + 1]
+            del args[i : i + 2]
+            break
+    if config_path is not None and not Path(config_path).is_file():
+        raise ValueError(f"config_path={config_path!r} is not a file")
+    try:
+        return draccus.parse(TrialCLIConfig, config_path=config_path, args=args,
+                             prog="dsgrasp-trial")
+    except ParsingError as err:
+        cause: BaseException = err
+        while cause.__cause__ is not None:
+            cause = cause.__cause__
+        raise ValueError(str(cause) if isinstance(cause, ValueError)
+                         else str(err).splitlines()[0]) from err
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from lerobot.robots.utils import make_robot_from_config
+
+    from lerobot_dsgrasp.hardware_trial import (
+        ConsoleOperator,
+        cell_robot_config,
+        run_session,
+        table3,
+    )
+    from lerobot_dsgrasp.trial_recorder import DatasetRecorder
+
+    try:
+        cfg = parse_args(argv)
+        # Every cell's config is built (and so validated) before the arm moves.
+        for m in cfg.protocol.parsed_methods:
+            for label in cfg.protocol.objects:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    cell_robot_config(cfg.robot, m, label, cfg.protocol.seeds[0],
+                                      cfg.object_overrides, cfg.allow_below_floor)
+                for w in caught[:1]:
+                    if label == cfg.protocol.objects[0]:
+                        print(f"warning ({m.label}): {w.message}", file=sys.stderr)
+    except ValueError as err:
+        print(f"dsgrasp-trial: error: {err}", file=sys.stderr)
+        return 2
+
+    # Printed once per method above; robots rebuild their controller per object and per trial.
+    warnings.filterwarnings("ignore", message=".*below the contact-detection floor")
+    state = {"robot": None, "config": None}
+
+    def make_robot(method, label, seed):
+        rc = cell_robot_config(cfg.robot, method, label, seed, cfg.object_overrides,
+                               cfg.allow_below_floor)
+        if state["config"] != rc:
+            if state["robot"] is not None:
+                state["robot"].disconnect()
+            robot = make_robot_from_config(rc)
+            robot.connect()
+            state["robot"], state["config"] = robot, rc
+        return state["robot"]
+
+    recorder = None
+    if cfg.dataset_root:
+        fps = round(1.0 / cfg.robot.control.control_period_s)
+        recorder = DatasetRecorder(cfg.dataset_root, cfg.dataset_repo_id, fps,
+                                   task="dsgrasp-trial grasp and lift")
+    csv_path = Path(cfg.csv_path).expanduser()
+    try:
+        outcome = run_session(cfg.protocol, csv_path, make_robot, ConsoleOperator(),
+                              recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if state["robot"] is not None and state["robot"].is_connected:
+            state["robot"].disconnect()
+    p = cfg.protocol
+    print(table3(outcome.rows, [m.label for m in p.parsed_methods], p.objects))
+    print(f"{len(outcome.ran)} trials run, {outcome.skipped} resumed from {csv_path}"
+          + (f"; dataset {cfg.dataset_root}" if cfg.dataset_root else ""))
+    return 130 if outcome.interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
