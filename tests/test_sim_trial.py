@@ -133,3 +133,13 @@ def test_model_path_points_at_another_mjcf_of_the_arm() -> None:
     assert explicit.strain_at_stop_pct == default.strain_at_stop_pct
     with pytest.raises(ValueError, match="model_path"):
         run_trial(dataclasses.replace(cfg, model_path="/no/such/so101.xml"))
+
+
+def test_both_pads_carry_the_squeeze_on_the_default_table() -> None:
+    """DESIGN.md 8 point (1): with the cube against the fixed pad on a frictionless table the
+    moving pad (what the effort sees) carries what the object feels."""
+    r = run_trial(TrialConfig(k_n_per_m=2000.0, seed=4, record_trace=True, **SHORT))
+    tr = r.trace
+    loaded = tr["force_n"] > 0.3
+    rel = np.abs(tr["force_fixed_n"] - tr["force_moving_n"])[loaded] / tr["force_n"][loaded]
+    assert np.median(rel) < 0.01

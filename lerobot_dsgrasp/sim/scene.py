@@ -16,12 +16,13 @@ added (DESIGN.md section 8):
 Which pad carries the force (DESIGN.md section 8, point 1). Decided: the cube rests on the
 table with its face against the fixed pad (20 um clear), and the table is frictionless by
 default (`ObjectParams.table_friction = 0`). The moving pad then squeezes the cube against a
-wall instead of pushing it across the table, and both pads carry the same normal force from
-first contact to the top of the lift (within 1 %). With table friction (say 0.3) the moving
-pad's arc, gripping the cube at friction 5, drags it against the table and the pads' forces
-part: at k = 2000 N/m the fixed pad then carries up to ~30 % more than the moving one while
-the cube is on the table. Since the effort sees only the moving pad, r_hat would then read
-low against the true strain for a reason the paper does not describe, so that is opt-in.
+wall instead of pushing it across the table, and both pads carry the same normal force
+(median difference under 1 % from contact to the top of the lift; a few % for a tick or two at
+first contact). With table friction (say 0.3) the moving pad's arc, gripping the cube at
+friction 5, drags it against the table and the pads' forces part by tens of percent at
+k = 2000 N/m, and the cube stays locked in that state into the lift. Since the effort sees
+only the moving pad, r_hat would then read low against the true strain for a reason the paper
+does not describe, so that is opt-in.
 The "true force" F is the squeeze through the object, the mean of the two pads' normal
 forces, so r_hook = F / (k D) is exactly the geometric strain delta / D (total compression
 delta = F_fixed / 2k + F_moving / 2k). The effort signal sees the moving pad's force, the
