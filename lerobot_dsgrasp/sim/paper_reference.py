@@ -53,57 +53,72 @@ def _gd(cell: report.Cell | None) -> str:
     return "–" if cell is None else f"{cell.grasp_pct:.0f} / {cell.damage_pct:.0f}"
 
 
+# The operating point of the paper's tables (section 4.1): v = 5 mm/s, no refinement.
+PAPER_V_CLOSE_MM_S = 5.0
+
+
+def _at_operating_point(row: dict[str, Any]) -> bool:
+    return float(row["v_close_mm_s"]) == PAPER_V_CLOSE_MM_S and (
+        row["method"] != "strain" or row.get("v_persist_mm_s") is None
+    )
+
+
 def comparison_markdown(rows: Sequence[dict[str, Any]], k_headline: float = 4000.0) -> str:
-    """Ours beside the paper's for Table 1, Table 2, the floor range and the bound exceedance."""
-    cells = report.aggregate(rows)
+    """Ours beside the paper's: Table 1, Table 2 (at the paper's operating point), the floor
+    range, the bound exceedance, and the floor-vs-speed fit, each where the sweep has data."""
+    op_rows = [r for r in rows if _at_operating_point(r)]
+    cells = report.aggregate(op_rows)
     settings = sorted({s for s, _ in cells}, key=lambda s: s.sort_key)
-    with_speed = len({(s.v_close_mm_s, s.v_persist_mm_s) for s in settings}) > 1
-    out = ["### Table 1 (k = 4000 N/m): ours vs paper", "",
-           "| Method | F ours | F paper | grasp ours | grasp paper | damage ours | damage paper |",
-           "|---|---|---|---|---|---|---|"]
-    for s in settings:
-        c = cells.get((s, float(k_headline)))
-        ref = TABLE1.get(_row_key(s))
-        if c is None:
-            continue
-        rf, rg, rd = ("–", "–", "–") if ref is None else (f"{ref[0]:.1f} N", f"{ref[1]:.0f} %",
-                                                         f"{ref[2]:.0f} %")
-        out.append(f"| {s.label(with_speed)} | {c.grip_force_n:.1f} N | {rf} | "
-                   f"{c.grasp_pct:.0f} % | {rg} | {c.damage_pct:.0f} % | {rd} |")
-    out += ["", "### Table 2: grasp / damage (%), ours (paper)", "",
-            "| Method | " + " | ".join(f"k = {k:g}" for k in TABLE2_K) + " |",
-            "|---|" + "---|" * len(TABLE2_K)]
-    diffs = []
-    for s in settings:
-        ref = TABLE2.get(_row_key(s))
-        parts = []
-        for j, k in enumerate(TABLE2_K):
-            c = cells.get((s, k))
-            paper = "–" if ref is None else f"{ref[j][0]} / {ref[j][1]}"
-            parts.append(f"{_gd(c)} ({paper})")
-            if c is not None and ref is not None:
-                diffs.append((abs(c.grasp_pct - ref[j][0]), abs(c.damage_pct - ref[j][1])))
-        out.append(f"| {s.label(with_speed)} | " + " | ".join(parts) + " |")
-    if diffs:
-        g = [d[0] for d in diffs]
-        d = [d[1] for d in diffs]
-        out += ["", f"Cells compared: {len(diffs)}; mean |Δgrasp| = {sum(g) / len(g):.1f} points "
-                    f"(max {max(g):.0f}), mean |Δdamage| = {sum(d) / len(d):.1f} points "
-                    f"(max {max(d):.0f})."]
+    out: list[str] = []
+    t1 = [(s, cells[(s, float(k_headline))]) for s in settings if (s, float(k_headline)) in cells]
+    if t1:
+        out += [f"### Table 1 (k = {k_headline:g} N/m, v = {PAPER_V_CLOSE_MM_S:g} mm/s): "
+                "ours vs paper", "",
+                "| Method | F ours | F paper | grasp ours | grasp paper | damage ours | "
+                "damage paper |", "|---|---|---|---|---|---|---|"]
+        for s, c in t1:
+            ref = TABLE1.get(_row_key(s))
+            rf, rg, rd = ("–", "–", "–") if ref is None else (
+                f"{ref[0]:.1f} N", f"{ref[1]:.0f} %", f"{ref[2]:.0f} %")
+            out.append(f"| {s.label()} | {c.grip_force_n:.1f} N | {rf} | "
+                       f"{c.grasp_pct:.0f} % | {rg} | {c.damage_pct:.0f} % | {rd} |")
+        out.append("")
+    if len({k for _, k in cells if k in TABLE2_K}) >= 2:
+        out += ["### Table 2: grasp / damage (%), ours (paper)", "",
+                "| Method | " + " | ".join(f"k = {k:g}" for k in TABLE2_K) + " |",
+                "|---|" + "---|" * len(TABLE2_K)]
+        diffs = []
+        for s in settings:
+            ref = TABLE2.get(_row_key(s))
+            parts = []
+            for j, k in enumerate(TABLE2_K):
+                c = cells.get((s, k))
+                paper = "–" if ref is None else f"{ref[j][0]} / {ref[j][1]}"
+                parts.append(f"{_gd(c)} ({paper})")
+                if c is not None and ref is not None:
+                    diffs.append((abs(c.grasp_pct - ref[j][0]), abs(c.damage_pct - ref[j][1])))
+            out.append(f"| {s.label()} | " + " | ".join(parts) + " |")
+        if diffs:
+            g = [d[0] for d in diffs]
+            d = [d[1] for d in diffs]
+            out += ["", f"Cells compared: {len(diffs)}; mean |Δgrasp| = {sum(g) / len(g):.1f} "
+                        f"points (max {max(g):.0f}), mean |Δdamage| = {sum(d) / len(d):.1f} "
+                        f"points (max {max(d):.0f})."]
+        out.append("")
     low = [c.strain_at_stop_pct for (s, _), c in cells.items()
            if s.method == "strain" and s.epsilon_pct <= 1.3 and math.isfinite(c.strain_at_stop_pct)]
     if low:
-        out += ["", f"Settled strain at stop for ε <= 1.3 %, range of cell means: ours "
-                    f"{min(low):.2f} – {max(low):.2f} %, paper {FLOOR_RANGE_PCT[0]:.2f} – "
-                    f"{FLOOR_RANGE_PCT[1]:.2f} %."]
-    ex = report.bound_exceedance(rows)
+        out.append(f"- Settled strain at stop for ε <= 1.3 % (v = {PAPER_V_CLOSE_MM_S:g} mm/s), "
+                   f"range of cell means: ours {min(low):.2f} – {max(low):.2f} %, paper "
+                   f"{FLOOR_RANGE_PCT[0]:.2f} – {FLOOR_RANGE_PCT[1]:.2f} %.")
+    ex = report.bound_exceedance(op_rows)
     if ex["n"]:
         ks = ", ".join(f"{k:g}" for k in ex["k_of_over"]) or "none"
-        out += [f"Settled true strain above ε at ε >= 0.7 %: ours {ex['n_over']} of {ex['n']} "
-                f"trials ({ex['over_pct']:.1f} %, at k = {ks}), paper {OVER_BOUND_PCT} % "
-                "(all at k = k_min)."]
-    fits = report.floor_fits(rows)
-    for f in fits:
-        out += [f"Floor fit, {f.text()}; paper {FLOOR_INTERCEPT_PCT:.2f} % + "
-                f"{FLOOR_SLOPE_PCT_PER_MM_S:.3f} % per mm/s."]
+        out.append(f"- Settled true strain above ε at ε >= 0.7 % (v = {PAPER_V_CLOSE_MM_S:g} "
+                   f"mm/s): ours {ex['n_over']} of {ex['n']} trials ({ex['over_pct']:.1f} %, "
+                   f"at k = {ks}), paper {OVER_BOUND_PCT} % (all at k = k_min).")
+    for f in report.floor_fits(rows):
+        paper = (f"paper {FLOOR_INTERCEPT_PCT:.2f} % + {FLOOR_SLOPE_PCT_PER_MM_S:.3f} % per mm/s"
+                 if f.v_persist_mm_s is None else "the paper gives no fit for this series")
+        out.append(f"- Floor fit, {f.text()}; {paper}.")
     return "\n".join(out) + "\n"

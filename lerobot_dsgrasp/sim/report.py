@@ -384,7 +384,8 @@ def floor_fit_markdown(rows: Sequence[dict[str, Any]], fits: Sequence[FloorFit])
     return "\n".join(lines) + "\n"
 
 
-def floor_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+def floor_png(rows: Sequence[dict[str, Any]], path: Path,
+              reference: tuple[float, float, str] | None = None) -> Path:
     """Paper Fig. floor-speed: strain at stop vs closing speed, mean +- std, with the fit."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -417,6 +418,10 @@ def floor_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
         ax.plot(xs, a.intercept_pct + a.slope_pct_per_mm_s * xs, "--", color=color, lw=1,
                 label=f"analytic floor (noise-free bound) {a.intercept_pct:.3f} % + "
                       f"{a.slope_pct_per_mm_s:.4f} %·v")
+    if reference is not None:
+        a, b, label = reference
+        xs = np.linspace(0, max(float(r["v_close_mm_s"]) for r in rows), 50)
+        ax.plot(xs, a + b * xs, "-.", color="0.5", lw=1, label=label)
     for eps in sorted(eps_values):
         ax.axhline(eps, color="k", ls=":", lw=1, label=f"bound ε = {fmt_eps(eps)} %")
     ax.set_xlabel("closing speed v_close (mm/s)")
@@ -455,7 +460,7 @@ def bound_markdown(rows: Sequence[dict[str, Any]]) -> str:
     lines = ["| ε (%) | k (N/m) | n | measured mean (%) | measured max (%) | ε·k_min/k (%) |",
              "|---|---|---|---|---|---|"]
     for b in bound_table(rows):
-        lines.append(f"| {b['epsilon_pct']:g} | {b['k_n_per_m']:g} | {b['n']} | "
+        lines.append(f"| {fmt_eps(b['epsilon_pct'])} | {b['k_n_per_m']:g} | {b['n']} | "
                      f"{b['measured_mean_pct']:.3f} | {b['measured_max_pct']:.3f} | "
                      f"{b['predicted_pct']:.3f} |")
     return "\n".join(lines) + "\n"
@@ -582,7 +587,14 @@ def write_reports(
         files.append(heatmap_png(rows, out_dir / "grid_heatmap.png"))
     if "floor" in wanted:
         fits = floor_fits(rows)
-        files.append(floor_png(rows, out_dir / "floor_vs_speed.png"))
+        reference = None
+        if "comparison" in wanted:
+            from lerobot_dsgrasp.sim import paper_reference as ref
+
+            reference = (ref.FLOOR_INTERCEPT_PCT, ref.FLOOR_SLOPE_PCT_PER_MM_S,
+                         f"paper's fit {ref.FLOOR_INTERCEPT_PCT:.2f} % + "
+                         f"{ref.FLOOR_SLOPE_PCT_PER_MM_S:.3f} %·v (k = 1e4, ε = 0.7 %)")
+        files.append(floor_png(rows, out_dir / "floor_vs_speed.png", reference))
         files.append(_write(out_dir / "floor_fit.md", floor_fit_markdown(rows, fits)))
         files.append(_write(out_dir / "floor_fit.json",
                             json.dumps([f.__dict__ for f in fits], indent=2)))
