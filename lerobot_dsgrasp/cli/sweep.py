@@ -8,7 +8,9 @@
 
 Every field of `SweepConfig` (and of its nested `trial: TrialConfig`) can be overridden with
 dotted flags, lists in YAML syntax: `--k_n_per_m="[2000, 4000]"`. Rerunning a command resumes
-its results folder; `--resume=false` starts it afresh.
+its results folder; `--resume=false` starts it afresh. The grid sets trial.method,
+epsilon_pct, k_n_per_m, v_close_mm_s, v_persist_mm_s, seed and record_trace of every trial;
+the other trial.* fields apply to all of them (trial.epsilon_pct only labels the baselines).
 """
 
 from __future__ import annotations
@@ -97,6 +99,8 @@ def _decoding_message(err: Exception) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
+    if "-h" in args or "--help" in args:
+        print(__doc__.strip() + "\n\npresets: " + ", ".join(available_presets()) + "\n")
     if "--list_presets" in args:
         for name in available_presets():
             print(f"{name:<8} {PRESET_DIR / (name + '.yaml')}")
