@@ -203,11 +203,12 @@ def audit_grasp(
         )
 
     if commit_tick is not None:
-        hi = min(commit_tick + st.hold_ticks, n)
-        lo = max(commit_tick, hi - st.settle_ticks)
+        # The hold is the hold_ticks ticks after the commit tick (paper 4.3).
+        hi = min(commit_tick + 1 + st.hold_ticks, n)
+        lo = max(commit_tick + 1, hi - st.settle_ticks)
         settled_from = "hold"
-        if hi - commit_tick < st.hold_ticks:
-            notes.append(f"hold shorter than {st.hold_ticks} ticks ({hi - commit_tick})")
+        if hi - commit_tick - 1 < st.hold_ticks:
+            notes.append(f"hold shorter than {st.hold_ticks} ticks ({hi - commit_tick - 1})")
     else:
         hi, lo = n, max(0, n - st.settle_ticks)
         settled_from = "end"

@@ -172,7 +172,7 @@ def infer_recorded_settings(
             kd.append(k)
     cfg = recorded
     changes = {}
-    if eps:
+    if eps:  # a default only: each grasp is replayed at its own recorded epsilon
         changes["epsilon_pct"] = float(np.median(eps)) * 100
     if alpha:
         changes["alpha"] = float(np.median(alpha))
@@ -180,6 +180,8 @@ def infer_recorded_settings(
         changes["diameter_mm"] = float(np.median(kd)) / recorded.k_min_n_per_m * 1e3
     for name, value in changes.items():
         given = getattr(recorded, name)
+        if name == "epsilon_pct":
+            continue
         if isinstance(given, float) and abs(value - given) > 0.01 * abs(given):
             what = "D (from k_min D)" if name == "diameter_mm" else name
             notes.append(f"{what} read off the recording: {value:.4g} (configured {given:.4g})")
@@ -188,7 +190,7 @@ def infer_recorded_settings(
     def reproduce(c: ControllerConfig) -> tuple[int, int]:
         n_contact = n_commit = 0
         for a in grasps:
-            _, state = _replay_grasp(traces[a.episode], a, c)
+            _, state = _replay_grasp(traces[a.episode], a, at_recorded_epsilon(c, a))
             n_contact += state.latch_tick == a.contact_tick
             n_commit += state.commit_tick == a.commit_tick
         return n_contact, n_commit
@@ -213,6 +215,13 @@ def infer_recorded_settings(
             )
             cfg, n_contact, n_commit = candidate, c_contact, c_commit
     return RecordedSettings(cfg, notes, n_contact, n_commit, len(grasps))
+
+
+def at_recorded_epsilon(cfg: ControllerConfig, audit: GraspAudit) -> ControllerConfig:
+    """cfg at the epsilon the grasp was recorded with."""
+    if not np.isfinite(audit.epsilon_pct):
+        return cfg
+    return dataclasses.replace(cfg, epsilon_pct=float(audit.epsilon_pct))
 
 
 def _replay_grasp(trace: EpisodeTrace, audit: GraspAudit, cfg: ControllerConfig):

@@ -231,7 +231,7 @@ class TrialRecord:
     grip_effort: float  # mean F_hat over the 20-tick hold, effort units (Table 3's F_hat)
     grip_force_n: float
     top_min_effort: float  # min F_hat over the top hold, effort units (vs the slip floor)
-    peak_r_hat_pct: float
+    peak_r_hat_pct: float  # max r_hat from the contact latch on
     settled_r_hat_pct: float  # median r_hat over the last 10 hold ticks
     true_peak_pct: float  # simulation only, else NaN
     true_settled_pct: float
@@ -375,7 +375,8 @@ class TrialRunner:
         f_top = np.array([o[tm.FORCE_HAT] for o in top])
         top_min_effort = float(np.min(f_top)) * self.alpha
         everything = frames + hold + lift + top
-        r_all = np.array([o[tm.STRAIN_HAT] for o in everything])
+        after_contact = everything[contact_tick:] if contact_tick >= 0 else []
+        r_peak = max((o[tm.STRAIN_HAT] for o in after_contact), default=float("nan"))
         if self.simulated:
             true = np.array([o[tm.TRUE_STRAIN] for o in everything])
             score = damage_score_from_strain(true, cfg.score_strain_pct, cfg.damage_ticks)
@@ -394,7 +395,7 @@ class TrialRunner:
             contact_tick=contact_tick, commit_tick=commit_tick, closing_ticks=closing,
             grip_effort=float(np.mean(f_hold)) * self.alpha,
             grip_force_n=float(np.mean(f_hold)), top_min_effort=top_min_effort,
-            peak_r_hat_pct=float(np.max(r_all)) * 100,
+            peak_r_hat_pct=float(r_peak) * 100,
             settled_r_hat_pct=float(np.median(r_hold[-10:])) * 100,
             true_peak_pct=true_peak, true_settled_pct=true_settled, score_source=source,
             episode_index=episode_index, started_at=started,

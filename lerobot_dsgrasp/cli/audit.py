@@ -140,7 +140,11 @@ def run_audit(cfg: AuditConfig) -> int:
         whatif_table,
         write_json,
     )
-    from lerobot_dsgrasp.audit_whatif import infer_recorded_settings, what_if
+    from lerobot_dsgrasp.audit_whatif import (
+        at_recorded_epsilon,
+        infer_recorded_settings,
+        what_if,
+    )
 
     info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
     require_telemetry(info.state_names, info.root)
@@ -167,10 +171,15 @@ def run_audit(cfg: AuditConfig) -> int:
         print(f"replaying the recorded settings reproduces {rec.contact_reproduced}/"
               f"{rec.n_grasps} contact ticks and {rec.commit_reproduced}/{rec.n_grasps} "
               "commit ticks")
+        if rec.n_grasps and rec.commit_reproduced < rec.n_grasps:
+            print(f"note: commit ticks differ where the recording's controller was not "
+                  f"--recorded.method={cfg.recorded.method} (or its kp / v_close differ)")
         wcfg = cfg.what_if.apply(rec.config)
         whatifs = []
         for a in audits:
-            w, wt = what_if(traces_by_ep[a.episode], a, wcfg)
+            gcfg = wcfg if cfg.what_if.epsilon_pct is not None else cfg.what_if.apply(
+                at_recorded_epsilon(rec.config, a))
+            w, wt = what_if(traces_by_ep[a.episode], a, gcfg)
             whatifs.append(w)
             if wt is not None:
                 wtraces.setdefault(a.episode, {})[a.grasp] = wt
