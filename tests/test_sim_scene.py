@@ -50,6 +50,7 @@ def test_cube_touches_only_pads_and_table(scene: GraspScene) -> None:
             partners.add(g2 if g1 == cube else g1)
     assert partners == allowed
     fixed, moving = scene.pad_forces
+    assert (fixed, moving) == pytest.approx(scene.contact_pad_forces(), rel=1e-9)
     assert fixed > 0 and moving > 0
     assert fixed == pytest.approx(moving, rel=0.1)  # the cube starts against the fixed pad
 

@@ -65,6 +65,7 @@ JOINTS = (*ARM_JOINTS, GRIPPER_JOINT)
 
 CUBE_GROUP_BIT = 2  # contype/conaffinity bit shared only by the cube and the table
 CUBE_START_CLEARANCE_M = 20e-6
+TOUCH_SITE_MARGIN_M = 0.002
 
 
 def menagerie_so101_path() -> Path:
@@ -191,6 +192,8 @@ class _Pad:
     geom: int
     body: int
     pair: int
+    site: int
+    sensor_adr: int
     face_dir: np.ndarray = field(default_factory=lambda: np.zeros(3))  # in the body frame
 
 
@@ -231,6 +234,8 @@ class GraspScene:
                 m.geom(f"dsgrasp_pad_{key}").id,
                 m.body(pad.body).id,
                 m.pair(f"dsgrasp_pair_{key}").id,
+                m.site(f"dsgrasp_pad_{key}").id,
+                int(m.sensor_adr[m.sensor(f"dsgrasp_touch_{key}").id]),
             )
             for key, pad in (("fixed", cfg.fixed_pad), ("moving", cfg.moving_pad))
         }
@@ -238,6 +243,8 @@ class GraspScene:
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, np.asarray(pad.spec.quat, dtype=float))
             pad.face_dir = pad.spec.face_sign * rot.reshape(3, 3)[:, 0]
+        self._touch_fixed = self._pads["fixed"].sensor_adr
+        self._touch_moving = self._pads["moving"].sensor_adr
         self._pad_fixed_geom = self._pads["fixed"].geom
         self._pad_moving_geom = self._pads["moving"].geom
         self._act_is_identity = bool(np.array_equal(self._act, np.arange(m.nu)))
@@ -291,6 +298,23 @@ class GraspScene:
                 density=0.0,  # massless: per-trial thickening must not change the jaw inertia
                 group=1,
                 rgba=[0.2, 0.2, 0.25, 1.0],
+            )
+            # Touch sensor over the pad: MuJoCo sums the contact normal forces inside the
+            # site's volume in C every step, so a tick reads two floats instead of sifting
+            # the contact list in Python. The site follows the pad's per-trial thickness.
+            body.add_site(
+                name=f"dsgrasp_pad_{key}",
+                type=box,
+                pos=list(pad.pos),
+                quat=list(pad.quat),
+                size=[h + TOUCH_SITE_MARGIN_M for h in pad.half_size],
+                group=5,
+            )
+            spec.add_sensor(
+                name=f"dsgrasp_touch_{key}",
+                type=mujoco.mjtSensor.mjSENS_TOUCH,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                objname=f"dsgrasp_pad_{key}",
             )
         cube = spec.worldbody.add_body(name="dsgrasp_cube", pos=[0.0, 0.0, -1.0])
         cube.add_freejoint(name="dsgrasp_cube")
@@ -464,6 +488,8 @@ class GraspScene:
             m.geom_pos[pad.geom] = pos0 + pad.face_dir * (0.5 * extra)
             m.geom_rbound[pad.geom] = float(np.linalg.norm(size))
             m.geom_aabb[pad.geom, 3:] = size
+            m.site_pos[pad.site] = m.geom_pos[pad.geom]
+            m.site_size[pad.site] = size + TOUCH_SITE_MARGIN_M
         self._gap_offset = diameter - self.reference_gap_m
 
         half = 0.5 * diameter
@@ -564,6 +590,13 @@ class GraspScene:
         self._read_sensors()
 
     def _read_sensors(self) -> None:
+        sensordata = self.data.sensordata
+        moving = float(sensordata[self._touch_moving])
+        self.pad_forces = (float(sensordata[self._touch_fixed]), moving)
+        self.effort = self._effort_model.sample(moving)
+
+    def contact_pad_forces(self) -> tuple[float, float]:
+        """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
         d = self.data
         fixed = moving = 0.0
         if d.ncon:
@@ -574,8 +607,7 @@ class GraspScene:
             # Elliptic cone: a contact's first constraint row is its normal force.
             fixed = float(d.efc_force[adr[(first == self._pad_fixed_geom) & (adr >= 0)]].sum())
             moving = float(d.efc_force[adr[(first == self._pad_moving_geom) & (adr >= 0)]].sum())
-        self.pad_forces = (fixed, moving)
-        self.effort = self._effort_model.sample(moving)
+        return fixed, moving
 
     # -- readings -------------------------------------------------------------------------------
     @property
