@@ -11,7 +11,11 @@ added (DESIGN.md section 8):
   friction 5, elliptic cone, impratio 200) and the table; the stock jaw collision geometry
   never touches it;
 - pad-cube contact calibrated to F = k * delta (sim/contact.py);
-- a 2 ms timestep, 10 substeps per 50 Hz control tick.
+- a 2 ms timestep, 10 substeps per 50 Hz control tick;
+- the arm posed by IK with the grasp centre at (x, z) = (0.24, 0.045) m, pan 0, the gripper
+  pitched 0.6 rad off vertical and rolled so its squeeze axis is world y, parallel to the pitch
+  joints: the pads stay vertical through the whole lift (a straight-down gripper runs
+  wrist_flex into its limit within 60 mm of lift).
 
 Which pad carries the force (DESIGN.md section 8, point 1). Decided: the cube rests on the
 table with its face against the fixed pad (20 um clear), and the table is frictionless by
