@@ -15,7 +15,7 @@ added (DESIGN.md section 8):
 - the arm posed by IK with the grasp centre at (x, z) = (0.24, 0.045) m, pan 0, the gripper
   pitched 0.6 rad off vertical and rolled so its squeeze axis is world y, parallel to the pitch
   joints: the pads stay vertical through the whole lift (a straight-down gripper runs
-  wrist_flex into its limit within 60 mm of lift).
+  wrist_flex into its limit before a 90 mm lift ends).
 
 Which pad carries the force (DESIGN.md section 8, point 1). Decided: the cube rests on the
 table with its face against the fixed pad (20 um clear), and the table is frictionless by
