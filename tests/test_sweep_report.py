@@ -109,9 +109,14 @@ def test_bound_table_predicts_eps_kmin_over_k():
 
 def test_bound_exceedance_counts_only_eps_at_least_0_7():
     rows = [row(eps=0.3, strain=0.5), row(eps=0.7, strain=0.8, k=2000.0),
-            row(eps=0.7, strain=0.5), row("fixed_low", strain=5.0)]
+            row(eps=0.7, strain=0.5), row("fixed_low", strain=5.0),
+            {**row(eps=0.7, strain=0.9, k=8000.0), "below_floor": True},
+            {**row(eps=1.4, strain=1.5, k=2000.0), "below_floor": False}]
     ex = report.bound_exceedance(rows)
-    assert (ex["n"], ex["n_over"], ex["k_of_over"]) == (2, 1, [2000.0])
+    assert (ex["n"], ex["n_over"], ex["k_of_over"]) == (4, 3, [2000.0, 8000.0])
+    assert (ex["n_certified"], ex["n_over_certified"]) == (3, 2)
+    assert ex["k_of_over_certified"] == [2000.0]
+    assert ex["max_excess_certified_pct"] == pytest.approx(0.1)
 
 
 def test_comparison_puts_paper_numbers_beside_ours():

@@ -117,6 +117,14 @@ def comparison_markdown(rows: Sequence[dict[str, Any]], k_headline: float = 4000
         out.append(f"- Settled true strain above ε at ε >= 0.7 % (v = {PAPER_V_CLOSE_MM_S:g} "
                    f"mm/s): ours {ex['n_over']} of {ex['n']} trials ({ex['over_pct']:.1f} %, "
                    f"at k = {ks}), paper {OVER_BOUND_PCT} % (all at k = k_min).")
+        if ex["n_certified"]:
+            kc = ", ".join(f"{k:g}" for k in ex["k_of_over_certified"]) or "none"
+            worst = ("" if not ex["n_over_certified"] else
+                     f", by at most {ex['max_excess_certified_pct']:.2f} strain points")
+            out.append(f"  - of these, trials whose ε is at or above the detection floor of the "
+                       f"controller's range (certified): {ex['n_over_certified']} of "
+                       f"{ex['n_certified']} ({ex['over_certified_pct']:.1f} %) above ε, at k = "
+                       f"{kc}{worst}.")
     for f in report.floor_fits(rows):
         paper = (f"paper {FLOOR_INTERCEPT_PCT:.2f} % + {FLOOR_SLOPE_PCT_PER_MM_S:.3f} % per mm/s"
                  if f.v_persist_mm_s is None else "the paper gives no fit for this series")

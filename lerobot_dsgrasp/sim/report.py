@@ -233,15 +233,32 @@ def details_markdown(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def bound_exceedance(rows: Sequence[dict[str, Any]], eps_min_pct: float = 0.7) -> dict[str, Any]:
-    """Paper 6.1: share of strain trials at eps >= eps_min whose settled strain exceeded eps."""
+    """Paper 6.1: share of strain trials at eps >= eps_min whose settled strain exceeded eps,
+    over all of them and over the certified ones only (eps at or above the detection floor of
+    the controller's stiffness range: the trial's `below_floor` is False)."""
     sel = [r for r in rows if r["method"] == "strain" and float(r["epsilon_pct"]) >= eps_min_pct]
-    over = [r for r in sel if _f(r["strain_at_stop_pct"]) > float(r["epsilon_pct"])]
+
+    def over(r: dict) -> bool:
+        return _f(r["strain_at_stop_pct"]) > float(r["epsilon_pct"])
+
+    def excess(rs: list[dict]) -> float:
+        return max((_f(r["strain_at_stop_pct"]) - float(r["epsilon_pct"]) for r in rs),
+                   default=float("nan"))
+
+    cert = [r for r in sel if not r.get("below_floor", False)]
+    over_all = [r for r in sel if over(r)]
+    over_cert = [r for r in cert if over(r)]
     return {
         "eps_min_pct": eps_min_pct,
         "n": len(sel),
-        "n_over": len(over),
-        "over_pct": 100.0 * len(over) / len(sel) if sel else float("nan"),
-        "k_of_over": sorted({float(r["k_n_per_m"]) for r in over}),
+        "n_over": len(over_all),
+        "over_pct": 100.0 * len(over_all) / len(sel) if sel else float("nan"),
+        "k_of_over": sorted({float(r["k_n_per_m"]) for r in over_all}),
+        "n_certified": len(cert),
+        "n_over_certified": len(over_cert),
+        "over_certified_pct": 100.0 * len(over_cert) / len(cert) if cert else float("nan"),
+        "k_of_over_certified": sorted({float(r["k_n_per_m"]) for r in over_cert}),
+        "max_excess_certified_pct": excess(over_cert),
     }
 
 
