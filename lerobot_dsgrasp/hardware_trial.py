@@ -363,22 +363,24 @@ class TrialRunner:
         lift = [self._tick(goal, cfg.close_request) for goal in path]
         top_goal = path[-1] if path else start
         top = [self._tick(top_goal, cfg.close_request) for _ in range(cfg.top_hold_ticks)]
-        for _ in range(3):
-            self._tick(top_goal, self.open_pos)
+        release = [self._tick(top_goal, self.open_pos) for _ in range(3)]
         back = path[::-1] + [start]
-        for i in range(cfg.return_ticks):
+        release += [
             self._tick(back[min(len(back) - 1, (i + 1) * len(back) // cfg.return_ticks)],
                        self.open_pos)
+            for i in range(cfg.return_ticks)
+        ]
 
         f_hold = np.array([o[tm.FORCE_HAT] for o in hold])
         r_hold = np.array([o[tm.STRAIN_HAT] for o in hold])
         f_top = np.array([o[tm.FORCE_HAT] for o in top])
         top_min_effort = float(np.min(f_top)) * self.alpha
-        everything = frames + hold + lift + top
+        # The grasp lasts until the open request: the first release tick still observes it.
+        everything = frames + hold + lift + top + release[:1]
         after_contact = everything[contact_tick:] if contact_tick >= 0 else []
         r_peak = max((o[tm.STRAIN_HAT] for o in after_contact), default=float("nan"))
         if self.simulated:
-            true = np.array([o[tm.TRUE_STRAIN] for o in everything])
+            true = np.array([o[tm.TRUE_STRAIN] for o in everything + release[1:]])
             score = damage_score_from_strain(true, cfg.score_strain_pct, cfg.damage_ticks)
             source = "simulation"
             true_peak = float(np.max(true)) * 100

@@ -35,7 +35,7 @@ class DatasetRecorder:
         }
         self.ds = LeRobotDataset.create(
             self.repo_id, fps=self.fps, features=features, root=self.root,
-            robot_type=getattr(robot, "name", None), use_videos=False,
+            robot_type=getattr(robot, "name", None), use_videos=False, video_backend="pyav",
         )
 
     def start(self, robot) -> None:
