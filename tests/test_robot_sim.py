@@ -29,7 +29,7 @@ def grasp_run():
     robot = make_robot_from_config(
         SO101DsgraspSimConfig(id="t", object_diameter_mm=None, object_k_n_per_m=4000.0, seed=3)
     )
-    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig(restart_after_gap_s=None))
     robot.connect()
     teleop.connect()
     rows = run_cycles(robot, teleop, 2 * teleop.config.cycle_ticks)
@@ -99,7 +99,7 @@ def test_sent_action_is_what_the_scene_got(grasp_run):
 def test_same_seed_same_recording():
     def telemetry(seed):
         robot = make_robot_from_config(SO101DsgraspSimConfig(id="d", seed=seed))
-        teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+        teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig(restart_after_gap_s=None))
         robot.connect()
         teleop.connect()
         rows = run_cycles(robot, teleop, 90)
@@ -128,7 +128,7 @@ def test_epsilon_mode_grasps_with_the_requested_bound():
         SO101DsgraspSimConfig(id="e", gripper_action_mode="epsilon", object_k_n_per_m=2000.0)
     )
     teleop = make_teleoperator_from_config(
-        ScriptedGraspTeleopConfig(gripper_mode="epsilon", epsilon_pct=1.6)
+        ScriptedGraspTeleopConfig(gripper_mode="epsilon", epsilon_pct=1.6, restart_after_gap_s=None)
     )
     robot.connect()
     teleop.connect()

@@ -87,3 +87,17 @@ def test_default_poses_are_the_scenes():
 def test_invalid_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         ScriptedGraspTeleopConfig(**kwargs)
+
+
+def test_a_pause_restarts_the_script(monkeypatch):
+    import lerobot_dsgrasp.teleop.scripted_grasp as mod
+
+    clock = iter([0.0, 0.02, 0.04, 1.0, 1.02])
+    monkeypatch.setattr(mod.time, "perf_counter", lambda: next(clock))
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig(restart_after_gap_s=0.25))
+    teleop.connect()
+    for _ in range(3):
+        teleop.get_action()
+    assert teleop.tick == 3
+    teleop.get_action()  # 0.96 s after the previous call: an episode was being saved
+    assert teleop.tick == 1

@@ -43,13 +43,20 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
     fps: int = 50
     # Phase durations, seconds. One cycle = one grasp; record with
     # --dataset.episode_time_s=<cycle_s> and --dataset.reset_time_s=0 for a grasp per episode.
-    approach_s: float = 0.3
+    approach_s: float = 0.2
     close_s: float = 1.6
     lift_s: float = 1.0
     hold_s: float = 1.0
     lower_s: float = 1.0
-    open_s: float = 0.1
+    # The open phase also pads the cycle: a loop running a few % under its fps cuts this
+    # dwell at the end of an episode, not the grasp.
+    open_s: float = 0.7
     repeat: bool = True  # false: after one cycle keep sending the final (open) command
+    # A pause this long between two get_action() calls restarts the script at its first tick.
+    # lerobot-record pauses to save each episode (0.16-0.19 s on the 2-core dev machine, with
+    # no pause over 30 ms inside an episode), so each episode starts a fresh grasp even when
+    # the loop ran a tick or two short. None: never restart.
+    restart_after_gap_s: float | None = 0.1
     grasp_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_GRASP_POSE_DEG))
     lift_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_LIFT_POSE_DEG))
     # What the gripper channel carries: "position" requests (open / fully closed; the
@@ -73,6 +80,8 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
                     f"{name}={pose!r} is invalid: expected one angle (deg) for each of "
                     + ", ".join(ARM)
                 )
+        if self.restart_after_gap_s is not None:
+            require_in_range("restart_after_gap_s", self.restart_after_gap_s, 0.0, 3600.0, "s")
         require_choice("gripper_mode", self.gripper_mode, ("position", "epsilon"))
         require_in_range("gripper_open", self.gripper_open, 0.0, 100.0, "gripper units", False)
         require_in_range("gripper_close", self.gripper_close, 0.0, 100.0, "gripper units", False)

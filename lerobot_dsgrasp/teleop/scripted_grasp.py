@@ -8,9 +8,14 @@ the gripper channel only says open or close; where the jaw stops is the robot's 
 
 from __future__ import annotations
 
+import logging
+import time
+
 from lerobot.teleoperators.teleoperator import Teleoperator
 
 from .config_scripted_grasp import ARM, PHASES, ScriptedGraspTeleopConfig
+
+logger = logging.getLogger(__name__)
 
 
 def _min_jerk(tau: float) -> float:
@@ -26,6 +31,7 @@ class ScriptedGraspTeleop(Teleoperator):
         self.config = config
         self._connected = False
         self.tick = 0
+        self._last_call_t: float | None = None
         bounds, start = [], 0
         for phase in PHASES:
             n = config.ticks(phase)
@@ -52,6 +58,7 @@ class ScriptedGraspTeleop(Teleoperator):
     def connect(self, calibrate: bool = True) -> None:
         self._connected = True
         self.tick = 0
+        self._last_call_t = None
 
     def calibrate(self) -> None:
         pass
@@ -70,6 +77,12 @@ class ScriptedGraspTeleop(Teleoperator):
         raise AssertionError("unreachable: tick inside the cycle")
 
     def get_action(self) -> dict[str, float]:
+        now = time.perf_counter()
+        gap = self.config.restart_after_gap_s
+        if gap is not None and self._last_call_t is not None and now - self._last_call_t > gap:
+            logger.info("%s: %.2f s pause, restarting the script", self, now - self._last_call_t)
+            self.tick = 0
+        self._last_call_t = now
         phase, progress = self.phase_at(self.tick)
         self.tick += 1
         cfg = self.config

@@ -1,0 +1,55 @@
+# lerobot-record on a real SO-101 follower with the epsilon-bounded gripper, teleoperated
+# by an SO-101 leader arm. Calibrations are LeRobot's own: robot.id / teleop.id name the
+# files lerobot-calibrate wrote for so101_follower / so101_leader (under
+# ~/.cache/huggingface/lerobot/calibration/robots/so_follower/ and
+# .../teleoperators/so_leader/); set calibration_dir to use files elsewhere.
+#
+#   lerobot-record --config_path=configs/record_so101_dsgrasp.yaml \
+#       --robot.port=/dev/ttyACM0 --teleop.port=/dev/ttyACM1 \
+#       --dataset.root=outputs/datasets/dsgrasp_real_1
+#
+# Squeezing the leader's gripper asks the follower to close; the controller closes at
+# v_close to contact, then to the strain bound, and holds. Opening the leader releases.
+robot:
+  type: so101_dsgrasp
+  port: /dev/ttyACM0
+  id: my_follower
+  controller: strain
+  gripper_action_mode: position
+  telemetry_in_state: true
+  effort_sign: 1.0              # +1: Present_Load rises while the jaw squeezes
+  gripper_max_torque_limit: 500 # LeRobot's values; EPROM, written at connect
+  gripper_protection_current: 250
+  gripper_overload_torque: 25
+  max_consecutive_faults: 5
+  num_read_retries: 2
+  jaw:
+    closed_pos: 0.0             # gripper.pos with the jaws touching
+    rad_per_unit: null          # from the calibration's encoder range
+    gap_mm_per_rad: 69.0
+  control:
+    epsilon_pct: 2.0
+    diameter_mm: 40.0
+    k_min_n_per_m: 2000.0
+    alpha: 33.333               # Present_Load units per N (25 units ~ 0.75 N, paper 4.2)
+    detector:
+      threshold: 20.0           # load units, against +-3..5 units of free-closing noise
+      n_warm: 10
+      n_persist: 3
+    f_th_effort: 25.0
+    v_close_mm_s: 5.0
+    close_during_warmup: false  # hardware: baseline at rest before motion
+teleop:
+  type: so101_leader
+  port: /dev/ttyACM1
+  id: my_leader
+dataset:
+  repo_id: local/dsgrasp_real
+  single_task: grasp the object gently and lift it
+  fps: 50
+  episode_time_s: 20
+  reset_time_s: 10
+  num_episodes: 10
+  video: true
+  push_to_hub: false
+  no_stamp: true

@@ -1,0 +1,47 @@
+# lerobot-record of the simulated SO-101 with the epsilon-bounded gripper, driven by the
+# scripted grasp teleoperator: one grasp of a fresh cube per episode, no hardware.
+#
+#   lerobot-record --config_path=configs/record_so101_dsgrasp_sim.yaml \
+#       --dataset.root=outputs/datasets/dsgrasp_sim_1
+#
+# Any field can be overridden on the command line (--robot.control.epsilon_pct=1.0, ...).
+# The dataset root must not exist yet. Read it back offline with
+# LeRobotDataset("local/dsgrasp_sim", root="outputs/datasets/dsgrasp_sim_1").
+robot:
+  type: so101_dsgrasp_sim
+  id: dsgrasp_sim
+  controller: strain            # strain | fixed_low | fixed_high | off
+  gripper_action_mode: position # position | epsilon
+  telemetry_in_state: true
+  object_k_n_per_m: 4000.0
+  object_diameter_mm: null      # drawn per grasp from 35 / 40 / 45 mm
+  object_mass_kg: 0.05
+  object_friction: 5.0
+  seed: 0
+  effort_preset: paper          # amperes; matches the control block below
+  control:
+    epsilon_pct: 1.5
+    k_min_n_per_m: 2000.0
+    k_max_n_per_m: 10000.0
+    alpha: 0.025                # A per N
+    detector:
+      threshold: 0.0099         # A: 3.3 sigma of the 0.003 A noise
+      n_warm: 10
+      n_persist: 3
+    v_close_mm_s: 5.0
+    close_during_warmup: true   # simulation: baseline during early free closing
+teleop:
+  type: dsgrasp_scripted
+  fps: 50
+  repeat: true                  # the pause to save an episode restarts the script: a grasp per episode
+dataset:
+  repo_id: local/dsgrasp_sim
+  single_task: grasp the cube and lift it
+  fps: 50                       # the simulation advances 20 ms per action
+  episode_time_s: 5.5           # the script's cycle: approach, close, lift, hold, lower, open
+  reset_time_s: 0
+  num_episodes: 4
+  video: false
+  push_to_hub: false
+  no_stamp: true
+play_sounds: false

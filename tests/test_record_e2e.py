@@ -1,0 +1,198 @@
+"""End to end through LeRobot's own CLIs: lerobot-record of the simulated robot (as a
+subprocess, flags and --config_path), the dataset read back offline, lerobot-replay."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lerobot_dsgrasp.robots import telemetry as tm
+
+pytestmark = pytest.mark.slow
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+REPO_ID = "local/dsgrasp_e2e"
+# A shortened grasp script (3.3 s) so the test records quickly; same phases as the default.
+SHORT_SCRIPT = [
+    "--teleop.close_s=1.4",
+    "--teleop.lift_s=0.5",
+    "--teleop.hold_s=0.4",
+    "--teleop.lower_s=0.4",
+    "--teleop.open_s=0.4",
+]
+EPISODE_S = "3.3"
+
+
+def _env(tmp: Path) -> dict[str, str]:
+    return {**os.environ, "HF_HUB_OFFLINE": "1", "HF_LEROBOT_HOME": str(tmp / "hf_lerobot")}
+
+
+def _record(args: list[str], tmp: Path) -> subprocess.CompletedProcess:
+    out = subprocess.run(
+        [str(BIN / "lerobot-record"), *args],
+        capture_output=True,
+        text=True,
+        env=_env(tmp),
+        cwd=REPO,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("rec")
+    root = tmp / "dataset"
+    _record(
+        [
+            "--robot.type=so101_dsgrasp_sim",
+            "--robot.id=e2e",
+            "--robot.object_diameter_mm=40",
+            "--teleop.type=dsgrasp_scripted",
+            *SHORT_SCRIPT,
+            f"--dataset.repo_id={REPO_ID}",
+            f"--dataset.root={root}",
+            "--dataset.num_episodes=2",
+            f"--dataset.episode_time_s={EPISODE_S}",
+            "--dataset.reset_time_s=0",
+            "--dataset.fps=50",
+            "--dataset.video=false",
+            "--dataset.push_to_hub=false",
+            "--dataset.single_task=grasp the cube",
+            "--play_sounds=false",
+        ],
+        tmp,
+    )
+    return tmp, root
+
+
+def _load(root):
+    from lerobot.datasets import LeRobotDataset
+
+    return LeRobotDataset(REPO_ID, root=root)
+
+
+def _episodes(ds):
+    h = ds.hf_dataset.with_format("numpy")
+    state = np.stack(h["observation.state"])
+    action = np.stack(h["action"])
+    ep = np.asarray(h["episode_index"])
+    names = ds.features["observation.state"]["names"]
+    return [
+        ({n: state[ep == e, i] for i, n in enumerate(names)}, action[ep == e])
+        for e in range(ds.num_episodes)
+    ]
+
+
+def test_recorded_dataset_loads_offline_with_the_telemetry(recorded):
+    _, root = recorded
+    ds = _load(root)
+    assert ds.num_episodes == 2 and ds.fps == 50
+    assert ds.meta.robot_type == "so101_dsgrasp_sim"
+    names = ds.features["observation.state"]["names"]
+    for key in (*tm.CONTROLLER_KEYS, *tm.SIM_KEYS):
+        assert key in names
+    assert ds.features["action"]["names"][-1] == "gripper.pos"
+
+
+def test_each_episode_is_one_bounded_grasp(recorded):
+    _, root = recorded
+    ds = _load(root)
+    eps, k_min, k = 0.015, 2000.0, 4000.0
+    for state, action in _episodes(ds):
+        contact = state[tm.CONTACT] > 0
+        assert contact.any() and not contact[0]  # a fresh grasp, not the last one's hold
+        hold = state[tm.PHASE] == 4.0
+        assert hold.any()
+        # the gripper channel of `action` is the teleop's request, not the controller's goal
+        assert set(np.unique(action[:, -1])) == {0.0, 36.0}
+        first_hold = np.argmax(hold)
+        at_stop = state[tm.TRUE_STRAIN][first_hold : first_hold + 10]
+        # eps * k_min / k = 0.75 %; the detection floor at k = 4000, D = 40 mm is 0.998 %
+        assert 0.0 < at_stop.max() <= max(eps * k_min / k, 0.00998) * 1.1
+        assert state[tm.STRAIN_HAT][hold].max() < 2 * eps
+
+
+def test_record_from_the_sim_yaml(recorded):
+    tmp, _ = recorded
+    root = tmp / "from_yaml"
+    _record(
+        [
+            f"--config_path={REPO / 'configs/record_so101_dsgrasp_sim.yaml'}",
+            f"--dataset.root={root}",
+            "--dataset.num_episodes=1",
+            f"--dataset.episode_time_s={EPISODE_S}",
+            *SHORT_SCRIPT,
+        ],
+        tmp,
+    )
+    from lerobot.datasets import LeRobotDataset
+
+    ds = LeRobotDataset("local/dsgrasp_sim", root=root)
+    assert ds.num_episodes == 1
+    ((state, _),) = _episodes(ds)
+    assert (state[tm.CONTACT] > 0).any()
+
+
+def test_real_robot_yaml_parses_into_a_record_config():
+    import draccus
+    from lerobot.scripts.lerobot_record import RecordConfig
+
+    import lerobot_robot_dsgrasp  # noqa: F401
+
+    cfg = draccus.parse(
+        RecordConfig, config_path=str(REPO / "configs/record_so101_dsgrasp.yaml"), args=[]
+    )
+    from lerobot.teleoperators.so_leader import SOLeaderTeleopConfig
+
+    assert cfg.robot.type == "so101_dsgrasp"
+    assert isinstance(cfg.teleop, SOLeaderTeleopConfig)  # registered as so100/so101_leader
+    assert cfg.robot.control.close_during_warmup is False
+    assert cfg.robot.control.detector.threshold == 20.0
+
+
+def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatch):
+    """Episode 0 started from a fresh scene; replaying its actions onto a fresh sim robot with
+    the same seed must reproduce the recorded states (the simulation is deterministic)."""
+    import lerobot.scripts.lerobot_replay as replay_script
+    from lerobot.scripts.lerobot_replay import DatasetReplayConfig, ReplayConfig
+
+    from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
+
+    _, root = recorded
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    seen: list[dict] = []
+    make = replay_script.make_robot_from_config
+
+    def capture(cfg):
+        robot = make(cfg)
+        get = robot.get_observation
+
+        def observe():
+            obs = get()
+            seen.append(obs)
+            return obs
+
+        robot.get_observation = observe
+        return robot
+
+    monkeypatch.setattr(replay_script, "make_robot_from_config", capture)
+    replay_script.replay(
+        ReplayConfig(
+            robot=SO101DsgraspSimConfig(id="e2e", object_diameter_mm=40.0),
+            dataset=DatasetReplayConfig(repo_id=REPO_ID, episode=0, root=str(root), fps=50),
+            play_sounds=False,
+        )
+    )
+    (state, _), _ = _episodes(_load(root))
+    assert len(seen) == len(state[tm.CONTACT])
+    for key in ("gripper.pos", tm.CONTACT, tm.PHASE, tm.TRUE_STRAIN):
+        replayed = np.array([o[key] for o in seen], dtype=np.float32)
+        np.testing.assert_allclose(replayed, state[key], rtol=1e-5, atol=1e-6, err_msg=key)
