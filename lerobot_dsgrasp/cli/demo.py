@@ -1,47 +1,158 @@
-"""`dsgrasp-demo`: the controller closing on analytic Hookean objects (no robot, no simulator).
+"""`dsgrasp-demo` (`make demo`): record simulated grasps through lerobot-record, then audit them.
 
-Closes the strain controller and the two fixed-force baselines on a soft, a medium and a
-firm object under the paper's simulated effort noise, and prints where each stopped.
+Two short recordings of the simulated SO-101 (so101_dsgrasp_sim) driven by the scripted
+grasp teleoperator, each episode one grasp-and-lift of a fresh 4000 N/m cube whose side is
+drawn from 35 / 40 / 45 mm: first with the epsilon-bounded strain controller (epsilon 1.5 %),
+then with the firm fixed-force baseline on the same cubes. Everything runs offline
+(HF_HUB_OFFLINE=1) and is written under ./outputs/demo/<time>/; the summary per episode
+comes from the dataset alone, through the same audit `dsgrasp-audit` runs.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import argparse
+import os
+import re
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.hookean_plant import HookeanPlant
+from tqdm import tqdm
 
-HOLD_TICKS = 20
-
-
-def close_and_hold(cfg: ControllerConfig, k: float, seed: int) -> tuple[float, float, int]:
-    """Settled true strain, grip force and contact tick of one close."""
-    ctrl = cfg.build()
-    plant = HookeanPlant(k=k, diameter_m=0.040, alpha=cfg.alpha, sigma=0.003, seed=seed)
-    strains, s = [], ctrl.state
-    while not (s.committed and s.tick >= s.commit_tick + HOLD_TICKS) and not s.timed_out:
-        gap, effort = plant.read()
-        plant.advance(ctrl.step(gap, effort))
-        strains.append(plant.true_strain)
-    return float(np.median(strains[-10:])), plant.force, s.latch_tick
+EPISODE_S = 5.5  # the scripted teleop's default cycle: one grasp per episode
+RUNS = (
+    # (name, controller, episodes)
+    ("strain", "strain", 3),
+    ("fixed_high", "fixed_high", 2),
+)
 
 
-def main() -> None:
-    methods = {
-        "strain eps=1.5%": ControllerConfig(epsilon_pct=1.5),
-        "fixed_low": ControllerConfig(method="fixed_low"),
-        "fixed_high": ControllerConfig(method="fixed_high"),
-    }
-    print("Closing on a 40 mm Hookean object, effort noise 0.003 A, v_close 5 mm/s")
-    print(f"{'method':<16} {'k (N/m)':>8} {'contact tick':>12} {'strain %':>9} {'force N':>8}")
-    worst = 0.0
-    for name, cfg in methods.items():
-        for k in (2000.0, 4000.0, 10000.0):
-            strain, force, tick = close_and_hold(cfg, k, seed=1)
-            print(f"{name:<16} {k:8.0f} {tick:12d} {strain * 100:9.3f} {force:8.2f}")
-            if cfg.method == "strain":
-                worst = max(worst, strain)
-    print(f"strain controller: worst settled strain {worst * 100:.2f} % against epsilon 1.5 %")
+def record_command(root: Path, controller: str, episodes: int, seed: int) -> list[str]:
+    exe = Path(sys.executable).parent / "lerobot-record"
+    return [
+        str(exe),
+        "--robot.type=so101_dsgrasp_sim",
+        "--robot.id=dsgrasp_demo",
+        f"--robot.controller={controller}",
+        "--robot.object_k_n_per_m=4000",
+        "--robot.object_diameter_mm=null",
+        f"--robot.seed={seed}",
+        "--robot.control.epsilon_pct=1.5",
+        "--teleop.type=dsgrasp_scripted",
+        "--dataset.repo_id=local/dsgrasp_demo",
+        f"--dataset.root={root}",
+        "--dataset.single_task=grasp the cube and lift it",
+        f"--dataset.num_episodes={episodes}",
+        f"--dataset.episode_time_s={EPISODE_S}",
+        "--dataset.reset_time_s=0",
+        "--dataset.fps=50",
+        "--dataset.video=false",
+        "--dataset.push_to_hub=false",
+        "--play_sounds=false",
+    ]
+
+
+def run_recording(cmd: list[str], bar: tqdm, log_path: Path) -> None:
+    """Run lerobot-record, advancing the bar as episodes finish; its log goes to log_path."""
+    env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+    started = 0
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.PIPE, text=True, env=env)
+        for line in proc.stderr:
+            log.write(line)
+            if re.search(r"Recording episode \d+", line):
+                if started:
+                    bar.update(1)
+                started += 1
+        code = proc.wait()
+    if code != 0:
+        raise SystemExit(f"lerobot-record failed (exit {code}); its log is {log_path}")
+    bar.update(1)
+
+
+def summarize(root: Path, name: str) -> list[list[str]]:
+    from lerobot_dsgrasp.audit import audit_episode
+    from lerobot_dsgrasp.audit_dataset import load_dataset
+    from lerobot_dsgrasp.robots import telemetry as tm
+
+    _, traces = load_dataset(root)
+    rows = []
+    for trace in traces:
+        for a in audit_episode(trace):
+            contact = a.contact_tick
+            gap = trace.state[tm.GAP_MM][a.start_frame + contact] if contact is not None else None
+            held = a.bound_held and not a.true_above_epsilon
+            rows.append(
+                [
+                    name,
+                    str(a.episode),
+                    f"{gap:.1f}" if gap is not None else "-",
+                    str(contact) if contact is not None else "-",
+                    _pct(a.settled_r_hat_pct),
+                    _pct(a.true_settled_pct),
+                    _pct(a.true_peak_pct),
+                    f"{a.epsilon_pct:.2f}",
+                    "yes" if held else "NO",
+                    "yes" if a.damage else "no",
+                ]
+            )
+    return rows
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+def print_table(rows: list[list[str]]) -> None:
+    head = [
+        "controller",
+        "ep",
+        "gap@contact mm",
+        "contact tick",
+        "r^ at stop %",
+        "true strain at stop %",
+        "true peak %",
+        "eps %",
+        "bound held",
+        "damage",
+    ]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    print("  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)))
+    for r in rows:
+        print("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="dsgrasp-demo", description=__doc__.split("\n")[0])
+    parser.add_argument("--output", default="outputs/demo", help="parent folder of the run")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    out = Path(args.output) / time.strftime("%Y%m%d_%H%M%S")
+    out.mkdir(parents=True, exist_ok=False)
+    t0 = time.perf_counter()
+    commands = []
+    with tqdm(total=sum(n for *_, n in RUNS), desc="recording episodes", unit="ep") as bar:
+        for name, controller, episodes in RUNS:
+            cmd = record_command(out / name, controller, episodes, args.seed)
+            commands.append(cmd)
+            run_recording(cmd, bar, out / f"{name}_record.log")
+    rows = []
+    for name, *_ in RUNS:
+        rows += summarize(out / name, name)
+    print()
+    print("Simulated SO-101, one grasp-and-lift of a fresh k = 4000 N/m cube per episode")
+    print("(D drawn from 35/40/45 mm; 'at stop' = median over the settle window after the")
+    print("close commits, paper 4.3):")
+    print_table(rows)
+    print()
+    print("bound held = the controller never closed past epsilon and the true strain stayed at")
+    print("or under epsilon; the fixed-force baseline does not read epsilon at all.")
+    print(f"datasets under {out}/ ({time.perf_counter() - t0:.0f} s); recorded with:")
+    for cmd in commands:
+        print("  " + shlex.join(cmd))
+    print(f"audit again with: dsgrasp-audit --root={out / 'strain'}")
 
 
 if __name__ == "__main__":
