@@ -1,0 +1,110 @@
+"""dsgrasp-calibrate-noise on the simulated robot: free closings recover the modelled noise."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+
+import pytest
+
+from lerobot_dsgrasp.control import ControllerConfig, detection_floor
+from lerobot_dsgrasp.noise_calibration import (
+    NoiseProcedure,
+    floor_table,
+    load_calibration,
+    measure,
+    probe_control,
+    write_calibration,
+)
+from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
+from lerobot_dsgrasp.sim.effort import FEETECH, PAPER
+
+
+def sim_factory(**robot_kw):
+    base = SO101DsgraspSimConfig(id="noise", **robot_kw)
+
+    def make(speed_mm_s):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rc = dataclasses.replace(base, controller="strain",
+                                     control=probe_control(base.control, speed_mm_s))
+            robot = SO101DsgraspSim(rc)
+            robot.connect()
+        return robot
+
+    return make
+
+
+PROC = dict(n_closings=4, open_request=55.0, stop_gap_mm=45.0, pace=False)
+
+
+@pytest.mark.parametrize("preset", [PAPER, FEETECH], ids=lambda p: p.name)
+def test_recovers_the_configured_sigma_within_20_percent(preset):
+    kw = {"effort_preset": preset.name}
+    if preset is FEETECH:  # the robot config must pass its floor check in load units
+        kw["control"] = ControllerConfig(epsilon_pct=2.0, alpha=25 / 0.75, f_th_effort=25.0)
+        kw["control"].detector.threshold = 20.0
+    result = measure(sim_factory(**kw), NoiseProcedure(speeds_mm_s=[5.0, 10.0], **PROC))
+    assert result.sigma == pytest.approx(preset.sigma, rel=0.20)
+    for s in result.speeds:
+        assert s.sigma == pytest.approx(preset.sigma, rel=0.20)
+        assert s.baseline == pytest.approx(preset.idle, abs=preset.sigma)
+        assert abs(s.offset) < preset.sigma  # the modelled signal has no motion term
+        assert s.n_samples > 100
+    assert result.threshold == pytest.approx(3.3 * result.sigma)
+
+
+def test_floor_table_is_the_paper_formula_at_both_ends():
+    control = ControllerConfig()
+    rows = floor_table(control, threshold=0.0099, speeds=[2.0, 5.0])
+    for row in rows:
+        common = dict(threshold=0.0099, alpha=0.025, diameter_m=0.04,
+                      v_close=row.speed_mm_s * 1e-3, control_period_s=0.02, n_persist=3)
+        assert row.floor_k_min_pct == pytest.approx(detection_floor(k=2000, **common) * 100)
+        assert row.floor_k_max_pct == pytest.approx(detection_floor(k=10000, **common) * 100)
+    assert [r.epsilon_ok for r in rows] == [True, True]  # 1.245 % < 1.5 % at 5 mm/s
+    low = dataclasses.replace(control, epsilon_pct=1.0)
+    assert not floor_table(low, 0.0099, [5.0])[0].epsilon_ok
+
+
+def test_calibration_file_loads_into_robot_configs(tmp_path):
+    from lerobot_dsgrasp.cli.trial import parse_args
+
+    result = measure(sim_factory(), NoiseProcedure(speeds_mm_s=[5.0], **PROC))
+    path = tmp_path / "noise.yaml"
+    write_calibration(path, result, ControllerConfig().detector)
+    det = load_calibration(path)
+    assert det.threshold == pytest.approx(result.threshold, rel=1e-5)
+    assert (det.n_warm, det.n_persist) == (10, 3)
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["sigma"] == pytest.approx(result.sigma)
+    cfg = parse_args([f"--config_path={path}", "--robot.type=so101_dsgrasp_sim"])
+    assert cfg.robot.control.detector.threshold == pytest.approx(result.threshold, rel=1e-5)
+    with pytest.raises(ValueError, match="not a file"):
+        load_calibration(tmp_path / "missing.yaml")
+
+
+def test_bad_procedure_and_unreachable_stop_are_explained():
+    with pytest.raises(ValueError, match="n_closings"):
+        NoiseProcedure(n_closings=1)
+    with pytest.raises(ValueError, match="speeds_mm_s"):
+        NoiseProcedure(speeds_mm_s=[])
+    with pytest.raises(RuntimeError, match="moving samples"):
+        measure(sim_factory(), NoiseProcedure(speeds_mm_s=[5.0], **{**PROC, "stop_gap_mm": 70}))
+
+
+def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys):
+    from lerobot_dsgrasp.cli.calibrate_noise import main
+
+    out = tmp_path / "noise.yaml"
+    code = main(["--robot.type=so101_dsgrasp_sim", "--procedure.open_request=55",
+                 "--procedure.stop_gap_mm=45", "--procedure.pace=false",
+                 "--procedure.n_closings=3", "--procedure.speeds_mm_s=[5, 10]",
+                 f"--output={out}"])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "recommended detector.threshold = 3.3 sigma" in text
+    assert "BELOW THE FLOOR" in text and "certified" in text  # 10 mm/s breaks eps = 1.5 %
+    assert out.is_file() and "threshold:" in out.read_text()
+    assert main(["--robot.type=so101_dsgrasp_sim", "--procedure.n_closings=0"]) == 2
