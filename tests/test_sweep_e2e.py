@@ -52,3 +52,37 @@ def test_quick_preset_end_to_end_and_resume(tmp_path, capsys):
                       for r in rows)
 
     assert numbers(serial) == numbers(out)
+
+
+def test_ctrl_c_mid_sweep_keeps_finished_trials_and_resume_skips_them(tmp_path, capsys):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "interrupted"
+    args = ["--preset=quick", "--n_seeds=20", f"--output_dir={out}", "--workers=2",
+            "--n_traces=0", "--show_progress=false"]
+    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dsgrasp.cli.sweep", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    jsonl = out / "trials.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if jsonl.exists() and len(jsonl.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    stdout, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stdout
+    assert "INTERRUPTED" in stdout and "rerun the same command to resume" in stdout
+    done_lines = jsonl.read_text().splitlines()
+    done = [json.loads(line) for line in done_lines]
+    assert 3 <= len(done) < 60
+    assert len({r["key"] for r in done}) == len(done)
+
+    assert cli.main(args) == 0
+    text = capsys.readouterr().out
+    assert f"({60 - len(done)} run now, {len(done)} resumed)" in text
+    final_lines = jsonl.read_text().splitlines()
+    assert final_lines[: len(done)] == done_lines  # appended to, never rewritten
+    assert len({json.loads(line)["key"] for line in final_lines}) == 60
