@@ -53,10 +53,11 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
     open_s: float = 0.7
     repeat: bool = True  # false: after one cycle keep sending the final (open) command
     # A pause this long between two get_action() calls restarts the script at its first tick.
-    # lerobot-record pauses to save each episode (0.16-0.19 s on the 2-core dev machine, with
-    # no pause over 30 ms inside an episode), so each episode starts a fresh grasp even when
-    # the loop ran a tick or two short. None: never restart.
-    restart_after_gap_s: float | None = 0.1
+    # lerobot-record pauses to save each episode (save_episode 108-466 ms, while the longest
+    # tick inside an episode was 24 ms: benchmarks/bench_robot.py on the 2-core dev machine),
+    # so each episode starts a fresh grasp even when the loop ran a few ticks short of its
+    # fps. None: never restart (then episodes drift against the cycle).
+    restart_after_gap_s: float | None = 0.06
     grasp_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_GRASP_POSE_DEG))
     lift_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_LIFT_POSE_DEG))
     # What the gripper channel carries: "position" requests (open / fully closed; the
