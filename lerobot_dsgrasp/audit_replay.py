@@ -1,16 +1,40 @@
 """Replay audit: a dataset's recorded gripper commands replayed onto so101_dsgrasp_sim.
 
-Any SO-101 dataset (also a plain so101_follower one, without effort telemetry) has an
-`action` column of joint goals. Replayed onto the simulated arm holding a chosen object
-(k, D), once with the controller off (the commands as recorded) and once on, the simulation's
-ground truth says what strain each would have caused.
+Any SO-101 dataset (also a plain so101_follower one, without effort telemetry: a policy's or
+a teleoperator's demonstrations) has an `action` column with `gripper.pos`. Each episode is
+replayed twice onto the simulated arm holding a chosen object (k, D): once with the
+controller off (the gripper goes where the recording told it) and once with the
+epsilon-bounded controller on, and the simulation's ground truth says what strain each run
+caused and whether the paper's damage rule (r_hook > 1.5 % for >= 5 ticks) fired.
+
+What is replayed: the gripper channel, resampled to the simulation's 50 Hz by holding each
+recorded action until the next (zero-order hold). The arm stays at the simulation's grasp
+pose unless `replay_arm` is set, because a real arm's calibrated joint zeros are not the
+model's (its joint goals would move the simulated gripper elsewhere). Recorded gripper units
+map to the simulated ones as `gripper_offset + gripper_scale * recorded`; the default
+identity assumes the recording's 0-100 spans the same jaw travel as the model's.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import warnings
+from dataclasses import dataclass, field
 
-from lerobot_dsgrasp.control.validation import require_positive
+import numpy as np
+
+from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace
+from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control.validation import (
+    require_choice,
+    require_int_at_least,
+    require_positive,
+)
+from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, is_damaged
+
+GRIPPER_POS = "gripper.pos"
+SIM_FPS = 50.0
 
 
 @dataclass
@@ -18,14 +42,220 @@ class ReplayConfig:
     enabled: bool = False
     k_n_per_m: float = 2000.0  # the object's stiffness (a ripe tomato is soft)
     diameter_mm: float = 40.0
-    controller: str = "strain"  # the "on" run's controller (strain | fixed_low | fixed_high)
+    controller: str = "strain"  # the "on" run (strain | fixed_low | fixed_high)
+    # The "on" run's controller settings (the simulation preset, amperes); k_min should be
+    # the softest object the task grasps.
+    control: ControllerConfig = field(default_factory=ControllerConfig)
+    effort_preset: str = "paper"
+    seed: int = 0
+    replay_arm: bool = False
+    gripper_scale: float = 1.0
+    gripper_offset: float = 0.0
+    damage_strain_pct: float = DAMAGE_STRAIN * 100
+    damage_ticks: int = DAMAGE_TICKS
 
     def __post_init__(self) -> None:
         require_positive("replay.k_n_per_m", self.k_n_per_m, "N/m")
         require_positive("replay.diameter_mm", self.diameter_mm, "mm")
+        require_choice("replay.controller", self.controller, ("strain", "fixed_low", "fixed_high"))
+        require_choice("replay.effort_preset", self.effort_preset, ("paper", "feetech"))
+        require_int_at_least("replay.seed", self.seed, 0)
+        require_positive("replay.gripper_scale", self.gripper_scale)
+        require_positive("replay.damage_strain_pct", self.damage_strain_pct, "%")
+        require_int_at_least("replay.damage_ticks", self.damage_ticks, 1)
+
+    def robot_config(self, controller: str, episode: int):
+        from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "off" builds a shadow estimator below any floor
+            return SO101DsgraspSimConfig(
+                id="replay", controller=controller, telemetry_in_state=True,
+                control=dataclasses.replace(self.control, method="strain"),
+                object_k_n_per_m=self.k_n_per_m, object_diameter_mm=self.diameter_mm,
+                effort_preset=self.effort_preset, seed=self.seed + episode,
+            )
+
+
+@dataclass
+class RunOutcome:
+    peak_pct: float  # max true strain
+    sustained_pct: float  # the largest strain held for >= damage_ticks consecutive ticks
+    damage: bool
+    ticks_above_damage_line: int
+    n_grasps: int  # grasps the gripper gate started (each gets a fresh cube)
+    true_strain: np.ndarray = field(repr=False)
+
+
+@dataclass
+class ReplayResult:
+    episode: int
+    n_frames: int
+    n_ticks: int
+    off: RunOutcome
+    on: RunOutcome
+
+    def as_dict(self) -> dict:
+        def run(r: RunOutcome) -> dict:
+            d = dataclasses.asdict(r)
+            d.pop("true_strain")
+            return d
+
+        return {"episode": self.episode, "n_frames": self.n_frames, "n_ticks": self.n_ticks,
+                "controller_off": run(self.off), "controller_on": run(self.on)}
+
+
+def sustained(strain: np.ndarray, ticks: int) -> float:
+    """max over windows of `ticks` consecutive samples of their minimum."""
+    s = np.asarray(strain, dtype=float)
+    if s.size < ticks:
+        return float("nan")
+    windows = np.lib.stride_tricks.sliding_window_view(s, ticks)
+    return float(windows.min(axis=1).max())
+
+
+def resample(n_frames: int, fps: float) -> np.ndarray:
+    """Recorded frame index for each 50 Hz simulation tick (zero-order hold)."""
+    n_ticks = max(1, int(round(n_frames * SIM_FPS / fps)))
+    return np.minimum((np.arange(n_ticks) * fps / SIM_FPS).astype(int), n_frames - 1)
+
+
+def replay_episode(trace: EpisodeTrace, cfg: ReplayConfig, controller: str) -> RunOutcome:
+    from lerobot_dsgrasp.robots import SO101DsgraspSim
+
+    if GRIPPER_POS not in trace.action:
+        raise DatasetError(
+            f"episode {trace.episode_index}: the action column has no {GRIPPER_POS!r} "
+            f"(found {', '.join(trace.action) or 'nothing'}); the replay needs SO-101 actions"
+        )
+    robot = SO101DsgraspSim(cfg.robot_config(controller, trace.episode_index))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot.connect()
+    try:
+        index = resample(len(trace), trace.fps)
+        gripper = cfg.gripper_offset + cfg.gripper_scale * trace.action[GRIPPER_POS]
+        gripper = np.clip(gripper, 0.0, 100.0)
+        arm_keys = [f"{m}.pos" for m in tm.MOTORS[:-1]] if cfg.replay_arm else []
+        true = np.empty(len(index))
+        for t, i in enumerate(index):
+            obs = robot.get_observation()
+            true[t] = obs[tm.TRUE_STRAIN]
+            action = {GRIPPER_POS: float(gripper[i])}
+            for k in arm_keys:
+                if k in trace.action:
+                    action[k] = float(trace.action[k][i])
+            robot.send_action(action)
+        n_grasps = robot.gate.n_grasps
+    finally:
+        robot.disconnect()
+    line = cfg.damage_strain_pct / 100
+    return RunOutcome(
+        peak_pct=float(true.max()) * 100,
+        sustained_pct=sustained(true, cfg.damage_ticks) * 100,
+        damage=is_damaged(true, line, cfg.damage_ticks),
+        ticks_above_damage_line=int(np.count_nonzero(true > line)),
+        n_grasps=int(n_grasps),
+        true_strain=true,
+    )
+
+
+def replay_dataset(traces: list[EpisodeTrace], cfg: ReplayConfig, progress=None):
+    results = []
+    for trace in traces:
+        off = replay_episode(trace, cfg, "off")
+        on = replay_episode(trace, cfg, cfg.controller)
+        results.append(ReplayResult(trace.episode_index, len(trace), len(off.true_strain),
+                                    off, on))
+        if progress is not None:
+            progress()
+    return results
+
+
+def replay_table(results: list[ReplayResult]) -> str:
+    head = ("ep", "frames", "off peak%", "off held%", "off damage", "on peak%", "on held%",
+            "on damage", "grasps")
+    rows = [(str(r.episode), str(r.n_frames), f"{r.off.peak_pct:.2f}",
+             f"{r.off.sustained_pct:.2f}", "yes" if r.off.damage else "no",
+             f"{r.on.peak_pct:.2f}", f"{r.on.sustained_pct:.2f}",
+             "yes" if r.on.damage else "no", str(r.on.n_grasps)) for r in results]
+    widths = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)
+              for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in rows]
+    return "\n".join(lines)
+
+
+def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.arange(result.n_ticks) / SIM_FPS
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, result.off.true_strain * 100, label="controller off (as recorded)")
+    ax.plot(t, result.on.true_strain * 100, label=f"controller on ({cfg.controller})")
+    ax.axhline(cfg.damage_strain_pct, color="tab:red", ls="--", lw=1, label="damage line")
+    ax.axhline(cfg.control.epsilon_pct, color="k", ls=":", lw=1, label="epsilon")
+    ax.set_xlabel("time (s, simulation)")
+    ax.set_ylabel("true strain (%)")
+    ax.set_title(f"episode {result.episode}: k={cfg.k_n_per_m:g} N/m, D={cfg.diameter_mm:g} mm")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def run_replay_audit(cfg) -> int:
-    from lerobot_dsgrasp.audit_dataset import DatasetError
+    """`dsgrasp-audit --replay.enabled=true`: cfg is the CLI's AuditConfig."""
+    import json
+    import sys
 
-    raise DatasetError("the replay audit needs the so101_dsgrasp_sim robot, not available yet")
+    from tqdm import tqdm
+
+    from lerobot_dsgrasp.audit_dataset import load_dataset
+
+    info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
+    if GRIPPER_POS not in info.action_names:
+        raise DatasetError(
+            f"{info.root}: the action feature has no {GRIPPER_POS!r} (found "
+            f"{', '.join(info.action_names) or 'no action feature'}); the replay needs an "
+            "SO-101 dataset's actions"
+        )
+    out = cfg.resolved_output_dir()
+    if out.resolve().is_relative_to(info.root):
+        raise DatasetError(f"output_dir={str(out)!r} is inside the dataset; choose another")
+    rc = cfg.replay
+    with tqdm(total=len(traces), desc="replay", unit="ep") as bar:
+        results = replay_dataset(traces, rc, progress=lambda: bar.update(1))
+    print(f"{info.root} ({info.robot_type}, {info.fps:g} fps) replayed onto so101_dsgrasp_sim "
+          f"with k={rc.k_n_per_m:g} N/m, D={rc.diameter_mm:g} mm; on = {rc.controller} at "
+          f"epsilon {rc.control.epsilon_pct:g} %, k_min {rc.control.k_min_n_per_m:g} N/m")
+    print(replay_table(results))
+    print("held% = the largest strain held for >= "
+          f"{rc.damage_ticks} ticks (damage when above {rc.damage_strain_pct:g} %)")
+    out.mkdir(parents=True, exist_ok=True)
+    report = {"dataset": {"root": str(info.root), "robot_type": info.robot_type,
+                          "fps": info.fps},
+              "replay": dataclasses.asdict(rc),
+              "episodes": [r.as_dict() for r in results],
+              "summary": {"damaged_off": sum(r.off.damage for r in results),
+                          "damaged_on": sum(r.on.damage for r in results),
+                          "episodes": len(results)}}
+    (out / "replay.json").write_text(json.dumps(report, indent=2) + "\n")
+    if cfg.plots:
+        for r in results:
+            plot_replay(out / f"replay_episode_{r.episode:04d}.png", r, rc)
+    s = report["summary"]
+    print(f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes as recorded, "
+          f"{s['damaged_on']}/{s['episodes']} with the controller on; report in "
+          f"{out}/replay.json")
+    if cfg.fail_on_violation and s["damaged_on"]:
+        print(f"dsgrasp-audit: {s['damaged_on']} episode(s) damaged even with the controller "
+              "on", file=sys.stderr)
+        return 1
+    return 0
