@@ -292,3 +292,14 @@ def test_summary_names_counts_and_folder(tmp_path):
     text = "\n".join(sweep.summary_lines(out))
     assert f"{out.n_total}/{out.n_total} trials" in text
     assert "Proposed (ε = 0.7 %)" in text and str(tmp_path / "out") in text
+
+
+def test_resumed_trials_from_other_code_are_flagged(tmp_path, monkeypatch):
+    cfg = small(tmp_path, methods=["fixed_low"], k_n_per_m=[4000.0], n_seeds=2)
+    first = run_sweep(cfg, trial_fn=fake_trial)
+    assert first.n_stale == 0 and all(r["code"] == sweep.code_fingerprint() for r in first.rows)
+    assert run_sweep(cfg, trial_fn=fake_trial).n_stale == 0
+    monkeypatch.setattr(sweep, "code_fingerprint", lambda: "another")
+    again = run_sweep(cfg, trial_fn=counting_trial)
+    assert again.n_stale == 2
+    assert "--resume=false" in "\n".join(sweep.summary_lines(again))

@@ -248,6 +248,28 @@ class SweepOutcome:
     workers: int
     interrupted: bool = False
     report_files: list[Path] = field(default_factory=list)
+    n_stale: int = 0  # resumed trials computed by other simulation/controller code
+
+
+# The sweep's own modules do not change a trial's numbers, so editing them keeps results fresh.
+_NOT_PHYSICS = {"sweep.py", "report.py", "paper_reference.py"}
+
+
+def code_fingerprint() -> str:
+    """Hash of the simulation and control source that decides a trial's numbers.
+
+    Stored with every trial; a resumed sweep counts the trials on disk that another version
+    of that code computed, so an upgrade never mixes results silently.
+    """
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha1()
+    for sub in ("sim", "control"):
+        for path in sorted((root / sub).glob("*.py")):
+            if sub == "sim" and path.name in _NOT_PHYSICS:
+                continue
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _worker_init(model_path: str | None) -> None:
@@ -268,8 +290,10 @@ def _run_one(trial_fn: TrialFn, key: str, tc: TrialConfig) -> tuple[str, dict, d
     return key, result.as_row(), result.trace, dt
 
 
-def _row_for(key: str, index: int, row: dict[str, Any], dt: float) -> dict[str, Any]:
-    out = {"key": key, **row, "trial_wall_s": round(dt, 6)}
+def _row_for(
+    key: str, index: int, row: dict[str, Any], dt: float, fingerprint: str
+) -> dict[str, Any]:
+    out = {"key": key, **row, "trial_wall_s": round(dt, 6), "code": fingerprint}
     out.pop("record_trace", None)
     out["grid_index"] = index
     return out
@@ -304,6 +328,10 @@ def run_sweep(
             continue
         todo.append((i, key, dataclasses.replace(tc, record_trace=want_trace)))
     n_resumed = len(trials) - len(todo)
+    fingerprint = code_fingerprint()
+    todo_keys = {key for _, key, _ in todo}
+    n_stale = sum(1 for k in keys if k in done and k not in todo_keys
+                  and done[k].get("code") != fingerprint)
 
     workers = resolve_workers(cfg.workers, len(todo)) if todo else 0
     failures: list[tuple[str, str]] = []
@@ -318,7 +346,7 @@ def run_sweep(
 
     def accept(index: int, key: str, row: dict, trace: dict | None, dt: float) -> None:
         nonlocal n_new
-        full = _row_for(key, index, row, dt)
+        full = _row_for(key, index, row, dt, fingerprint)
         if trace is not None:
             store.save_trace(key, trace)
         store.append(full)
@@ -363,6 +391,7 @@ def run_sweep(
         wall_s=wall,
         workers=workers,
         interrupted=interrupted,
+        n_stale=n_stale,
     )
     if interrupted:
         return outcome
@@ -429,6 +458,11 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
         lines.append(f"{len(outcome.failures)} trial(s) raised; first ({key}): {err}")
     if outcome.interrupted:
         lines.append("rerun the same command to resume; finished trials are not redone")
+    if outcome.n_stale:
+        lines.append(
+            f"warning: {outcome.n_stale} resumed trial(s) were computed by other simulation or "
+            "controller code than this one; rerun with --resume=false to recompute them"
+        )
     from lerobot_dsgrasp.sim import report
 
     lines.extend(report.digest_lines(outcome.rows))
