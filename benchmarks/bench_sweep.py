@@ -46,8 +46,10 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return (f"{os.cpu_count()} cores (nproc), {cpu}, Python {platform.python_version()}, "
-            f"mujoco {mujoco.__version__}, numpy {np.__version__}")
+    return (
+        f"{os.cpu_count()} cores (nproc), {cpu}, Python {platform.python_version()}, "
+        f"mujoco {mujoco.__version__}, numpy {np.__version__}"
+    )
 
 
 def load() -> str:
@@ -103,10 +105,18 @@ def main() -> None:
     print(f"machine: {machine()}")
     print(f"load average before: {load()}")
     with tempfile.TemporaryDirectory() as tmp:
-        cfg, _ = parse_args([f"--preset={args.preset}", f"--n_seeds={args.n_seeds}",
-                             f"--workers={args.workers}", f"--output_dir={tmp}/out",
-                             "--resume=false", "--show_progress=false", "--n_traces=0",
-                             "--reports=[]"])
+        cfg, _ = parse_args(
+            [
+                f"--preset={args.preset}",
+                f"--n_seeds={args.n_seeds}",
+                f"--workers={args.workers}",
+                f"--output_dir={tmp}/out",
+                "--resume=false",
+                "--show_progress=false",
+                "--n_traces=0",
+                "--reports=[]",
+            ]
+        )
         mujoco.mj_step = TIMER
         try:
             outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
@@ -119,24 +129,36 @@ def main() -> None:
     per_trial = [r["trial_wall_s"] for r in rows]
     in_workers = sum(per_trial)
 
-    print(f"1. sweep: preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
-          f"(includes each worker compiling its scene once)")
-    print(f"   throughput {n / wall:.2f} trials/s = {n / wall / w:.2f} trials/s/core; "
-          f"per trial median {statistics.median(per_trial) * 1e3:.0f} ms "
-          f"(p90 {np.percentile(per_trial, 90) * 1e3:.0f} ms) inside the workers")
-    print(f"   projected full paper preset ({PAPER_TRIALS} trials) on {w} workers: "
-          f"{PAPER_TRIALS / (n / wall):.0f} s (target < 180 s)")
+    print(
+        f"1. sweep: preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
+        f"(includes each worker compiling its scene once)"
+    )
+    print(
+        f"   throughput {n / wall:.2f} trials/s = {n / wall / w:.2f} trials/s/core; "
+        f"per trial median {statistics.median(per_trial) * 1e3:.0f} ms "
+        f"(p90 {np.percentile(per_trial, 90) * 1e3:.0f} ms) inside the workers"
+    )
+    print(
+        f"   projected full paper preset ({PAPER_TRIALS} trials) on {w} workers: "
+        f"{PAPER_TRIALS / (n / wall):.0f} s (target < 180 s)"
+    )
 
     phys = sum(r["physics_s"] for r in rows)
     calls = sum(r["physics_calls"] for r in rows)
     alone = phys / w
-    print(f"2. physics: {calls} mj_step calls ({calls / n:.0f} per trial, scene compile and "
-          f"settling included), {phys / calls * 1e6:.1f} us each, {phys:.2f} s in total")
-    print(f"   physics alone over {w} cores: {alone:.2f} s; "
-          f"sweep wall / physics alone = {wall / alone:.2f}x (target <= 1.5x)")
-    print(f"   = trial Python around mj_step {in_workers / phys:.2f}x (time inside the "
-          f"workers / its mj_step time) x sweep machinery {wall * w / in_workers:.2f}x "
-          f"(sweep wall x workers / time inside the workers)")
+    print(
+        f"2. physics: {calls} mj_step calls ({calls / n:.0f} per trial, scene compile and "
+        f"settling included), {phys / calls * 1e6:.1f} us each, {phys:.2f} s in total"
+    )
+    print(
+        f"   physics alone over {w} cores: {alone:.2f} s; "
+        f"sweep wall / physics alone = {wall / alone:.2f}x (target <= 1.5x)"
+    )
+    print(
+        f"   = trial Python around mj_step {in_workers / phys:.2f}x (time inside the "
+        f"workers / its mj_step time) x sweep machinery {wall * w / in_workers:.2f}x "
+        f"(sweep wall x workers / time inside the workers)"
+    )
     print(f"load average after: {load()}")
 
 

@@ -91,8 +91,9 @@ def test_paper_preset_grid_is_the_papers():
     cfg, _ = cli.parse_args(["--preset=paper"])
     trials = expand_trials(cfg)
     assert len(trials) == 2000
-    by_method = {m: [t for t in trials if t.method == m] for m in ("strain", "fixed_low",
-                                                                  "fixed_high")}
+    by_method = {
+        m: [t for t in trials if t.method == m] for m in ("strain", "fixed_low", "fixed_high")
+    }
     assert [len(v) for v in by_method.values()] == [1500, 250, 250]
     assert {t.epsilon_pct for t in by_method["strain"]} == {0.3, 0.7, 1.3, 1.4, 1.5, 2.0}
     assert {t.k_n_per_m for t in trials} == {2000.0, 4000.0, 6000.0, 8000.0, 10000.0}
@@ -114,12 +115,17 @@ def test_floor_and_bound_presets():
 
 def test_cli_overrides_any_field_dotted():
     cfg, dry = cli.parse_args(
-        ["--preset=quick", "--n_seeds=4", "--k_n_per_m=[6000]", "--trial.cube_mass_kg=0.1",
-         "--trial.effort_preset=feetech", "--dry_run"]
+        [
+            "--preset=quick",
+            "--n_seeds=4",
+            "--k_n_per_m=[6000]",
+            "--trial.cube_mass_kg=0.1",
+            "--trial.effort_preset=feetech",
+            "--dry_run",
+        ]
     )
     assert dry and cfg.n_seeds == 4 and cfg.k_n_per_m == [6000.0]
-    assert all(t.effort_preset == "feetech" and t.cube_mass_kg == 0.1
-               for t in expand_trials(cfg))
+    assert all(t.effort_preset == "feetech" and t.cube_mass_kg == 0.1 for t in expand_trials(cfg))
 
 
 def test_baselines_ignore_epsilon_and_persistence(tmp_path):
@@ -210,8 +216,10 @@ def test_resume_redoes_nothing_after_an_interrupt(tmp_path):
     third = run_sweep(cfg, trial_fn=counting_trial)
     assert CALLS == [] and third.n_resumed == n_total
     # Grid order, not completion order, and identical to a run without interruption.
-    fresh = run_sweep(dataclasses.replace(cfg, output_dir=str(tmp_path / "fresh")),
-                      trial_fn=fake_trial)
+    fresh = run_sweep(
+        dataclasses.replace(cfg, output_dir=str(tmp_path / "fresh")), trial_fn=fake_trial
+    )
+
     def strip(rows):  # json: NaN == NaN there, unlike in a dict comparison
         return [json.dumps({k: v for k, v in r.items() if k != "trial_wall_s"}) for r in rows]
 
@@ -258,17 +266,23 @@ def test_a_failing_trial_is_reported_and_not_stored(tmp_path):
 
 
 def test_process_pool_matches_in_process_and_writes_files(tmp_path):
-    cfg = small(tmp_path, workers=2, n_traces=3, reports=["table1", "table2", "heatmap",
-                                                         "traces"])
+    cfg = small(tmp_path, workers=2, n_traces=3, reports=["table1", "table2", "heatmap", "traces"])
     pooled = run_sweep(cfg, trial_fn=fake_trial)
-    serial = run_sweep(dataclasses.replace(cfg, workers=1, output_dir=str(tmp_path / "s")),
-                       trial_fn=fake_trial)
+    serial = run_sweep(
+        dataclasses.replace(cfg, workers=1, output_dir=str(tmp_path / "s")), trial_fn=fake_trial
+    )
     assert pooled.workers == 2 and serial.workers == 1
     key = lambda rows: [(r["key"], r["strain_at_stop_pct"], r["success"]) for r in rows]  # noqa: E731
     assert key(pooled.rows) == key(serial.rows)
     out = tmp_path / "out"
-    for name in ("trials.csv", "table1.md", "table2.md", "grid_heatmap.png", "details.md",
-                 "sweep_config.yaml"):
+    for name in (
+        "trials.csv",
+        "table1.md",
+        "table2.md",
+        "grid_heatmap.png",
+        "details.md",
+        "sweep_config.yaml",
+    ):
         assert (out / name).is_file(), name
     assert len(list((out / "traces").glob("*.npz"))) == 3
     assert len(list(out.glob("trace_*.png"))) == 3
@@ -281,10 +295,10 @@ def test_saved_config_reloads_to_the_same_grid(tmp_path):
 
     cfg = small(tmp_path, v_persist_mm_s=[None, 0.5])
     run_sweep(cfg, trial_fn=fake_trial)
-    again = draccus.parse(SweepConfig, config_path=tmp_path / "out" / "sweep_config.yaml",
-                          args=[])
-    assert [trial_key(t) for t in expand_trials(again)] == \
-        [trial_key(t) for t in expand_trials(cfg)]
+    again = draccus.parse(SweepConfig, config_path=tmp_path / "out" / "sweep_config.yaml", args=[])
+    assert [trial_key(t) for t in expand_trials(again)] == [
+        trial_key(t) for t in expand_trials(cfg)
+    ]
 
 
 def test_summary_names_counts_and_folder(tmp_path):

@@ -33,7 +33,8 @@ def test_quick_preset_end_to_end_and_resume(tmp_path, capsys):
     by_method = {r["method"]: r for r in rows}
     assert float(by_method["strain"]["strain_at_stop_pct"]) < 1.4
     assert float(by_method["fixed_high"]["grip_force_n"]) > float(
-        by_method["strain"]["grip_force_n"])
+        by_method["strain"]["grip_force_n"]
+    )
 
     before = (out / "trials.jsonl").read_text()
     assert cli.main(args) == 0
@@ -42,14 +43,28 @@ def test_quick_preset_end_to_end_and_resume(tmp_path, capsys):
 
     # Determinism across processes: a serial rerun elsewhere gives the same numbers.
     serial = tmp_path / "serial"
-    assert cli.main(["--preset=quick", f"--output_dir={serial}", "--workers=1",
-                     "--show_progress=false", "--n_traces=0"]) == 0
+    assert (
+        cli.main(
+            [
+                "--preset=quick",
+                f"--output_dir={serial}",
+                "--workers=1",
+                "--show_progress=false",
+                "--n_traces=0",
+            ]
+        )
+        == 0
+    )
 
     def numbers(path):
         rows = [json.loads(line) for line in (path / "trials.jsonl").read_text().splitlines()]
-        return sorted((r["key"], json.dumps({k: v for k, v in r.items()
-                                             if k not in ("trial_wall_s", "grid_index")}))
-                      for r in rows)
+        return sorted(
+            (
+                r["key"],
+                json.dumps({k: v for k, v in r.items() if k not in ("trial_wall_s", "grid_index")}),
+            )
+            for r in rows
+        )
 
     assert numbers(serial) == numbers(out)
 
@@ -61,10 +76,20 @@ def test_ctrl_c_mid_sweep_keeps_finished_trials_and_resume_skips_them(tmp_path, 
     import time
 
     out = tmp_path / "interrupted"
-    args = ["--preset=quick", "--n_seeds=20", f"--output_dir={out}", "--workers=2",
-            "--n_traces=0", "--show_progress=false"]
-    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dsgrasp.cli.sweep", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    args = [
+        "--preset=quick",
+        "--n_seeds=20",
+        f"--output_dir={out}",
+        "--workers=2",
+        "--n_traces=0",
+        "--show_progress=false",
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lerobot_dsgrasp.cli.sweep", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     jsonl = out / "trials.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:

@@ -8,13 +8,35 @@ import pytest
 from lerobot_dsgrasp.sim import paper_reference, report
 
 
-def row(method="strain", eps=0.7, k=4000.0, seed=0, success=True, damage=False, strain=0.5,
-        force=1.0, v=5.0, vp=None, timeout=False, carried=0.5):
+def row(
+    method="strain",
+    eps=0.7,
+    k=4000.0,
+    seed=0,
+    success=True,
+    damage=False,
+    strain=0.5,
+    force=1.0,
+    v=5.0,
+    vp=None,
+    timeout=False,
+    carried=0.5,
+):
     return {
-        "key": f"{method}-{eps}-{k}-{seed}-{v}-{vp}", "method": method, "epsilon_pct": eps,
-        "k_n_per_m": k, "seed": seed, "v_close_mm_s": v, "v_persist_mm_s": vp,
-        "k_min_n_per_m": 2000.0, "success": success, "damage": damage, "timeout": timeout,
-        "strain_at_stop_pct": strain, "carried_strain_pct": carried, "grip_force_n": force,
+        "key": f"{method}-{eps}-{k}-{seed}-{v}-{vp}",
+        "method": method,
+        "epsilon_pct": eps,
+        "k_n_per_m": k,
+        "seed": seed,
+        "v_close_mm_s": v,
+        "v_persist_mm_s": vp,
+        "k_min_n_per_m": 2000.0,
+        "success": success,
+        "damage": damage,
+        "timeout": timeout,
+        "strain_at_stop_pct": strain,
+        "carried_strain_pct": carried,
+        "grip_force_n": force,
         "damage_strain_pct": 1.5,
     }
 
@@ -25,8 +47,9 @@ def headline_rows():
     rows += [row(eps=0.7, seed=s, force=1.0) for s in range(4)]
     # eps 2.0: 3 of 4 grasp, force mean 3.0.
     rows += [row(eps=2.0, seed=s, success=s != 0, force=f) for s, f in enumerate([2, 3, 3, 4])]
-    rows += [row("fixed_high", eps=1.5, seed=s, damage=True, force=11.0, strain=3.0)
-             for s in range(4)]
+    rows += [
+        row("fixed_high", eps=1.5, seed=s, damage=True, force=11.0, strain=3.0) for s in range(4)
+    ]
     rows += [row("fixed_low", eps=1.5, seed=s, success=s < 1, force=2.5) for s in range(4)]
     # another stiffness that Table 1 must ignore
     rows += [row(eps=0.7, k=2000.0, seed=s, success=False, force=9.0) for s in range(4)]
@@ -84,8 +107,9 @@ def test_floor_fit_recovers_a_known_line():
     for vp, (a, b) in ((None, (0.10, 0.093)), (1.0, (0.12, 0.02))):
         for v in (1.0, 2.0, 3.0, 4.0, 5.0):
             for s in range(3):
-                rows.append(row(eps=0.7, k=10000.0, v=v, vp=vp, seed=s,
-                                strain=a + b * v + 0.001 * (s - 1)))
+                rows.append(
+                    row(eps=0.7, k=10000.0, v=v, vp=vp, seed=s, strain=a + b * v + 0.001 * (s - 1))
+                )
     fits = report.floor_fits(rows)
     assert [f.v_persist_mm_s for f in fits] == [None, 1.0]
     assert fits[0].intercept_pct == pytest.approx(0.10, abs=1e-9)
@@ -99,8 +123,11 @@ def test_floor_fit_needs_two_speeds():
 
 
 def test_bound_table_predicts_eps_kmin_over_k():
-    rows = [row(eps=1.4, k=k, strain=1.4 * 2000 / k + 0.1, seed=s) for k in (2000.0, 8000.0)
-            for s in range(2)]
+    rows = [
+        row(eps=1.4, k=k, strain=1.4 * 2000 / k + 0.1, seed=s)
+        for k in (2000.0, 8000.0)
+        for s in range(2)
+    ]
     table = report.bound_table(rows)
     assert [b["predicted_pct"] for b in table] == pytest.approx([1.4, 0.35])
     assert [b["measured_mean_pct"] for b in table] == pytest.approx([1.5, 0.45])
@@ -108,10 +135,14 @@ def test_bound_table_predicts_eps_kmin_over_k():
 
 
 def test_bound_exceedance_counts_only_eps_at_least_0_7():
-    rows = [row(eps=0.3, strain=0.5), row(eps=0.7, strain=0.8, k=2000.0),
-            row(eps=0.7, strain=0.5), row("fixed_low", strain=5.0),
-            {**row(eps=0.7, strain=0.9, k=8000.0), "below_floor": True},
-            {**row(eps=1.4, strain=1.5, k=2000.0), "below_floor": False}]
+    rows = [
+        row(eps=0.3, strain=0.5),
+        row(eps=0.7, strain=0.8, k=2000.0),
+        row(eps=0.7, strain=0.5),
+        row("fixed_low", strain=5.0),
+        {**row(eps=0.7, strain=0.9, k=8000.0), "below_floor": True},
+        {**row(eps=1.4, strain=1.5, k=2000.0), "below_floor": False},
+    ]
     ex = report.bound_exceedance(rows)
     assert (ex["n"], ex["n_over"], ex["k_of_over"]) == (4, 3, [2000.0, 8000.0])
     assert (ex["n_certified"], ex["n_over_certified"]) == (3, 2)
@@ -136,13 +167,23 @@ def test_csv_has_header_union_and_blank_for_none(tmp_path):
 
 
 def test_figures_are_pngs(tmp_path):
-    rows = headline_rows() + [row(eps=0.7, k=10000.0, v=v, seed=s, strain=0.1 + 0.09 * v)
-                              for v in (1.0, 3.0) for s in range(2)]
-    for fn, name in ((report.heatmap_png, "h.png"), (report.floor_png, "f.png"),
-                     (report.bound_png, "b.png")):
+    rows = headline_rows() + [
+        row(eps=0.7, k=10000.0, v=v, seed=s, strain=0.1 + 0.09 * v)
+        for v in (1.0, 3.0)
+        for s in range(2)
+    ]
+    for fn, name in (
+        (report.heatmap_png, "h.png"),
+        (report.floor_png, "f.png"),
+        (report.bound_png, "b.png"),
+    ):
         p = fn(rows, tmp_path / name)
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
-    trace = {"tick": np.arange(10), "true_strain": np.linspace(0, 0.01, 10),
-             "strain_hat": np.linspace(0, 0.012, 10), "gap_mm": np.linspace(40, 39, 10)}
+    trace = {
+        "tick": np.arange(10),
+        "true_strain": np.linspace(0, 0.01, 10),
+        "strain_hat": np.linspace(0, 0.012, 10),
+        "gap_mm": np.linspace(40, 39, 10),
+    }
     p = report.trace_png(trace, row(), tmp_path / "t.png")
     assert p.read_bytes()[:4] == b"\x89PNG"

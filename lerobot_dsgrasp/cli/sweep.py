@@ -115,8 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if dry_run:
         methods = {m: sum(t.method == m for t in trials) for m in cfg.methods}
-        print(f"sweep {cfg.name}: {len(trials)} trials ({methods}) -> "
-              f"{cfg.resolved_output_dir()}")
+        print(f"sweep {cfg.name}: {len(trials)} trials ({methods}) -> {cfg.resolved_output_dir()}")
         return 0
     outcome = run_sweep(cfg)
     print("\n".join(summary_lines(outcome)))

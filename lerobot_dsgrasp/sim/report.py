@@ -115,8 +115,9 @@ def aggregate(rows: Iterable[dict[str, Any]]) -> dict[tuple[Setting, float], Cel
         setting = key[0]
         over = float("nan")
         if setting.method == "strain":
-            over = 100.0 * float(np.mean([_f(r["strain_at_stop_pct"]) > setting.epsilon_pct
-                                          for r in rs]))
+            over = 100.0 * float(
+                np.mean([_f(r["strain_at_stop_pct"]) > setting.epsilon_pct for r in rs])
+            )
         cells[key] = Cell(
             n=len(rs),
             grasp_pct=100.0 * float(np.mean([bool(r["success"]) for r in rs])),
@@ -157,8 +158,9 @@ def table1_markdown(rows: Sequence[dict[str, Any]], k_n_per_m: float = 4000.0) -
     if not cells:
         return f"_No trials at k = {k_n_per_m:g} N/m: Table 1 needs that stiffness._\n"
     settings = sorted({s for s, _ in cells}, key=lambda s: s.sort_key)
-    with_speed = len({(s.v_close_mm_s, s.v_persist_mm_s) for s in settings if
-                      s.method == "strain"}) > 1
+    with_speed = (
+        len({(s.v_close_mm_s, s.v_persist_mm_s) for s in settings if s.method == "strain"}) > 1
+    )
     n_seeds = sorted({c.n for c in cells.values()})
     lines = [
         f"Table 1: k = {k_n_per_m:g} N/m, {'/'.join(map(str, n_seeds))} trials per row. "
@@ -169,8 +171,11 @@ def table1_markdown(rows: Sequence[dict[str, Any]], k_n_per_m: float = 4000.0) -
     ]
     for s in settings:
         c = cells[(s, float(k_n_per_m))]
-        label, grasp, damage = s.label(with_speed), f"{_pct(c.grasp_pct)} %", \
-            f"{_pct(c.damage_pct)} %"
+        label, grasp, damage = (
+            s.label(with_speed),
+            f"{_pct(c.grasp_pct)} %",
+            f"{_pct(c.damage_pct)} %",
+        )
         if c.clean:
             label, grasp, damage = f"**{label}**", f"**{grasp}**", f"**{damage}**"
         lines.append(f"| {label} | {c.grip_force_n:.1f} N | {grasp} | {damage} |")
@@ -183,12 +188,18 @@ def table2_markdown(rows: Sequence[dict[str, Any]]) -> str:
     if not cells:
         return "_No trials._\n"
     out = []
-    for (v, vp), keys in sorted(_speed_groups(cells).items(), key=lambda kv: (kv[0][0],
-                                                                            kv[0][1] or -1)):
+    for (v, vp), keys in sorted(
+        _speed_groups(cells).items(), key=lambda kv: (kv[0][0], kv[0][1] or -1)
+    ):
         ks = sorted({k for _, k in keys})
         settings = sorted({s for s, _ in keys}, key=lambda s: s.sort_key)
-        n_clean = sum(cells[(s, k)].clean for s in settings if s.method == "strain" for k in ks
-                      if (s, k) in cells)
+        n_clean = sum(
+            cells[(s, k)].clean
+            for s in settings
+            if s.method == "strain"
+            for k in ks
+            if (s, k) in cells
+        )
         n_prop = sum(1 for s in settings if s.method == "strain" for k in ks if (s, k) in cells)
         n_trials = sum(cells[key].n for key in keys)
         speed = f"v_close = {v:g} mm/s" + ("" if vp is None else f", v_persist = {vp:g} mm/s")
@@ -242,8 +253,10 @@ def bound_exceedance(rows: Sequence[dict[str, Any]], eps_min_pct: float = 0.7) -
         return _f(r["strain_at_stop_pct"]) > float(r["epsilon_pct"])
 
     def excess(rs: list[dict]) -> float:
-        return max((_f(r["strain_at_stop_pct"]) - float(r["epsilon_pct"]) for r in rs),
-                   default=float("nan"))
+        return max(
+            (_f(r["strain_at_stop_pct"]) - float(r["epsilon_pct"]) for r in rs),
+            default=float("nan"),
+        )
 
     cert = [r for r in sel if not r.get("below_floor", False)]
     over_all = [r for r in sel if over(r)]
@@ -315,8 +328,15 @@ def heatmap_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
         for i in range(len(settings)):
             for j in range(len(ks)):
                 if np.isfinite(data[i, j]):
-                    ax.text(j, i, f"{data[i, j]:.0f}", ha="center", va="center",
-                            color="white" if data[i, j] > 60 else "black", fontsize=9)
+                    ax.text(
+                        j,
+                        i,
+                        f"{data[i, j]:.0f}",
+                        ha="center",
+                        va="center",
+                        color="white" if data[i, j] > 60 else "black",
+                        fontsize=9,
+                    )
         fig.colorbar(im, ax=ax, fraction=0.046)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -332,10 +352,15 @@ class FloorFit:
     n_points: int
 
     def text(self) -> str:
-        tag = "refinement off" if self.v_persist_mm_s is None else \
-            f"v_persist = {self.v_persist_mm_s:g} mm/s"
-        return (f"{tag}: floor = {self.intercept_pct:.3f} % + "
-                f"{self.slope_pct_per_mm_s:.4f} % per mm/s ({self.n_points} trials)")
+        tag = (
+            "refinement off"
+            if self.v_persist_mm_s is None
+            else f"v_persist = {self.v_persist_mm_s:g} mm/s"
+        )
+        return (
+            f"{tag}: floor = {self.intercept_pct:.3f} % + "
+            f"{self.slope_pct_per_mm_s:.4f} % per mm/s ({self.n_points} trials)"
+        )
 
 
 def floor_fits(rows: Sequence[dict[str, Any]]) -> list[FloorFit]:
@@ -357,8 +382,9 @@ def floor_fits(rows: Sequence[dict[str, Any]]) -> list[FloorFit]:
     return fits
 
 
-def analytic_floor_pct(rows: Sequence[dict[str, Any]], v_close_mm_s: float,
-                       v_persist_mm_s: float | None) -> float:
+def analytic_floor_pct(
+    rows: Sequence[dict[str, Any]], v_close_mm_s: float, v_persist_mm_s: float | None
+) -> float:
     """Paper 6.3 floor (control core's noise-free bound) at the rows' preset, mean k and D."""
     from lerobot_dsgrasp.control import ControllerConfig, detection_floor
     from lerobot_dsgrasp.sim.effort import get_preset
@@ -369,20 +395,26 @@ def analytic_floor_pct(rows: Sequence[dict[str, Any]], v_close_mm_s: float,
     d_mm = _nanmean([r.get("cube_diameter_mm") or r.get("diameter_mm") for r in strain_rows])
     k = _nanmean([r["k_n_per_m"] for r in strain_rows])
     return 100.0 * detection_floor(
-        threshold=preset.threshold, alpha=preset.alpha, k=k,
+        threshold=preset.threshold,
+        alpha=preset.alpha,
+        k=k,
         diameter_m=(d_mm if math.isfinite(d_mm) else 40.0) * 1e-3,
-        v_close=v_close_mm_s * 1e-3, control_period_s=ctrl.control_period_s,
+        v_close=v_close_mm_s * 1e-3,
+        control_period_s=ctrl.control_period_s,
         n_persist=ctrl.detector.n_persist,
         v_persist=None if v_persist_mm_s is None else v_persist_mm_s * 1e-3,
     )
 
 
-def analytic_floor_fit(rows: Sequence[dict[str, Any]], v_persist_mm_s: float | None,
-                       speeds: Sequence[float]) -> FloorFit:
+def analytic_floor_fit(
+    rows: Sequence[dict[str, Any]], v_persist_mm_s: float | None, speeds: Sequence[float]
+) -> FloorFit:
     """The analytic floor is linear in v_close too; its intercept and slope, for the legend."""
     v = np.asarray(sorted(speeds), dtype=float)
-    y = [analytic_floor_pct(rows, x, None if v_persist_mm_s is None else min(v_persist_mm_s, x))
-         for x in v]
+    y = [
+        analytic_floor_pct(rows, x, None if v_persist_mm_s is None else min(v_persist_mm_s, x))
+        for x in v
+    ]
     slope, intercept = np.polyfit(v, y, 1)
     return FloorFit(v_persist_mm_s, float(intercept), float(slope), 0)
 
@@ -396,13 +428,16 @@ def floor_fit_markdown(rows: Sequence[dict[str, Any]], fits: Sequence[FloorFit])
             a = analytic_floor_fit(rows, f.v_persist_mm_s, speeds)
         except (ImportError, ValueError, KeyError):
             continue
-        lines.append(f"  - analytic (control.detection_floor at the mean k and D): "
-                     f"{a.intercept_pct:.3f} % + {a.slope_pct_per_mm_s:.4f} % per mm/s")
+        lines.append(
+            f"  - analytic (control.detection_floor at the mean k and D): "
+            f"{a.intercept_pct:.3f} % + {a.slope_pct_per_mm_s:.4f} % per mm/s"
+        )
     return "\n".join(lines) + "\n"
 
 
-def floor_png(rows: Sequence[dict[str, Any]], path: Path,
-              reference: tuple[float, float, str] | None = None) -> Path:
+def floor_png(
+    rows: Sequence[dict[str, Any]], path: Path, reference: tuple[float, float, str] | None = None
+) -> Path:
     """Paper Fig. floor-speed: strain at stop vs closing speed, mean +- std, with the fit."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -412,10 +447,12 @@ def floor_png(rows: Sequence[dict[str, Any]], path: Path,
     for r in rows:
         if r["method"] == "strain" and math.isfinite(_f(r["strain_at_stop_pct"])):
             series[r.get("v_persist_mm_s")][float(r["v_close_mm_s"])].append(
-                float(r["strain_at_stop_pct"]))
+                float(r["strain_at_stop_pct"])
+            )
             eps_values.add(float(r["epsilon_pct"]))
-    for idx, (vp, by_v) in enumerate(sorted(series.items(),
-                                            key=lambda kv: -1 if kv[0] is None else kv[0])):
+    for idx, (vp, by_v) in enumerate(
+        sorted(series.items(), key=lambda kv: -1 if kv[0] is None else kv[0])
+    ):
         v = np.array(sorted(by_v))
         m = np.array([np.mean(by_v[x]) for x in v])
         sd = np.array([np.std(by_v[x]) for x in v])
@@ -425,16 +462,27 @@ def floor_png(rows: Sequence[dict[str, Any]], path: Path,
         if vp in fits:
             f = fits[vp]
             xs = np.linspace(0, v.max(), 50)
-            ax.plot(xs, f.intercept_pct + f.slope_pct_per_mm_s * xs, "-", color=color,
-                    label=f"fit {f.intercept_pct:.3f} % + {f.slope_pct_per_mm_s:.4f} %·v")
+            ax.plot(
+                xs,
+                f.intercept_pct + f.slope_pct_per_mm_s * xs,
+                "-",
+                color=color,
+                label=f"fit {f.intercept_pct:.3f} % + {f.slope_pct_per_mm_s:.4f} %·v",
+            )
         try:
             a = analytic_floor_fit(rows, vp, list(by_v))
         except (ImportError, ValueError, KeyError):
             continue  # rows without an effort preset the sim knows: no analytic line
         xs = np.linspace(0, v.max(), 50)
-        ax.plot(xs, a.intercept_pct + a.slope_pct_per_mm_s * xs, "--", color=color, lw=1,
-                label=f"analytic floor (noise-free bound) {a.intercept_pct:.3f} % + "
-                      f"{a.slope_pct_per_mm_s:.4f} %·v")
+        ax.plot(
+            xs,
+            a.intercept_pct + a.slope_pct_per_mm_s * xs,
+            "--",
+            color=color,
+            lw=1,
+            label=f"analytic floor (noise-free bound) {a.intercept_pct:.3f} % + "
+            f"{a.slope_pct_per_mm_s:.4f} %·v",
+        )
     if reference is not None:
         a, b, label = reference
         xs = np.linspace(0, max(float(r["v_close_mm_s"]) for r in rows), 50)
@@ -458,28 +506,38 @@ def bound_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, float]]:
     groups: dict[tuple[float, float, float], list[float]] = defaultdict(list)
     for r in rows:
         if r["method"] == "strain":
-            groups[(float(r["epsilon_pct"]), float(r["k_n_per_m"]),
-                    float(r["k_min_n_per_m"]))].append(_f(r["strain_at_stop_pct"]))
+            groups[
+                (float(r["epsilon_pct"]), float(r["k_n_per_m"]), float(r["k_min_n_per_m"]))
+            ].append(_f(r["strain_at_stop_pct"]))
     out = []
     for (eps, k, kmin), vals in sorted(groups.items()):
         a = np.asarray(vals)
         a = a[np.isfinite(a)]
-        out.append({
-            "epsilon_pct": eps, "k_n_per_m": k, "k_min_n_per_m": kmin, "n": int(a.size),
-            "measured_mean_pct": float(a.mean()) if a.size else float("nan"),
-            "measured_max_pct": float(a.max()) if a.size else float("nan"),
-            "predicted_pct": eps * kmin / k,
-        })
+        out.append(
+            {
+                "epsilon_pct": eps,
+                "k_n_per_m": k,
+                "k_min_n_per_m": kmin,
+                "n": int(a.size),
+                "measured_mean_pct": float(a.mean()) if a.size else float("nan"),
+                "measured_max_pct": float(a.max()) if a.size else float("nan"),
+                "predicted_pct": eps * kmin / k,
+            }
+        )
     return out
 
 
 def bound_markdown(rows: Sequence[dict[str, Any]]) -> str:
-    lines = ["| ε (%) | k (N/m) | n | measured mean (%) | measured max (%) | ε·k_min/k (%) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| ε (%) | k (N/m) | n | measured mean (%) | measured max (%) | ε·k_min/k (%) |",
+        "|---|---|---|---|---|---|",
+    ]
     for b in bound_table(rows):
-        lines.append(f"| {fmt_eps(b['epsilon_pct'])} | {b['k_n_per_m']:g} | {b['n']} | "
-                     f"{b['measured_mean_pct']:.3f} | {b['measured_max_pct']:.3f} | "
-                     f"{b['predicted_pct']:.3f} |")
+        lines.append(
+            f"| {fmt_eps(b['epsilon_pct'])} | {b['k_n_per_m']:g} | {b['n']} | "
+            f"{b['measured_mean_pct']:.3f} | {b['measured_max_pct']:.3f} | "
+            f"{b['predicted_pct']:.3f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -492,11 +550,21 @@ def bound_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
         bs = [b for b in table if b["epsilon_pct"] == eps]
         k = np.array([b["k_n_per_m"] for b in bs])
         color = f"C{idx}"
-        ax.plot(k, [b["measured_mean_pct"] for b in bs], "o-", color=color,
-                label=f"measured, ε = {fmt_eps(eps)} %")
+        ax.plot(
+            k,
+            [b["measured_mean_pct"] for b in bs],
+            "o-",
+            color=color,
+            label=f"measured, ε = {fmt_eps(eps)} %",
+        )
         kk = np.linspace(k.min(), k.max(), 100)
-        ax.plot(kk, eps * bs[0]["k_min_n_per_m"] / kk, "--", color=color,
-                label=f"ε·k_min/k, ε = {fmt_eps(eps)} %")
+        ax.plot(
+            kk,
+            eps * bs[0]["k_min_n_per_m"] / kk,
+            "--",
+            color=color,
+            label=f"ε·k_min/k, ε = {fmt_eps(eps)} %",
+        )
         ax.axhline(eps, color=color, ls=":", lw=0.8)
     ax.set_xlabel("object stiffness k (N/m)")
     ax.set_ylabel("settled true strain at stop (%)")
@@ -536,8 +604,10 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
         xlabel, per_tick = "time from start of closing (s)", float(t[1] - t[0])
     else:
         t, xlabel, per_tick = np.arange(n, dtype=float), "control tick", 1.0
-    for names, style, label in ((_TRUE_STRAIN_KEYS, "-", "true strain r_hook"),
-                                (_HAT_STRAIN_KEYS, "--", "estimate r_hat")):
+    for names, style, label in (
+        (_TRUE_STRAIN_KEYS, "-", "true strain r_hook"),
+        (_HAT_STRAIN_KEYS, "--", "estimate r_hat"),
+    ):
         got = _as_pct(trace, names)
         if got is not None:
             ax.plot(t[: len(got[1])], got[1], style, label=label)
@@ -547,8 +617,9 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
     contact = row.get("contact_tick")
     for a in (ax, ax2):
         if contact is not None and contact >= 0:
-            a.axvline(contact * per_tick, color="g", lw=0.8,
-                      label="contact latch" if a is ax else None)
+            a.axvline(
+                contact * per_tick, color="g", lw=0.8, label="contact latch" if a is ax else None
+            )
         if "segment" in trace:
             seg = np.asarray(trace["segment"])
             for code in np.unique(seg)[1::2]:  # shade every other segment
@@ -567,13 +638,17 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
         twin.plot(t[: len(gap)], gap, color="C4", label="jaw gap")
         twin.set_ylabel("jaw gap (mm)")
         twin.legend(fontsize=8, loc="lower right")
-    ax2.set_xlabel(xlabel + ("; shaded: " + ", ".join(SEGMENT_NAMES[1::2])
-                             if "segment" in trace else ""))
+    ax2.set_xlabel(
+        xlabel + ("; shaded: " + ", ".join(SEGMENT_NAMES[1::2]) if "segment" in trace else "")
+    )
     if ax2.get_legend_handles_labels()[0]:
         ax2.legend(fontsize=8, loc="upper left")
     what = report_label(row)
-    ax.set_title(f"{what}, k = {float(row.get('k_n_per_m', 0)):g} N/m, seed {row.get('seed')}: "
-                 f"success={row.get('success')}, damage={row.get('damage')}", fontsize=10)
+    ax.set_title(
+        f"{what}, k = {float(row.get('k_n_per_m', 0)):g} N/m, seed {row.get('seed')}: "
+        f"success={row.get('success')}, damage={row.get('damage')}",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -608,21 +683,29 @@ def write_reports(
         if "comparison" in wanted:
             from lerobot_dsgrasp.sim import paper_reference as ref
 
-            reference = (ref.FLOOR_INTERCEPT_PCT, ref.FLOOR_SLOPE_PCT_PER_MM_S,
-                         f"paper's fit {ref.FLOOR_INTERCEPT_PCT:.2f} % + "
-                         f"{ref.FLOOR_SLOPE_PCT_PER_MM_S:.3f} %·v (k = 1e4, ε = 0.7 %)")
+            reference = (
+                ref.FLOOR_INTERCEPT_PCT,
+                ref.FLOOR_SLOPE_PCT_PER_MM_S,
+                f"paper's fit {ref.FLOOR_INTERCEPT_PCT:.2f} % + "
+                f"{ref.FLOOR_SLOPE_PCT_PER_MM_S:.3f} %·v (k = 1e4, ε = 0.7 %)",
+            )
         files.append(floor_png(rows, out_dir / "floor_vs_speed.png", reference))
         files.append(_write(out_dir / "floor_fit.md", floor_fit_markdown(rows, fits)))
-        files.append(_write(out_dir / "floor_fit.json",
-                            json.dumps([f.__dict__ for f in fits], indent=2)))
+        files.append(
+            _write(out_dir / "floor_fit.json", json.dumps([f.__dict__ for f in fits], indent=2))
+        )
     if "bound" in wanted:
         files.append(bound_png(rows, out_dir / "bound_profile.png"))
         files.append(_write(out_dir / "bound.md", bound_markdown(rows)))
     if "comparison" in wanted:
         from lerobot_dsgrasp.sim import paper_reference
 
-        files.append(_write(out_dir / "comparison.md",
-                            paper_reference.comparison_markdown(rows, cfg.headline_k_n_per_m)))
+        files.append(
+            _write(
+                out_dir / "comparison.md",
+                paper_reference.comparison_markdown(rows, cfg.headline_k_n_per_m),
+            )
+        )
     files.append(_write(out_dir / "details.md", details_markdown(rows)))
     if "traces" in wanted and trace_dir.exists():
         by_key = {r["key"]: r for r in rows}
@@ -652,6 +735,8 @@ def digest_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
         g = 100 * np.mean([bool(r["success"]) for r in rs])
         d = 100 * np.mean([bool(r["damage"]) for r in rs])
         st = _nanmean([r["strain_at_stop_pct"] for r in rs])
-        lines.append(f"  {s.label(multi_speed):<48} n={len(rs):<4} grasp {g:5.1f} %  "
-                     f"damage {d:5.1f} %  strain at stop {st:.3f} %")
+        lines.append(
+            f"  {s.label(multi_speed):<48} n={len(rs):<4} grasp {g:5.1f} %  "
+            f"damage {d:5.1f} %  strain at stop {st:.3f} %"
+        )
     return lines

@@ -330,8 +330,9 @@ def run_sweep(
     n_resumed = len(trials) - len(todo)
     fingerprint = code_fingerprint()
     todo_keys = {key for _, key, _ in todo}
-    n_stale = sum(1 for k in keys if k in done and k not in todo_keys
-                  and done[k].get("code") != fingerprint)
+    n_stale = sum(
+        1 for k in keys if k in done and k not in todo_keys and done[k].get("code") != fingerprint
+    )
 
     workers = resolve_workers(cfg.workers, len(todo)) if todo else 0
     failures: list[tuple[str, str]] = []
