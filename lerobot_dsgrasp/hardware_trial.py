@@ -506,6 +506,9 @@ def cell_robot_config(base, method: Method, label: str, seed: int,
         )
     if "seed" in names:
         changes["seed"] = seed
+    if "disable_torque_on_disconnect" in names:
+        # The session reconnects between cells (a new controller); a limp arm would drop.
+        changes["disable_torque_on_disconnect"] = False
     return dataclasses.replace(base, **changes)
 
 

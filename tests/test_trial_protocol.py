@@ -247,3 +247,17 @@ def test_cli_runs_a_cell_and_resumes(tmp_path, capsys):
     assert "0 trials run, 1 resumed" in capsys.readouterr().out
     assert main(args[:-1] + ["--protocol.seeds=[0, 0]"]) == 2
     assert "seeds" in capsys.readouterr().err
+
+
+@pytest.mark.filterwarnings("ignore:.*below the contact-detection floor")
+def test_hardware_yaml_builds_every_cell_in_load_units():
+    from lerobot_dsgrasp.cli.trial import parse_args
+
+    cfg = parse_args(["--config_path=configs/trial/hardware.yaml"])
+    assert cfg.robot.type == "so101_dsgrasp" and not cfg.robot.control.close_during_warmup
+    p = cfg.protocol
+    assert len(p.trial_keys()) == 75  # 3 x 3 x 5 + 2 x 3 x 5 (paper 4.2)
+    for m in p.parsed_methods:
+        rc = cell_robot_config(cfg.robot, m, "soft", 0, cfg.object_overrides)
+        assert rc.controller == m.controller and rc.control.detector.threshold == 20.0
+        assert rc.disable_torque_on_disconnect is False  # the arm holds between cells

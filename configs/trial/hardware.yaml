@@ -1,0 +1,43 @@
+# The paper's hardware protocol (section 4.2) on a real SO-101 follower.
+#   dsgrasp-trial --config_path=configs/trial/hardware.yaml \
+#       --robot.port=/dev/ttyACM0 --robot.id=my_follower
+# Before the first session: calibrate the arm (lerobot-calibrate), measure the effort noise
+# (dsgrasp-calibrate-noise, then set robot.control.detector.threshold below) and check the
+# lift direction with one dry trial and no object (docs/hardware.md).
+robot:
+  type: so101_dsgrasp
+  port: /dev/ttyACM0            # override on the command line
+  id: my_follower               # the id you calibrated with
+  control:                      # Feetech Present_Load units (paper 4.2)
+    epsilon_pct: 2.0            # the base must pass the floor check; methods set their own
+    diameter_mm: 40.0           # the TPU cubes
+    k_min_n_per_m: 2000.0
+    k_max_n_per_m: 10000.0
+    alpha: 33.333333            # load units per N: 25 units ~ 0.75 N at the jaw
+    detector:
+      threshold: 20.0           # 3.3 sigma of YOUR free-closing noise (dsgrasp-calibrate-noise)
+      n_warm: 10
+      n_persist: 3
+    f_th_effort: 25.0           # fixed_high: 25 load units above contact
+    v_close_mm_s: 5.0
+    close_during_warmup: false  # baseline from 10 samples at rest before motion
+protocol:
+  methods: [strain@0.7, strain@1.3, strain@2.0, fixed_low, fixed_high]
+  objects: [soft, medium, stiff]   # 5 %, 10 %, 15 % infill TPU cubes
+  seeds: [0, 1, 2, 3, 4]
+  open_ticks: 50                # 1 s open and still before each close
+  hold_ticks: 20
+  # Offsets (degrees) from the pose the arm is in when the trial starts; LeRobot's degrees
+  # follow your calibration, so check the sign with a dry run before the first session.
+  lift_relative: true
+  lift:
+    - ticks: 100
+      joints: {shoulder_lift: -10.0, elbow_flex: 0.0}
+  top_hold_ticks: 50
+  return_ticks: 100
+  timeout_ticks: 500
+  slip_floor: 10.0              # load units (~0.3 N)
+  close_request: 0.0
+  pace: true
+csv_path: dsgrasp_trials/hardware/trials.csv
+dataset_root: dsgrasp_trials/hardware/dataset
