@@ -85,6 +85,7 @@ class GraspAudit:
     closed_past_epsilon_ticks: int
     bound_held: bool
     n_faults: int
+    k_min_d: float | None = None  # F_hat / r_hat: the k_min * D the estimate used, N
     true_peak_pct: float | None = None
     true_settled_pct: float | None = None
     true_above_epsilon: bool | None = None  # true strain > epsilon for >= damage_ticks ticks
@@ -232,6 +233,12 @@ def audit_grasp(
         first = int(np.flatnonzero(bad)[0])
         notes.append(f"goal closed with r_hat >= epsilon from tick {first}")
 
+    k_min_d = None
+    if contact_tick is not None:
+        ok = (f_hat[contact_tick:] > 0) & (r_hat[contact_tick:] > 0)
+        if ok.any():
+            k_min_d = float(np.median(f_hat[contact_tick:][ok] / r_hat[contact_tick:][ok]))
+
     audit = GraspAudit(
         episode=trace.episode_index,
         grasp=grasp,
@@ -251,6 +258,7 @@ def audit_grasp(
         closed_past_epsilon_ticks=n_bad,
         bound_held=n_bad == 0,
         n_faults=int(np.count_nonzero(col.get(tm.FAULT, np.zeros(n)) > 0.5)),
+        k_min_d=k_min_d,
         notes=notes,
     )
     if tm.TRUE_STRAIN in trace.state:

@@ -161,15 +161,14 @@ def infer_recorded_settings(
     for a in grasps:
         st = traces[a.episode].state
         sl = slice(a.start_frame + a.contact_tick, a.start_frame + a.n_ticks)
-        f, r = st[tm.FORCE_HAT][sl], st[tm.STRAIN_HAT][sl]
+        f = st[tm.FORCE_HAT][sl]
         pos = f > 0
         eps.append(float(np.median(st[tm.EPSILON][sl])))
         al = _fraction_median(st[tm.EFFORT][sl][pos] - a.baseline_effort, f[pos])
-        k = _fraction_median(f[pos], r[pos])
         if al is not None and al > 0:
             alpha.append(al)
-        if k is not None and k > 0:
-            kd.append(k)
+        if a.k_min_d is not None:
+            kd.append(a.k_min_d)
     cfg = recorded
     changes = {}
     if eps:  # a default only: each grasp is replayed at its own recorded epsilon
@@ -178,9 +177,13 @@ def infer_recorded_settings(
         changes["alpha"] = float(np.median(alpha))
     if kd:
         changes["diameter_mm"] = float(np.median(kd)) / recorded.k_min_n_per_m * 1e3
+    if kd and max(kd) > 1.01 * min(kd):
+        lo, hi = (v / recorded.k_min_n_per_m * 1e3 for v in (min(kd), max(kd)))
+        notes.append(f"D differs between grasps ({lo:.3g}-{hi:.3g} mm given k_min="
+                     f"{recorded.k_min_n_per_m:g}); each grasp is replayed with its own")
     for name, value in changes.items():
         given = getattr(recorded, name)
-        if name == "epsilon_pct":
+        if name == "epsilon_pct" or (name == "diameter_mm" and len(set(kd)) > 1):
             continue
         if isinstance(given, float) and abs(value - given) > 0.01 * abs(given):
             what = "D (from k_min D)" if name == "diameter_mm" else name
@@ -218,10 +221,13 @@ def infer_recorded_settings(
 
 
 def at_recorded_epsilon(cfg: ControllerConfig, audit: GraspAudit) -> ControllerConfig:
-    """cfg at the epsilon the grasp was recorded with."""
-    if not np.isfinite(audit.epsilon_pct):
-        return cfg
-    return dataclasses.replace(cfg, epsilon_pct=float(audit.epsilon_pct))
+    """cfg at the epsilon and k_min D the grasp was recorded with (D = k_min D / k_min)."""
+    changes = {}
+    if np.isfinite(audit.epsilon_pct):
+        changes["epsilon_pct"] = float(audit.epsilon_pct)
+    if audit.k_min_d is not None and cfg.diameter_mm != "auto":
+        changes["diameter_mm"] = audit.k_min_d / cfg.k_min_n_per_m * 1e3
+    return dataclasses.replace(cfg, **changes)
 
 
 def _replay_grasp(trace: EpisodeTrace, audit: GraspAudit, cfg: ControllerConfig):

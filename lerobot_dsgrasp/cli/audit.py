@@ -177,8 +177,7 @@ def run_audit(cfg: AuditConfig) -> int:
         wcfg = cfg.what_if.apply(rec.config)
         whatifs = []
         for a in audits:
-            gcfg = wcfg if cfg.what_if.epsilon_pct is not None else cfg.what_if.apply(
-                at_recorded_epsilon(rec.config, a))
+            gcfg = cfg.what_if.apply(at_recorded_epsilon(rec.config, a))
             w, wt = what_if(traces_by_ep[a.episode], a, gcfg)
             whatifs.append(w)
             if wt is not None:
