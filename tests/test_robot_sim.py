@@ -8,7 +8,7 @@ import pytest
 from lerobot.robots import make_robot_from_config
 from lerobot.teleoperators import make_teleoperator_from_config
 
-from lerobot_dsgrasp.control import detection_floor
+from lerobot_dsgrasp.control import ControllerConfig, detection_floor
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
 from lerobot_dsgrasp.robots import telemetry as tm
 from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
@@ -153,6 +153,13 @@ def test_epsilon_mode_grasps_with_the_requested_bound():
 def test_invalid_sim_config_names_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         SO101DsgraspSimConfig(**{field: value})
+
+
+def test_every_cube_size_is_checked_against_the_floor():
+    # 1.3 % is above the floor for a 40 mm cube but below it for a 35 mm one
+    SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3))
+    with pytest.raises(ValueError, match="35 mm cube"):
+        SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3), object_diameter_mm=None)
 
 
 def test_rendered_camera_feature():

@@ -9,6 +9,7 @@ multi-episode recording is a series of independent grasps. Run it at 50 Hz
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from lerobot.robots.config import RobotConfig
@@ -21,6 +22,7 @@ from lerobot_dsgrasp.control.validation import (
     require_positive,
 )
 from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
+from lerobot_dsgrasp.robots.gripper_gate import build_controller
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -84,6 +86,16 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                 "the simulation: expected 0.02 (one 50 Hz tick = 10 physics steps of 2 ms)"
             )
         self.make_gate(close_dir=-1.0, units_per_m=1.0 / 1.4e-3, closed_pos=0.0)
+        if self.match_controller_diameter:
+            # Each cube gets a controller with its own D: check every size now, not at the
+            # respawn that would draw it.
+            for d in self.object_diameters_mm:
+                try:
+                    build_controller(
+                        dataclasses.replace(self.control, diameter_mm=d), self.controller
+                    )
+                except ValueError as e:
+                    raise type(e)(f"control.{e} (for the {d:g} mm cube)") from None
 
     @property
     def object_diameters_mm(self) -> tuple[float, ...]:
