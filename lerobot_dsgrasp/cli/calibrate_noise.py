@@ -2,8 +2,7 @@
 
     dsgrasp-calibrate-noise --robot.type=so101_dsgrasp --robot.port=/dev/ttyACM0 \\
         --robot.id=my_follower --procedure.speeds_mm_s='[2, 5, 10]'
-    dsgrasp-calibrate-noise --robot.type=so101_dsgrasp_sim --procedure.open_request=60 \\
-        --procedure.stop_gap_mm=45 --procedure.pace=false        # the simulated arm
+    dsgrasp-calibrate-noise --config_path=configs/trial/noise_sim.yaml  # the simulated arm
 
 Nothing may be between the jaws on the real arm (the simulated one always holds a cube:
 stop_gap_mm keeps the closing above it). Prints sigma, dI_th = 3.3 sigma and the detection
@@ -34,18 +33,9 @@ class CalibrateNoiseConfig:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> CalibrateNoiseConfig:
-    import draccus
-    from draccus.utils import ParsingError
+    from lerobot_dsgrasp.cli.trial import parse_config
 
-    args = list(sys.argv[1:] if argv is None else argv)
-    try:
-        return draccus.parse(CalibrateNoiseConfig, args=args, prog="dsgrasp-calibrate-noise")
-    except ParsingError as err:
-        cause: BaseException = err
-        while cause.__cause__ is not None:
-            cause = cause.__cause__
-        raise ValueError(str(cause) if isinstance(cause, ValueError)
-                         else str(err).splitlines()[0]) from err
+    return parse_config(CalibrateNoiseConfig, argv, "dsgrasp-calibrate-noise")
 
 
 def report_lines(result, control, speeds) -> list[str]:

@@ -40,7 +40,8 @@ class TrialCLIConfig:
     allow_below_floor: bool = True
 
 
-def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
+def parse_config(cls, argv: Sequence[str] | None, prog: str):
+    """draccus.parse with `--config_path=<yaml>` as the base; a ValueError names the field."""
     import draccus
     from draccus.utils import ParsingError
 
@@ -58,14 +59,17 @@ def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
     if config_path is not None and not Path(config_path).is_file():
         raise ValueError(f"config_path={config_path!r} is not a file")
     try:
-        return draccus.parse(TrialCLIConfig, config_path=config_path, args=args,
-                             prog="dsgrasp-trial")
+        return draccus.parse(cls, config_path=config_path, args=args, prog=prog)
     except ParsingError as err:
         cause: BaseException = err
         while cause.__cause__ is not None:
             cause = cause.__cause__
         raise ValueError(str(cause) if isinstance(cause, ValueError)
                          else str(err).splitlines()[0]) from err
+
+
+def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
+    return parse_config(TrialCLIConfig, argv, "dsgrasp-trial")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
