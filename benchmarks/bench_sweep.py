@@ -74,7 +74,8 @@ class _TimedStep:
         self.calls += nstep
 
 
-# Installed before the pool forks, so every worker inherits its own copy of the counter.
+# One per process: each sweep worker imports this module afresh (forkserver) and installs
+# its own copy on its first trial.
 TIMER = _TimedStep()
 
 
@@ -90,6 +91,8 @@ class _Timed:
 
 
 def timed_trial(cfg):
+    if mujoco.mj_step is not TIMER:
+        mujoco.mj_step = TIMER  # the scene calls mujoco.mj_step by attribute, so this sees all
     s0, c0 = TIMER.seconds, TIMER.calls
     result = trial_module.run_trial(cfg)
     return _Timed(result, TIMER.seconds - s0, TIMER.calls - c0)
@@ -117,11 +120,7 @@ def main() -> None:
                 "--reports=[]",
             ]
         )
-        mujoco.mj_step = TIMER
-        try:
-            outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
-        finally:
-            mujoco.mj_step = TIMER.real
+        outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
     if outcome.failures:
         print(f"warning: {len(outcome.failures)} trials raised: {outcome.failures[0][1]}")
     rows = outcome.rows
@@ -131,7 +130,7 @@ def main() -> None:
 
     print(
         f"1. sweep: preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
-        f"(includes each worker compiling its scene once)"
+        f"(includes starting the workers and each compiling its scene once)"
     )
     print(
         f"   throughput {n / wall:.2f} trials/s = {n / wall / w:.2f} trials/s/core; "
@@ -147,8 +146,8 @@ def main() -> None:
     calls = sum(r["physics_calls"] for r in rows)
     alone = phys / w
     print(
-        f"2. physics: {calls} mj_step calls ({calls / n:.0f} per trial, scene compile and "
-        f"settling included), {phys / calls * 1e6:.1f} us each, {phys:.2f} s in total"
+        f"2. physics: {calls} mj_step calls ({calls / n:.0f} per trial, the scene's settling "
+        f"included), {phys / calls * 1e6:.1f} us each, {phys:.2f} s in total"
     )
     print(
         f"   physics alone over {w} cores: {alone:.2f} s; "

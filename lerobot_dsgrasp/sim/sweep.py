@@ -339,7 +339,7 @@ def run_sweep(
     n_new = 0
     t0 = time.perf_counter()
     interrupted = False
-    # The pool forks before tqdm starts its monitor thread (fork after threads can deadlock).
+    # Workers start before tqdm starts its monitor thread.
     pool, futures = (
         _start_pool(trial_fn, todo, workers, cfg.trial.model_path) if workers > 1 else (None, {})
     )
@@ -410,10 +410,12 @@ def _start_pool(
     workers: int,
     model_path: str | None,
 ) -> tuple[cf.ProcessPoolExecutor, dict[cf.Future, tuple[int, str]]]:
-    # fork: workers inherit the imported modules (mujoco, the trial module and its caches), so
-    # start-up costs nothing per trial, and each long-lived worker keeps its own model cache
-    # for the whole sweep.
-    ctx = mp.get_context("fork")
+    # forkserver, not fork: a caller may already run threads (torch/OpenMP pools, a notebook's
+    # kernel), and forking a threaded process can deadlock the child. Each worker imports the
+    # trial module and compiles its scene once (prepare_worker), then keeps it for the sweep.
+    ctx = mp.get_context("forkserver")
+    # The server imports these once and forks every worker from itself (a no-op if it runs).
+    ctx.set_forkserver_preload(["lerobot_dsgrasp.sim.trial", "lerobot_dsgrasp.sim.sweep"])
     pool = cf.ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(model_path,)
     )
