@@ -21,19 +21,32 @@ from pathlib import Path
 
 import lerobot_dsgrasp
 
-PRESET_DIR = Path(lerobot_dsgrasp.__file__).resolve().parent.parent / "configs" / "sweep"
+# The repository's presets (an editable install), then ./configs/sweep for a user's own.
+PRESET_DIRS = (
+    Path(lerobot_dsgrasp.__file__).resolve().parent.parent / "configs" / "sweep",
+    Path("configs") / "sweep",
+)
+
+
+def _preset_files() -> dict[str, Path]:
+    found: dict[str, Path] = {}
+    for d in PRESET_DIRS:
+        for p in sorted(d.glob("*.yaml")):
+            found.setdefault(p.stem, p)
+    return found
 
 
 def available_presets() -> list[str]:
-    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+    return sorted(_preset_files())
 
 
 def preset_path(name: str) -> Path:
-    path = PRESET_DIR / f"{name}.yaml"
-    if not path.is_file():
+    path = _preset_files().get(name)
+    if path is None:
+        where = ", ".join(str(d) for d in PRESET_DIRS)
         raise ValueError(
             f"preset={name!r} is unknown; accepted: {' | '.join(available_presets()) or '(none)'}"
-            f" (files in {PRESET_DIR})"
+            f" (YAML files in {where})"
         )
     return path
 
@@ -102,8 +115,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "-h" in args or "--help" in args:
         print(__doc__.strip() + "\n\npresets: " + ", ".join(available_presets()) + "\n")
     if "--list_presets" in args:
-        for name in available_presets():
-            print(f"{name:<8} {PRESET_DIR / (name + '.yaml')}")
+        for name, path in sorted(_preset_files().items()):
+            print(f"{name:<8} {path}")
         return 0
     from lerobot_dsgrasp.sim.sweep import expand_trials, run_sweep, summary_lines
 
