@@ -155,6 +155,20 @@ def test_invalid_sim_config_names_the_field(field, value):
         SO101DsgraspSimConfig(**{field: value})
 
 
+@pytest.mark.parametrize("diameter_mm", [35.0, 45.0])
+def test_a_spawned_cube_rests_on_the_table(diameter_mm):
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="r", object_diameter_mm=diameter_mm))
+    robot.connect()
+    obs = robot.get_observation()
+    z = []
+    for _ in range(15):
+        robot.get_observation()
+        robot.send_action(obs)  # hold the spawn pose, jaws open
+        z.append(robot.scene.object_pos[2])
+    robot.disconnect()
+    assert max(z) - min(z) < 0.5e-3
+
+
 def test_every_cube_size_is_checked_against_the_floor():
     # 1.3 % is above the floor for a 40 mm cube but below it for a 35 mm one
     SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3))
