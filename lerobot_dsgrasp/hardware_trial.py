@@ -114,7 +114,7 @@ class ProtocolConfig:
     slip_floor: float = 10.0  # effort units (load units on hardware)
     close_request: float = 0.0  # gripper goal asked for while grasping (the closed end)
     open_request: float | None = None  # None: the robot's open_pos
-    # The ground-truth score (simulation): strain thresholds of scores 1, 2 and 3, in %.
+    # The ground-truth score (simulation): strain thresholds of scores 1, 2 and 3, in percent.
     damage_strain_pct: float = DAMAGE_STRAIN * 100
     score_strain_pct: list[float] = field(default_factory=lambda: [1.5, 3.0, 6.0])
     damage_ticks: int = DAMAGE_TICKS

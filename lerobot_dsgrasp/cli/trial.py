@@ -35,7 +35,7 @@ class TrialCLIConfig:
     csv_path: str = "dsgrasp_trials/trials.csv"
     dataset_root: str | None = None  # also record each trial as a LeRobot episode
     dataset_repo_id: str | None = None
-    # The paper runs epsilon = 0.7 and 1.3 % below the certified detection floor of its
+    # The paper runs epsilon = 0.7 and 1.3 percent below the certified detection floor of its
     # hardware settings; true runs them with a warning, false refuses them.
     allow_below_floor: bool = True
 
