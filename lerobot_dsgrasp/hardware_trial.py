@@ -134,14 +134,19 @@ class ProtocolConfig:
             raise ValueError(f"seeds={self.seeds!r} is invalid: expected distinct integers")
         for s in self.seeds:
             require_int_at_least("seeds[]", s, 0)
-        for name in ("open_ticks", "hold_ticks", "top_hold_ticks", "return_ticks",
-                     "timeout_ticks", "damage_ticks"):
+        for name in (
+            "open_ticks",
+            "hold_ticks",
+            "top_hold_ticks",
+            "return_ticks",
+            "timeout_ticks",
+            "damage_ticks",
+        ):
             require_int_at_least(name, getattr(self, name), 1)
         require_non_negative("slip_floor", self.slip_floor, "effort units")
         require_in_range("close_request", self.close_request, 0.0, 100.0, "gripper units", False)
         if self.open_request is not None:
-            require_in_range("open_request", self.open_request, 0.0, 100.0, "gripper units",
-                             False)
+            require_in_range("open_request", self.open_request, 0.0, 100.0, "gripper units", False)
         require_positive("damage_strain_pct", self.damage_strain_pct, "%")
         ss = self.score_strain_pct
         if len(ss) != 3 or any(b <= a for a, b in zip(ss, ss[1:], strict=False)) or ss[0] <= 0:
@@ -151,8 +156,9 @@ class ProtocolConfig:
             )
 
     def trial_keys(self) -> list[tuple[str, str, int]]:
-        return [(m.label, o, s) for m in self.parsed_methods for o in self.objects
-                for s in self.seeds]
+        return [
+            (m.label, o, s) for m in self.parsed_methods for o in self.objects for s in self.seeds
+        ]
 
 
 # -- operator ---------------------------------------------------------------------------------
@@ -183,8 +189,10 @@ class ConsoleOperator:
         return answer
 
     def place(self, method: str, label: str, seed: int) -> None:
-        self._ask(f"[{method} / {label} / seed {seed}] place the {label} object between the "
-                  "open jaws, then press Enter (q quits): ")
+        self._ask(
+            f"[{method} / {label} / seed {seed}] place the {label} object between the "
+            "open jaws, then press Enter (q quits): "
+        )
 
     def score(self, method: str, label: str, seed: int) -> int:
         while True:
@@ -196,7 +204,8 @@ class ConsoleOperator:
 
 
 def damage_score_from_strain(
-    true_strain: np.ndarray, score_strain_pct: Iterable[float] = (1.5, 3.0, 6.0),
+    true_strain: np.ndarray,
+    score_strain_pct: Iterable[float] = (1.5, 3.0, 6.0),
     min_ticks: int = DAMAGE_TICKS,
 ) -> int:
     """The simulation's stand-in for the visual score: the highest score whose strain line
@@ -278,8 +287,11 @@ class TrialRunner:
         rcfg = robot.config
         self.alpha = float(rcfg.control.alpha)
         self.period = float(rcfg.control.control_period_s)
-        self.open_pos = cfg.open_request if cfg.open_request is not None else float(
-            getattr(rcfg, "open_pos", 50.0))
+        self.open_pos = (
+            cfg.open_request
+            if cfg.open_request is not None
+            else float(getattr(rcfg, "open_pos", 50.0))
+        )
         self.simulated = tm.TRUE_STRAIN in robot.observation_features
         self._next_t: float | None = None
         self.obs: dict = {}
@@ -357,6 +369,12 @@ class TrialRunner:
                 closing += 1
             if closing >= cfg.timeout_ticks:
                 break
+            if not active and tick >= 25:
+                raise RuntimeError(
+                    f"the gripper did not start a grasp within {tick} ticks of the close "
+                    f"request close_request={cfg.close_request:g}: is the jaw already closed "
+                    "further than that, or the robot's controller 'off'?"
+                )
         timeout = commit_tick < 0
         hold = [self._tick(start, cfg.close_request) for _ in range(cfg.hold_ticks)]
         path = self._lift_targets(start)
@@ -366,8 +384,9 @@ class TrialRunner:
         release = [self._tick(top_goal, self.open_pos) for _ in range(3)]
         back = path[::-1] + [start]
         release += [
-            self._tick(back[min(len(back) - 1, (i + 1) * len(back) // cfg.return_ticks)],
-                       self.open_pos)
+            self._tick(
+                back[min(len(back) - 1, (i + 1) * len(back) // cfg.return_ticks)], self.open_pos
+            )
             for i in range(cfg.return_ticks)
         ]
 
@@ -391,16 +410,28 @@ class TrialRunner:
             true_peak = true_settled = float("nan")
         eps = frames[-1][tm.EPSILON] * 100
         return TrialRecord(
-            method=method.label, object=label, seed=seed, controller=method.controller,
-            epsilon_pct=float(eps), success=bool(top_min_effort > cfg.slip_floor),
-            damage_score=score, damaged=score >= 1, timeout=timeout,
-            contact_tick=contact_tick, commit_tick=commit_tick, closing_ticks=closing,
+            method=method.label,
+            object=label,
+            seed=seed,
+            controller=method.controller,
+            epsilon_pct=float(eps),
+            success=bool(top_min_effort > cfg.slip_floor),
+            damage_score=score,
+            damaged=score >= 1,
+            timeout=timeout,
+            contact_tick=contact_tick,
+            commit_tick=commit_tick,
+            closing_ticks=closing,
             grip_effort=float(np.mean(f_hold)) * self.alpha,
-            grip_force_n=float(np.mean(f_hold)), top_min_effort=top_min_effort,
+            grip_force_n=float(np.mean(f_hold)),
+            top_min_effort=top_min_effort,
             peak_r_hat_pct=float(r_peak) * 100,
             settled_r_hat_pct=float(np.median(r_hold[-10:])) * 100,
-            true_peak_pct=true_peak, true_settled_pct=true_settled, score_source=source,
-            episode_index=episode_index, started_at=started,
+            true_peak_pct=true_peak,
+            true_settled_pct=true_settled,
+            score_source=source,
+            episode_index=episode_index,
+            started_at=started,
         )
 
 
@@ -447,28 +478,36 @@ def summary_rows(rows: list[dict], methods: list[str], objects: list[str]) -> li
             if not cell:
                 continue
             n = len(cell)
-            out.append({
-                "method": m, "object": o, "n": n,
-                "grasp_pct": 100.0 * sum(_truthy(r["success"]) for r in cell) / n,
-                "damage_pct": 100.0 * sum(_truthy(r["damaged"]) for r in cell) / n,
-                "timeout_pct": 100.0 * sum(_truthy(r["timeout"]) for r in cell) / n,
-                "mean_f_hat": float(np.mean([float(r["grip_effort"]) for r in cell])),
-            })
+            out.append(
+                {
+                    "method": m,
+                    "object": o,
+                    "n": n,
+                    "grasp_pct": 100.0 * sum(_truthy(r["success"]) for r in cell) / n,
+                    "damage_pct": 100.0 * sum(_truthy(r["damaged"]) for r in cell) / n,
+                    "timeout_pct": 100.0 * sum(_truthy(r["timeout"]) for r in cell) / n,
+                    "mean_f_hat": float(np.mean([float(r["grip_effort"]) for r in cell])),
+                }
+            )
     return out
 
 
 def table3(rows: list[dict], methods: list[str], objects: list[str]) -> str:
     """The summary in the layout of the paper's Table 3."""
-    lines = [f"{'Method':<22}{'Object':<10}{'n':>3}{'Grasp':>8}{'Damage':>8}{'Timeout':>9}"
-             f"{'Mean F_hat':>12}"]
+    lines = [
+        f"{'Method':<22}{'Object':<10}{'n':>3}{'Grasp':>8}{'Damage':>8}{'Timeout':>9}"
+        f"{'Mean F_hat':>12}"
+    ]
     prev = None
     for s in summary_rows(rows, methods, objects):
         if prev is not None and s["method"] != prev:
             lines.append("")
         prev = s["method"]
-        lines.append(f"{_method_title(s['method']):<22}{s['object']:<10}{s['n']:>3}"
-                     f"{s['grasp_pct']:>7.0f}%{s['damage_pct']:>7.0f}%{s['timeout_pct']:>8.0f}%"
-                     f"{s['mean_f_hat']:>12.3g}")
+        lines.append(
+            f"{_method_title(s['method']):<22}{s['object']:<10}{s['n']:>3}"
+            f"{s['grasp_pct']:>7.0f}%{s['damage_pct']:>7.0f}%{s['timeout_pct']:>8.0f}%"
+            f"{s['mean_f_hat']:>12.3g}"
+        )
     return "\n".join(lines)
 
 
@@ -487,16 +526,27 @@ class SessionOutcome:
     rows: list[dict]  # every row of the CSV at the end
 
 
-def cell_robot_config(base, method: Method, label: str, seed: int,
-                      object_overrides: dict[str, dict], allow_below_floor: bool = True):
+def cell_robot_config(
+    base,
+    method: Method,
+    label: str,
+    seed: int,
+    object_overrides: dict[str, dict],
+    allow_below_floor: bool = True,
+):
     """The robot config of one trial: the method's controller and epsilon, the object's
     overrides (simulation: object_k_n_per_m, ...), and the seed where the robot has one."""
-    control = dataclasses.replace(base.control, method="strain",
-                                  allow_below_floor=allow_below_floor)
+    control = dataclasses.replace(
+        base.control, method="strain", allow_below_floor=allow_below_floor
+    )
     if method.epsilon_pct is not None:
         control = dataclasses.replace(control, epsilon_pct=method.epsilon_pct)
-    changes = {"controller": method.controller, "control": control,
-               "telemetry_in_state": True, **object_overrides.get(label, {})}
+    changes = {
+        "controller": method.controller,
+        "control": control,
+        "telemetry_in_state": True,
+        **object_overrides.get(label, {}),
+    }
     names = {f.name for f in dataclasses.fields(base)}
     unknown = sorted(set(changes) - names)
     if unknown:
@@ -558,12 +608,16 @@ def run_session(
             append_record(csv_path, rec)
             ran.append(rec)
             bar.update(1)
-            bar.set_postfix_str(f"{m_label}/{label}/{seed}: "
-                                f"{'ok' if rec.success else 'slip'}, score {rec.damage_score}")
+            bar.set_postfix_str(
+                f"{m_label}/{label}/{seed}: "
+                f"{'ok' if rec.success else 'slip'}, score {rec.damage_score}"
+            )
     except (KeyboardInterrupt, TrialAborted) as e:
         interrupted = True
-        say(f"\nstopped ({type(e).__name__}); {len(ran)} trials done this session, rerun the "
-            "same command to resume")
+        say(
+            f"\nstopped ({type(e).__name__}); {len(ran)} trials done this session, rerun the "
+            "same command to resume"
+        )
     finally:
         bar.close()
     return SessionOutcome(ran, len(done), interrupted, read_records(csv_path))

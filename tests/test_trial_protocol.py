@@ -261,3 +261,13 @@ def test_hardware_yaml_builds_every_cell_in_load_units():
         rc = cell_robot_config(cfg.robot, m, "soft", 0, cfg.object_overrides)
         assert rc.controller == m.controller and rc.control.detector.threshold == 20.0
         assert rc.disable_torque_on_disconnect is False  # the arm holds between cells
+
+
+def test_a_close_that_never_starts_a_grasp_is_an_error():
+    robot = Robots(feetech_base())(Method.parse("strain@2.0"), "soft", 0)
+    from lerobot_dsgrasp.hardware_trial import TrialRunner
+
+    # asking to "close" to the open position never closes further than the jaw already is
+    runner = TrialRunner(robot, protocol(close_request=36.0), NoOperator())
+    with pytest.raises(RuntimeError, match="did not start a grasp"):
+        runner.run(Method.parse("strain@2.0"), "soft", 0)
