@@ -83,7 +83,11 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             effort *= self.effort_sign
         gap = self._jaw.gap_m(pos) if pos is not None else None
         self.gate.observe(pos, gap, effort)
-        action[self.position_key] = self.gate.command(_finite_or_none(action[self.position_key]))
+        goal = self.gate.command(_finite_or_none(action[self.position_key]))
+        if goal is None:
+            del action[self.position_key]  # nothing safe to send yet: the robot keeps its goal
+        else:
+            action[self.position_key] = goal
         return action
 
     @property

@@ -226,3 +226,46 @@ def test_epsilon_below_the_floor_fails_at_construction():
 def test_epsilon_mode_needs_the_strain_controller():
     with pytest.raises(ValueError, match="gripper_action_mode"):
         SO101DsgraspConfig(port="/dev/fake", gripper_action_mode="epsilon", controller="fixed_low")
+
+
+def test_a_slowly_closing_leader_cannot_creep_the_jaw_shut(rig):
+    # A leader closing 0.3 units a tick (15 units/s) never outruns the controller: every
+    # request is a close, so the goal moves at most v_close per tick.
+    robot, fake, _ = rig(ScriptedGripper(contact_pos=None))
+    cfg = robot.config.control
+    per_tick = cfg.v_close_mm_s * 1e-3 * cfg.control_period_s * robot.jaw.units_per_m
+    request = 36.0
+    for _ in range(60):
+        request -= 0.3
+        robot.get_observation()
+        robot.send_action(action(request))
+    steps = [a - b for a, b in zip(fake.gripper_goals, fake.gripper_goals[1:], strict=False)]
+    assert max(steps) <= per_tick * (1 + 1e-9)
+    assert fake.gripper_goals[-1] > request + 1.0  # well behind the leader
+
+
+def test_first_tick_with_a_failed_effort_read_leaves_the_gripper_alone(rig):
+    robot, fake, _ = rig()
+    fake.fail_next["Present_Load"] = 1
+    robot.get_observation()
+    robot.send_action(action(0.0))
+    assert fake.gripper_goals == []  # the gripper was left out of the goal write
+    assert fake.goal["shoulder_pan"] == 0.0  # the arm was still commanded
+
+
+def test_a_gate_that_never_sensed_the_jaw_sends_nothing():
+    gate = SO101DsgraspConfig(port="/dev/fake").make_gate(
+        close_dir=-1.0, units_per_m=755.0, closed_pos=0.0
+    )
+    gate.observe(None, None, None)
+    assert gate.command(0.0) is None and gate.command(60.0) is None
+
+
+def test_close_request_on_a_rejected_sample_holds(rig):
+    robot, fake, _ = rig()
+    robot.get_observation()
+    robot.send_action(action(40.0))  # open: pass through
+    fake.fail_next["Present_Load"] = 1
+    robot.get_observation()
+    robot.send_action(action(0.0))
+    assert fake.gripper_goals[-1] == 40.0 and not robot.gate.active

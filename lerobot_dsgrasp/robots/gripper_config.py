@@ -49,8 +49,8 @@ class DsgraspGripperConfig:
     telemetry_in_state: bool = True
     # The grasp controller itself; `controller` above sets its method.
     control: ControllerConfig = field(default_factory=ControllerConfig)
-    # Gripper units around the present position inside which a request neither starts a
-    # grasp nor releases one (LeRobot 0-100 units).
+    # During a grasp, how far more open than the jaw (LeRobot 0-100 units) a request must be
+    # to release it. Starting a grasp needs no margin: any request more closed than the jaw.
     open_deadband: float = 1.0
     # epsilon mode: requests below this bound (%) open the gripper, to open_pos.
     epsilon_open_below_pct: float = 0.1

@@ -9,7 +9,8 @@ strain bound in percent) becomes the goal position actually sent:
   tick (the STS3215 has no current mode), never further closed than the request itself;
 - a request to open passes through unchanged and ends the grasp; the next close re-arms the
   controller (new baseline, detector disarmed);
-- a request inside the dead-band around the present position keeps whatever is going on.
+- during a grasp, a request less than `open_deadband` more open than the jaw keeps the
+  grasp going (the jaw position under a squeeze jitters; releasing needs a clear open).
 
 Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
 never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
@@ -109,8 +110,11 @@ class GripperGate:
         """This tick's gripper sample; None (or non-finite) for anything unreadable."""
         ok = all(v is not None and _isfinite(v) for v in (pos, gap_m, effort))
         self.sample_fault = not ok
+        if pos is not None and _isfinite(pos):
+            # The jaw position alone is enough to tell a close request from an open one.
+            self._pos = float(pos)
         if ok:
-            self._pos, self._gap, self._effort = float(pos), float(gap_m), float(effort)
+            self._gap, self._effort = float(gap_m), float(effort)
             self.consecutive_faults = 0
         else:
             self.consecutive_faults += 1
@@ -124,26 +128,29 @@ class GripperGate:
                     f"{self._last_sent}, last fault: {self.ctrl.state.fault or 'sample rejected'}"
                 )
 
-    def command(self, request: float | None) -> float:
-        """The gripper goal to send for this tick's request."""
-        if request is None or not _isfinite(request):
-            # A broken request never moves the jaw: keep the goal in force.
-            hold = self._last_sent if self._last_sent is not None else self._pos
-            if hold is None:
-                raise ValueError(
-                    f"gripper request={request!r} is invalid: expected a finite number "
-                    "(and nothing has been sensed or sent yet to hold instead)"
-                )
-            return self._send(hold)
-        if self._pos is None:
-            # Nothing sensed yet: behave as the plain follower does.
-            return self._send(request)
+    def command(self, request: float | None) -> float | None:
+        """The gripper goal to send for this tick's request; None: leave the goal alone.
+
+        None only happens before anything was sent, when there is nothing safe to send: the
+        request is broken or the jaw has never been sensed (so a close cannot be told from an
+        open). Callers then omit the gripper from the bus write.
+        """
+        if request is None or not _isfinite(request) or self._pos is None:
+            # A broken request, or one that cannot be classified, never moves the jaw.
+            return self._hold()
         if self.action_mode == "epsilon":
-            return self._send(self._command_epsilon(request))
-        return self._send(self._command_position(request))
+            goal = self._command_epsilon(request)
+        else:
+            goal = self._command_position(request)
+        if self.controller_name == "off":
+            return self._send(request)  # the shadow estimator ran above; the jaw follows
+        return self._hold() if goal is None else self._send(goal)
+
+    def _hold(self) -> float | None:
+        return self._last_sent
 
     # -- the two request encodings -----------------------------------------------------------
-    def _command_position(self, request: float) -> float:
+    def _command_position(self, request: float) -> float | None:
         cd = self.close_dir
         z_r, z_p = cd * request, cd * self._pos
         if self.active:
@@ -151,12 +158,14 @@ class GripperGate:
                 self._release()
                 return request
             self._z_goal = min(self._z_goal, z_r)
-        elif z_r > z_p + self.open_deadband and not self.sample_fault:
+        elif z_r > z_p:
+            # Any request more closed than the jaw starts a grasp, with no margin: a margin
+            # would let a slowly closing leader arm creep the jaw shut a margin per tick.
+            if self.sample_fault:
+                return None  # never start closing on a rejected sample
             self._start()
             self._z_goal = min(self._z_goal, z_r)
         else:
-            return request
-        if self.controller_name == "off":
             return request
         return cd * self._z_goal
 
@@ -171,7 +180,7 @@ class GripperGate:
         eps = min(max(request_pct / 100.0, lo), hi)
         if not self.active:
             if self.sample_fault:
-                return self._last_sent if self._last_sent is not None else self._pos
+                return None
             self._start(epsilon=eps)
         elif eps != self.ctrl.state.epsilon:
             self.ctrl.set_epsilon(eps)

@@ -158,7 +158,11 @@ class SO101Dsgrasp(Robot):
     def send_action(self, action: dict) -> dict:
         action = dict(action)
         if GRIPPER_POS in action:
-            action[GRIPPER_POS] = self.gate.command(float(action[GRIPPER_POS]))
+            goal = self.gate.command(_as_float(action[GRIPPER_POS]))
+            if goal is None:
+                del action[GRIPPER_POS]  # nothing safe to send yet: leave the servo's goal
+            else:
+                action[GRIPPER_POS] = goal
         sent = self.arm.send_action(action)
         if GRIPPER_POS in sent:
             self.gate.note_sent(float(sent[GRIPPER_POS]))
@@ -168,3 +172,10 @@ class SO101Dsgrasp(Robot):
     def telemetry(self) -> dict[str, float]:
         """The controller's latest telemetry, also when telemetry_in_state is false."""
         return self.gate.telemetry()
+
+
+def _as_float(value) -> float | None:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None

@@ -227,13 +227,15 @@ class SO101DsgraspSim(Robot):
                 goal[i] = math.radians(float(value))
         sent = {f"{name}.pos": math.degrees(goal[i]) for i, name in enumerate(ARM)}
         if GRIPPER_POS in action:
-            gripper_goal = self.gate.command(float(action[GRIPPER_POS]))
+            value = action[GRIPPER_POS]
+            gripper_goal = self.gate.command(None if value is None else float(value))
             if self.gate.n_releases != self._releases_seen:
                 # A release ends the grasp: the next one gets a fresh cube.
                 self._releases_seen = self.gate.n_releases
                 self._spawn()
-            scene.set_gripper_goal(self._q(gripper_goal))
-            sent[GRIPPER_POS] = gripper_goal
+            if gripper_goal is not None:
+                scene.set_gripper_goal(self._q(gripper_goal))
+                sent[GRIPPER_POS] = gripper_goal
         scene.set_arm_goal(goal)
         scene.step()
         if self._viewer is not None:
