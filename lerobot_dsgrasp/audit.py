@@ -53,6 +53,9 @@ class AuditSettings:
     damage_ticks: int = 5  # persistence of the damage and true-bound rules
     # A hold may still move the stored goal by float32 rounding; anything larger closes.
     goal_tolerance: float = 1e-3  # gripper units
+    # A "grasp" without contact in which the jaw closed less than this is skipped: the gate
+    # also engages when a jaw resting a hair more open than its goal reads as a close request.
+    idle_closing_mm: float = 0.5
 
     def __post_init__(self) -> None:
         require_int_at_least("settle_ticks", self.settle_ticks, 1)
@@ -61,6 +64,7 @@ class AuditSettings:
         require_positive("damage_strain_pct", self.damage_strain_pct, "%")
         require_int_at_least("damage_ticks", self.damage_ticks, 1)
         require_positive("goal_tolerance", self.goal_tolerance, "gripper units")
+        require_positive("idle_closing_mm", self.idle_closing_mm, "mm")
 
 
 @dataclass
@@ -279,11 +283,20 @@ def audit_episode(trace: EpisodeTrace, settings: AuditSettings | None = None) ->
     missing = missing_keys(trace)
     if missing:
         raise DatasetError(f"episode {trace.episode_index} lacks {', '.join(missing)}")
+    st = settings or AuditSettings()
     cd = close_direction(trace)
-    segments = grasp_segments(trace)
+    segments = [seg for seg in grasp_segments(trace) if not _idle(trace, seg, st)]
     if not segments:
         return [_no_grasp(trace)]
-    return [audit_grasp(trace, i, seg, settings, cd) for i, seg in enumerate(segments)]
+    return [audit_grasp(trace, i, seg, st, cd) for i, seg in enumerate(segments)]
+
+
+def _idle(trace: EpisodeTrace, segment: tuple[int, int, int], st: AuditSettings) -> bool:
+    start, end, _ = segment
+    if np.any(trace.state[tm.CONTACT][start:end] > 0.5):
+        return False
+    gap = trace.state[tm.GAP_MM][start:end]
+    return gap.size == 0 or float(gap[0] - np.min(gap)) < st.idle_closing_mm
 
 
 def _no_grasp(trace: EpisodeTrace) -> GraspAudit:
@@ -295,5 +308,5 @@ def _no_grasp(trace: EpisodeTrace) -> GraspAudit:
         released_before_commit=False, peak_r_hat_pct=nan, settled_r_hat_pct=nan,
         settled_from="none", grip_force_n=nan, grip_effort=nan, baseline_effort=nan,
         closed_past_epsilon_ticks=0, bound_held=True, n_faults=0,
-        notes=["no grasp in this episode (dsgrasp.active never 1)"],
+        notes=["no grasp in this episode (the gate never closed the jaw)"],
     )

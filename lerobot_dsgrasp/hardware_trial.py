@@ -340,30 +340,28 @@ class TrialRunner:
     def run(self, method: Method, label: str, seed: int, episode_index: int = -1) -> TrialRecord:
         cfg = self.cfg
         started = time.strftime("%Y-%m-%dT%H:%M:%S")
-        self._tick(None, self.open_pos)  # open first, so the object can be placed
+        before = [self._tick(None, self.open_pos)]  # open first, so the object can be placed
         start = self._pose()
-        for _ in range(2):
-            self._tick(start, self.open_pos)
+        before += [self._tick(start, self.open_pos) for _ in range(2)]
         if not self.simulated:
             self.operator.place(method.label, label, seed)
-        for _ in range(cfg.open_ticks):
-            self._tick(start, self.open_pos)
+        before += [self._tick(start, self.open_pos) for _ in range(cfg.open_ticks)]
 
         # Close: the controller takes its baseline at rest (close_during_warmup=false on
         # hardware), then closes; closing ticks count from the end of the warm-up.
         frames: list[dict] = []
         closing = 0
-        contact_tick = commit_tick = -1
+        contact_at = commit_at = -1  # indices into frames
         while True:
             obs = self._tick(start, cfg.close_request)
             tick = len(frames)
             frames.append(obs)
             active = obs.get(tm.ACTIVE, 1.0) > 0.5
             phase = int(round(obs[tm.PHASE]))
-            if contact_tick < 0 and obs[tm.CONTACT] > 0.5:
-                contact_tick = tick
+            if contact_at < 0 and obs[tm.CONTACT] > 0.5:
+                contact_at = tick
             if active and phase == Phase.HOLD:
-                commit_tick = tick
+                commit_at = tick
                 break
             if active and phase != Phase.WARMUP:
                 closing += 1
@@ -375,6 +373,16 @@ class TrialRunner:
                     f"request close_request={cfg.close_request:g}: is the jaw already closed "
                     "further than that, or the robot's controller 'off'?"
                 )
+        # Ticks count from the controller's tick 0 (as dsgrasp-audit does): the frame whose
+        # request started the grasp, one before the first frame showing it active. The gate
+        # may start it in the open phase already (a jaw resting a hair more open than its
+        # goal reads as a request to close), so look there too.
+        timeline = before + frames
+        first = next((i for i, o in enumerate(timeline) if o.get(tm.ACTIVE, 1.0) > 0.5),
+                     len(before))
+        origin = max(first - 1, 0)
+        contact_tick = len(before) + contact_at - origin if contact_at >= 0 else -1
+        commit_tick = len(before) + commit_at - origin if commit_at >= 0 else -1
         timeout = commit_tick < 0
         hold = [self._tick(start, cfg.close_request) for _ in range(cfg.hold_ticks)]
         path = self._lift_targets(start)
@@ -395,7 +403,7 @@ class TrialRunner:
         f_top = np.array([o[tm.FORCE_HAT] for o in top])
         top_min_effort = float(np.min(f_top)) * self.alpha
         # The grasp lasts until the open request: the first release tick still observes it.
-        everything = frames + hold + lift + top + release[:1]
+        everything = timeline[origin:] + hold + lift + top + release[:1]
         after_contact = everything[contact_tick:] if contact_tick >= 0 else []
         r_peak = max((o[tm.STRAIN_HAT] for o in after_contact), default=float("nan"))
         if self.simulated:

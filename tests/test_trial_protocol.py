@@ -263,11 +263,17 @@ def test_hardware_yaml_builds_every_cell_in_load_units():
         assert rc.disable_torque_on_disconnect is False  # the arm holds between cells
 
 
+class GateNeverEngages(WithoutGroundTruth):
+    """A robot whose gripper gate never takes over (telemetry always inactive)."""
+
+    def get_observation(self):
+        return {**self._robot.get_observation(), tm.ACTIVE: 0.0}
+
+
 def test_a_close_that_never_starts_a_grasp_is_an_error():
-    robot = Robots(feetech_base())(Method.parse("strain@2.0"), "soft", 0)
     from lerobot_dsgrasp.hardware_trial import TrialRunner
 
-    # asking to "close" to the open position never closes further than the jaw already is
-    runner = TrialRunner(robot, protocol(close_request=36.0), NoOperator())
+    robot = GateNeverEngages(Robots(feetech_base())(Method.parse("strain@2.0"), "soft", 0))
+    runner = TrialRunner(robot, protocol(), ConsoleOperator(ask=lambda p: ""))
     with pytest.raises(RuntimeError, match="did not start a grasp"):
         runner.run(Method.parse("strain@2.0"), "soft", 0)
