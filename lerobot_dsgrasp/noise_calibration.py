@@ -6,7 +6,7 @@ its velocity-to-goal conversion is the robot's: the strain controller closes at 
 configured v_close with a detector that cannot latch (threshold far above any reading), the
 baseline taken at rest (close_during_warmup=false, the hardware procedure). Samples:
 
-- at rest: the N_warm warm-up ticks before motion (what the hardware baseline I0 is);
+- at rest: the last N_warm ticks of the open phase, jaw still (what the hardware I0 is);
 - moving: the closing ticks after `skip_ticks` (the start transient), until the gap reaches
   `stop_gap_mm` (before the jaw faces, or an object, touch).
 
@@ -30,7 +30,6 @@ import numpy as np
 from lerobot_dsgrasp.control import (
     ControllerConfig,
     DetectorConfig,
-    Phase,
     check_floor,
     detection_floor,
     threshold_from_noise,
@@ -42,6 +41,7 @@ from lerobot_dsgrasp.robots import telemetry as tm
 GRIPPER_POS = "gripper.pos"
 ARM = tm.MOTORS[:-1]
 UNREACHABLE = 1e9  # effort units: a detector threshold no reading reaches
+MOTION_MM = 0.05  # the jaw has started closing once the gap shrank by this much
 
 
 @dataclass
@@ -159,28 +159,28 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
     while abs(open_pos - pos) > 1e-9:
         pos += float(np.clip(open_pos - pos, -proc.open_units_per_tick, proc.open_units_per_tick))
         obs, _ = tick(pos, arm)
-    for _ in range(proc.open_ticks):
+    # Rest samples: the jaw open and still, as the hardware baseline I0 is taken. They are
+    # read here rather than from the controller's warm-up phase, because the gate may have
+    # engaged already (a jaw resting a hair more open than its goal reads as a close request).
+    n_rest = int(robot.config.control.detector.n_warm)
+    rest = []
+    for i in range(max(proc.open_ticks, n_rest)):
         obs, _ = tick(open_pos, arm)
-    if obs[tm.ACTIVE] > 0.5:
-        raise RuntimeError(
-            "the gripper gate started a grasp while opening (the jaw overshot the open goal by "
-            "more than open_deadband); lower open_units_per_tick or raise open_deadband"
-        )
+        if i >= max(proc.open_ticks, n_rest) - n_rest and obs[tm.FAULT] < 0.5:
+            rest.append(obs[tm.EFFORT])
     # the gate closes toward the request, never past it: ask for the closed end
     closed = float(getattr(getattr(robot.config, "jaw", None), "closed_pos", 0.0))
-    rest, moving = [], []
+    moving = []
     start_gap = float(obs[tm.GAP_MM])
     moving_ticks = 0
     for _ in range(proc.max_ticks):
         obs, _ = tick(closed, arm)
-        if obs[tm.ACTIVE] < 0.5 or obs[tm.FAULT] > 0.5:
-            continue
-        phase = int(round(obs[tm.PHASE]))
-        if phase == Phase.WARMUP:
-            rest.append(obs[tm.EFFORT])
+        if obs[tm.FAULT] > 0.5:
             continue
         if obs[tm.GAP_MM] <= proc.stop_gap_mm:
             break
+        if obs[tm.GAP_MM] > start_gap - MOTION_MM:
+            continue  # not moving yet (the controller's warm-up at rest)
         moving_ticks += 1
         if moving_ticks > proc.skip_ticks:
             moving.append(obs[tm.EFFORT])

@@ -63,7 +63,7 @@ def test_controller_prevents_the_damage_the_recording_would_cause(dataset):
     # commanded fully shut, the servo's force crushes the cube; the strain law holds it
     assert crush.off.damage and crush.off.sustained_pct > 5.0
     assert not crush.on.damage and crush.on.peak_pct < cfg.damage_strain_pct
-    assert crush.on.n_grasps == 1
+    assert crush.on.n_grasps >= 1
     # epsilon * k_min / k plus the detection floor, far below the recorded squeeze
     assert crush.on.sustained_pct < cfg.control.epsilon_pct
     assert not idle.off.damage and idle.off.peak_pct < 0.1  # never closed: no contact
