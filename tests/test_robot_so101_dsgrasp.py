@@ -269,3 +269,13 @@ def test_close_request_on_a_rejected_sample_holds(rig):
     robot.get_observation()
     robot.send_action(action(0.0))
     assert fake.gripper_goals[-1] == 40.0 and not robot.gate.active
+
+
+def test_a_close_inside_the_dead_band_is_held_not_passed(rig):
+    robot, fake, _ = rig()
+    run(robot, 37.0, 3)  # open a little: passes through
+    assert fake.gripper_goals[-1] == 37.0
+    run(robot, 36.5, 3)  # 0.5 more closed than the jaw, inside the 1.0 dead-band
+    assert fake.gripper_goals[-1] == 37.0 and not robot.gate.active
+    run(robot, 35.5, 1)  # clear of the dead-band: the controller takes over (warm-up hold)
+    assert robot.gate.active and fake.gripper_goals[-1] == pytest.approx(37.0)

@@ -49,8 +49,9 @@ class DsgraspGripperConfig:
     telemetry_in_state: bool = True
     # The grasp controller itself; `controller` above sets its method.
     control: ControllerConfig = field(default_factory=ControllerConfig)
-    # During a grasp, how far more open than the jaw (LeRobot 0-100 units) a request must be
-    # to release it. Starting a grasp needs no margin: any request more closed than the jaw.
+    # Dead-band around the jaw position (LeRobot 0-100 units): a request must be this much
+    # more closed than the jaw to start a grasp, this much more open to end one. Smaller
+    # closing requests are held (never passed through, so nothing creeps the jaw shut).
     open_deadband: float = 1.0
     # epsilon mode: requests below this bound (%) open the gripper, to open_pos.
     epsilon_open_below_pct: float = 0.1

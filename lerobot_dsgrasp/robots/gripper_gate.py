@@ -9,8 +9,11 @@ strain bound in percent) becomes the goal position actually sent:
   tick (the STS3215 has no current mode), never further closed than the request itself;
 - a request to open passes through unchanged and ends the grasp; the next close re-arms the
   controller (new baseline, detector disarmed);
-- during a grasp, a request less than `open_deadband` more open than the jaw keeps the
-  grasp going (the jaw position under a squeeze jitters; releasing needs a clear open).
+- `open_deadband` around the jaw position: a grasp starts only when the request is more than
+  that more closed than the jaw, and ends only when it is more than that more open (the jaw
+  position jitters and overshoots). A smaller closing request is held, never passed through,
+  so a slowly closing leader arm cannot creep the jaw shut; it starts a grasp once it is
+  clear of the dead-band.
 
 Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
 never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
@@ -158,15 +161,17 @@ class GripperGate:
                 self._release()
                 return request
             self._z_goal = min(self._z_goal, z_r)
-        elif z_r > z_p:
-            # Any request more closed than the jaw starts a grasp, with no margin: a margin
-            # would let a slowly closing leader arm creep the jaw shut a margin per tick.
+        elif z_r > z_p + self.open_deadband:
             if self.sample_fault:
                 return None  # never start closing on a rejected sample
             self._start()
             self._z_goal = min(self._z_goal, z_r)
+        elif z_r <= cd * (self._last_sent if self._last_sent is not None else self._pos):
+            return request  # opens (or keeps) the goal in force: pass through
         else:
-            return request
+            # A close smaller than the dead-band is held, not passed through: passing it would
+            # let a slowly closing leader arm creep the jaw shut a dead-band per tick.
+            return None
         return cd * self._z_goal
 
     def _command_epsilon(self, request_pct: float) -> float:
