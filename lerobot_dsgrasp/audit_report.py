@@ -152,6 +152,8 @@ def plot_episode(
             if a.commit_tick is not None:
                 ax.axvline(a.start_frame + a.commit_tick, color="tab:orange", lw=1, ls="--",
                            label="commit" if ax is ax_e and a.grasp == 0 else None)
+    if whatif_traces and whatif_eps_pct is not None:
+        ax_r.axhline(whatif_eps_pct, color="tab:purple", ls="--", lw=0.8, label="what-if epsilon")
     ax_r.set_ylabel("strain (%)")
     ax_g.plot(t, st[tm.GAP_MM], lw=1.2, label="jaw gap")
     ax_g.set_ylabel("jaw gap (mm)")
