@@ -277,3 +277,46 @@ def test_a_close_that_never_starts_a_grasp_is_an_error():
     runner = TrialRunner(robot, protocol(), ConsoleOperator(ask=lambda p: ""))
     with pytest.raises(RuntimeError, match="did not start a grasp"):
         runner.run(Method.parse("strain@2.0"), "soft", 0)
+
+
+@pytest.mark.filterwarnings("ignore:.*below the contact-detection floor")
+def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
+    """so101_dsgrasp (LeRobot's SOFollower inside) with the register-level fake bus."""
+    from unittest import mock
+
+    from lerobot.robots.utils import make_robot_from_config
+
+    from lerobot_dsgrasp.cli.trial import parse_args
+    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+
+    cfg = parse_args(["--config_path=configs/trial/hardware.yaml",
+                      f"--robot.calibration_dir={tmp_path}", "--robot.port=/dev/fake",
+                      "--protocol.methods=[strain@2.0, fixed_high]",
+                      "--protocol.objects=[medium]", "--protocol.seeds=[0]",
+                      "--protocol.pace=false", "--protocol.open_ticks=10",
+                      "--protocol.return_ticks=5", "--protocol.top_hold_ticks=20"])
+    fakes = []
+
+    def make_robot(method, label, seed):
+        rc = cell_robot_config(cfg.robot, method, label, seed, cfg.object_overrides)
+        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(start_pos=36.0, contact_pos=30.0)))
+        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+            robot = make_robot_from_config(rc)
+            attach(bus, fakes[-1])
+            robot.connect(calibrate=False)
+        return robot
+
+    answers = iter(["", "1", "", "0"])  # place, score, place, score
+    op = ConsoleOperator(ask=lambda p: next(answers), say=lambda s: None)
+    out = run_session(cfg.protocol, tmp_path / "hw.csv", make_robot, op, say=lambda s: None)
+    by = {r["method"]: r for r in out.rows}
+    assert [int(by[m]["damage_score"]) for m in ("strain@2.0", "fixed_high")] == [1, 0]
+    for r in out.rows:
+        assert r["score_source"] == "operator" and r["timeout"] == "False"
+        assert r["success"] == "True" and float(r["top_min_effort"]) > 10.0  # load units
+    # fixed_high stops 25 load units above contact; the strain law at eps = 2 % holds at
+    # eps * k_min * D * alpha = 53 load units
+    assert float(by["fixed_high"]["grip_effort"]) < float(by["strain@2.0"]["grip_effort"])
+    assert float(by["strain@2.0"]["grip_effort"]) == pytest.approx(
+        0.02 * 2000 * 0.04 * 25 / 0.75, rel=0.15)
+    assert all(f.gripper_goals for f in fakes)
