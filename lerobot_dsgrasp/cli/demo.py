@@ -148,7 +148,9 @@ def main(argv: list[str] | None = None) -> None:
     print_table(rows)
     print()
     print("bound held = the controller never closed past epsilon and the true strain stayed at")
-    print("or under epsilon; the fixed-force baseline does not read epsilon at all.")
+    print("or under epsilon; the fixed-force baseline does not read epsilon at all. r^ may sit")
+    print("above epsilon at stop when detecting the contact already cost more (the detection")
+    print("floor, paper 6.3); the controller then holds and closes no further.")
     print(f"datasets under {out}/ ({time.perf_counter() - t0:.0f} s); recorded with:")
     for cmd in commands:
         print("  " + shlex.join(cmd))
