@@ -218,6 +218,12 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
                 progress()
         per_speed.append(stats(v, closings))
     sigma = max(s.sigma for s in per_speed)
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise RuntimeError(
+            f"the effort reading did not vary during {proc.n_closings} free closings per speed "
+            f"(sigma={sigma!r}): is gripper.effort the servo's Present_Load? A constant reading "
+            "cannot set a threshold"
+        )
     return NoiseResult(
         speeds=per_speed, sigma=sigma, threshold=threshold_from_noise(sigma, proc.n_sigma),
         n_sigma=proc.n_sigma, robot_type=robot_type,

@@ -108,3 +108,34 @@ def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys):
     assert "BELOW THE FLOOR" in text and "certified" in text  # 10 mm/s breaks eps = 1.5 %
     assert out.is_file() and "threshold:" in out.read_text()
     assert main(["--robot.type=so101_dsgrasp_sim", "--procedure.n_closings=0"]) == 2
+
+
+def test_hardware_robot_on_a_fake_bus(tmp_path):
+    """so101_dsgrasp on the register-level fake bus, whose load never varies: refused."""
+    from unittest import mock
+
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig
+    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+
+    base = SO101DsgraspConfig(port="/dev/fake", id="n", calibration_dir=tmp_path)
+    fakes = []
+
+    def make(speed_mm_s):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
+        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None)))
+        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+            from lerobot.robots.utils import make_robot_from_config
+
+            robot = make_robot_from_config(rc)
+            attach(bus, fakes[-1])
+            robot.connect(calibrate=False)
+        return robot
+
+    proc = NoiseProcedure(n_closings=2, speeds_mm_s=[10.0], open_request=50.0,
+                          stop_gap_mm=10.0, pace=False)
+    with pytest.raises(RuntimeError, match="did not vary"):
+        measure(make, proc)
+    goals = fakes[0].gripper_goals
+    assert max(goals) == pytest.approx(50.0) and min(goals) < 10.0  # opened, then closed
