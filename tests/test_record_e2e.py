@@ -196,3 +196,31 @@ def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatc
     for key in ("gripper.pos", tm.CONTACT, tm.PHASE, tm.TRUE_STRAIN):
         replayed = np.array([o[key] for o in seen], dtype=np.float32)
         np.testing.assert_allclose(replayed, state[key], rtol=1e-5, atol=1e-6, err_msg=key)
+
+
+def test_teleoperate_drives_the_sim_robot(monkeypatch):
+    import lerobot.scripts.lerobot_teleoperate as teleop_script
+    from lerobot.scripts.lerobot_teleoperate import TeleoperateConfig
+
+    from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
+    from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
+
+    robots = []
+    make = teleop_script.make_robot_from_config
+
+    def capture(cfg):
+        robots.append(make(cfg))
+        return robots[-1]
+
+    monkeypatch.setattr(teleop_script, "make_robot_from_config", capture)
+    teleop_script.teleoperate(
+        TeleoperateConfig(
+            teleop=ScriptedGraspTeleopConfig(restart_after_gap_s=None),
+            robot=SO101DsgraspSimConfig(id="tele"),
+            fps=50,
+            teleop_time_s=1.2,
+        )
+    )
+    (robot,) = robots
+    # the script's close phase started within the 1.2 s: the controller took the gripper
+    assert robot.gate.n_grasps == 1 and robot.gate.ctrl.state.tick > 5
