@@ -11,9 +11,11 @@ and the gripper goal still moved toward closing between them (two frames, so the
 not depend on whether a robot records this tick's goal or the previous one; a single-tick
 overshoot that the law clips is not a violation). A stiff object held at the latch with
 r_hat above epsilon is *not* a violation ("detection-dominated", paper 6.3): nothing closed
-further. Where the simulation's ground truth was recorded, the true strain is also checked
-against epsilon and against the paper's damage rule (4.3), both with the same persistence
-(strain above the line for >= 5 consecutive ticks).
+further. A goal that stays put but was passed through from a request well beyond the jaw
+(controller off) while r_hat was at or above epsilon breaks it too: the servo keeps
+squeezing toward it. Where the simulation's ground truth was recorded, the true strain is
+also checked against epsilon and against the paper's damage rule (4.3), both with the same
+persistence (strain above the line for >= 5 consecutive ticks).
 """
 
 from __future__ import annotations
@@ -53,6 +55,8 @@ class AuditSettings:
     damage_ticks: int = 5  # persistence of the damage and true-bound rules
     # A hold may still move the stored goal by float32 rounding; anything larger closes.
     goal_tolerance: float = 1e-3  # gripper units
+    # A request passed through unbounded counts when it lies this far beyond the jaw.
+    pass_through_margin: float = 1.0  # gripper units
     # A "grasp" without contact in which the jaw closed less than this is skipped: the gate
     # also engages when a jaw resting a hair more open than its goal reads as a close request.
     idle_closing_mm: float = 0.5
@@ -65,6 +69,7 @@ class AuditSettings:
         require_int_at_least("damage_ticks", self.damage_ticks, 1)
         require_positive("goal_tolerance", self.goal_tolerance, "gripper units")
         require_positive("idle_closing_mm", self.idle_closing_mm, "mm")
+        require_positive("pass_through_margin", self.pass_through_margin, "gripper units")
 
 
 @dataclass
@@ -236,6 +241,21 @@ def audit_grasp(
     if n_bad:
         first = int(np.flatnonzero(bad)[0])
         notes.append(f"goal closed with r_hat >= epsilon from tick {first}")
+    # A goal that stays put can still command compression: the request passed through
+    # (controller off) to a goal well beyond the jaw. The recorded goal of frame t + 1 is the
+    # one sent for frame t's request.
+    request = trace.action.get(POS)
+    if request is not None and POS in col and n > 1:
+        req = request[start:end]
+        passed = np.abs(goal[1:] - req[:-1]) < st.goal_tolerance
+        beyond = cd * (req[:-1] - col[POS][:-1]) > st.pass_through_margin
+        driven = passed & beyond & over[:-1] & latched[:-1]
+        n_driven = int(np.count_nonzero(driven & ~bad))
+        if n_driven:
+            first = int(np.flatnonzero(driven)[0])
+            notes.append(f"request passed through to a goal beyond the jaw with r_hat >= "
+                         f"epsilon from tick {first} (controller off?)")
+            n_bad += n_driven
 
     k_min_d = None
     if contact_tick is not None:

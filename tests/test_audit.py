@@ -232,3 +232,32 @@ def test_dataset_without_effort_channel_points_to_the_replay(tmp_path, capsys):
     assert main([f"--root={root}", f"--output_dir={tmp_path / 'r'}"]) == 2
     err = capsys.readouterr().err
     assert "lacks gripper.effort" in err and "replay" in err
+
+
+def test_controller_off_recording_is_a_violation(tmp_path):
+    """Pass-through (controller off): the goal never moves after contact, yet it commands a
+    squeeze far past epsilon; the audit says so, and the ground truth agrees."""
+    import warnings
+
+    from lerobot_dsgrasp.hardware_trial import GRIPPER_POS
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = SO101DsgraspSim(SO101DsgraspSimConfig(id="off", controller="off",
+                                                      object_k_n_per_m=4000.0))
+        robot.connect()
+    recorder = DatasetRecorder(tmp_path / "off", None, fps=50, task="squeeze")
+    recorder.start(robot)
+    for i in range(120):
+        obs = robot.get_observation()
+        action = {k: obs[k] for k in robot.action_features}
+        action[GRIPPER_POS] = 36.0 if i < 5 else 0.0
+        robot.send_action(action)
+        recorder.frame(obs, action)
+    recorder.save()
+    recorder.close()
+    _, (trace,) = load_dataset(tmp_path / "off")
+    (a,) = audit_episode(trace)
+    assert a.contact_tick is not None and a.damage
+    assert not a.bound_held and a.violation
+    assert any("passed through" in note for note in a.notes)
