@@ -31,7 +31,7 @@ def audit_table(audits: list[GraspAudit]) -> str:
     head = ["ep", "grasp", "eps%", "contact", "commit", "timeout", "peak r^%", "settled r^%",
             "F^ N", "grip eff", "bound"]
     if truth:
-        head += ["true pk%", "true set%", "damage"]
+        head += ["true pk%", "true set%", "true>eps", "damage"]
     rows = []
     for a in audits:
         row = [str(a.episode), _i(a.grasp if a.grasp >= 0 else None), _f(a.epsilon_pct),
@@ -39,9 +39,14 @@ def audit_table(audits: list[GraspAudit]) -> str:
                _f(a.settled_r_hat_pct), _f(a.grip_force_n), _f(a.grip_effort, ".3g"),
                "held" if a.bound_held else f"BROKEN({a.closed_past_epsilon_ticks})"]
         if truth:
-            row += [_f(a.true_peak_pct), _f(a.true_settled_pct), _f(a.damage)]
+            row += [_f(a.true_peak_pct), _f(a.true_settled_pct), _f(a.true_above_epsilon),
+                    _f(a.damage)]
         rows.append(row)
-    return _format(head, rows)
+    legend = ("ticks from the grasp start; settled = median of the last 10 of 20 hold ticks; "
+              "bound held = no closing command with r_hat >= epsilon")
+    if truth:
+        legend += "; true>eps and damage need >= 5 consecutive ticks above the line"
+    return _format(head, rows) + "\n" + legend
 
 
 def whatif_table(results: list[WhatIf]) -> str:
