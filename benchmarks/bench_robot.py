@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import tempfile
 import time
@@ -34,12 +33,11 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 def machine() -> str:
     import mujoco
     from lerobot import __version__ as lerobot_version
+    from machine import describe  # benchmarks/machine.py, shared by the benchmarks
 
-    load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (
-        f"{platform.node()} | {platform.processor() or platform.machine()} | "
-        f"{os.cpu_count()} cores | load avg {load[0]:.2f} | Python {platform.python_version()} "
-        f"| mujoco {mujoco.__version__} | lerobot {lerobot_version}"
+        f"{describe()}, load avg {load:.2f}, mujoco {mujoco.__version__}, lerobot {lerobot_version}"
     )
 
 
