@@ -279,3 +279,17 @@ def test_a_close_inside_the_dead_band_is_held_not_passed(rig):
     assert fake.gripper_goals[-1] == 37.0 and not robot.gate.active
     run(robot, 35.5, 1)  # clear of the dead-band: the controller takes over (warm-up hold)
     assert robot.gate.active and fake.gripper_goals[-1] == pytest.approx(37.0)
+
+
+def test_a_jaw_resting_short_of_its_goal_does_not_start_a_grasp():
+    gate = SO101DsgraspConfig(port="/dev/fake").make_gate(
+        close_dir=-1.0, units_per_m=755.0, closed_pos=0.0
+    )
+    gate.note_sent(36.0)
+    for _ in range(5):  # the servo settles 2.5 units short of the goal it was sent
+        gate.observe(38.5, 0.043, 4.0)
+        assert gate.command(36.0) == 36.0
+    assert not gate.active and gate.n_grasps == 0
+    gate.observe(38.5, 0.043, 4.0)
+    gate.command(30.0)  # a request beyond the goal in force is a grasp
+    assert gate.active

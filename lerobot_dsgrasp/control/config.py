@@ -51,7 +51,7 @@ class StiffnessFitConfig:
     enabled: bool = False
     min_samples: int = 5
     min_travel_mm: float = 0.5
-    max_rel_se: float = 0.1  # accept when the slope's standard error is <= 10 % of it
+    max_rel_se: float = 0.1  # accept when the slope's standard error is <= 10 percent of it
 
     def __post_init__(self) -> None:
         require_int_at_least("fit.min_samples", self.min_samples, 2)
@@ -82,7 +82,7 @@ class ControllerConfig:
     v_persist_mm_s: float | None = None  # slow-persistence refinement (paper 6.3); None = off
     v_slow_mm_s: float = 1.0  # fixed-force baselines after the first crossing
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
-    # strain-law gain, mm/s of closing per % of strain error; low enough that effort noise
+    # strain-law gain, mm/s of closing per percent of strain error; low enough that effort noise
     # ratchets the hold little (docs/method.md, "noise ratchet")
     kp_mm_s_per_pct: float = 2.0
     control_period_s: float = 0.02

@@ -53,7 +53,7 @@ class DsgraspGripperConfig:
     # more closed than the jaw to start a grasp, this much more open to end one. Smaller
     # closing requests are held (never passed through, so nothing creeps the jaw shut).
     open_deadband: float = 1.0
-    # epsilon mode: requests below this bound (%) open the gripper, to open_pos.
+    # epsilon mode: requests below this bound (percent) open the gripper, to open_pos.
     epsilon_open_below_pct: float = 0.1
     open_pos: float = 50.0
     # Rejected gripper samples in a row during a grasp before the robot raises (the jaw holds

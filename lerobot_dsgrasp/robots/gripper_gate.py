@@ -161,7 +161,12 @@ class GripperGate:
                 self._release()
                 return request
             self._z_goal = min(self._z_goal, z_r)
-        elif z_r > z_p + self.open_deadband:
+        elif z_r > z_p + self.open_deadband and (
+            self._last_sent is None or z_r > cd * self._last_sent
+        ):
+            # Only a request beyond the goal already in force starts a grasp: a jaw resting a
+            # little short of its goal (servo position error) must not turn a repeated request
+            # into an empty grasp.
             if self.sample_fault:
                 return None  # never start closing on a rejected sample
             self._start()

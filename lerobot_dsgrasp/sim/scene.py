@@ -518,6 +518,8 @@ class GraspScene:
         mujoco.mj_resetData(m, d)
         d.qpos[:] = settled.qpos
         d.qvel[:] = settled.qvel
+        # the settled state's cube was parked in free fall; a new cube starts at rest
+        d.qvel[self._cube_dadr : self._cube_dadr + 6] = 0.0
         d.ctrl[:] = settled.ctrl
         mujoco.mj_kinematics(m, d)
         fixed_face, normal = self._face(d, "fixed")

@@ -38,9 +38,9 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
     # controller=off and watch gripper.effort.
     effort_sign: float = 1.0
     # Gripper protection registers LeRobot hard-codes (EPROM; written at every connect).
-    gripper_max_torque_limit: int = LEROBOT_MAX_TORQUE_LIMIT  # 0.1 % of max torque
+    gripper_max_torque_limit: int = LEROBOT_MAX_TORQUE_LIMIT  # 0.1 percent of max torque
     gripper_protection_current: int = LEROBOT_PROTECTION_CURRENT  # 6.5 mA units
-    gripper_overload_torque: int = LEROBOT_OVERLOAD_TORQUE  # % of max torque once overloaded
+    gripper_overload_torque: int = LEROBOT_OVERLOAD_TORQUE  # percent of max torque once overloaded
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -167,7 +167,6 @@ class SO101DsgraspSim(Robot):
             effort_preset=cfg.effort_preset,
             opening_m=max(cfg.respawn_opening_mm, 0.1) * 1e-3,
         )
-        self._still_cube()
         if cfg.match_controller_diameter and not self.gate.active:
             import dataclasses
 
@@ -176,21 +175,6 @@ class SO101DsgraspSim(Robot):
             )
         self.n_objects += 1
         self.object_diameter_mm = float(diameter_mm)
-
-    def _still_cube(self) -> None:
-        """A spawned cube starts at rest.
-
-        GraspScene.reset (lerobot_dsgrasp.sim.scene, at the time of writing) copies the
-        settled state's qvel, which includes the parked cube's free fall (-2.94 m/s): the new
-        cube then bounces ~35 mm off the table. Zero it until the scene does.
-        """
-        import mujoco
-
-        scene = self.scene
-        if np.any(scene.object_velocity != 0.0):
-            adr = scene._cube_dadr
-            scene.data.qvel[adr : adr + 6] = 0.0
-            mujoco.mj_forward(scene.model, scene.data)
 
     # -- unit conversions --------------------------------------------------------------------
     def _units(self, q: float) -> float:
