@@ -20,8 +20,6 @@ printed too.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import tempfile
 import time
@@ -29,27 +27,13 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from machine import describe
 
 from lerobot_dsgrasp.cli.sweep import parse_args
 from lerobot_dsgrasp.sim import trial as trial_module
 from lerobot_dsgrasp.sim.sweep import run_sweep
 
 PAPER_TRIALS = 2000
-
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{os.cpu_count()} cores (nproc), {cpu}, Python {platform.python_version()}, "
-        f"mujoco {mujoco.__version__}, numpy {np.__version__}"
-    )
 
 
 def load() -> str:
@@ -105,7 +89,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
 
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}, mujoco {mujoco.__version__}, numpy {np.__version__}")
     print(f"load average before: {load()}")
     with tempfile.TemporaryDirectory() as tmp:
         cfg, _ = parse_args(
