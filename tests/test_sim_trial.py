@@ -106,6 +106,16 @@ def test_timeout_is_reported() -> None:
     assert r.closing_time_s == pytest.approx(60 * 0.02)
 
 
+def test_timeout_before_contact_stays_a_timeout_when_the_hold_commits() -> None:
+    # 15 closing ticks end before the pads reach the cube; the law, still active in the hold,
+    # then latches and commits. The close itself timed out and must be reported so.
+    r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, timeout_ticks=15, **SHORT))
+    assert r.timeout
+    assert r.commit_tick == -1
+    assert r.contact_tick > 15  # contact happened, after the close had timed out
+    assert r.closing_time_s == pytest.approx(15 * 0.02)
+
+
 def test_result_row_is_flat_scalars() -> None:
     r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, **SHORT))
     row = r.as_row()

@@ -228,7 +228,9 @@ class TrialResult(TrialConfig):
     cube_speed_top_mm_s: float = float("nan")
     n_faults: int = 0
     floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
-    below_floor: bool = False  # epsilon below the floor at this k (allowed, not certified)
+    # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
+    # not certified
+    below_floor: bool = False
     trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
     def as_row(self) -> dict[str, Any]:
@@ -421,6 +423,9 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         tick(CLOSING)
     end_of_closing = len(rec.r_hook) - 1
     grip_force = rec.force[end_of_closing]
+    # Read now: the law stays active, so a close that timed out may still commit in the hold.
+    timed_out = bool(state.timed_out and not state.committed)
+    commit_tick = -1 if state.commit_tick is None else int(state.commit_tick)
     # 3. hold
     hold_start = len(rec.r_hook)
     for _ in range(cfg.hold_ticks):
@@ -476,11 +481,11 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         strain_at_stop_pct=100.0 * strain_at_stop(hold_strain),
         carried_strain_pct=100.0 * carried_strain(top_strain),
         damage=is_damaged(strain, cfg.damage_strain_pct / 100.0, cfg.damage_ticks),
-        timeout=bool(state.timed_out and not state.committed),
+        timeout=timed_out,
         grip_force_n=float(grip_force),
         closing_time_s=(end_of_closing + 1) * CONTROL_PERIOD_S,
         contact_tick=-1 if state.latch_tick is None else int(state.latch_tick),
-        commit_tick=-1 if state.commit_tick is None else int(state.commit_tick),
+        commit_tick=commit_tick,
         peak_strain_pct=100.0 * float(strain.max()),
         cube_rise_mm=1e3 * lift.cube_rise_m,
         gripper_rise_mm=1e3 * lift.gripper_rise_m,
