@@ -165,3 +165,36 @@ def test_online_fit_raises_k_used_within_class_range():
         gap -= v * 0.02
     # the through-origin slope carries the force already present at the latch, hence 5 %
     assert ctrl.state.k_used == pytest.approx(k, rel=0.05)
+
+
+def test_latch_and_commit_ticks_share_the_controller_clock_across_faults():
+    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    warm(ctrl)  # ticks 0-9
+    ctrl.step(0.041, float("nan"))  # tick 10: rejected, unseen by the detector
+    for _ in range(3):  # ticks 11-13: the persistence window; r_hat >> eps at the latch
+        ctrl.step(0.041, effort_for(50.0))
+    s = ctrl.state
+    assert s.latched and s.committed
+    assert s.latch_tick == s.commit_tick == s.tick == 13
+
+
+@pytest.mark.parametrize("gap_at_latch", [0.0, -0.002])
+def test_auto_diameter_with_a_non_positive_gap_at_latch_holds(gap_at_latch):
+    # a mis-calibrated gap mapping: D = x_c would divide by zero or make r_hat negative,
+    # and a negative r_hat drives the law to full closing speed
+    ctrl = ControllerConfig(diameter_mm="auto", epsilon_pct=1.5).build()
+    warm(ctrl)
+    for _ in range(3):
+        v = ctrl.step(gap_at_latch, effort_for(0.5))
+    assert ctrl.state.latched
+    assert ctrl.state.r_hat > ctrl.state.epsilon
+    assert v == 0.0
+
+
+def test_rest_warmup_ticks_do_not_count_toward_the_timeout():
+    ctrl = ControllerConfig(close_during_warmup=False, timeout_ticks=12).build()
+    for _ in range(10 + 11):
+        ctrl.step(0.05, I_IDLE)
+    assert not ctrl.state.timed_out and ctrl.state.closing_ticks == 11
+    ctrl.step(0.05, I_IDLE)
+    assert ctrl.state.timed_out

@@ -2,11 +2,13 @@
 detector, the force proxy, and the commit / timeout bookkeeping.
 
 Commit rule (ours; the paper's law has no separate stop test): the close commits at the first
-tick after the contact latch whose closing command is at most commit_speed_fraction * v_close.
-For the strain law that is r_hat within commit_speed_fraction * v_close / kp of epsilon (the
-proportional approach is geometric and may never reach epsilon exactly); for a fixed-force
-baseline it is the first tick its stop predicate holds. A close that has not committed after
-timeout_ticks ticks reports timed_out; neither event changes the command, the law stays active.
+tick from the contact latch on (the latch tick included) whose closing command is at most
+commit_speed_fraction * v_close. For the strain law that is r_hat within
+commit_speed_fraction * v_close / kp of epsilon (the proportional approach is geometric and
+may never reach epsilon exactly); for a fixed-force baseline it is the first tick its stop
+predicate holds. A close that has not committed after timeout_ticks closing ticks (warm-up at
+rest and rejected samples do not count) reports timed_out; neither event changes the command,
+the law stays active.
 """
 
 from __future__ import annotations
@@ -14,12 +16,16 @@ from __future__ import annotations
 import math
 
 from .detector import ContactDetector
-from .estimate import force_proxy
+from .estimate import force_proxy, strain_estimate
 from .spec import GraspSpec
 from .state import GraspState, Phase
 from .validation import require_in_range, require_int_at_least, require_positive
 
 _isfinite = math.isfinite
+# Smallest D taken from the gap at the latch in auto mode: a gap mapping that reads <= 0 there
+# (mis-calibrated) must neither divide by zero nor flip the sign of r_hat (a negative r_hat
+# would close at full speed); a tiny D only over-estimates r_hat, the safe direction.
+MIN_AUTO_DIAMETER_M = 1e-4
 
 
 class GraspController:
@@ -104,7 +110,10 @@ class GraspController:
 
         if det.tick < det.n_warm:  # this sample went into the baseline I0
             s.phase = Phase.WARMUP
-            s.command = self.v_close if self.close_during_warmup else 0.0
+            if not self.close_during_warmup:  # at rest: not a closing tick
+                s.command = 0.0
+                return 0.0
+            s.command = self.v_close
             s.closing_ticks += 1
             self._check_timeout()
             return s.command
@@ -117,12 +126,13 @@ class GraspController:
             s.x_c = det.x_c
             s.i_c = det.i_c
             s.f_hat_c = f_hat
-            s.latch_tick = det.latch_tick
+            # the controller's tick, like commit_tick (the detector counts valid samples only)
+            s.latch_tick = s.tick
             if self.spec.diameter_m is None:
-                self._diameter = det.x_c
-                s.diameter_m = det.x_c
+                self._diameter = max(det.x_c, MIN_AUTO_DIAMETER_M)
+                s.diameter_m = self._diameter
         self._before_law(gap_m, f_hat)
-        s.r_hat = f_hat / (s.k_used * self._diameter)
+        s.r_hat = strain_estimate(f_hat, s.k_used, self._diameter)
 
         command = self._law()
         s.command = command
