@@ -136,24 +136,50 @@ def test_position_read_failure_outside_a_grasp_is_raised(rig):
         robot.get_observation()
 
 
+PROTECTION = ("Max_Torque_Limit", "Protection_Current", "Overload_Torque")
+
+
+def _gripper_writes(fake) -> list[tuple[str, float]]:
+    return [(n, v) for n, m, v in fake.writes if m == "gripper"]
+
+
+def _unlocked_when_written(writes: list[tuple[str, float]], name: str) -> list[bool]:
+    """For each write of `name`: was the gripper's torque off and its Lock cleared then?"""
+    torque, lock, out = 1, 1, []
+    for n, v in writes:
+        if n == "Torque_Enable":
+            torque = v
+        elif n == "Lock":
+            lock = v
+        elif n == name:
+            out.append(torque == 0 and lock == 0)
+    return out
+
+
 def test_protection_registers_are_config_fields(rig):
     robot, fake, _ = rig()
-    written = {(n, m): v for n, m, v in fake.writes if m == "gripper"}
-    assert written[("Max_Torque_Limit", "gripper")] == 500
-    assert written[("Protection_Current", "gripper")] == 250
-    assert written[("Overload_Torque", "gripper")] == 25
+    writes = _gripper_writes(fake)
+    # LeRobot's configure() writes its values; the defaults are those, so nothing is
+    # rewritten (each register written once, EPROM unlocked).
+    for name, value in zip(PROTECTION, (500, 250, 25), strict=True):
+        assert [v for n, v in writes if n == name] == [value]
+        assert _unlocked_when_written(writes, name) == [True]
     robot, fake, _ = rig(
         gripper_max_torque_limit=300, gripper_protection_current=120, gripper_overload_torque=15
     )
-    last = {}
-    for n, m, v in fake.writes:
-        if m == "gripper":
-            last[n] = v  # LeRobot's configure() writes its values first, ours after
-    assert (last["Max_Torque_Limit"], last["Protection_Current"], last["Overload_Torque"]) == (
-        300,
-        120,
-        15,
-    )
+    writes = _gripper_writes(fake)
+    for name, value in zip(PROTECTION, (300, 120, 15), strict=True):
+        # LeRobot's configure() first, ours after, both with torque off and Lock cleared
+        assert [v for n, v in writes if n == name][-1] == value
+        assert all(_unlocked_when_written(writes, name))
+    assert writes[-2:] == [("Torque_Enable", 1), ("Lock", 1)]  # torque back on, locked
+
+
+def test_only_changed_protection_registers_are_rewritten(rig):
+    _, fake, _ = rig(gripper_overload_torque=15)
+    writes = _gripper_writes(fake)
+    assert [n for n, _ in writes].count("Max_Torque_Limit") == 1
+    assert [v for n, v in writes if n == "Overload_Torque"] == [25, 15]
 
 
 def test_controller_off_passes_through_but_reports_the_estimate(rig):

@@ -12,6 +12,7 @@ as LeRobot's own tests mock the bus; see `attach`.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.robots.telemetry import MOTORS
@@ -84,6 +85,20 @@ class FakeFeetechBus:
     def write(self, data_name, motor, value, *, normalize=True, num_retry=0) -> None:
         self.writes.append((data_name, motor, value))
 
+    @contextmanager
+    def torque_disabled(self, motors=None):
+        # As FeetechMotorsBus: disabling torque also clears Lock, so EPROM writes stick.
+        names = [motors] if isinstance(motors, str) else list(motors or MOTORS)
+        for m in names:
+            self.write("Torque_Enable", m, 0)
+            self.write("Lock", m, 0)
+        try:
+            yield
+        finally:
+            for m in names:
+                self.write("Torque_Enable", m, 1)
+                self.write("Lock", m, 1)
+
     # -- the scripted gripper ------------------------------------------------------------------
     def squeeze(self) -> float:
         g = self.gripper
@@ -124,4 +139,5 @@ def attach(mock_bus_cls, fake: FakeFeetechBus):
     bus.sync_read.side_effect = fake.sync_read
     bus.sync_write.side_effect = fake.sync_write
     bus.write.side_effect = fake.write
+    bus.torque_disabled.side_effect = fake.torque_disabled
     return bus

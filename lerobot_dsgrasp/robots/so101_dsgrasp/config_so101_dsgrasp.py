@@ -37,7 +37,8 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
     # your servo reports squeezing as negative. Check: close on an object with
     # controller=off and watch gripper.effort.
     effort_sign: float = 1.0
-    # Gripper protection registers LeRobot hard-codes (EPROM; written at every connect).
+    # Gripper protection registers LeRobot hard-codes (EPROM; LeRobot writes its values at
+    # every connect, and these right after it where they differ).
     gripper_max_torque_limit: int = LEROBOT_MAX_TORQUE_LIMIT  # 0.1 percent of max torque
     gripper_protection_current: int = LEROBOT_PROTECTION_CURRENT  # 6.5 mA units
     gripper_overload_torque: int = LEROBOT_OVERLOAD_TORQUE  # percent of max torque once overloaded

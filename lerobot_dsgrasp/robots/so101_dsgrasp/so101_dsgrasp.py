@@ -20,7 +20,13 @@ from lerobot.utils.decorators import check_if_not_connected
 from lerobot_dsgrasp.robots import telemetry as tm
 from lerobot_dsgrasp.robots.gripper_gate import GripperGate
 
-from .config_so101_dsgrasp import MAX_ABS_LOAD, SO101DsgraspConfig
+from .config_so101_dsgrasp import (
+    LEROBOT_MAX_TORQUE_LIMIT,
+    LEROBOT_OVERLOAD_TORQUE,
+    LEROBOT_PROTECTION_CURRENT,
+    MAX_ABS_LOAD,
+    SO101DsgraspConfig,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -101,11 +107,22 @@ class SO101Dsgrasp(Robot):
         self.arm.setup_motors()
 
     def _write_gripper_protection(self) -> None:
+        """Write the protection registers that differ from what SOFollower.configure() just
+        wrote. They are EPROM registers: torque_disabled() also clears the servo's Lock, as
+        LeRobot's configure does; registers equal to LeRobot's are not rewritten (EPROM wear,
+        and the gripper goes limp while its torque is off)."""
         bus, cfg = self.arm.bus, self.config
+        wanted = {
+            "Max_Torque_Limit": (cfg.gripper_max_torque_limit, LEROBOT_MAX_TORQUE_LIMIT),
+            "Protection_Current": (cfg.gripper_protection_current, LEROBOT_PROTECTION_CURRENT),
+            "Overload_Torque": (cfg.gripper_overload_torque, LEROBOT_OVERLOAD_TORQUE),
+        }
+        changed = {name: value for name, (value, lerobot) in wanted.items() if value != lerobot}
+        if not changed:
+            return
         with bus.torque_disabled(GRIPPER):
-            bus.write("Max_Torque_Limit", GRIPPER, cfg.gripper_max_torque_limit)
-            bus.write("Protection_Current", GRIPPER, cfg.gripper_protection_current)
-            bus.write("Overload_Torque", GRIPPER, cfg.gripper_overload_torque)
+            for name, value in changed.items():
+                bus.write(name, GRIPPER, value)
 
     @check_if_not_connected
     def disconnect(self) -> None:
