@@ -235,6 +235,10 @@ def test_torn_last_line_is_rerun_not_fatal(tmp_path):
     CALLS.clear()
     out = run_sweep(cfg, trial_fn=counting_trial)
     assert len(CALLS) == 1 and len(out.rows) == 3
+    # the rerun trial went onto a line of its own, not onto the torn fragment
+    CALLS.clear()
+    again = run_sweep(cfg, trial_fn=counting_trial)
+    assert CALLS == [] and again.n_resumed == 3
 
 
 def test_changed_grid_runs_only_new_points_and_reports_only_the_grid(tmp_path):

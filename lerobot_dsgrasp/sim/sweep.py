@@ -196,29 +196,34 @@ class ResultStore:
         self.out_dir = out_dir
         self.path = out_dir / TRIALS_JSONL
         self.trace_dir = out_dir / TRACE_DIR
+        self._torn_tail = False
 
     def load(self) -> dict[str, dict[str, Any]]:
         rows: dict[str, dict[str, Any]] = {}
         if not self.path.exists():
             return rows
-        with self.path.open() as f:
-            for line in f:
-                line = line.strip()
-                if not line:
-                    continue
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:
-                    continue  # a line cut short by a kill; that trial simply runs again
-                rows[row["key"]] = row
+        text = self.path.read_text()
+        # a kill mid-write leaves no final newline; the next append must not extend that line
+        self._torn_tail = bool(text) and not text.endswith("\n")
+        for line in text.splitlines():
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut short by a kill; that trial simply runs again
+            rows[row["key"]] = row
         return rows
 
     def append(self, row: dict[str, Any]) -> None:
         # One line per trial, handed to the OS at once: a killed or interrupted sweep keeps
         # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
         # trial here, which a 2000-trial sweep would feel.
+        lead = "\n" if self._torn_tail else ""
         with self.path.open("a") as f:
-            f.write(json.dumps(row) + "\n")
+            f.write(lead + json.dumps(row) + "\n")
+        self._torn_tail = False
 
     def trace_path(self, key: str) -> Path:
         return self.trace_dir / f"{key}.npz"
