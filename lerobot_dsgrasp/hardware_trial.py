@@ -183,7 +183,10 @@ class ConsoleOperator:
         self.ask, self.say = ask, say
 
     def _ask(self, prompt: str) -> str:
-        answer = self.ask(prompt)
+        try:
+            answer = self.ask(prompt)
+        except EOFError:  # stdin closed (Ctrl-D, or not a terminal): nobody can answer
+            raise TrialAborted("end of input at the operator prompt") from None
         if answer.strip().lower() in ("q", "quit"):
             raise TrialAborted("operator quit")
         return answer
@@ -632,6 +635,11 @@ def run_session(
 
 
 def _open_gripper(runner: TrialRunner) -> None:
-    # The robot may be what failed; opening is best effort.
-    with contextlib.suppress(Exception):
+    # The robot may be what failed; opening is best effort. A gripper fault raises from
+    # get_observation, so when a whole tick fails the open goal is sent alone: an open
+    # request needs no new sample (it passes through and ends the grasp).
+    try:
         runner._tick(None, runner.open_pos)
+    except Exception:
+        with contextlib.suppress(Exception):
+            runner.robot.send_action({GRIPPER_POS: float(runner.open_pos)})

@@ -320,3 +320,47 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     assert float(by["strain@2.0"]["grip_effort"]) == pytest.approx(
         0.02 * 2000 * 0.04 * 25 / 0.75, rel=0.15)
     assert all(f.gripper_goals for f in fakes)
+
+
+def test_end_of_input_at_a_prompt_stops_the_session():
+    def closed(prompt):
+        raise EOFError
+
+    with pytest.raises(TrialAborted, match="end of input"):
+        ConsoleOperator(ask=closed).place("strain@2.0", "soft", 0)
+
+
+@pytest.mark.filterwarnings("ignore:.*below the contact-detection floor")
+def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
+    """The fault raises from get_observation on every tick; the open goal is sent anyway."""
+    from unittest import mock
+
+    from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
+    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.gripper_gate import GripperFaultError
+
+    fake = FakeFeetechBus(gripper=ScriptedGripper(start_pos=36.0, contact_pos=30.0))
+
+    class FailingLoad(SO101Dsgrasp):
+        def get_observation(self):
+            if self.gate.active and self.gate.ctrl.state.latched:
+                fake.fail_next["Present_Load"] = 1  # from here on the effort never reads
+            return super().get_observation()
+
+    def make_robot(method, label, seed):
+        base = SO101DsgraspConfig(port="/dev/fake", id="t", calibration_dir=tmp_path)
+        rc = cell_robot_config(base, method, label, seed, {})
+        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+            robot = FailingLoad(rc)
+            attach(bus, fake)
+            robot.connect(calibrate=False)
+        return robot
+
+    cfg = ProtocolConfig(methods=["strain@2.0"], objects=["soft"], seeds=[0], lift=SIM_LIFT,
+                         pace=False, open_ticks=5, return_ticks=5, top_hold_ticks=5)
+    op = ConsoleOperator(ask=lambda p: "", say=lambda s: None)
+    with pytest.raises(GripperFaultError):
+        run_session(cfg, tmp_path / "t.csv", make_robot, op, say=lambda s: None)
+    assert min(fake.gripper_goals) < 30.0  # it was squeezing when the fault hit
+    assert fake.gripper_goals[-1] == 50.0  # then the open goal reached the bus
+    assert read_records(tmp_path / "t.csv") == []  # the failed trial is not recorded
