@@ -54,6 +54,10 @@ class NoiseProcedure:
     skip_ticks: int = 5  # moving samples dropped after motion starts
     stop_gap_mm: float = 10.0  # end the closing here (sim: above the object in the jaws)
     max_ticks: int = 1500  # per closing, a guard against a jaw that does not move
+    # The detector cannot latch here, so a jaw blocked by something between the faces would
+    # be squeezed toward the closed end: stop (open, raise) once the gap has not shrunk for
+    # this many ticks after the warm-up.
+    stall_ticks: int = 25
     n_sigma: float = DEFAULT_N_SIGMA
     pace: bool = True  # hold each tick to the control period (real robots)
 
@@ -68,6 +72,7 @@ class NoiseProcedure:
         require_int_at_least("skip_ticks", self.skip_ticks, 0)
         require_positive("stop_gap_mm", self.stop_gap_mm, "mm")
         require_int_at_least("max_ticks", self.max_ticks, 10)
+        require_int_at_least("stall_ticks", self.stall_ticks, 5)
         require_positive("n_sigma", self.n_sigma)
 
 
@@ -173,26 +178,38 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
     moving = []
     start_gap = float(obs[tm.GAP_MM])
     moving_ticks = 0
-    for _ in range(proc.max_ticks):
+    progress_gap, progress_tick = start_gap, n_rest  # the warm-up holds the jaw at rest
+    for t in range(proc.max_ticks):
         obs, _ = tick(closed, arm)
         if obs[tm.FAULT] > 0.5:
             continue
-        if obs[tm.GAP_MM] <= proc.stop_gap_mm:
+        gap = obs[tm.GAP_MM]
+        if gap <= proc.stop_gap_mm:
             break
-        if obs[tm.GAP_MM] > start_gap - MOTION_MM:
+        if gap < progress_gap - MOTION_MM:
+            progress_gap, progress_tick = gap, t
+        elif t - progress_tick > proc.stall_ticks:
+            _reopen(tick, open_pos, arm)
+            raise RuntimeError(
+                f"the jaw stopped closing at gap {gap:.1f} mm (no progress for "
+                f"{proc.stall_ticks} ticks at {speed_mm_s} mm/s, stop_gap_mm="
+                f"{proc.stop_gap_mm}); it was opened again. Is something between the jaws, "
+                "or stop_gap_mm below the gap at which the faces touch?"
+            )
+        if gap > start_gap - MOTION_MM:
             continue  # not moving yet (the controller's warm-up at rest)
         moving_ticks += 1
         if moving_ticks > proc.skip_ticks:
             moving.append(obs[tm.EFFORT])
     else:
+        _reopen(tick, open_pos, arm)
         raise RuntimeError(
             f"the jaw did not reach stop_gap_mm={proc.stop_gap_mm} within max_ticks="
             f"{proc.max_ticks} at {speed_mm_s} mm/s (gap {obs[tm.GAP_MM]:.1f} mm); is the "
             "gripper blocked or stop_gap_mm below its closed gap?"
         )
     end_gap = float(obs[tm.GAP_MM])
-    for _ in range(3):
-        tick(open_pos, arm)
+    _reopen(tick, open_pos, arm)
     if len(moving) < 10:
         raise RuntimeError(
             f"only {len(moving)} moving samples at {speed_mm_s} mm/s between gaps "
@@ -200,6 +217,12 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
             "stop_gap_mm"
         )
     return Closing(speed_mm_s, np.asarray(rest), np.asarray(moving), start_gap, end_gap)
+
+
+def _reopen(tick, open_pos: float, arm: dict) -> None:
+    # An open request passes straight through the gate and ends the probe's grasp.
+    for _ in range(3):
+        tick(open_pos, arm)
 
 
 def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=None) -> NoiseResult:

@@ -139,3 +139,42 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
         measure(make, proc)
     goals = fakes[0].gripper_goals
     assert max(goals) == pytest.approx(50.0) and min(goals) < 10.0  # opened, then closed
+
+
+def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
+    """Something between the jaws: the probe cannot latch, so it must not keep squeezing."""
+    from unittest import mock
+
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig
+    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+
+    base = SO101DsgraspConfig(port="/dev/fake", id="n", calibration_dir=tmp_path)
+    rigid = ScriptedGripper(start_pos=36.0, contact_pos=30.0, compliance=0.0, load_per_unit=5.0)
+    fake = FakeFeetechBus(gripper=rigid)
+
+    def make(speed_mm_s):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
+        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+            from lerobot.robots.utils import make_robot_from_config
+
+            robot = make_robot_from_config(rc)
+            attach(bus, fake)
+            robot.connect(calibrate=False)
+        return robot
+
+    proc = NoiseProcedure(n_closings=2, speeds_mm_s=[5.0], open_request=50.0,
+                          stop_gap_mm=5.0, pace=False)
+    with pytest.raises(RuntimeError, match="stopped closing"):
+        measure(make, proc)
+    goals = fake.gripper_goals
+    # stopped within stall_ticks of the jaw meeting the object at 30 (the goal at most
+    # stall_ticks * v dt past it), then opened
+    assert min(goals) > 30.0 - (proc.stall_ticks + 5) * 0.1 / (fake_m_per_unit(base) * 1e3)
+    assert goals[-1] == 50.0
+    assert len(goals) < proc.max_ticks / 2
+
+
+def fake_m_per_unit(cfg) -> float:
+    return cfg.jaw.resolved(None).m_per_unit
