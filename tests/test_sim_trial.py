@@ -127,11 +127,26 @@ def test_result_row_is_flat_scalars() -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("method", "soft"), ("k_n_per_m", 0.0), ("diameter_mm", 80.0), ("effort_preset", "x")],
+    [
+        ("method", "soft"),
+        ("k_n_per_m", 0.0),
+        ("diameter_mm", 80.0),
+        ("effort_preset", "x"),
+        ("kp_mm_s_per_pct", 50.0),  # the controller's one-tick overshoot check
+    ],
 )
 def test_bad_config_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         TrialConfig(**{field: value})
+
+
+def test_controller_checks_run_when_the_config_is_built() -> None:
+    with pytest.raises(ValueError, match=r"TrialConfig\.v_slow_mm_s=8"):
+        TrialConfig(method="fixed_low", v_slow_mm_s=8.0)
+    # the floor is checked at the smallest cube a seed may draw (35 mm): 1.42 % at 5 mm/s
+    with pytest.raises(ValueError, match=r"TrialConfig\.epsilon_pct=1\.4 is below"):
+        TrialConfig(epsilon_pct=1.4, allow_below_floor=False)
+    TrialConfig(epsilon_pct=1.4, diameter_mm=40.0, allow_below_floor=False)  # floor 1.245 %
 
 
 def test_model_path_points_at_another_mjcf_of_the_arm() -> None:

@@ -183,6 +183,21 @@ def test_grid_point_rejected_by_trial_config_names_the_point(tmp_path):
     assert CALLS == []
 
 
+@pytest.mark.parametrize(
+    ("trial", "needle"),
+    [
+        (dict(v_slow_mm_s=10.0), r"TrialConfig\.v_slow_mm_s=10\.0"),  # > v_close, baselines
+        (dict(allow_below_floor=False), r"TrialConfig\.epsilon_pct=0\.7 is below the .*floor"),
+    ],
+)
+def test_grid_point_the_controller_would_refuse_fails_before_any_trial(tmp_path, trial, needle):
+    cfg = small(tmp_path, trial=TrialConfig(**trial))
+    CALLS.clear()
+    with pytest.raises(ValueError, match=needle):
+        run_sweep(cfg, trial_fn=counting_trial)
+    assert CALLS == []
+
+
 def test_unknown_preset_and_bad_values_on_the_cli(capsys):
     assert cli.main(["--preset=nope"]) == 2
     err = capsys.readouterr().err

@@ -61,9 +61,10 @@ class StrainController(GraspController):
         d = self.reference_diameter_m
         if self.kp * self.control_period_s > d:
             raise ValueError(
-                f"kp={self.kp:g} m/s per unit strain is invalid: one tick of the law could "
-                f"overshoot epsilon; expected kp <= D / control_period_s = "
-                f"{d / self.control_period_s:g}"
+                f"kp_mm_s_per_pct={self.kp * 10:g} (kp={self.kp:g} m/s per unit strain) is "
+                f"invalid: one tick of the law could overshoot epsilon; expected "
+                f"kp <= D / control_period_s = {d / self.control_period_s:g} m/s "
+                f"(kp_mm_s_per_pct <= {10 * d / self.control_period_s:g})"
             )
         self._check_floor(spec.epsilon)
 

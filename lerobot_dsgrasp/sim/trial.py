@@ -200,6 +200,15 @@ class TrialConfig:
             self.damage_ticks,
             "an integer >= 1",
         )
+        # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
+        # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
+        # sweep fails before its first trial instead of in every one of them.
+        try:
+            build_controller(
+                self, min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
+            )
+        except ValueError as err:
+            raise ValueError(f"TrialConfig.{err}") from None
 
 
 @dataclass
