@@ -319,3 +319,17 @@ def test_a_jaw_resting_short_of_its_goal_does_not_start_a_grasp():
     gate.observe(38.5, 0.043, 4.0)
     gate.command(30.0)  # a request beyond the goal in force is a grasp
     assert gate.active
+
+
+def test_a_close_refused_on_faults_becomes_an_error(rig):
+    robot, fake, _ = rig(max_consecutive_faults=3)
+    run(robot, 40.0, 2)  # open: passes through
+    fake.fail_next["Present_Load"] = 10
+    run(robot, 0.0, 2)  # a close on rejected samples is held...
+    assert fake.gripper_goals[-1] == 40.0 and not robot.gate.active
+    with pytest.raises(GripperFaultError, match="grasp was not started"):
+        run(robot, 0.0, 5)  # ...and once there are too many, a clear error
+    assert fake.gripper_goals[-1] == 40.0
+    fake.fail_next["Present_Load"] = 0
+    run(robot, 0.0, 2)  # readable again: the grasp starts
+    assert robot.gate.active

@@ -17,7 +17,8 @@ strain bound in percent) becomes the goal position actually sent:
 
 Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
 never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
-samples in a row during a grasp, `GripperFaultError` is raised.
+samples in a row during a grasp, or while a close is requested outside one (it is not
+started), `GripperFaultError` is raised.
 
 Everything here is plain Python on top of the control core; the robots supply the samples.
 """
@@ -168,7 +169,7 @@ class GripperGate:
             # little short of its goal (servo position error) must not turn a repeated request
             # into an empty grasp.
             if self.sample_fault:
-                return None  # never start closing on a rejected sample
+                return self._refuse_close()  # never start closing on a rejected sample
             self._start()
             self._z_goal = min(self._z_goal, z_r)
         elif z_r <= cd * (self._last_sent if self._last_sent is not None else self._pos):
@@ -190,12 +191,23 @@ class GripperGate:
         eps = min(max(request_pct / 100.0, lo), hi)
         if not self.active:
             if self.sample_fault:
-                return None
+                return self._refuse_close()
             self._start(epsilon=eps)
         elif eps != self.ctrl.state.epsilon:
             self.ctrl.set_epsilon(eps)
         self._z_goal = min(self._z_goal, self.z_closed)
         return self.close_dir * self._z_goal
+
+    def _refuse_close(self) -> None:
+        """A close asked for while the samples are rejected: held, and after
+        max_consecutive_faults rejected samples an error (else the gripper just never closes)."""
+        if self.consecutive_faults >= self.max_consecutive_faults:
+            raise GripperFaultError(
+                f"gripper position/effort unreadable for {self.consecutive_faults} consecutive "
+                f"ticks (max_consecutive_faults={self.max_consecutive_faults}) while a close "
+                "was requested; the grasp was not started"
+            )
+        return None
 
     # -- grasp lifecycle ---------------------------------------------------------------------
     def _start(self, epsilon: float | None = None) -> None:
