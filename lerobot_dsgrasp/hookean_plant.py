@@ -45,17 +45,3 @@ class HookeanPlant:
     def advance(self, closing_velocity: float) -> None:
         self.gap_m = max(0.0, self.gap_m - closing_velocity * self.control_period_s)
 
-
-def run_closed_loop(controller, plant: HookeanPlant, n_ticks: int) -> dict[str, np.ndarray]:
-    """Run controller and plant for n_ticks; returns the per-tick trace."""
-    keys = ("gap_m", "effort", "command", "r_hat", "f_hat", "true_strain", "phase")
-    trace = {key: np.empty(n_ticks) for key in keys}
-    s = controller.state
-    for t in range(n_ticks):
-        gap, effort = plant.read()
-        v = controller.step(gap, effort)
-        plant.advance(v)
-        row = (gap, effort, v, s.r_hat, s.f_hat, plant.true_strain, int(s.phase))
-        for key, value in zip(keys, row, strict=True):
-            trace[key][t] = value
-    return trace
