@@ -91,7 +91,7 @@ def load_dataset(
     """All (or the selected) episodes of the local dataset at root.
 
     repo_id only names the dataset (LeRobot requires one); the default is the folder name.
-    The Hub is never contacted: HF_HUB_OFFLINE is forced for this process.
+    The Hub is never contacted (offline mode is forced while the dataset is read).
     """
     root = Path(root).expanduser().resolve()
     info = read_info(root)
@@ -106,6 +106,14 @@ def load_dataset(
     data_dir = root / "data"
     if not data_dir.is_dir() or not any(data_dir.rglob("*.parquet")):
         raise DatasetError(f"{root}: no episode data (data/**/*.parquet is missing)")
+    # LeRobot falls back to downloading from the Hub when local metadata is missing: name
+    # the missing file instead.
+    for rel, pattern in (("meta/episodes", "*.parquet"), ("meta", "tasks.parquet")):
+        if not any((root / rel).glob(f"**/{pattern}")):
+            raise DatasetError(
+                f"{root}: {rel}/{'**/' if pattern.startswith('*') else ''}{pattern} is missing "
+                "(an interrupted recording? lerobot-record writes it when it finalizes)"
+            )
 
     n_episodes = int(info.get("total_episodes", 0))
     if episodes is not None:
@@ -116,9 +124,13 @@ def load_dataset(
                 f"[0, {n_episodes - 1}]"
             )
     os.environ["HF_HUB_OFFLINE"] = "1"
+    import huggingface_hub.constants as hub_constants
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     repo_id = repo_id or f"local/{root.name}"
+    # huggingface_hub reads HF_HUB_OFFLINE once, at import (lerobot has imported it by now);
+    # its request hook asks is_offline_mode(), which returns this module constant.
+    was_offline, hub_constants.HF_HUB_OFFLINE = hub_constants.HF_HUB_OFFLINE, True
     try:
         # pyav: the audit never decodes video, and the default backend probe is noisy.
         ds = LeRobotDataset(repo_id, root=root, episodes=episodes, video_backend="pyav")
@@ -132,6 +144,8 @@ def load_dataset(
             f"{root}: could not read the dataset ({type(e).__name__}: {e}); a data or meta "
             "file is corrupt or incomplete (was the recording finalized?)"
         ) from e
+    finally:
+        hub_constants.HF_HUB_OFFLINE = was_offline
     state = np.asarray(data[STATE], dtype=np.float64).reshape(-1, len(state_names))
     action = None
     if action_names:

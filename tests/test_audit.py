@@ -213,6 +213,33 @@ def test_corrupt_files_are_named(session, tmp_path):
         load_dataset(root, episodes=[99])
 
 
+def test_missing_metadata_is_named_and_the_hub_never_asked(session, tmp_path, monkeypatch):
+    import huggingface_hub.constants as hub_constants
+
+    root, _, _ = session
+    # As in a shell without HF_HUB_OFFLINE: huggingface_hub was imported online.
+    monkeypatch.setattr(hub_constants, "HF_HUB_OFFLINE", False)
+    for rel, what in (("meta/episodes", "meta/episodes"), ("meta/tasks.parquet", "tasks")):
+        broken = tmp_path / rel.replace("/", "_")
+        shutil.copytree(root, broken)
+        target = broken / rel
+        shutil.rmtree(target) if target.is_dir() else target.unlink()
+        with pytest.raises(DatasetError, match=f"{what}.* is missing"):
+            load_dataset(broken)
+    # Whatever else is broken, LeRobot's fallback to the Hub is refused, not attempted.
+    seen = {}
+    from lerobot.datasets import lerobot_dataset
+
+    def probe(*a, **k):
+        seen["offline"] = hub_constants.is_offline_mode()
+        raise FileNotFoundError("probe")
+
+    monkeypatch.setattr(lerobot_dataset.LeRobotDataset, "__init__", probe)
+    with pytest.raises(DatasetError, match="probe"):
+        load_dataset(root)
+    assert seen == {"offline": True} and hub_constants.HF_HUB_OFFLINE is False
+
+
 def test_dataset_without_effort_channel_points_to_the_replay(tmp_path, capsys):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.utils.feature_utils import hw_to_dataset_features
