@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_dsgrasp.control import EPSILON_MAX
 from lerobot_dsgrasp.sim.trial import METHODS, TrialConfig, TrialResult, run_trial
 
 REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
@@ -34,7 +35,7 @@ TRIALS_JSONL = "trials.jsonl"
 TRIALS_CSV = "trials.csv"
 TRACE_DIR = "traces"
 CONFIG_YAML = "sweep_config.yaml"
-EPSILON_MAX_PCT = 20.0  # the control core refuses larger bounds
+EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 
 TrialFn = Callable[[TrialConfig], TrialResult]
 
