@@ -178,3 +178,14 @@ def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
 
 def fake_m_per_unit(cfg) -> float:
     return cfg.jaw.resolved(None).m_per_unit
+
+
+def test_reconnecting_per_speed_keeps_the_arm_powered():
+    from lerobot_dsgrasp.cli.calibrate_noise import probe_robot_config
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig
+
+    rc = probe_robot_config(SO101DsgraspConfig(port="/dev/fake"), 2.0)
+    assert rc.disable_torque_on_disconnect is False  # a limp arm would drop between speeds
+    assert rc.control.v_close_mm_s == 2.0 and rc.controller == "strain"
+    sim = probe_robot_config(SO101DsgraspSimConfig(), 5.0)  # no such field: left alone
+    assert sim.control.v_close_mm_s == 5.0

@@ -38,6 +38,20 @@ def parse_args(argv: Sequence[str] | None = None) -> CalibrateNoiseConfig:
     return parse_config(CalibrateNoiseConfig, argv, "dsgrasp-calibrate-noise")
 
 
+def probe_robot_config(base: RobotConfig, speed_mm_s: float) -> RobotConfig:
+    """The robot config of the closings at one speed (a reconnect per speed)."""
+    from lerobot_dsgrasp.noise_calibration import probe_control
+
+    changes = {}
+    if hasattr(base, "disable_torque_on_disconnect"):
+        # Reconnecting for the next speed must not leave the arm limp in between.
+        changes["disable_torque_on_disconnect"] = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the probe's detector is below any floor on purpose
+        return dataclasses.replace(base, controller="strain", telemetry_in_state=True,
+                                   control=probe_control(base.control, speed_mm_s), **changes)
+
+
 def report_lines(result, control, speeds) -> list[str]:
     from lerobot_dsgrasp.noise_calibration import floor_table, speed_for_epsilon
 
@@ -82,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from lerobot.robots.utils import make_robot_from_config
     from tqdm import tqdm
 
-    from lerobot_dsgrasp.noise_calibration import measure, probe_control, write_calibration
+    from lerobot_dsgrasp.noise_calibration import measure, write_calibration
 
     try:
         cfg = parse_args(argv)
@@ -96,11 +110,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     def make_robot(speed_mm_s: float):
         if current["robot"] is not None:
             current["robot"].disconnect()
+        robot = make_robot_from_config(probe_robot_config(base, speed_mm_s))
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the probe's detector is below any floor on purpose
-            rc = dataclasses.replace(base, controller="strain", telemetry_in_state=True,
-                                     control=probe_control(base.control, speed_mm_s))
-            robot = make_robot_from_config(rc)
+            warnings.simplefilter("ignore")
             robot.connect()
         current["robot"] = robot
         return robot
