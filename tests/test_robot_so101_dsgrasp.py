@@ -333,3 +333,21 @@ def test_a_close_refused_on_faults_becomes_an_error(rig):
     fake.fail_next["Present_Load"] = 0
     run(robot, 0.0, 2)  # readable again: the grasp starts
     assert robot.gate.active
+
+
+def test_a_quick_reclose_waits_for_the_jaw_to_open_before_rearming(rig):
+    """Release, then close again at once: the new baseline must not be taken on a jaw still
+    squeezing the object (r_hat would under-read by that load and the squeeze would double)."""
+    robot, fake, _ = rig(ScriptedGripper(slew_per_write=0.5))
+    run(robot, 0.0, 300)
+    assert robot.gate.ctrl.state.committed
+    squeezed = fake.pos["gripper"]
+    assert fake.load() > fake.gripper.baseline_load + 20  # holding the object
+    run(robot, 40.0, 1)  # release: passes through
+    assert not robot.gate.active and fake.gripper_goals[-1] == 40.0
+    obs = run(robot, 0.0, 60)  # re-close at once
+    started = next(i for i, o in enumerate(obs) if o["dsgrasp.active"] == 1.0)
+    assert started > 1 and all(g == 40.0 for g in fake.gripper_goals[-60:][: started - 1])
+    # the grasp started from the open jaw: its baseline is the free load, not the squeeze
+    assert obs[started - 1]["gripper.pos"] > 39.0 > squeezed
+    assert robot.gate.ctrl.state.i0 == pytest.approx(fake.gripper.baseline_load)

@@ -29,6 +29,9 @@ class ScriptedGripper:
     load_per_unit: float = 40.0
     # fraction of the squeeze the jaw actually travels (the rest is servo position error)
     compliance: float = 0.3
+    # None: the jaw is at its goal by the next read; else it moves at most this many gripper
+    # units per goal write (a slow servo)
+    slew_per_write: float | None = None
 
 
 @dataclass
@@ -80,7 +83,12 @@ class FakeFeetechBus:
                 self.pos[m] = v
         if "gripper" in values:
             self.gripper_goals.append(values["gripper"])
-            self.pos["gripper"] = self._jaw_pos(values["gripper"])
+            target = self._jaw_pos(values["gripper"])
+            step = self.gripper.slew_per_write
+            if step is not None:
+                now = self.pos["gripper"]
+                target = now + max(-step, min(step, target - now))
+            self.pos["gripper"] = target
 
     def write(self, data_name, motor, value, *, normalize=True, num_retry=0) -> None:
         self.writes.append((data_name, motor, value))

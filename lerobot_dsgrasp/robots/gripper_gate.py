@@ -8,7 +8,7 @@ strain bound in percent) becomes the goal position actually sent:
   strain law, then holds. Its velocity command is realised by moving the goal position each
   tick (the STS3215 has no current mode), never further closed than the request itself;
 - a request to open passes through unchanged and ends the grasp; the next close re-arms the
-  controller (new baseline, detector disarmed);
+  controller (new baseline, detector disarmed) once the jaw has reached the open goal;
 - `open_deadband` around the jaw position: a grasp starts only when the request is more than
   that more closed than the jaw, and ends only when it is more than that more open (the jaw
   position jitters and overshoots). A smaller closing request is held, never passed through,
@@ -170,6 +170,8 @@ class GripperGate:
             # into an empty grasp.
             if self.sample_fault:
                 return self._refuse_close()  # never start closing on a rejected sample
+            if self._still_opening():
+                return None
             self._start()
             self._z_goal = min(self._z_goal, z_r)
         elif z_r <= cd * (self._last_sent if self._last_sent is not None else self._pos):
@@ -192,11 +194,22 @@ class GripperGate:
         if not self.active:
             if self.sample_fault:
                 return self._refuse_close()
+            if self._still_opening():
+                return None
             self._start(epsilon=eps)
         elif eps != self.ctrl.state.epsilon:
             self.ctrl.set_epsilon(eps)
         self._z_goal = min(self._z_goal, self.z_closed)
         return self.close_dir * self._z_goal
+
+    def _still_opening(self) -> bool:
+        """The jaw is still more closed than the open goal in force (it has not got there yet
+        since a release, or something holds it). A grasp started now would take its effort
+        baseline I0 with the jaw maybe still squeezing the last object, and r_hat would then
+        under-read the squeeze by that load: hold the open goal until the jaw reaches it."""
+        if self._last_sent is None:
+            return False
+        return self.close_dir * (self._pos - self._last_sent) > self.open_deadband
 
     def _refuse_close(self) -> None:
         """A close asked for while the samples are rejected: held, and after
