@@ -30,6 +30,7 @@ from lerobot.processor import (
 )
 
 from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.robots import telemetry as tm
 from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
 from lerobot_dsgrasp.robots.gripper_gate import GripperGate
 from lerobot_dsgrasp.robots.jaw import JawGeometry
@@ -79,6 +80,10 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             return action
         pos = _finite_or_none(observation[self.position_key])
         effort = _finite_or_none(observation[self.effort_key])
+        if observation.get(tm.FAULT, 0.0) > 0.5:
+            # The dsgrasp robots rejected this tick's sample and report the last good effort
+            # in its place: never act on it as a fresh one.
+            effort = None
         if effort is not None:
             effort *= self.effort_sign
         gap = self._jaw.gap_m(pos) if pos is not None else None

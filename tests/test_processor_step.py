@@ -112,3 +112,21 @@ def test_save_and_load_through_the_registry(tmp_path):
 def _config_name(directory) -> str:
     (name,) = [p.name for p in directory.glob("*.json")]
     return name
+
+
+def test_a_sample_the_robot_rejected_is_not_acted_on():
+    # so101_dsgrasp with controller=off reports the last good effort on a rejected sample,
+    # with dsgrasp.fault = 1: the step must hold, not close on the stale value.
+    step = DsgraspGripperStep()
+    pipe = pipeline(step)
+    obs = {"gripper.pos": 30.0, "gripper.effort": 0.12, "dsgrasp.fault": 0.0}
+    out = None
+    for _ in range(15):
+        out = pipe(({"gripper.pos": 0.0}, obs))
+    before = out["gripper.pos"]
+    for _ in range(3):
+        out = pipe(({"gripper.pos": 0.0}, {**obs, "dsgrasp.fault": 1.0}))
+        assert out["gripper.pos"] == before
+    assert step.telemetry["dsgrasp.fault"] == 1.0
+    out = pipe(({"gripper.pos": 0.0}, obs))
+    assert out["gripper.pos"] < before  # a good sample resumes the close
