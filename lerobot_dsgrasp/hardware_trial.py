@@ -269,12 +269,6 @@ class TrialRobot(Protocol):
     def send_action(self, action: dict) -> dict: ...
 
 
-@dataclass
-class _Tick:
-    obs: dict
-    action: dict
-
-
 class TrialRunner:
     """Runs trials on one connected robot; `record(obs, action)` sees every tick."""
 
