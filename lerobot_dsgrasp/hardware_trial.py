@@ -451,7 +451,15 @@ def read_records(path: Path) -> list[dict]:
                 f"{path} has columns {reader.fieldnames}, not a dsgrasp-trial CSV of this "
                 f"version (expected {TrialRecord.columns()}); choose another --csv_path"
             )
-        return list(reader)
+        rows = list(reader)
+    for i, row in enumerate(rows, start=2):
+        if None in row or None in row.values():
+            raise ValueError(
+                f"{path} line {i} has {sum(v is not None for v in row.values())} of "
+                f"{len(TrialRecord.columns())} fields (a session killed while writing it?); "
+                "delete that line to resume, its trial runs again"
+            )
+    return rows
 
 
 def done_keys(rows: list[dict]) -> set[tuple[str, str, int]]:

@@ -247,6 +247,11 @@ def test_cli_runs_a_cell_and_resumes(tmp_path, capsys):
     assert "0 trials run, 1 resumed" in capsys.readouterr().out
     assert main(args[:-1] + ["--protocol.seeds=[0, 0]"]) == 2
     assert "seeds" in capsys.readouterr().err
+    # a session killed while writing a row: refused before the arm moves, with the line
+    path = tmp_path / "t.csv"
+    path.write_text(path.read_text() + "strain@1.3,medium,1,strain,1.3,True")
+    assert main(args) == 2
+    assert "t.csv line 3 has 6 of" in capsys.readouterr().err
 
 
 @pytest.mark.filterwarnings("ignore:.*below the contact-detection floor")

@@ -78,6 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from lerobot_dsgrasp.hardware_trial import (
         ConsoleOperator,
         cell_robot_config,
+        read_records,
         run_session,
         table3,
     )
@@ -95,6 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for w in caught[:1]:
                     if label == cfg.protocol.objects[0]:
                         print(f"warning ({m.label}): {w.message}", file=sys.stderr)
+        read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
     except ValueError as err:
         print(f"dsgrasp-trial: error: {err}", file=sys.stderr)
         return 2
