@@ -157,9 +157,11 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
         return obs, arm
 
     # Open along a ramp: a servo overshooting a stepped open goal by more than the gate's
-    # dead-band reads as a close request and would start a grasp.
+    # dead-band reads as a close request and would start a grasp. The ramp starts from the
+    # goal in force (the previous closing's open goal), not from where the jaw is on its way
+    # there: ramp requests behind that goal would be close requests.
     obs = robot.get_observation()
-    pos = float(obs[GRIPPER_POS])
+    pos = float(obs.get(tm.GRIPPER_GOAL, obs[GRIPPER_POS]))
     arm = {j: float(obs[f"{j}.pos"]) for j in ARM}
     while abs(open_pos - pos) > 1e-9:
         pos += float(np.clip(open_pos - pos, -proc.open_units_per_tick, proc.open_units_per_tick))

@@ -189,3 +189,35 @@ def test_reconnecting_per_speed_keeps_the_arm_powered():
     assert rc.control.v_close_mm_s == 2.0 and rc.controller == "strain"
     sim = probe_robot_config(SO101DsgraspSimConfig(), 5.0)  # no such field: left alone
     assert sim.control.v_close_mm_s == 5.0
+
+
+def test_each_closing_is_one_grasp_started_at_rest():
+    # The reopening after a closing must not read as a close request (a grasp started on a
+    # jaw in motion would take its baseline there, not at rest).
+    from lerobot.robots.utils import make_robot_from_config
+
+    from lerobot_dsgrasp.cli.calibrate_noise import parse_args, probe_robot_config
+
+    cfg = parse_args(["--config_path=configs/trial/noise_sim.yaml", "--procedure.n_closings=3",
+                      "--procedure.speeds_mm_s=[2.0]"])
+    starts = []  # the request of every tick on which a grasp started
+
+    def make(speed_mm_s):
+        robot = make_robot_from_config(probe_robot_config(cfg.robot, speed_mm_s))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            robot.connect()
+        send = robot.send_action
+
+        def watched(action):
+            n = robot.gate.n_grasps
+            sent = send(action)
+            if robot.gate.n_grasps != n:
+                starts.append(action["gripper.pos"])
+            return sent
+
+        robot.send_action = watched
+        return robot
+
+    measure(make, cfg.procedure)
+    assert starts == [0.0] * 3  # started by the close request, never by the reopening
