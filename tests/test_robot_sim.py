@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 
 import pytest
 from lerobot.robots import make_robot_from_config
@@ -174,6 +177,38 @@ def test_every_cube_size_is_checked_against_the_floor():
     SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3))
     with pytest.raises(ValueError, match="35 mm cube"):
         SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3), object_diameter_mm=None)
+
+
+CAMERA_BEFORE_CONNECT = """
+import json, sys
+from lerobot.robots import make_robot_from_config
+from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
+robot = make_robot_from_config(SO101DsgraspSimConfig(id="c", camera=True, camera_key="wrist"))
+print(json.dumps({
+    "cameras": sorted(robot.cameras),
+    "images": sorted(k for k, v in robot.observation_features.items() if isinstance(v, tuple)),
+    "mujoco": "mujoco" in sys.modules,
+}))
+"""
+
+
+def test_camera_is_counted_before_connect_without_importing_mujoco():
+    # lerobot-record sizes its image writer threads by len(robot.cameras) before connect();
+    # an empty dict there records camera=true without any writer thread.
+    out = subprocess.run(
+        [sys.executable, "-c", CAMERA_BEFORE_CONNECT],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd="/",
+    )
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert seen == {"cameras": ["wrist"], "images": ["wrist"], "mujoco": False}
+
+
+def test_no_camera_without_camera_true():
+    robot = make_robot_from_config(SO101DsgraspSimConfig(id="c"))
+    assert robot.cameras == {}
 
 
 def test_rendered_camera_feature():

@@ -29,37 +29,52 @@ GRIPPER_POS = "gripper.pos"
 
 
 class SimCamera:
-    """A rendered view of the scene; lerobot-record counts `robot.cameras` for its writers."""
+    """A rendered view of the scene.
 
-    def __init__(self, scene, width: int, height: int, camera_name: str | None):
+    It exists from the robot's construction, because lerobot-record sizes its image writer
+    threads from `len(robot.cameras)` before it connects the robot; the renderer (and mujoco)
+    only comes with `connect(scene)`.
+    """
+
+    def __init__(self, width: int, height: int, camera_name: str | None):
+        self.width, self.height = width, height
+        self.camera_name = camera_name
+        self._renderer = None
+        self._scene = None
+        self._camera = None
+
+    @property
+    def is_connected(self) -> bool:
+        return self._renderer is not None
+
+    def connect(self, scene) -> None:
         import mujoco
 
-        self.width, self.height = width, height
         try:
-            self._renderer = mujoco.Renderer(scene.model, height, width)
+            renderer = mujoco.Renderer(scene.model, self.height, self.width)
         except Exception as e:  # mujoco raises several types when no GL context exists
             raise RuntimeError(
                 "so101_dsgrasp_sim camera=true needs an OpenGL backend for MuJoCo rendering "
                 f"(set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or camera=false): {e}"
             ) from e
-        self._scene = scene
-        if camera_name is not None:
-            self._camera = camera_name
+        if self.camera_name is not None:
+            self._camera = self.camera_name
         else:
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.lookat[:] = scene.grasp_center_pos
             cam.distance, cam.azimuth, cam.elevation = 0.35, 135.0, -25.0
             self._camera = cam
-        self.is_connected = True
+        self._scene, self._renderer = scene, renderer
 
     def read_latest(self) -> np.ndarray:
         self._renderer.update_scene(self._scene.data, camera=self._camera)
         return self._renderer.render().copy()
 
     def disconnect(self) -> None:
-        self._renderer.close()
-        self.is_connected = False
+        if self._renderer is not None:
+            self._renderer.close()
+        self._renderer = self._scene = self._camera = None
 
 
 class SO101DsgraspSim(Robot):
@@ -71,6 +86,10 @@ class SO101DsgraspSim(Robot):
         self.config = config
         self.scene = None
         self.cameras: dict[str, SimCamera] = {}
+        if config.camera:
+            self.cameras[config.camera_key] = SimCamera(
+                config.camera_width, config.camera_height, config.camera_name
+            )
         self._viewer = None
         # Placeholder slope until connect() reads the model's jaw; recomputed every tick.
         self.gate: GripperGate = config.make_gate(
@@ -122,12 +141,12 @@ class SO101DsgraspSim(Robot):
         self.n_objects = 0
         self._releases_seen = self.gate.n_releases
         self._spawn()
-        if cfg.camera:
-            self.cameras = {
-                cfg.camera_key: SimCamera(
-                    scene, cfg.camera_width, cfg.camera_height, cfg.camera_name
-                )
-            }
+        try:
+            for cam in self.cameras.values():
+                cam.connect(scene)
+        except RuntimeError:
+            self.scene = None  # not connected: a retry with a GL backend starts afresh
+            raise
         if cfg.viewer:
             import mujoco.viewer
 
@@ -139,7 +158,6 @@ class SO101DsgraspSim(Robot):
     def disconnect(self) -> None:
         for cam in self.cameras.values():
             cam.disconnect()
-        self.cameras = {}
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
