@@ -351,3 +351,29 @@ def test_a_quick_reclose_waits_for_the_jaw_to_open_before_rearming(rig):
     # the grasp started from the open jaw: its baseline is the free load, not the squeeze
     assert obs[started - 1]["gripper.pos"] > 39.0 > squeezed
     assert robot.gate.ctrl.state.i0 == pytest.approx(fake.gripper.baseline_load)
+
+
+def test_a_jaw_that_never_reaches_the_open_goal_is_reported_once(rig, caplog):
+    robot, fake, _ = rig()
+    run(robot, 0.0, 300)
+    assert robot.gate.ctrl.state.committed
+    squeezed = fake.pos["gripper"]
+    fake.gripper.slew_per_write = 0.0  # the jaw is stuck where it squeezed
+    run(robot, 40.0, 1)  # release
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.robots.gripper_gate"):
+        run(robot, 0.0, 100)  # the close is refused every tick: the jaw is not at 40
+    assert not robot.gate.active and set(fake.gripper_goals[-100:]) == {40.0}
+    warnings = [r.getMessage() for r in caplog.records if "close refused" in r.getMessage()]
+    assert len(warnings) == 1
+    assert "open goal 40.00" in warnings[0] and "open_deadband=1.00" in warnings[0]
+    assert f"position {squeezed:.2f}" in warnings[0]
+
+
+def test_a_slow_jaw_that_gets_to_the_open_goal_is_not_reported(rig, caplog):
+    robot, fake, _ = rig(ScriptedGripper(slew_per_write=1.0))
+    run(robot, 0.0, 300)
+    run(robot, 40.0, 1)
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.robots.gripper_gate"):
+        obs = run(robot, 0.0, 60)
+    assert any(o["dsgrasp.active"] == 1.0 for o in obs)
+    assert not [r for r in caplog.records if "close refused" in r.getMessage()]

@@ -8,7 +8,9 @@ strain bound in percent) becomes the goal position actually sent:
   strain law, then holds. Its velocity command is realised by moving the goal position each
   tick (the STS3215 has no current mode), never further closed than the request itself;
 - a request to open passes through unchanged and ends the grasp; the next close re-arms the
-  controller (new baseline, detector disarmed) once the jaw has reached the open goal;
+  controller (new baseline, detector disarmed) once the jaw has reached the open goal
+  (a jaw that never gets there is reported once by a logged warning, see
+  OPEN_STALL_WARN_TICKS);
 - `open_deadband` around the jaw position: a grasp starts only when the request is more than
   that more closed than the jaw, and ends only when it is more than that more open (the jaw
   position jitters and overshoots). A smaller closing request is held, never passed through,
@@ -26,6 +28,7 @@ Everything here is plain Python on top of the control core; the robots supply th
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import warnings
 
@@ -35,6 +38,12 @@ from lerobot_dsgrasp.robots import telemetry as tm
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
 ACTION_MODES = ("position", "epsilon")
 POS_MIN, POS_MAX = 0.0, 100.0
+# Close requests refused in a row because the jaw has not reached the open goal, after which
+# a warning says why the gripper does not close (a slow jaw gets there in a few ticks; one
+# blocked by an object or a misplaced open_pos never does).
+OPEN_STALL_WARN_TICKS = 25
+
+logger = logging.getLogger(__name__)
 
 _isfinite = math.isfinite
 
@@ -94,6 +103,8 @@ class GripperGate:
         self._effort: float | None = None
         self._z_goal = 0.0
         self._last_sent: float | None = None
+        self._open_stall_ticks = 0
+        self._open_stall_warned = False
 
     def _install(self, control: ControllerConfig) -> None:
         self.ctrl = build_controller(control, self.controller_name)
@@ -142,10 +153,13 @@ class GripperGate:
         if request is None or not _isfinite(request) or self._pos is None:
             # A broken request, or one that cannot be classified, never moves the jaw.
             return self._hold()
+        stalled = self._open_stall_ticks
         if self.action_mode == "epsilon":
             goal = self._command_epsilon(request)
         else:
             goal = self._command_position(request)
+        if self._open_stall_ticks == stalled:
+            self._open_stall_ticks = 0  # this tick's close was not refused for the open goal
         if self.controller_name == "off":
             return self._send(request)  # the shadow estimator ran above; the jaw follows
         return self._hold() if goal is None else self._send(goal)
@@ -171,7 +185,7 @@ class GripperGate:
             if self.sample_fault:
                 return self._refuse_close()  # never start closing on a rejected sample
             if self._still_opening():
-                return None
+                return self._refuse_while_opening()
             self._start()
             self._z_goal = min(self._z_goal, z_r)
         elif z_r <= cd * (self._last_sent if self._last_sent is not None else self._pos):
@@ -195,7 +209,7 @@ class GripperGate:
             if self.sample_fault:
                 return self._refuse_close()
             if self._still_opening():
-                return None
+                return self._refuse_while_opening()
             self._start(epsilon=eps)
         elif eps != self.ctrl.state.epsilon:
             self.ctrl.set_epsilon(eps)
@@ -210,6 +224,23 @@ class GripperGate:
         if self._last_sent is None:
             return False
         return self.close_dir * (self._pos - self._last_sent) > self.open_deadband
+
+    def _refuse_while_opening(self) -> None:
+        self._open_stall_ticks += 1
+        if self._open_stall_ticks > OPEN_STALL_WARN_TICKS and not self._open_stall_warned:
+            self._open_stall_warned = True
+            logger.warning(
+                "gripper close refused for %d ticks: the jaw at position %.2f has not reached "
+                "the open goal %.2f within open_deadband=%.2f (gripper units), and a grasp "
+                "only starts from a jaw at its open goal (its effort baseline must be taken "
+                "at rest). Is the jaw blocked, or open_pos beyond what it can reach? Lower "
+                "the open request/open_pos or widen open_deadband.",
+                self._open_stall_ticks,
+                self._pos,
+                self._last_sent,
+                self.open_deadband,
+            )
+        return None
 
     def _refuse_close(self) -> None:
         """A close asked for while the samples are rejected: held, and after
@@ -227,6 +258,7 @@ class GripperGate:
         self.ctrl.reset()
         if epsilon is not None:
             self.ctrl.set_epsilon(epsilon)
+        self._open_stall_warned = False  # the jaw opened after all: warn again next time
         self.active = True
         self.n_grasps += 1
         self._z_goal = self.close_dir * self._pos
