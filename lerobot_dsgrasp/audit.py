@@ -50,7 +50,9 @@ class AuditSettings:
 
     hold_ticks: int = 20  # settled values: median over the last settle_ticks of this hold
     settle_ticks: int = 10
-    timeout_ticks: int = 500  # no commit within this many ticks of the grasp start
+    # No commit within this many closing ticks, counted as the controller counts them
+    # (GraspController.step): rejected samples and a warm-up taken at rest do not count.
+    timeout_ticks: int = 500
     damage_strain_pct: float = 1.5
     damage_ticks: int = 5  # persistence of the damage and true-bound rules
     # A hold may still move the stored goal by float32 rounding; anything larger closes.
@@ -180,6 +182,36 @@ def _median(x: np.ndarray) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
+def warmup_at_rest(
+    phase: np.ndarray, goal: np.ndarray, close_dir: float, tolerance: float
+) -> bool | None:
+    """Whether the controller took its baseline at rest (close_during_warmup=false, the
+    hardware setting) rather than while closing, read off the grasp's recorded goals: at rest
+    the goal does not move during the warm-up. None: too few warm-up frames to tell.
+
+    Frame 0 shows the goal from before the grasp, and a robot may record either this tick's
+    goal or the previous one, so frames 1 to the last warm-up frame show warm-up goals in
+    both cases.
+    """
+    warm = np.flatnonzero(phase == Phase.WARMUP)
+    if warm.size == 0 or warm[-1] < 2:
+        return None
+    g = goal[1 : warm[-1] + 1]
+    g = g[np.isfinite(g)]
+    if g.size < 2:
+        return None
+    return not close_dir * (g[-1] - g[0]) > tolerance
+
+
+def closing_ticks(phase: np.ndarray, fault: np.ndarray, warmup_at_rest: bool) -> np.ndarray:
+    """Per tick, the controller's count of closing ticks so far (GraspController.step): a
+    rejected sample is not one, nor, when the baseline is taken at rest, a warm-up tick."""
+    counts = ~fault
+    if warmup_at_rest:
+        counts &= phase != Phase.WARMUP
+    return np.cumsum(counts)
+
+
 def audit_grasp(
     trace: EpisodeTrace,
     grasp: int,
@@ -200,9 +232,13 @@ def audit_grasp(
     contact_tick = int(contact[0]) if contact.size else None
     hold = np.flatnonzero(phase == Phase.HOLD)
     commit_tick = int(hold[0]) if hold.size else None
-    timeout = (commit_tick is None and n >= st.timeout_ticks) or (
-        commit_tick is not None and commit_tick >= st.timeout_ticks
-    )
+    cd = close_direction(trace) if close_dir is None else close_dir
+    fault = col.get(tm.FAULT, np.zeros(n)) > 0.5
+    at_rest = warmup_at_rest(phase, goal, cd, st.goal_tolerance)
+    counted = closing_ticks(phase, fault, at_rest is True)
+    # The controller checks its timeout on each closing tick before the commit tick.
+    last = (commit_tick if commit_tick is not None else n) - 1
+    timeout = last >= 0 and int(counted[last]) >= st.timeout_ticks
     released = commit_tick is None and not timeout
 
     eps_now = float(_median(eps))
@@ -232,7 +268,6 @@ def audit_grasp(
     after = slice(contact_tick, None) if contact_tick is not None else slice(0, 0)
     peak = float(np.nanmax(r_hat[after])) * 100 if contact_tick is not None else float("nan")
 
-    cd = close_direction(trace) if close_dir is None else close_dir
     closing_step = cd * np.diff(goal) > st.goal_tolerance
     over = r_hat >= eps
     latched = col[tm.CONTACT] > 0.5
@@ -281,7 +316,7 @@ def audit_grasp(
         baseline_effort=baseline,
         closed_past_epsilon_ticks=n_bad,
         bound_held=n_bad == 0,
-        n_faults=int(np.count_nonzero(col.get(tm.FAULT, np.zeros(n)) > 0.5)),
+        n_faults=int(np.count_nonzero(fault)),
         k_min_d=k_min_d,
         notes=notes,
     )

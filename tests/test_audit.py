@@ -288,3 +288,42 @@ def test_controller_off_recording_is_a_violation(tmp_path):
     assert a.contact_tick is not None and a.damage
     assert not a.bound_held and a.violation
     assert any("passed through" in note for note in a.notes)
+
+
+def _gate_trace(close_during_warmup: bool, n_close: int, timeout_ticks: int,
+                fault_ticks=()) -> tuple[EpisodeTrace, object]:
+    """A contact-free close through the real gate and controller, recorded frame by frame as
+    the robots record it (telemetry after observe, then the command); the jaw follows its goal.
+    Returns the trace and the controller's final state."""
+    from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+
+    control = dataclasses.replace(ControllerConfig(), timeout_ticks=timeout_ticks,
+                                  close_during_warmup=close_during_warmup)
+    gate = GripperGate(control, units_per_m=1000.0, open_pos=40.0)  # 1 unit = 1 mm of gap
+    pos, requests = 40.0, [40.0] * 3 + [0.0] * n_close
+    cols: dict[str, list[float]] = {}
+    for i, request in enumerate(requests):
+        tick = i - 3  # controller tick of this frame's sample once the close starts
+        gate.observe(pos, None if tick in fault_ticks else pos * 1e-3, 0.1)
+        row = {**gate.telemetry(), "gripper.pos": pos}
+        for k, v in row.items():
+            cols.setdefault(k, []).append(v)
+        goal = gate.command(request)
+        pos = goal if goal is not None else pos
+    return EpisodeTrace(0, 50.0, {k: np.asarray(v) for k, v in cols.items()}), gate.ctrl.state
+
+
+@pytest.mark.parametrize("close_during_warmup", [False, True])
+def test_timeout_counts_closing_ticks_as_the_controller_does(close_during_warmup):
+    # Warm-up at rest (hardware) and rejected samples are not closing ticks for the
+    # controller's timeout; the audit must not report a timeout the controller did not.
+    n_warm = ControllerConfig().detector.n_warm
+    faults = (n_warm + 4, n_warm + 9)
+    for n_close in (25, 30, 40, 45):
+        trace, state = _gate_trace(close_during_warmup, n_close, 30, faults)
+        (a,) = audit_episode(trace, AuditSettings(timeout_ticks=30))
+        assert a.n_ticks == n_close and a.contact_tick is None and a.n_faults == 2
+        assert a.timeout == state.timed_out, (n_close, state.closing_ticks)
+    # the boundary really moved: warm-up at rest shifts it by n_warm ticks
+    trace, state = _gate_trace(close_during_warmup, 35, 30, faults)
+    assert audit_episode(trace, AuditSettings(timeout_ticks=30))[0].timeout is close_during_warmup
