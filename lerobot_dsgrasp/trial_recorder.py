@@ -3,6 +3,12 @@
 Frames are what lerobot-record would store for the same loop (the observation of a tick and
 the action sent in answer to it), so `dsgrasp-audit` reads a trial session like any
 recording. A rerun of the session appends to the same dataset.
+
+Each finished trial is made durable before the next starts: its episode is saved, then the
+dataset is finalized (LeRobot keeps its data and episode-metadata parquet files open, and a
+parquet file without its footer, as a kill leaves it, is unreadable; `metadata_buffer_size=1`
+alone would flush the metadata rows but not write the footers) and reopened with
+`LeRobotDataset.resume` for the next trial. A SIGKILL then loses only the trial in progress.
 """
 
 from __future__ import annotations
@@ -55,9 +61,12 @@ class DatasetRecorder:
         self._pending = True
 
     def save(self) -> int:
+        """Save the trial's episode and make it durable; returns its episode index."""
         index = self.ds.meta.total_episodes
         self.ds.save_episode()
         self._pending = False
+        self.ds.finalize()
+        self.ds = None  # the next start() resumes the dataset
         return index
 
     def discard(self) -> None:
@@ -68,3 +77,4 @@ class DatasetRecorder:
     def close(self) -> None:
         if self.ds is not None:
             self.ds.finalize()
+            self.ds = None
