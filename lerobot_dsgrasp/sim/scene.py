@@ -58,6 +58,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from lerobot_dsgrasp.trajectory import min_jerk
+
 from .contact import FRICTION_SOLREF, hookean_solimp, hookean_solref, pad_stiffness
 from .effort import EffortModel, get_preset
 from .kinematics import JawGapMap, solve_grasp_pose
@@ -685,7 +687,7 @@ class GraspScene:
         path = self._lift_cache.get(key)
         if path is None:
             tau = np.arange(1, ticks + 1) / ticks
-            s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+            s = min_jerk(tau)
             q = self.grasp_pose
             rows = []
             for frac in s:

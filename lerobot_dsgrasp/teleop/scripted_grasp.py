@@ -13,13 +13,11 @@ import time
 
 from lerobot.teleoperators.teleoperator import Teleoperator
 
+from lerobot_dsgrasp.trajectory import min_jerk
+
 from .config_scripted_grasp import ARM, PHASES, ScriptedGraspTeleopConfig
 
 logger = logging.getLogger(__name__)
-
-
-def _min_jerk(tau: float) -> float:
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
 
 
 class ScriptedGraspTeleop(Teleoperator):
@@ -88,12 +86,12 @@ class ScriptedGraspTeleop(Teleoperator):
         cfg = self.config
         grasp, lift = cfg.grasp_pose_deg, cfg.lift_pose_deg
         if phase == "lift":
-            s = _min_jerk(progress + 1.0 / cfg.ticks("lift"))
+            s = min_jerk(progress + 1.0 / cfg.ticks("lift"))
             pose = {j: grasp[j] + s * (lift[j] - grasp[j]) for j in ARM}
         elif phase == "hold":
             pose = lift
         elif phase == "lower":
-            s = _min_jerk(progress + 1.0 / cfg.ticks("lower"))
+            s = min_jerk(progress + 1.0 / cfg.ticks("lower"))
             pose = {j: lift[j] + s * (grasp[j] - lift[j]) for j in ARM}
         else:
             pose = grasp
