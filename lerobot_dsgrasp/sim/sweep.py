@@ -275,6 +275,8 @@ def code_fingerprint() -> str:
                 continue
             h.update(path.name.encode())
             h.update(path.read_bytes())
+    trajectory = root / "trajectory.py"  # the lift's timing
+    h.update(trajectory.read_bytes())
     return h.hexdigest()[:12]
 
 
