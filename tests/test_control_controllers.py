@@ -198,3 +198,39 @@ def test_rest_warmup_ticks_do_not_count_toward_the_timeout():
     assert not ctrl.state.timed_out and ctrl.state.closing_ticks == 11
     ctrl.step(0.05, I_IDLE)
     assert ctrl.state.timed_out
+
+
+def test_noise_margin_holds_z_sigma_r_below_epsilon():
+    ctrl = ControllerConfig(epsilon_pct=1.5, noise_margin_sigma=3.0).build()
+    d = 0.003
+    for i in range(10):  # warm-up efforts I_IDLE -+ d: mean I_IDLE, sample std d * sqrt(10/9)
+        ctrl.step(0.05, I_IDLE + (d if i % 2 else -d))
+    sigma = d * (10 / 9) ** 0.5
+    margin = 3.0 * sigma / ALPHA / (2000 * 0.04)
+    for _ in range(3):
+        v = ctrl.step(0.0395, effort_for(0.6))  # r_hat = 0.75 %
+    assert ctrl.state.noise_margin == pytest.approx(margin)
+    assert v == pytest.approx(0.2 * (0.015 - margin - 0.0075))
+    f_hold = (0.015 - margin) * 2000 * 0.04
+    assert ctrl.step(0.0394, effort_for(f_hold)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_noise_margin_shrinks_the_ratchet_at_k_min():
+    import numpy as np
+
+    from lerobot_dsgrasp.hookean_plant import HookeanPlant
+
+    def peak(margin, seed):
+        ctrl = ControllerConfig(epsilon_pct=1.5, noise_margin_sigma=margin).build()
+        plant = HookeanPlant(k=2000, diameter_m=0.04, alpha=ALPHA, sigma=0.003, seed=seed)
+        s, worst = ctrl.state, 0.0
+        while s.commit_tick is None or s.tick < s.commit_tick + 250:
+            gap, effort = plant.read()
+            plant.advance(ctrl.step(gap, effort))
+            worst = max(worst, plant.true_strain)
+        return worst
+
+    plain = np.array([peak(0.0, seed) for seed in range(40)])
+    margin = np.array([peak(3.0, seed) for seed in range(40)])
+    assert np.mean(plain > 0.015) > 0.9  # the paper's law ratchets past epsilon
+    assert np.mean(margin > 0.015) < 0.3 and margin.mean() < 0.015

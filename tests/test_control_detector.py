@@ -64,3 +64,13 @@ def test_reset_rearms():
 def test_bad_detector_arguments_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         ContactDetector(**kwargs)
+
+
+def test_warmup_noise_sigma_is_the_sample_std():
+    det = ContactDetector(threshold=1.0, n_warm=4, n_persist=3)
+    feed(det, [1.0, 2.0, 3.0, 4.0])
+    assert det.i0 == pytest.approx(2.5)
+    assert det.sigma == pytest.approx((5.0 / 3.0) ** 0.5)  # ddof = 1
+    single = ContactDetector(threshold=1.0, n_warm=1)
+    feed(single, [7.0])
+    assert single.sigma == 0.0

@@ -90,6 +90,8 @@ class ControllerConfig:
     timeout_ticks: int = 500
     close_during_warmup: bool = True  # False on hardware: baseline at rest before motion
     fit: StiffnessFitConfig = field(default_factory=StiffnessFitConfig)
+    # hold this many warm-up noise sigmas (in r_hat) below epsilon; 0 = the paper's law
+    noise_margin_sigma: float = 0.0
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
 
     def __post_init__(self) -> None:
@@ -132,6 +134,7 @@ class ControllerConfig:
         require_positive("control_period_s", self.control_period_s, "s")
         require_in_range("commit_speed_fraction", self.commit_speed_fraction, 0.0, 1.0)
         require_int_at_least("timeout_ticks", self.timeout_ticks, 1)
+        require_non_negative("noise_margin_sigma", self.noise_margin_sigma)
 
     # -- conversions to the SI core ----------------------------------------------------------
     @property
@@ -171,6 +174,7 @@ class ControllerConfig:
                 v_release=self.v_release_mm_s * 1e-3,
                 v_persist=None if self.v_persist_mm_s is None else self.v_persist_mm_s * 1e-3,
                 fit=self.fit.build(),
+                noise_margin_sigma=self.noise_margin_sigma,
                 allow_below_floor=self.allow_below_floor,
                 **common,
             )

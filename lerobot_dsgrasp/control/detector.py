@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from .validation import require_int_at_least, require_positive
 
 DEFAULT_N_SIGMA = 3.3
@@ -35,7 +37,9 @@ class ContactDetector:
         "i_c",
         "latch_tick",
         "_warm_sum",
+        "_warm_sq",
         "_warm_n",
+        "sigma",
     )
 
     def __init__(self, threshold: float, n_warm: int = 10, n_persist: int = 3):
@@ -53,7 +57,9 @@ class ContactDetector:
         self.i_c: float | None = None
         self.latch_tick: int | None = None
         self._warm_sum = 0.0
+        self._warm_sq = 0.0
         self._warm_n = 0
+        self.sigma: float | None = None  # sample std of the warm-up efforts
 
     @property
     def armed(self) -> bool:
@@ -69,9 +75,13 @@ class ContactDetector:
         self.tick += 1
         if self.i0 is None:
             self._warm_sum += effort
+            self._warm_sq += effort * effort
             self._warm_n += 1
             if self._warm_n == self.n_warm:
-                self.i0 = self._warm_sum / self.n_warm
+                n = self.n_warm
+                self.i0 = self._warm_sum / n
+                var = (self._warm_sq - n * self.i0 * self.i0) / (n - 1) if n > 1 else 0.0
+                self.sigma = math.sqrt(var) if var > 0.0 else 0.0
             return False
         if self.latched:
             return True

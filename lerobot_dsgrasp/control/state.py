@@ -30,6 +30,7 @@ class GraspState:
     epsilon: float = float("nan")
     diameter_m: float | None = None
     k_used: float = float("nan")
+    noise_margin: float = 0.0  # strain held below epsilon for effort noise (fraction)
     latched: bool = False
     x_c: float | None = None
     i_c: float | None = None

@@ -9,6 +9,7 @@ import warnings
 
 from .controller import GraspController
 from .detector import ContactDetector
+from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
@@ -26,6 +27,12 @@ class StrainController(GraspController):
     Optional slow-persistence refinement (paper 6.3): v_persist replaces v_close between the
     first threshold crossing and the latch, cutting the floor's persistence term.
 
+    Optional noise margin (beyond the paper): with noise_margin_sigma = z > 0 the law holds at
+    r_hat = epsilon - z * sigma_r, where sigma_r = sigma_I / (alpha k D) is the warm-up's
+    effort noise seen in r_hat. A close-or-hold law ratchets shut on negative noise excursions
+    and never reopens, so without a margin the softest object's true strain creeps a few
+    sigma_r above epsilon over a hold (docs/method.md, "noise ratchet"); z = 0 is the paper.
+
     The guarantee needs one tick of the law not to overshoot: kp * dt <= D (with r_hat < eps
     before the tick, the true strain after it is at most eps * max(k_min / k, kp * dt / D)).
     """
@@ -42,10 +49,12 @@ class StrainController(GraspController):
         v_release: float = 0.0,
         v_persist: float | None = None,
         fit: StiffnessFit | None = None,
+        noise_margin_sigma: float = 0.0,
         allow_below_floor: bool = False,
         **common,
     ):
         self.kp = require_positive("kp", kp, "m/s per unit strain")
+        self.noise_margin_sigma = require_non_negative("noise_margin_sigma", noise_margin_sigma)
         self.k_max = spec.k_min if k_max is None else require_positive("k_max", k_max, "N/m")
         if self.k_max < spec.k_min:
             raise ValueError(
@@ -125,7 +134,12 @@ class StrainController(GraspController):
             if self.v_persist is not None and self.detector.run > 0:
                 return self.v_persist
             return self.v_close
-        a = self.kp * (s.epsilon - s.r_hat)
+        target = s.epsilon
+        if self.noise_margin_sigma > 0.0:
+            noise_force = self.noise_margin_sigma * self.detector.sigma / self.alpha
+            s.noise_margin = strain_estimate(noise_force, s.k_used, self._diameter)
+            target -= s.noise_margin
+        a = self.kp * (target - s.r_hat)
         if a > self.v_close:
             return self.v_close
         if a < -self.v_release:
