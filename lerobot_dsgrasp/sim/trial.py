@@ -66,6 +66,8 @@ class TrialConfig:
     # None: the control core's defaults (ControllerConfig).
     kp_mm_s_per_pct: float | None = None
     v_slow_mm_s: float | None = None
+    # beyond the paper: hold this many warm-up noise sigmas below epsilon (0 = the paper's law)
+    noise_margin_sigma: float = 0.0
 
     # Object and scene.
     cube_mass_kg: float = 0.05
@@ -153,6 +155,12 @@ class TrialConfig:
             np.isfinite(self.table_friction) and self.table_friction >= 0,
             "table_friction",
             self.table_friction,
+            "a finite value >= 0",
+        )
+        _require(
+            np.isfinite(self.noise_margin_sigma) and self.noise_margin_sigma >= 0,
+            "noise_margin_sigma",
+            self.noise_margin_sigma,
             "a finite value >= 0",
         )
         for name in ("kp_mm_s_per_pct", "v_slow_mm_s"):
@@ -305,6 +313,7 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         timeout_ticks=cfg.timeout_ticks,
         close_during_warmup=True,  # sim: baseline during early free closing (paper 3.1)
         allow_below_floor=cfg.allow_below_floor,
+        noise_margin_sigma=cfg.noise_margin_sigma,
         **overrides,
     )
     with warnings.catch_warnings():
