@@ -92,21 +92,16 @@ def parse_args(argv: Sequence[str] | None = None) -> AuditConfig:
     import draccus
     from draccus.utils import ParsingError
 
+    from lerobot_dsgrasp.cli.parsing import config_error_message
+
     args = list(sys.argv[1:] if argv is None else argv)
     try:
         cfg = draccus.parse(AuditConfig, args=args, prog="dsgrasp-audit")
     except ParsingError as err:
-        raise ValueError(_innermost(err)) from err
+        raise ValueError(config_error_message(err)) from err
     if not cfg.root:
         raise ValueError("--root is required: the local dataset folder (holding meta/ and data/)")
     return cfg
-
-
-def _innermost(err: BaseException) -> str:
-    cause = err
-    while cause.__cause__ is not None:
-        cause = cause.__cause__
-    return str(cause) if isinstance(cause, ValueError) else str(err).splitlines()[0]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -33,7 +33,7 @@ class CalibrateNoiseConfig:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> CalibrateNoiseConfig:
-    from lerobot_dsgrasp.cli.trial import parse_config
+    from lerobot_dsgrasp.cli.parsing import parse_config
 
     return parse_config(CalibrateNoiseConfig, argv, "dsgrasp-calibrate-noise")
 

@@ -75,6 +75,7 @@ def parse_args(argv: Sequence[str] | None = None):
     import draccus
     from draccus.utils import ParsingError
 
+    from lerobot_dsgrasp.cli.parsing import config_error_message
     from lerobot_dsgrasp.sim.sweep import SweepConfig
 
     args = list(sys.argv[1:] if argv is None else argv)
@@ -95,19 +96,8 @@ def parse_args(argv: Sequence[str] | None = None):
         cfg = draccus.parse(SweepConfig, config_path=config_path, args=args, prog="dsgrasp-sweep")
     except ParsingError as err:
         # The trial's own checks (TrialConfig.__post_init__) surface here as decoding errors.
-        raise ValueError(_decoding_message(err)) from err
+        raise ValueError(config_error_message(err, ("TrialConfig.", "SweepConfig."))) from err
     return cfg, dry_run
-
-
-def _decoding_message(err: Exception) -> str:
-    # draccus wraps the ValueError of a dataclass check in one or more parsing errors; the
-    # innermost one is the message that names the field.
-    cause: BaseException = err
-    while cause.__cause__ is not None:
-        cause = cause.__cause__
-    if isinstance(cause, ValueError) and str(cause).startswith(("TrialConfig.", "SweepConfig.")):
-        return str(cause)
-    return str(err).splitlines()[0]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -40,35 +40,9 @@ class TrialCLIConfig:
     allow_below_floor: bool = True
 
 
-def parse_config(cls, argv: Sequence[str] | None, prog: str):
-    """draccus.parse with `--config_path=<yaml>` as the base; a ValueError names the field."""
-    import draccus
-    from draccus.utils import ParsingError
-
-    args = list(sys.argv[1:] if argv is None else argv)
-    config_path = None
-    for i, a in enumerate(args):
-        if a.startswith("--config_path="):
-            config_path = a.split("=", 1)[1]
-            del args[i]
-            break
-        if a == "--config_path" and i + 1 < len(args):
-            config_path = args[i + 1]
-            del args[i : i + 2]
-            break
-    if config_path is not None and not Path(config_path).is_file():
-        raise ValueError(f"config_path={config_path!r} is not a file")
-    try:
-        return draccus.parse(cls, config_path=config_path, args=args, prog=prog)
-    except ParsingError as err:
-        cause: BaseException = err
-        while cause.__cause__ is not None:
-            cause = cause.__cause__
-        raise ValueError(str(cause) if isinstance(cause, ValueError)
-                         else str(err).splitlines()[0]) from err
-
-
 def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
+    from lerobot_dsgrasp.cli.parsing import parse_config
+
     return parse_config(TrialCLIConfig, argv, "dsgrasp-trial")
 
 
