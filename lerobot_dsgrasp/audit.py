@@ -1,7 +1,7 @@
 """What a recorded dataset's gripper did, grasp by grasp, from the controller's own telemetry.
 
 Input is the telemetry the dsgrasp robots record into `observation.state` (keys in
-`lerobot_dsgrasp.robots.telemetry`); output is one `GraspAudit` per grasp. A grasp is a run
+`lerobot_dsgrasp.gripper.telemetry`); output is one `GraspAudit` per grasp. A grasp is a run
 of frames with `dsgrasp.active = 1` (the gate owns the gripper) and the frame before it,
 whose close request started the controller: tick 0 of a grasp is the controller's tick 0.
 
@@ -28,7 +28,7 @@ import numpy as np
 from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace
 from lerobot_dsgrasp.control import Phase
 from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import is_damaged, longest_run_above
 
 POS = "gripper.pos"

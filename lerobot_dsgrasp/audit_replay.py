@@ -30,7 +30,7 @@ from lerobot_dsgrasp.control.validation import (
     require_int_at_least,
     require_positive,
 )
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, is_damaged
 
 GRIPPER_POS = "gripper.pos"

@@ -11,7 +11,7 @@ import numpy as np
 from lerobot_dsgrasp.audit import GraspAudit
 from lerobot_dsgrasp.audit_dataset import DatasetInfo, EpisodeTrace
 from lerobot_dsgrasp.audit_whatif import OPEN_LOOP_NOTE, WhatIf, WhatIfTrace
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 
 def _f(v, fmt: str = ".2f") -> str:

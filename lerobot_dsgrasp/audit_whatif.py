@@ -19,7 +19,7 @@ import numpy as np
 from lerobot_dsgrasp.audit import GraspAudit
 from lerobot_dsgrasp.audit_dataset import EpisodeTrace
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 OPEN_LOOP_NOTE = (
     "open loop: the recorded jaw trajectory came from the original controller; a what-if "

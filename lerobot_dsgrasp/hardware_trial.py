@@ -35,7 +35,7 @@ from lerobot_dsgrasp.control.validation import (
     require_non_negative,
     require_positive,
 )
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, longest_run_above
 
 ARM = tm.MOTORS[:-1]

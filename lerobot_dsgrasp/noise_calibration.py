@@ -36,7 +36,7 @@ from lerobot_dsgrasp.control import (
 )
 from lerobot_dsgrasp.control.detector import DEFAULT_N_SIGMA
 from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 GRIPPER_POS = "gripper.pos"
 ARM = tm.MOTORS[:-1]

@@ -30,10 +30,10 @@ from lerobot.processor import (
 )
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.robots import telemetry as tm
-from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
-from lerobot_dsgrasp.robots.gripper_gate import GripperGate
-from lerobot_dsgrasp.robots.jaw import JawGeometry
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
+from lerobot_dsgrasp.gripper.gate import GripperGate
+from lerobot_dsgrasp.gripper.jaw import JawGeometry
 
 STEP_NAME = "dsgrasp_gripper"
 

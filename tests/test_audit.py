@@ -15,9 +15,9 @@ from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace, load_datas
 from lerobot_dsgrasp.audit_whatif import infer_recorded_settings, what_if
 from lerobot_dsgrasp.cli.audit import WhatIfConfig, main
 from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.hardware_trial import LiftWaypoint, ProtocolConfig, run_session
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
-from lerobot_dsgrasp.robots import telemetry as tm
 from lerobot_dsgrasp.trial_recorder import DatasetRecorder
 
 SIM_LIFT = [LiftWaypoint(75, {"shoulder_lift": -4.3, "elbow_flex": -23.2, "wrist_flex": 27.5})]
@@ -295,7 +295,7 @@ def _gate_trace(close_during_warmup: bool, n_close: int, timeout_ticks: int,
     """A contact-free close through the real gate and controller, recorded frame by frame as
     the robots record it (telemetry after observe, then the command); the jaw follows its goal.
     Returns the trace and the controller's final state."""
-    from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+    from lerobot_dsgrasp.gripper.gate import GripperGate
 
     control = dataclasses.replace(ControllerConfig(), timeout_ticks=timeout_ticks,
                                   close_during_warmup=close_during_warmup)

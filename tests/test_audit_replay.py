@@ -10,7 +10,7 @@ import pytest
 from lerobot_dsgrasp.audit_dataset import load_dataset
 from lerobot_dsgrasp.audit_replay import ReplayConfig, replay_dataset, resample, sustained
 from lerobot_dsgrasp.cli.audit import main
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 
 def follower_dataset(root, fps, episodes):

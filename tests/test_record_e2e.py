@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 pytestmark = pytest.mark.slow
 

@@ -12,8 +12,8 @@ from lerobot.robots import make_robot_from_config
 from lerobot.teleoperators import make_teleoperator_from_config
 
 from lerobot_dsgrasp.control import ControllerConfig, detection_floor
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
-from lerobot_dsgrasp.robots import telemetry as tm
 from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
 
 

@@ -8,9 +8,9 @@ from unittest import mock
 
 import pytest
 
+from lerobot_dsgrasp.gripper.gate import GripperFaultError
 from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
 from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
-from lerobot_dsgrasp.robots.gripper_gate import GripperFaultError
 
 BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
 ARM = {f"{m}.pos": 0.0 for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex")}
@@ -360,7 +360,7 @@ def test_a_jaw_that_never_reaches_the_open_goal_is_reported_once(rig, caplog):
     squeezed = fake.pos["gripper"]
     fake.gripper.slew_per_write = 0.0  # the jaw is stuck where it squeezed
     run(robot, 40.0, 1)  # release
-    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.robots.gripper_gate"):
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.gripper.gate"):
         run(robot, 0.0, 100)  # the close is refused every tick: the jaw is not at 40
     assert not robot.gate.active and set(fake.gripper_goals[-100:]) == {40.0}
     warnings = [r.getMessage() for r in caplog.records if "close refused" in r.getMessage()]
@@ -373,7 +373,7 @@ def test_a_slow_jaw_that_gets_to_the_open_goal_is_not_reported(rig, caplog):
     robot, fake, _ = rig(ScriptedGripper(slew_per_write=1.0))
     run(robot, 0.0, 300)
     run(robot, 40.0, 1)
-    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.robots.gripper_gate"):
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.gripper.gate"):
         obs = run(robot, 0.0, 60)
     assert any(o["dsgrasp.active"] == 1.0 for o in obs)
     assert not [r for r in caplog.records if "close refused" in r.getMessage()]

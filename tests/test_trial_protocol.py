@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.hardware_trial import (
     ConsoleOperator,
     LiftWaypoint,
@@ -23,7 +24,6 @@ from lerobot_dsgrasp.hardware_trial import (
     table3,
 )
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
-from lerobot_dsgrasp.robots import telemetry as tm
 
 # 60 mm up from the simulation's grasp pose, as configs/trial/sim.yaml
 SIM_LIFT = [LiftWaypoint(75, {"shoulder_lift": -4.3, "elbow_flex": -23.2, "wrist_flex": 27.5})]
@@ -340,9 +340,9 @@ def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
     """The fault raises from get_observation on every tick; the open goal is sent anyway."""
     from unittest import mock
 
+    from lerobot_dsgrasp.gripper.gate import GripperFaultError
     from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
     from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
-    from lerobot_dsgrasp.robots.gripper_gate import GripperFaultError
 
     fake = FakeFeetechBus(gripper=ScriptedGripper(start_pos=36.0, contact_pos=30.0))
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-from lerobot_dsgrasp.robots.telemetry import MOTORS
+from lerobot_dsgrasp.gripper.telemetry import MOTORS
 
 
 @dataclass

@@ -16,8 +16,8 @@ from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import require_in_range, require_int_at_least
-from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig, hardware_control_defaults
-from lerobot_dsgrasp.robots.jaw import JawGeometry
+from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig, hardware_control_defaults
+from lerobot_dsgrasp.gripper.jaw import JawGeometry
 
 # What LeRobot's SOFollower.configure() hard-codes for the gripper.
 LEROBOT_MAX_TORQUE_LIMIT = 500

@@ -17,8 +17,8 @@ from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig, SOFo
 from lerobot.robots.so_follower.so_follower import SOFollower
 from lerobot.utils.decorators import check_if_not_connected
 
-from lerobot_dsgrasp.robots import telemetry as tm
-from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.gate import GripperGate
 
 from .config_so101_dsgrasp import (
     LEROBOT_MAX_TORQUE_LIMIT,

@@ -21,8 +21,8 @@ from lerobot_dsgrasp.control.validation import (
     require_non_negative,
     require_positive,
 )
-from lerobot_dsgrasp.robots.gripper_config import DsgraspGripperConfig
-from lerobot_dsgrasp.robots.gripper_gate import build_controller
+from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
+from lerobot_dsgrasp.gripper.gate import build_controller
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).

@@ -17,8 +17,8 @@ import numpy as np
 from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
-from lerobot_dsgrasp.robots import telemetry as tm
-from lerobot_dsgrasp.robots.gripper_gate import GripperGate
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.gate import GripperGate
 
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
 

@@ -13,7 +13,7 @@ from lerobot_dsgrasp.control.validation import (
     require_int_at_least,
     require_non_negative,
 )
-from lerobot_dsgrasp.robots.gripper_gate import ACTION_MODES, CONTROLLERS, GripperGate
+from lerobot_dsgrasp.gripper.gate import ACTION_MODES, CONTROLLERS, GripperGate
 
 
 def hardware_control_defaults() -> ControllerConfig:

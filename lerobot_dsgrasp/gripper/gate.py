@@ -33,7 +33,7 @@ import math
 import warnings
 
 from lerobot_dsgrasp.control import ControllerConfig, GraspController, StrainController
-from lerobot_dsgrasp.robots import telemetry as tm
+from lerobot_dsgrasp.gripper import telemetry as tm
 
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
 ACTION_MODES = ("position", "epsilon")
