@@ -13,7 +13,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from machine import describe  # noqa: E402
 
 from lerobot_dsgrasp.control import ControllerConfig  # noqa: E402
-from lerobot_dsgrasp.hookean_plant import HookeanPlant  # noqa: E402
+from lerobot_dsgrasp.sim.plant import HookeanPlant  # noqa: E402
 
 TICKS = 200_000
 

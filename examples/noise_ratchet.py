@@ -10,7 +10,7 @@ the peak true strain over a 10 s hold.
 import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.hookean_plant import HookeanPlant
+from lerobot_dsgrasp.sim.plant import HookeanPlant
 
 SEEDS, LONG_HOLD, EPS = 200, 500, 0.015
 

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, FloorError
-from lerobot_dsgrasp.hookean_plant import HookeanPlant
+from lerobot_dsgrasp.sim.plant import HookeanPlant
 
 K_MIN, K_MAX = 2000.0, 10000.0
 ALPHA = 0.025

@@ -218,7 +218,7 @@ def test_noise_margin_holds_z_sigma_r_below_epsilon():
 def test_noise_margin_shrinks_the_ratchet_at_k_min():
     import numpy as np
 
-    from lerobot_dsgrasp.hookean_plant import HookeanPlant
+    from lerobot_dsgrasp.sim.plant import HookeanPlant
 
     def peak(margin, seed):
         ctrl = ControllerConfig(epsilon_pct=1.5, noise_margin_sigma=margin).build()

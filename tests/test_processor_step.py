@@ -11,8 +11,8 @@ from lerobot.processor import (
 )
 
 from lerobot_dsgrasp.control import ControllerConfig, detection_floor
-from lerobot_dsgrasp.hookean_plant import HookeanPlant
 from lerobot_dsgrasp.processor import STEP_NAME, DsgraspGripperStep
+from lerobot_dsgrasp.sim.plant import HookeanPlant
 
 ARM = {"shoulder_pan.pos": 1.0, "wrist_roll.pos": -2.0}
 

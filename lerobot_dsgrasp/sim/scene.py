@@ -58,11 +58,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from lerobot_dsgrasp.trajectory import min_jerk
-
 from .contact import FRICTION_SOLREF, hookean_solimp, hookean_solref, pad_stiffness
 from .effort import EffortModel, get_preset
 from .kinematics import JawGapMap, solve_grasp_pose
+from .trajectory import min_jerk
 
 MENAGERIE_RELPATH = ("assets", "SO101_menagerie", "so101.xml")
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")

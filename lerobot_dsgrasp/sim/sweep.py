@@ -257,8 +257,9 @@ class SweepOutcome:
     n_stale: int = 0  # resumed trials computed by other simulation/controller code
 
 
-# The sweep's own modules do not change a trial's numbers, so editing them keeps results fresh.
-_NOT_PHYSICS = {"sweep.py", "report.py", "paper_reference.py"}
+# The sweep's own modules do not change a trial's numbers, so editing them keeps results fresh;
+# nor does the analytic plant (no trial runs it).
+_NOT_PHYSICS = {"sweep.py", "report.py", "paper_reference.py", "plant.py"}
 
 
 def code_fingerprint() -> str:
@@ -274,9 +275,7 @@ def code_fingerprint() -> str:
             if sub == "sim" and path.name in _NOT_PHYSICS:
                 continue
             h.update(path.name.encode())
-            h.update(path.read_bytes())
-    trajectory = root / "trajectory.py"  # the lift's timing
-    h.update(trajectory.read_bytes())
+            h.update(path.read_bytes())  # sim/trajectory.py among them: the lift's timing
     return h.hexdigest()[:12]
 
 

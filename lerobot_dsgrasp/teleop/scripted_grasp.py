@@ -13,7 +13,7 @@ import time
 
 from lerobot.teleoperators.teleoperator import Teleoperator
 
-from lerobot_dsgrasp.trajectory import min_jerk
+from lerobot_dsgrasp.sim.trajectory import min_jerk
 
 from .config_scripted_grasp import ARM, PHASES, ScriptedGraspTeleopConfig
 
