@@ -7,13 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.sim.trial import (
-    PAPER_DIAMETERS_MM,
-    TrialConfig,
-    TrialResult,
-    draw_diameter_mm,
-    run_trial,
-)
+from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
+from lerobot_dsgrasp.sim.trial_config import PAPER_DIAMETERS_MM, TrialConfig, draw_diameter_mm
 
 SHORT = dict(lift_ticks=40, top_hold_ticks=25, lift_height_mm=40.0)
 

@@ -12,7 +12,8 @@ import pytest
 from lerobot_dsgrasp.cli import sweep as cli
 from lerobot_dsgrasp.sim import sweep
 from lerobot_dsgrasp.sim.sweep import SweepConfig, expand_trials, run_sweep, trial_key
-from lerobot_dsgrasp.sim.trial import TrialConfig, TrialResult
+from lerobot_dsgrasp.sim.trial import TrialResult
+from lerobot_dsgrasp.sim.trial_config import TrialConfig
 
 
 def fake_trial(cfg: TrialConfig) -> TrialResult:

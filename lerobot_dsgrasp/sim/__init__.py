@@ -15,13 +15,14 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from lerobot_dsgrasp.sim.scene import GraspScene, ObjectParams, SceneConfig
-    from lerobot_dsgrasp.sim.trial import TrialConfig, TrialResult, run_trial
+    from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
+    from lerobot_dsgrasp.sim.trial_config import TrialConfig
 
 _HOME = {
     "GraspScene": "scene",
     "ObjectParams": "scene",
     "SceneConfig": "scene",
-    "TrialConfig": "trial",
+    "TrialConfig": "trial_config",
     "TrialResult": "trial",
     "run_trial": "trial",
 }

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 
 from lerobot_dsgrasp.control import EPSILON_MAX
-from lerobot_dsgrasp.sim.trial import METHODS, TrialConfig, TrialResult, run_trial
+from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
+from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
 
 REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
 TRIALS_JSONL = "trials.jsonl"
