@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from lerobot_dsgrasp.sim.effort import FEETECH, PAPER, EffortModel, get_preset
-from lerobot_dsgrasp.sim.scene import GraspScene, ObjectParams, SceneConfig
+from lerobot_dsgrasp.sim.scene import GraspScene
+from lerobot_dsgrasp.sim.scene_config import ObjectParams, SceneConfig
 
 
 @pytest.fixture(scope="module")

@@ -145,7 +145,7 @@ def test_controller_checks_run_when_the_config_is_built() -> None:
 
 
 def test_model_path_points_at_another_mjcf_of_the_arm() -> None:
-    from lerobot_dsgrasp.sim.scene import menagerie_so101_path
+    from lerobot_dsgrasp.sim.model_edit import menagerie_so101_path
 
     cfg = TrialConfig(k_n_per_m=6000.0, seed=0, **SHORT)
     explicit = run_trial(dataclasses.replace(cfg, model_path=str(menagerie_so101_path())))

@@ -14,14 +14,15 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from lerobot_dsgrasp.sim.scene import GraspScene, ObjectParams, SceneConfig
+    from lerobot_dsgrasp.sim.scene import GraspScene
+    from lerobot_dsgrasp.sim.scene_config import ObjectParams, SceneConfig
     from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
     from lerobot_dsgrasp.sim.trial_config import TrialConfig
 
 _HOME = {
     "GraspScene": "scene",
-    "ObjectParams": "scene",
-    "SceneConfig": "scene",
+    "ObjectParams": "scene_config",
+    "SceneConfig": "scene_config",
     "TrialConfig": "trial_config",
     "TrialResult": "trial",
     "run_trial": "trial",

@@ -44,4 +44,3 @@ class HookeanPlant:
 
     def advance(self, closing_velocity: float) -> None:
         self.gap_m = max(0.0, self.gap_m - closing_velocity * self.control_period_s)
-

@@ -17,7 +17,8 @@ from lerobot_dsgrasp.control import GraspController, StrainController, detection
 
 from .effort import get_preset
 from .metrics import SuccessCriteria, carried_strain, is_damaged, lift_outcome, strain_at_stop
-from .scene import GraspScene, ObjectParams, SceneConfig
+from .scene import GraspScene
+from .scene_config import ObjectParams, SceneConfig
 from .trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller, draw_diameter_mm
 
 

@@ -131,7 +131,8 @@ class SO101DsgraspSim(Robot):
 
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
-        from lerobot_dsgrasp.sim.scene import GraspScene, SceneConfig
+        from lerobot_dsgrasp.sim.scene import GraspScene
+        from lerobot_dsgrasp.sim.scene_config import SceneConfig
 
         cfg = self.config
         self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path))
@@ -166,7 +167,7 @@ class SO101DsgraspSim(Robot):
     # -- objects -----------------------------------------------------------------------------
     def _spawn(self) -> None:
         """A fresh cube between the open jaws, arm at the grasp pose (scene.reset)."""
-        from lerobot_dsgrasp.sim.scene import ObjectParams
+        from lerobot_dsgrasp.sim.scene_config import ObjectParams
 
         cfg = self.config
         seed = int(np.random.SeedSequence([cfg.seed, self.n_objects]).generate_state(1)[0])
