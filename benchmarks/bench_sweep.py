@@ -31,7 +31,7 @@ from machine import describe
 
 from lerobot_dsgrasp.cli.sweep import parse_args
 from lerobot_dsgrasp.sim import trial as trial_module
-from lerobot_dsgrasp.sim.sweep import run_sweep
+from lerobot_dsgrasp.studies.runner import run_sweep
 
 PAPER_TRIALS = 2000
 

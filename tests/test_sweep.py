@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 
 from lerobot_dsgrasp.cli import sweep as cli
-from lerobot_dsgrasp.sim import sweep
-from lerobot_dsgrasp.sim.sweep import SweepConfig, expand_trials, run_sweep, trial_key
 from lerobot_dsgrasp.sim.trial import TrialResult
 from lerobot_dsgrasp.sim.trial_config import TrialConfig
+from lerobot_dsgrasp.studies import runner, store
+from lerobot_dsgrasp.studies.config import SweepConfig, expand_trials
+from lerobot_dsgrasp.studies.runner import run_sweep
+from lerobot_dsgrasp.studies.store import trial_key
 
 
 def fake_trial(cfg: TrialConfig) -> TrialResult:
@@ -323,7 +325,7 @@ def test_saved_config_reloads_to_the_same_grid(tmp_path):
 
 def test_summary_names_counts_and_folder(tmp_path):
     out = run_sweep(small(tmp_path), trial_fn=fake_trial)
-    text = "\n".join(sweep.summary_lines(out))
+    text = "\n".join(runner.summary_lines(out))
     assert f"{out.n_total}/{out.n_total} trials" in text
     assert "Proposed (ε = 0.7 %)" in text and str(tmp_path / "out") in text
 
@@ -331,9 +333,9 @@ def test_summary_names_counts_and_folder(tmp_path):
 def test_resumed_trials_from_other_code_are_flagged(tmp_path, monkeypatch):
     cfg = small(tmp_path, methods=["fixed_low"], k_n_per_m=[4000.0], n_seeds=2)
     first = run_sweep(cfg, trial_fn=fake_trial)
-    assert first.n_stale == 0 and all(r["code"] == sweep.code_fingerprint() for r in first.rows)
+    assert first.n_stale == 0 and all(r["code"] == store.code_fingerprint() for r in first.rows)
     assert run_sweep(cfg, trial_fn=fake_trial).n_stale == 0
-    monkeypatch.setattr(sweep, "code_fingerprint", lambda: "another")
+    monkeypatch.setattr(runner, "code_fingerprint", lambda: "another")
     again = run_sweep(cfg, trial_fn=counting_trial)
     assert again.n_stale == 2
-    assert "--resume=false" in "\n".join(sweep.summary_lines(again))
+    assert "--resume=false" in "\n".join(runner.summary_lines(again))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.sim import paper_reference, report
+from lerobot_dsgrasp.studies import report
 
 
 def row(
@@ -151,7 +151,7 @@ def test_bound_exceedance_counts_only_eps_at_least_0_7():
 
 
 def test_comparison_puts_paper_numbers_beside_ours():
-    text = paper_reference.comparison_markdown(headline_rows())
+    text = report.comparison_markdown(headline_rows())
     assert "| Proposed (ε = 0.7 %) | 1.0 N | 1.0 N | 100 % | 100 % | 0 % | 0 % |" in text
     assert "| Gentle (stop on contact) | 2.5 N | 2.5 N | 25 % | 68 % | 0 % | 2 % |" in text
     assert "0 / 0 (0 / 0) | 100 / 0 (100 / 0)" in text

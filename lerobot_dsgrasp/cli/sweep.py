@@ -76,7 +76,7 @@ def parse_args(argv: Sequence[str] | None = None):
     from draccus.utils import ParsingError
 
     from lerobot_dsgrasp.cli.parsing import config_error_message
-    from lerobot_dsgrasp.sim.sweep import SweepConfig
+    from lerobot_dsgrasp.studies.config import SweepConfig
 
     args = list(sys.argv[1:] if argv is None else argv)
     preset = _pop_flag(args, "preset", takes_value=True)
@@ -108,7 +108,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, path in sorted(_preset_files().items()):
             print(f"{name:<8} {path}")
         return 0
-    from lerobot_dsgrasp.sim.sweep import expand_trials, run_sweep, summary_lines
+    from lerobot_dsgrasp.studies.config import expand_trials
+    from lerobot_dsgrasp.studies.runner import run_sweep, summary_lines
 
     try:
         cfg, dry_run = parse_args(args)

@@ -1,8 +1,4 @@
-"""The paper's simulation numbers (Tables 1 and 2, the floor fit), for side-by-side reports.
-
-Copied by hand from sections 5.1 and 6.3 of the paper; a sweep's `comparison` report prints
-ours next to these, cell by cell.
-"""
+"""Ours beside the paper's: the sweep's `comparison` report (paper sections 5.1, 6.1, 6.3)."""
 
 from __future__ import annotations
 
@@ -10,51 +6,27 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from lerobot_dsgrasp.sim import report
+from lerobot_dsgrasp.studies.paper_reference import (
+    FLOOR_INTERCEPT_PCT,
+    FLOOR_RANGE_PCT,
+    FLOOR_SLOPE_PCT_PER_MM_S,
+    OVER_BOUND_PCT,
+    PAPER_V_CLOSE_MM_S,
+    TABLE1,
+    TABLE2,
+    TABLE2_K,
+)
 
-# Table 1 (k = 4000 N/m): method -> (F at closing exit N, grasp %, damage %).
-TABLE1: dict[tuple[str, float | None], tuple[float, float, float]] = {
-    ("strain", 0.7): (1.0, 100, 0),
-    ("strain", 1.3): (1.0, 98, 0),
-    ("strain", 1.4): (1.0, 100, 0),
-    ("strain", 1.5): (1.2, 98, 0),
-    ("strain", 2.0): (3.1, 100, 0),
-    ("fixed_high", None): (11.4, 100, 100),
-    ("fixed_low", None): (2.5, 68, 2),
-}
-
-TABLE2_K = (2000.0, 4000.0, 6000.0, 8000.0, 10000.0)
-# Table 2: method row -> grasp / damage % per k in TABLE2_K.
-TABLE2: dict[tuple[str, float | None], list[tuple[int, int]]] = {
-    ("strain", 0.3): [(6, 0), (64, 0), (62, 0), (52, 0), (38, 0)],
-    ("strain", 0.7): [(0, 0), (100, 0), (100, 0), (98, 0), (100, 0)],
-    ("strain", 1.3): [(34, 0), (98, 0), (100, 0), (100, 0), (100, 0)],
-    ("strain", 1.4): [(48, 0), (100, 0), (100, 0), (100, 0), (100, 0)],
-    ("strain", 1.5): [(40, 6), (98, 0), (100, 0), (100, 0), (100, 0)],
-    ("strain", 2.0): [(18, 76), (100, 0), (100, 0), (100, 0), (100, 0)],
-    ("fixed_high", None): [(0, 100), (100, 100), (100, 100), (100, 100), (100, 96)],
-    ("fixed_low", None): [(30, 70), (68, 2), (100, 0), (100, 0), (100, 0)],
-}
-
-# Fig. floor-speed (k = 1e4, eps = 0.7 %): settled strain = intercept + slope * v [mm/s].
-FLOOR_INTERCEPT_PCT = 0.10
-FLOOR_SLOPE_PCT_PER_MM_S = 0.093
-# Section 5.1: settled strain at stop for eps <= 1.3 % across the grid.
-FLOOR_RANGE_PCT = (0.35, 0.56)
-# Section 6.1: measured true strain exceeded eps in this share of trials at eps >= 0.7 %.
-OVER_BOUND_PCT = 0.8
+from .cells import Cell, Setting, aggregate
+from .floor import bound_exceedance, floor_fits
 
 
-def _row_key(s: report.Setting) -> tuple[str, float | None]:
+def _row_key(s: Setting) -> tuple[str, float | None]:
     return (s.method, s.epsilon_pct)
 
 
-def _gd(cell: report.Cell | None) -> str:
+def _gd(cell: Cell | None) -> str:
     return "–" if cell is None else f"{cell.grasp_pct:.0f} / {cell.damage_pct:.0f}"
-
-
-# The operating point of the paper's tables (section 4.1): v = 5 mm/s, no refinement.
-PAPER_V_CLOSE_MM_S = 5.0
 
 
 def _at_operating_point(row: dict[str, Any]) -> bool:
@@ -67,7 +39,7 @@ def comparison_markdown(rows: Sequence[dict[str, Any]], k_headline: float = 4000
     """Ours beside the paper's: Table 1, Table 2 (at the paper's operating point), the floor
     range, the bound exceedance, and the floor-vs-speed fit, each where the sweep has data."""
     op_rows = [r for r in rows if _at_operating_point(r)]
-    cells = report.aggregate(op_rows)
+    cells = aggregate(op_rows)
     settings = sorted({s for s, _ in cells}, key=lambda s: s.sort_key)
     out: list[str] = []
     t1 = [(s, cells[(s, float(k_headline))]) for s in settings if (s, float(k_headline)) in cells]
@@ -129,7 +101,7 @@ def comparison_markdown(rows: Sequence[dict[str, Any]], k_headline: float = 4000
             f"range of cell means: ours {min(low):.2f} – {max(low):.2f} %, paper "
             f"{FLOOR_RANGE_PCT[0]:.2f} – {FLOOR_RANGE_PCT[1]:.2f} %."
         )
-    ex = report.bound_exceedance(op_rows)
+    ex = bound_exceedance(op_rows)
     if ex["n"]:
         ks = ", ".join(f"{k:g}" for k in ex["k_of_over"]) or "none"
         out.append(
@@ -150,7 +122,7 @@ def comparison_markdown(rows: Sequence[dict[str, Any]], k_headline: float = 4000
                 f"{ex['n_certified']} ({ex['over_certified_pct']:.1f} %) above ε, at k = "
                 f"{kc}{worst}."
             )
-    for f in report.floor_fits(rows):
+    for f in floor_fits(rows):
         paper = (
             f"paper {FLOOR_INTERCEPT_PCT:.2f} % + {FLOOR_SLOPE_PCT_PER_MM_S:.3f} % per mm/s"
             if f.v_persist_mm_s is None

@@ -1,0 +1,168 @@
+"""A sweep's grid and what to report about it (`SweepConfig`, presets in
+`configs/sweep/*.yaml`), its checks, and its expansion into one `TrialConfig` per grid point.
+
+Every trial of the grid is built (and so checked) before the first one runs, so a bad value
+anywhere fails at once with the grid field that produced it. Nothing here runs a trial or
+writes a report: `studies.runner` does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerobot_dsgrasp.control import EPSILON_MAX
+from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
+
+REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
+EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
+
+
+@dataclass
+class SweepConfig:
+    """A grid of trials and what to report about it.
+
+    The grid is the product methods x epsilon_pct x k_n_per_m x v_close_mm_s x v_persist_mm_s
+    x seeds, except that the fixed-force baselines ignore epsilon and the slow-persistence
+    refinement (paper 3.7), so they run once per (k, v_close, seed) with `trial.epsilon_pct`.
+    Every other trial field (effort preset, lift, model path, cube mass, ...) comes from `trial`.
+    """
+
+    name: str = "quick"
+    # Results folder; None = outputs/sweep/<name> under the current directory.
+    output_dir: str | None = None
+    methods: list[str] = field(default_factory=lambda: ["strain", "fixed_low", "fixed_high"])
+    epsilon_pct: list[float] = field(default_factory=lambda: [0.7, 1.5])
+    k_n_per_m: list[float] = field(default_factory=lambda: [4000.0])
+    v_close_mm_s: list[float] = field(default_factory=lambda: [5.0])
+    # null in the list = refinement off for that series.
+    v_persist_mm_s: list[float | None] = field(default_factory=lambda: [None])
+    n_seeds: int = 2
+    seed_start: int = 0
+    # 0 = one worker per core; 1 = run in this process (no pool).
+    workers: int = 0
+    # False: ignore trials already on disk and start the folder afresh.
+    resume: bool = True
+    # Number of trials (spread evenly over the grid) whose per-tick trace is saved and plotted.
+    n_traces: int = 0
+    reports: list[str] = field(default_factory=lambda: ["table1", "table2", "heatmap"])
+    # Stiffness of the paper's Table 1 headline rows.
+    headline_k_n_per_m: float = 4000.0
+    show_progress: bool = True
+    trial: TrialConfig = field(default_factory=TrialConfig)
+
+    def resolved_output_dir(self) -> Path:
+        return Path(self.output_dir) if self.output_dir else Path("outputs") / "sweep" / self.name
+
+
+def _bad(field_name: str, value: Any, accepted: str) -> ValueError:
+    return ValueError(f"SweepConfig.{field_name}={value!r} is invalid; accepted: {accepted}")
+
+
+def _finite_positive(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+def _check_list(name: str, values: Any, ok: Callable[[Any], bool], accepted: str) -> None:
+    if not isinstance(values, list | tuple) or len(values) == 0:
+        raise _bad(name, values, f"a non-empty list of {accepted}")
+    for v in values:
+        if not ok(v):
+            raise _bad(name, values, f"a non-empty list of {accepted} (bad item {v!r})")
+    if len(set(values)) != len(values):
+        raise _bad(name, values, f"a list of distinct {accepted} (duplicates would run twice)")
+
+
+def validate_sweep(cfg: SweepConfig) -> None:
+    """Check the sweep's own fields; raises ValueError naming field, value and what is accepted."""
+    if not isinstance(cfg.name, str) or not cfg.name or "/" in cfg.name:
+        raise _bad("name", cfg.name, "a non-empty name without '/'")
+    _check_list("methods", cfg.methods, lambda m: m in METHODS, " | ".join(METHODS))
+    if "strain" in cfg.methods:
+        _check_list(
+            "epsilon_pct",
+            cfg.epsilon_pct,
+            lambda e: _finite_positive(e) and e <= EPSILON_MAX_PCT,
+            f"strain bounds in (0, {EPSILON_MAX_PCT:g}] %",
+        )
+    _check_list("k_n_per_m", cfg.k_n_per_m, _finite_positive, "finite stiffnesses > 0 N/m")
+    _check_list("v_close_mm_s", cfg.v_close_mm_s, _finite_positive, "finite speeds > 0 mm/s")
+    _check_list(
+        "v_persist_mm_s",
+        cfg.v_persist_mm_s,
+        lambda v: v is None or _finite_positive(v),
+        "null (refinement off) or finite speeds > 0 mm/s",
+    )
+    for name, low in (("n_seeds", 1), ("seed_start", 0), ("workers", 0), ("n_traces", 0)):
+        value = getattr(cfg, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise _bad(name, value, f"an integer >= {low}")
+    if not isinstance(cfg.reports, list | tuple) or any(r not in REPORTS for r in cfg.reports):
+        raise _bad("reports", cfg.reports, "a list drawn from " + " | ".join(REPORTS))
+    if not _finite_positive(cfg.headline_k_n_per_m):
+        raise _bad("headline_k_n_per_m", cfg.headline_k_n_per_m, "a finite stiffness > 0 N/m")
+    if not isinstance(cfg.trial, TrialConfig):
+        raise _bad("trial", cfg.trial, "a TrialConfig")
+    _check_output_dir(cfg.resolved_output_dir())
+
+
+def _check_output_dir(path: Path) -> None:
+    if path.exists() and not path.is_dir():
+        raise _bad("output_dir", str(path), "a directory path (this is an existing file)")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise _bad("output_dir", str(path), f"a path under a directory ({probe} is a file)")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise _bad("output_dir", str(path), f"a writable location ({probe} is not writable)")
+
+
+def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
+    """Every trial of the grid, in a stable order (method, eps, k, v_close, v_persist, seed).
+
+    Building each TrialConfig runs its own validation, so a bad value anywhere in the grid
+    fails here, before any trial starts, with the grid field that produced it.
+    """
+    validate_sweep(cfg)
+    seeds = range(cfg.seed_start, cfg.seed_start + cfg.n_seeds)
+    trials: list[TrialConfig] = []
+    for method in cfg.methods:
+        if method == "strain":
+            eps_values: Sequence[float] = cfg.epsilon_pct
+            persist_values: Sequence[float | None] = cfg.v_persist_mm_s
+        else:
+            eps_values, persist_values = [cfg.trial.epsilon_pct], [None]
+        for eps, k, v, vp, seed in itertools.product(
+            eps_values, cfg.k_n_per_m, cfg.v_close_mm_s, persist_values, seeds
+        ):
+            overrides = dict(
+                method=method,
+                epsilon_pct=float(eps),
+                k_n_per_m=float(k),
+                v_close_mm_s=float(v),
+                v_persist_mm_s=None if vp is None else float(vp),
+                seed=int(seed),
+                record_trace=False,
+            )
+            try:
+                trials.append(dataclasses.replace(cfg.trial, **overrides))
+            except ValueError as err:
+                point = ", ".join(f"{k_}={v_!r}" for k_, v_ in overrides.items())
+                raise ValueError(f"sweep '{cfg.name}' grid point ({point}): {err}") from err
+    return trials
+
+
+def trace_indices(n_trials: int, n_traces: int) -> set[int]:
+    """Grid positions whose traces are recorded: spread evenly so several methods show up."""
+    if n_traces <= 0 or n_trials == 0:
+        return set()
+    return {int(i) for i in np.linspace(0, n_trials - 1, min(n_traces, n_trials)).round()}

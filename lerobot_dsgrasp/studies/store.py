@@ -1,0 +1,123 @@
+"""A sweep's results folder: the append-only `trials.jsonl` a sweep resumes from, the saved
+traces, the trial keys, and the fingerprint of the code that computed each trial.
+
+Trials are identified by a hash of their full `TrialConfig` (minus `record_trace`, which does
+not change the numbers), so a resumed sweep redoes nothing and a changed grid only runs the
+new points.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import lerobot_dsgrasp
+from lerobot_dsgrasp.sim.trial_config import TrialConfig
+
+TRIALS_JSONL = "trials.jsonl"
+TRIALS_CSV = "trials.csv"
+TRACE_DIR = "traces"
+CONFIG_YAML = "sweep_config.yaml"
+
+
+def trial_key(tc: TrialConfig) -> str:
+    """A stable id of a trial's configuration (record_trace excluded: it changes no number)."""
+    d = dataclasses.asdict(tc)
+    d.pop("record_trace", None)
+    blob = json.dumps(d, sort_keys=True, default=repr)
+    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+class ResultStore:
+    """Append-only JSONL of finished trials; tolerant of a torn last line from a hard kill."""
+
+    def __init__(self, out_dir: Path):
+        self.out_dir = out_dir
+        self.path = out_dir / TRIALS_JSONL
+        self.trace_dir = out_dir / TRACE_DIR
+        self._torn_tail = False
+
+    def load(self) -> dict[str, dict[str, Any]]:
+        rows: dict[str, dict[str, Any]] = {}
+        if not self.path.exists():
+            return rows
+        text = self.path.read_text()
+        # a kill mid-write leaves no final newline; the next append must not extend that line
+        self._torn_tail = bool(text) and not text.endswith("\n")
+        for line in text.splitlines():
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut short by a kill; that trial simply runs again
+            rows[row["key"]] = row
+        return rows
+
+    def append(self, row: dict[str, Any]) -> None:
+        # One line per trial, handed to the OS at once: a killed or interrupted sweep keeps
+        # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
+        # trial here, which a 2000-trial sweep would feel.
+        lead = "\n" if self._torn_tail else ""
+        with self.path.open("a") as f:
+            f.write(lead + json.dumps(row) + "\n")
+        self._torn_tail = False
+
+    def trace_path(self, key: str) -> Path:
+        return self.trace_dir / f"{key}.npz"
+
+    def save_trace(self, key: str, trace: dict[str, np.ndarray]) -> None:
+        self.trace_dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.trace_dir / f"{key}.tmp.npz"
+        np.savez_compressed(tmp, **{k: np.asarray(v) for k, v in trace.items()})
+        tmp.replace(self.trace_path(key))
+
+    def reset(self) -> None:
+        self.path.unlink(missing_ok=True)
+        if self.trace_dir.exists():
+            for p in self.trace_dir.glob("*.npz"):
+                p.unlink()
+
+
+# What decides a trial's numbers: every module of control/ and sim/ but these. The studies
+# package (grids, results folder, reports, the paper's numbers) is outside both folders, so
+# editing it keeps results fresh; the analytic plant runs in no trial; and sim/sweep.py,
+# sim/report.py, sim/paper_reference.py are one-release aliases of studies/ modules.
+PHYSICS_PACKAGES = ("sim", "control")
+NOT_PHYSICS = {"sim": frozenset({"plant.py", "sweep.py", "report.py", "paper_reference.py"})}
+
+
+def physics_files() -> list[Path]:
+    """The source files `code_fingerprint` hashes, in hashing order."""
+    root = Path(lerobot_dsgrasp.__file__).resolve().parent
+    files = []
+    for sub in PHYSICS_PACKAGES:
+        for path in sorted((root / sub).glob("*.py")):
+            if path.name not in NOT_PHYSICS.get(sub, ()):
+                files.append(path)
+    return files
+
+
+def code_fingerprint() -> str:
+    """Hash of the simulation and control source that decides a trial's numbers.
+
+    Stored with every trial; a resumed sweep counts the trials on disk that another version
+    of that code computed, so an upgrade never mixes results silently.
+    """
+    h = hashlib.sha1()
+    for path in physics_files():
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def iter_rows(path: Path) -> Iterable[dict[str, Any]]:
+    """Rows of a results folder's JSONL (for notebooks and the benchmark)."""
+    return ResultStore(path).load().values()
