@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lerobot_dsgrasp.audit_dataset import read_info
+from lerobot_dsgrasp.audit.dataset import read_info
 
 
 class DatasetRecorder:

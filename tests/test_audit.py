@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.audit import AuditSettings, audit_episode
-from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace, load_dataset
-from lerobot_dsgrasp.audit_whatif import infer_recorded_settings, what_if
+from lerobot_dsgrasp.audit.dataset import DatasetError, EpisodeTrace, load_dataset
+from lerobot_dsgrasp.audit.episode import AuditSettings, audit_episode
+from lerobot_dsgrasp.audit.whatif import infer_recorded_settings, what_if
 from lerobot_dsgrasp.cli.audit import WhatIfConfig, main
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm

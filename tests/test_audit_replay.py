@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.audit_dataset import load_dataset
-from lerobot_dsgrasp.audit_replay import ReplayConfig, replay_dataset, resample, sustained
+from lerobot_dsgrasp.audit.dataset import load_dataset
+from lerobot_dsgrasp.audit.replay import ReplayConfig, replay_dataset, resample, sustained
 from lerobot_dsgrasp.cli.audit import main
 from lerobot_dsgrasp.gripper import telemetry as tm
 

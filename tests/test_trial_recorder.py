@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lerobot_dsgrasp.audit_dataset import load_dataset
+from lerobot_dsgrasp.audit.dataset import load_dataset
 
 REPO = Path(__file__).resolve().parents[1]
 # Two finished trials, then a SIGKILL in the middle of the third (an operator killing the

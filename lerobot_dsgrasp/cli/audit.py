@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lerobot_dsgrasp.audit import AuditSettings
-from lerobot_dsgrasp.audit_replay import ReplayConfig
+from lerobot_dsgrasp.audit.episode import AuditSettings
+from lerobot_dsgrasp.audit.replay import ReplayConfig
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
 
@@ -105,7 +105,7 @@ def parse_args(argv: Sequence[str] | None = None) -> AuditConfig:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from lerobot_dsgrasp.audit_dataset import DatasetError
+    from lerobot_dsgrasp.audit.dataset import DatasetError
 
     try:
         cfg = parse_args(argv)
@@ -114,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         if cfg.replay.enabled:
-            from lerobot_dsgrasp.audit_replay import run_replay_audit
+            from lerobot_dsgrasp.audit.replay import run_replay_audit
 
             return run_replay_audit(cfg)
         return run_audit(cfg)
@@ -126,16 +126,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 def run_audit(cfg: AuditConfig) -> int:
     from tqdm import tqdm
 
-    from lerobot_dsgrasp.audit import audit_episode, require_telemetry
-    from lerobot_dsgrasp.audit_dataset import DatasetError, load_dataset
-    from lerobot_dsgrasp.audit_report import (
+    from lerobot_dsgrasp.audit.dataset import DatasetError, load_dataset
+    from lerobot_dsgrasp.audit.episode import audit_episode, require_telemetry
+    from lerobot_dsgrasp.audit.report import (
         audit_table,
         plot_episode,
         summary,
         whatif_table,
         write_json,
     )
-    from lerobot_dsgrasp.audit_whatif import (
+    from lerobot_dsgrasp.audit.whatif import (
         at_recorded_epsilon,
         infer_recorded_settings,
         what_if,

@@ -73,8 +73,8 @@ def run_recording(cmd: list[str], bar: tqdm, log_path: Path) -> None:
 
 
 def summarize(root: Path, name: str) -> list[list[str]]:
-    from lerobot_dsgrasp.audit import audit_episode
-    from lerobot_dsgrasp.audit_dataset import load_dataset
+    from lerobot_dsgrasp.audit.dataset import load_dataset
+    from lerobot_dsgrasp.audit.episode import audit_episode
     from lerobot_dsgrasp.gripper import telemetry as tm
 
     _, traces = load_dataset(root)

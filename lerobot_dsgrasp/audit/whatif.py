@@ -16,10 +16,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from lerobot_dsgrasp.audit import GraspAudit
-from lerobot_dsgrasp.audit_dataset import EpisodeTrace
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
+
+from .dataset import EpisodeTrace
+from .episode import GraspAudit
 
 OPEN_LOOP_NOTE = (
     "open loop: the recorded jaw trajectory came from the original controller; a what-if "

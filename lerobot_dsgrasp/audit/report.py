@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dsgrasp.audit import GraspAudit
-from lerobot_dsgrasp.audit_dataset import DatasetInfo, EpisodeTrace
-from lerobot_dsgrasp.audit_whatif import OPEN_LOOP_NOTE, WhatIf, WhatIfTrace
 from lerobot_dsgrasp.gripper import telemetry as tm
+
+from .dataset import DatasetInfo, EpisodeTrace
+from .episode import GraspAudit
+from .whatif import OPEN_LOOP_NOTE, WhatIf, WhatIfTrace
 
 
 def _f(v, fmt: str = ".2f") -> str:

@@ -25,11 +25,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace
 from lerobot_dsgrasp.control import Phase
 from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import is_damaged, longest_run_above
+
+from .dataset import DatasetError, EpisodeTrace
 
 POS = "gripper.pos"
 REQUIRED_KEYS = (

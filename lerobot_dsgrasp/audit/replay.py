@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_dsgrasp.audit_dataset import DatasetError, EpisodeTrace
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import (
     require_choice,
@@ -32,6 +31,8 @@ from lerobot_dsgrasp.control.validation import (
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, is_damaged
+
+from .dataset import DatasetError, EpisodeTrace
 
 GRIPPER_POS = "gripper.pos"
 SIM_FPS = 50.0
@@ -217,7 +218,7 @@ def run_replay_audit(cfg) -> int:
 
     from tqdm import tqdm
 
-    from lerobot_dsgrasp.audit_dataset import load_dataset
+    from .dataset import load_dataset
 
     info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
     if GRIPPER_POS not in info.action_names:
