@@ -159,9 +159,9 @@ def load_dataset(
                 episode_index=int(ep),
                 fps=float(info["fps"]),
                 state={n: state[rows, i] for i, n in enumerate(state_names)},
-                action={} if action is None else {
-                    n: action[rows, i] for i, n in enumerate(action_names)
-                },
+                action={}
+                if action is None
+                else {n: action[rows, i] for i, n in enumerate(action_names)},
             )
         )
     meta = DatasetInfo(

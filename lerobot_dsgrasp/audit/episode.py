@@ -289,8 +289,10 @@ def audit_grasp(
         n_driven = int(np.count_nonzero(driven & ~bad))
         if n_driven:
             first = int(np.flatnonzero(driven)[0])
-            notes.append(f"request passed through to a goal beyond the jaw with r_hat >= "
-                         f"epsilon from tick {first} (controller off?)")
+            notes.append(
+                f"request passed through to a goal beyond the jaw with r_hat >= "
+                f"epsilon from tick {first} (controller off?)"
+            )
             n_bad += n_driven
 
     k_min_d = None
@@ -327,9 +329,7 @@ def audit_grasp(
         audit.true_settled_pct = _median(true[lo:hi]) * 100
         eps_span = np.concatenate([eps, np.full(span - end, eps[-1] if n else np.nan)])
         if true.size:
-            audit.true_above_epsilon = (
-                longest_run_above(true - eps_span, 0.0) >= st.damage_ticks
-            )
+            audit.true_above_epsilon = longest_run_above(true - eps_span, 0.0) >= st.damage_ticks
             audit.damage = is_damaged(true, st.damage_strain_pct / 100, st.damage_ticks)
     return audit
 
@@ -359,10 +359,23 @@ def _no_grasp(trace: EpisodeTrace) -> GraspAudit:
     nan = float("nan")
     eps = trace.state[tm.EPSILON]
     return GraspAudit(
-        episode=trace.episode_index, grasp=-1, start_frame=0, n_ticks=0,
-        epsilon_pct=_median(eps) * 100, contact_tick=None, commit_tick=None, timeout=False,
-        released_before_commit=False, peak_r_hat_pct=nan, settled_r_hat_pct=nan,
-        settled_from="none", grip_force_n=nan, grip_effort=nan, baseline_effort=nan,
-        closed_past_epsilon_ticks=0, bound_held=True, n_faults=0,
+        episode=trace.episode_index,
+        grasp=-1,
+        start_frame=0,
+        n_ticks=0,
+        epsilon_pct=_median(eps) * 100,
+        contact_tick=None,
+        commit_tick=None,
+        timeout=False,
+        released_before_commit=False,
+        peak_r_hat_pct=nan,
+        settled_r_hat_pct=nan,
+        settled_from="none",
+        grip_force_n=nan,
+        grip_effort=nan,
+        baseline_effort=nan,
+        closed_past_epsilon_ticks=0,
+        bound_held=True,
+        n_faults=0,
         notes=["no grasp in this episode (the gate never closed the jaw)"],
     )

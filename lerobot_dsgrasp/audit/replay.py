@@ -71,10 +71,14 @@ class ReplayConfig:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "off" builds a shadow estimator below any floor
             return SO101DsgraspSimConfig(
-                id="replay", controller=controller, telemetry_in_state=True,
+                id="replay",
+                controller=controller,
+                telemetry_in_state=True,
                 control=dataclasses.replace(self.control, method="strain"),
-                object_k_n_per_m=self.k_n_per_m, object_diameter_mm=self.diameter_mm,
-                effort_preset=self.effort_preset, seed=self.seed + episode,
+                object_k_n_per_m=self.k_n_per_m,
+                object_diameter_mm=self.diameter_mm,
+                effort_preset=self.effort_preset,
+                seed=self.seed + episode,
             )
 
 
@@ -102,8 +106,13 @@ class ReplayResult:
             d.pop("true_strain")
             return d
 
-        return {"episode": self.episode, "n_frames": self.n_frames, "n_ticks": self.n_ticks,
-                "controller_off": run(self.off), "controller_on": run(self.on)}
+        return {
+            "episode": self.episode,
+            "n_frames": self.n_frames,
+            "n_ticks": self.n_ticks,
+            "controller_off": run(self.off),
+            "controller_on": run(self.on),
+        }
 
 
 def sustained(strain: np.ndarray, ticks: int) -> float:
@@ -166,24 +175,45 @@ def replay_dataset(traces: list[EpisodeTrace], cfg: ReplayConfig, progress=None)
     for trace in traces:
         off = replay_episode(trace, cfg, "off")
         on = replay_episode(trace, cfg, cfg.controller)
-        results.append(ReplayResult(trace.episode_index, len(trace), len(off.true_strain),
-                                    off, on))
+        results.append(ReplayResult(trace.episode_index, len(trace), len(off.true_strain), off, on))
         if progress is not None:
             progress()
     return results
 
 
 def replay_table(results: list[ReplayResult]) -> str:
-    head = ("ep", "frames", "off peak%", "off held%", "off damage", "on peak%", "on held%",
-            "on damage", "grasps")
-    rows = [(str(r.episode), str(r.n_frames), f"{r.off.peak_pct:.2f}",
-             f"{r.off.sustained_pct:.2f}", "yes" if r.off.damage else "no",
-             f"{r.on.peak_pct:.2f}", f"{r.on.sustained_pct:.2f}",
-             "yes" if r.on.damage else "no", str(r.on.n_grasps)) for r in results]
-    widths = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h)
-              for i, h in enumerate(head)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)),
-             "  ".join("-" * w for w in widths)]
+    head = (
+        "ep",
+        "frames",
+        "off peak%",
+        "off held%",
+        "off damage",
+        "on peak%",
+        "on held%",
+        "on damage",
+        "grasps",
+    )
+    rows = [
+        (
+            str(r.episode),
+            str(r.n_frames),
+            f"{r.off.peak_pct:.2f}",
+            f"{r.off.sustained_pct:.2f}",
+            "yes" if r.off.damage else "no",
+            f"{r.on.peak_pct:.2f}",
+            f"{r.on.sustained_pct:.2f}",
+            "yes" if r.on.damage else "no",
+            str(r.on.n_grasps),
+        )
+        for r in results
+    ]
+    widths = [
+        max(len(h), *(len(row[i]) for row in rows)) if rows else len(h) for i, h in enumerate(head)
+    ]
+    lines = [
+        "  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)),
+        "  ".join("-" * w for w in widths),
+    ]
     lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in rows]
     return "\n".join(lines)
 
@@ -233,30 +263,41 @@ def run_replay_audit(cfg) -> int:
     rc = cfg.replay
     with tqdm(total=len(traces), desc="replay", unit="ep") as bar:
         results = replay_dataset(traces, rc, progress=lambda: bar.update(1))
-    print(f"{info.root} ({info.robot_type}, {info.fps:g} fps) replayed onto so101_dsgrasp_sim "
-          f"with k={rc.k_n_per_m:g} N/m, D={rc.diameter_mm:g} mm; on = {rc.controller} at "
-          f"epsilon {rc.control.epsilon_pct:g} %, k_min {rc.control.k_min_n_per_m:g} N/m")
+    print(
+        f"{info.root} ({info.robot_type}, {info.fps:g} fps) replayed onto so101_dsgrasp_sim "
+        f"with k={rc.k_n_per_m:g} N/m, D={rc.diameter_mm:g} mm; on = {rc.controller} at "
+        f"epsilon {rc.control.epsilon_pct:g} %, k_min {rc.control.k_min_n_per_m:g} N/m"
+    )
     print(replay_table(results))
-    print("held% = the largest strain held for >= "
-          f"{rc.damage_ticks} ticks (damage when above {rc.damage_strain_pct:g} %)")
+    print(
+        "held% = the largest strain held for >= "
+        f"{rc.damage_ticks} ticks (damage when above {rc.damage_strain_pct:g} %)"
+    )
     out.mkdir(parents=True, exist_ok=True)
-    report = {"dataset": {"root": str(info.root), "robot_type": info.robot_type,
-                          "fps": info.fps},
-              "replay": dataclasses.asdict(rc),
-              "episodes": [r.as_dict() for r in results],
-              "summary": {"damaged_off": sum(r.off.damage for r in results),
-                          "damaged_on": sum(r.on.damage for r in results),
-                          "episodes": len(results)}}
+    report = {
+        "dataset": {"root": str(info.root), "robot_type": info.robot_type, "fps": info.fps},
+        "replay": dataclasses.asdict(rc),
+        "episodes": [r.as_dict() for r in results],
+        "summary": {
+            "damaged_off": sum(r.off.damage for r in results),
+            "damaged_on": sum(r.on.damage for r in results),
+            "episodes": len(results),
+        },
+    }
     (out / "replay.json").write_text(json.dumps(report, indent=2) + "\n")
     if cfg.plots:
         for r in results:
             plot_replay(out / f"replay_episode_{r.episode:04d}.png", r, rc)
     s = report["summary"]
-    print(f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes as recorded, "
-          f"{s['damaged_on']}/{s['episodes']} with the controller on; report in "
-          f"{out}/replay.json")
+    print(
+        f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes as recorded, "
+        f"{s['damaged_on']}/{s['episodes']} with the controller on; report in "
+        f"{out}/replay.json"
+    )
     if cfg.fail_on_violation and s["damaged_on"]:
-        print(f"dsgrasp-audit: {s['damaged_on']} episode(s) damaged even with the controller "
-              "on", file=sys.stderr)
+        print(
+            f"dsgrasp-audit: {s['damaged_on']} episode(s) damaged even with the controller on",
+            file=sys.stderr,
+        )
         return 1
     return 0

@@ -76,8 +76,19 @@ def what_if(
     """Where `cfg` would have stopped on the recorded samples of one audited grasp."""
     if audit.grasp < 0:
         return (
-            WhatIf(audit.episode, audit.grasp, "no grasp", None, None, None, None, None, None,
-                   None, cfg.epsilon_pct),
+            WhatIf(
+                audit.episode,
+                audit.grasp,
+                "no grasp",
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                cfg.epsilon_pct,
+            ),
             None,
         )
     n = audit.n_ticks
@@ -108,9 +119,7 @@ def what_if(
     )
 
 
-def classify(
-    contact: int | None, commit: int | None, rec_commit: int | None, rec_end: int
-) -> str:
+def classify(contact: int | None, commit: int | None, rec_commit: int | None, rec_end: int) -> str:
     """How the what-if stop relates to the recorded one."""
     if contact is None:
         return "no contact detected (threshold never held)"
@@ -126,7 +135,6 @@ def classify(
         return "stops at the same tick"
     # After the recorded commit the jaw held, so the what-if saw a held jaw, not its own close.
     return "stops later: beyond the recorded close, open-loop, unreliable"
-
 
 
 @dataclass
@@ -180,8 +188,10 @@ def infer_recorded_settings(
         changes["diameter_mm"] = float(np.median(kd)) / recorded.k_min_n_per_m * 1e3
     if kd and max(kd) > 1.01 * min(kd):
         lo, hi = (v / recorded.k_min_n_per_m * 1e3 for v in (min(kd), max(kd)))
-        notes.append(f"D differs between grasps ({lo:.3g}-{hi:.3g} mm given k_min="
-                     f"{recorded.k_min_n_per_m:g}); each grasp is replayed with its own")
+        notes.append(
+            f"D differs between grasps ({lo:.3g}-{hi:.3g} mm given k_min="
+            f"{recorded.k_min_n_per_m:g}); each grasp is replayed with its own"
+        )
     for name, value in changes.items():
         given = getattr(recorded, name)
         if name == "epsilon_pct" or (name == "diameter_mm" and len(set(kd)) > 1):
