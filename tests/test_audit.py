@@ -16,9 +16,10 @@ from lerobot_dsgrasp.audit.whatif import infer_recorded_settings, what_if
 from lerobot_dsgrasp.cli.audit import WhatIfConfig, main
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.hardware_trial import LiftWaypoint, ProtocolConfig, run_session
+from lerobot_dsgrasp.hardware.protocol import LiftWaypoint, ProtocolConfig
+from lerobot_dsgrasp.hardware.recorder import DatasetRecorder
+from lerobot_dsgrasp.hardware.session import run_session
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
-from lerobot_dsgrasp.trial_recorder import DatasetRecorder
 
 SIM_LIFT = [LiftWaypoint(75, {"shoulder_lift": -4.3, "elbow_flex": -23.2, "wrist_flex": 27.5})]
 METHODS = ["strain@1.5", "strain@3.0", "fixed_high"]
@@ -33,7 +34,7 @@ def _snapshot(root: Path) -> dict:
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     """Six trials of the protocol on so101_dsgrasp_sim (paper preset, amperes), recorded."""
-    from lerobot_dsgrasp.hardware_trial import cell_robot_config
+    from lerobot_dsgrasp.hardware.session import cell_robot_config
 
     tmp = tmp_path_factory.mktemp("audit")
     base = SO101DsgraspSimConfig(id="audit", object_diameter_mm=40.0)
@@ -266,7 +267,7 @@ def test_controller_off_recording_is_a_violation(tmp_path):
     squeeze far past epsilon; the audit says so, and the ground truth agrees."""
     import warnings
 
-    from lerobot_dsgrasp.hardware_trial import GRIPPER_POS
+    from lerobot_dsgrasp.hardware.protocol import GRIPPER_POS
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -9,7 +9,7 @@ import warnings
 import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig, detection_floor
-from lerobot_dsgrasp.noise_calibration import (
+from lerobot_dsgrasp.hardware.noise_calibration import (
     NoiseProcedure,
     floor_table,
     load_calibration,

@@ -9,20 +9,17 @@ import numpy as np
 import pytest
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.hardware_trial import (
+from lerobot_dsgrasp.hardware.protocol import (
     ConsoleOperator,
     LiftWaypoint,
     Method,
     ProtocolConfig,
     TrialAborted,
-    TrialRecord,
-    cell_robot_config,
     damage_score_from_strain,
     parse_score,
-    read_records,
-    run_session,
-    table3,
 )
+from lerobot_dsgrasp.hardware.records import TrialRecord, read_records, table3
+from lerobot_dsgrasp.hardware.session import cell_robot_config, run_session
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
 
 # 60 mm up from the simulation's grasp pose, as configs/trial/sim.yaml
@@ -276,7 +273,7 @@ class GateNeverEngages(WithoutGroundTruth):
 
 
 def test_a_close_that_never_starts_a_grasp_is_an_error():
-    from lerobot_dsgrasp.hardware_trial import TrialRunner
+    from lerobot_dsgrasp.hardware.runner import TrialRunner
 
     robot = GateNeverEngages(Robots(feetech_base())(Method.parse("strain@2.0"), "soft", 0))
     runner = TrialRunner(robot, protocol(), ConsoleOperator(ask=lambda p: ""))

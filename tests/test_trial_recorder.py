@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 # process, or the machine losing power while the arm is mid-grasp).
 SESSION = """
 import os, signal, sys
-from lerobot_dsgrasp.trial_recorder import DatasetRecorder
+from lerobot_dsgrasp.hardware.recorder import DatasetRecorder
 
 class Robot:
     name = "fake"

@@ -22,7 +22,7 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
-from lerobot_dsgrasp.noise_calibration import NoiseProcedure
+from lerobot_dsgrasp.hardware.noise_calibration import NoiseProcedure
 
 
 @dataclass
@@ -40,7 +40,7 @@ def parse_args(argv: Sequence[str] | None = None) -> CalibrateNoiseConfig:
 
 def probe_robot_config(base: RobotConfig, speed_mm_s: float) -> RobotConfig:
     """The robot config of the closings at one speed (a reconnect per speed)."""
-    from lerobot_dsgrasp.noise_calibration import probe_control
+    from lerobot_dsgrasp.hardware.noise_calibration import probe_control
 
     changes = {}
     if hasattr(base, "disable_torque_on_disconnect"):
@@ -53,7 +53,7 @@ def probe_robot_config(base: RobotConfig, speed_mm_s: float) -> RobotConfig:
 
 
 def report_lines(result, control, speeds) -> list[str]:
-    from lerobot_dsgrasp.noise_calibration import floor_table, speed_for_epsilon
+    from lerobot_dsgrasp.hardware.noise_calibration import floor_table, speed_for_epsilon
 
     lines = [f"{'speed mm/s':>10} {'closings':>8} {'samples':>8} {'sigma':>10} "
              f"{'sigma rest':>10} {'baseline':>10} {'offset':>10}"]
@@ -96,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from lerobot.robots.utils import make_robot_from_config
     from tqdm import tqdm
 
-    from lerobot_dsgrasp.noise_calibration import measure, write_calibration
+    from lerobot_dsgrasp.hardware.noise_calibration import measure, write_calibration
 
     try:
         cfg = parse_args(argv)

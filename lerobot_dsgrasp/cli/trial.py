@@ -22,7 +22,7 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
-from lerobot_dsgrasp.hardware_trial import ProtocolConfig
+from lerobot_dsgrasp.hardware.protocol import ProtocolConfig
 
 
 @dataclass
@@ -49,14 +49,10 @@ def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
 def main(argv: Sequence[str] | None = None) -> int:
     from lerobot.robots.utils import make_robot_from_config
 
-    from lerobot_dsgrasp.hardware_trial import (
-        ConsoleOperator,
-        cell_robot_config,
-        read_records,
-        run_session,
-        table3,
-    )
-    from lerobot_dsgrasp.trial_recorder import DatasetRecorder
+    from lerobot_dsgrasp.hardware.protocol import ConsoleOperator
+    from lerobot_dsgrasp.hardware.recorder import DatasetRecorder
+    from lerobot_dsgrasp.hardware.records import read_records, table3
+    from lerobot_dsgrasp.hardware.session import cell_robot_config, run_session
 
     try:
         cfg = parse_args(argv)
