@@ -135,8 +135,12 @@ def stats(speed: float, closings: list[Closing]) -> SpeedStats:
 def probe_control(control: ControllerConfig, speed_mm_s: float) -> ControllerConfig:
     """The robot's controller config for one free closing: no latch, baseline at rest."""
     return dataclasses.replace(
-        control, method="strain", v_close_mm_s=speed_mm_s, allow_below_floor=True,
-        close_during_warmup=False, timeout_ticks=10**6,
+        control,
+        method="strain",
+        v_close_mm_s=speed_mm_s,
+        allow_below_floor=True,
+        close_during_warmup=False,
+        timeout_ticks=10**6,
         detector=dataclasses.replace(control.detector, threshold=UNREACHABLE),
     )
 
@@ -233,8 +237,11 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
     for v in proc.speeds_mm_s:
         closings = []
         robot = make_robot(v)
-        open_pos = proc.open_request if proc.open_request is not None else float(
-            getattr(robot.config, "open_pos", 50.0))
+        open_pos = (
+            proc.open_request
+            if proc.open_request is not None
+            else float(getattr(robot.config, "open_pos", 50.0))
+        )
         for _ in range(proc.n_closings):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # the probe is below any floor on purpose
@@ -250,8 +257,11 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
             "cannot set a threshold"
         )
     return NoiseResult(
-        speeds=per_speed, sigma=sigma, threshold=threshold_from_noise(sigma, proc.n_sigma),
-        n_sigma=proc.n_sigma, robot_type=robot_type,
+        speeds=per_speed,
+        sigma=sigma,
+        threshold=threshold_from_noise(sigma, proc.n_sigma),
+        n_sigma=proc.n_sigma,
+        robot_type=robot_type,
         measured_at=time.strftime("%Y-%m-%dT%H:%M:%S"),
     )
 
@@ -270,15 +280,25 @@ def floor_table(control: ControllerConfig, threshold: float, speeds: list[float]
     d = control.diameter_m if control.diameter_m is not None else control.min_diameter_mm * 1e-3
     rows = []
     for v in speeds:
-        common = dict(threshold=threshold, alpha=control.alpha, diameter_m=d,
-                      v_close=v * 1e-3, control_period_s=control.control_period_s,
-                      n_persist=control.detector.n_persist,
-                      v_persist=None if control.v_persist_mm_s is None
-                      else min(control.v_persist_mm_s, v) * 1e-3)
+        common = dict(
+            threshold=threshold,
+            alpha=control.alpha,
+            diameter_m=d,
+            v_close=v * 1e-3,
+            control_period_s=control.control_period_s,
+            n_persist=control.detector.n_persist,
+            v_persist=None
+            if control.v_persist_mm_s is None
+            else min(control.v_persist_mm_s, v) * 1e-3,
+        )
         at_min = detection_floor(k=control.k_min_n_per_m, **common)
         at_max = detection_floor(k=control.k_max_n_per_m, **common)
-        check = check_floor(epsilon=control.epsilon, k_min=control.k_min_n_per_m,
-                            k_max=control.k_max_n_per_m, **common)
+        check = check_floor(
+            epsilon=control.epsilon,
+            k_min=control.k_min_n_per_m,
+            k_max=control.k_max_n_per_m,
+            **common,
+        )
         rows.append(FloorRow(v, at_min * 100, at_max * 100, control.epsilon >= check.floor))
     return rows
 
@@ -286,11 +306,17 @@ def floor_table(control: ControllerConfig, threshold: float, speeds: list[float]
 def speed_for_epsilon(control: ControllerConfig, threshold: float) -> float | None:
     """The fastest closing speed (mm/s) whose certified floor is at the configured epsilon."""
     d = control.diameter_m if control.diameter_m is not None else control.min_diameter_mm * 1e-3
-    check = check_floor(epsilon=control.epsilon, threshold=threshold, alpha=control.alpha,
-                        k_min=control.k_min_n_per_m, k_max=control.k_max_n_per_m, diameter_m=d,
-                        v_close=control.v_close_mm_s * 1e-3,
-                        control_period_s=control.control_period_s,
-                        n_persist=control.detector.n_persist)
+    check = check_floor(
+        epsilon=control.epsilon,
+        threshold=threshold,
+        alpha=control.alpha,
+        k_min=control.k_min_n_per_m,
+        k_max=control.k_max_n_per_m,
+        diameter_m=d,
+        v_close=control.v_close_mm_s * 1e-3,
+        control_period_s=control.control_period_s,
+        n_persist=control.detector.n_persist,
+    )
     return None if check.v_close_needed is None else check.v_close_needed * 1e3
 
 
@@ -314,8 +340,7 @@ def write_calibration(path: Path, result: NoiseResult, detector: DetectorConfig)
     ]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
-    path.with_suffix(".json").write_text(
-        json.dumps(dataclasses.asdict(result), indent=2) + "\n")
+    path.with_suffix(".json").write_text(json.dumps(dataclasses.asdict(result), indent=2) + "\n")
 
 
 def load_calibration(path: str | Path) -> DetectorConfig:

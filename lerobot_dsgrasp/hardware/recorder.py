@@ -40,8 +40,13 @@ class DatasetRecorder:
             **hw_to_dataset_features(robot.action_features, "action"),
         }
         self.ds = LeRobotDataset.create(
-            self.repo_id, fps=self.fps, features=features, root=self.root,
-            robot_type=getattr(robot, "name", None), use_videos=False, video_backend="pyav",
+            self.repo_id,
+            fps=self.fps,
+            features=features,
+            root=self.root,
+            robot_type=getattr(robot, "name", None),
+            use_videos=False,
+            video_backend="pyav",
         )
 
     def start(self, robot) -> None:

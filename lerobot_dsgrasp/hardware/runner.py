@@ -138,8 +138,9 @@ class TrialRunner:
         # may start it in the open phase already (a jaw resting a hair more open than its
         # goal reads as a request to close), so look there too.
         timeline = before + frames
-        first = next((i for i, o in enumerate(timeline) if o.get(tm.ACTIVE, 1.0) > 0.5),
-                     len(before))
+        first = next(
+            (i for i, o in enumerate(timeline) if o.get(tm.ACTIVE, 1.0) > 0.5), len(before)
+        )
         origin = max(first - 1, 0)
         contact_tick = len(before) + contact_at - origin if contact_at >= 0 else -1
         commit_tick = len(before) + commit_at - origin if commit_at >= 0 else -1
