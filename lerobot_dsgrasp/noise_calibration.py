@@ -1,0 +1,41 @@
+"""Moved to lerobot_dsgrasp.hardware.noise_calibration; this alias stays for one release."""
+
+from lerobot_dsgrasp.hardware.noise_calibration import (
+    ARM,
+    GRIPPER_POS,
+    MOTION_MM,
+    UNREACHABLE,
+    Closing,
+    FloorRow,
+    NoiseProcedure,
+    NoiseResult,
+    SpeedStats,
+    floor_table,
+    free_closing,
+    load_calibration,
+    measure,
+    probe_control,
+    speed_for_epsilon,
+    stats,
+    write_calibration,
+)
+
+__all__ = [
+    "ARM",
+    "GRIPPER_POS",
+    "MOTION_MM",
+    "UNREACHABLE",
+    "Closing",
+    "FloorRow",
+    "NoiseProcedure",
+    "NoiseResult",
+    "SpeedStats",
+    "floor_table",
+    "free_closing",
+    "load_calibration",
+    "measure",
+    "probe_control",
+    "speed_for_epsilon",
+    "stats",
+    "write_calibration",
+]

@@ -1,0 +1,41 @@
+"""Moved to lerobot_dsgrasp.gripper.telemetry; this alias stays for one release."""
+
+from lerobot_dsgrasp.gripper.telemetry import (
+    ACTIVE,
+    CONTACT,
+    CONTROLLER_KEYS,
+    EFFORT,
+    EPSILON,
+    FAULT,
+    FORCE_HAT,
+    GAP_MM,
+    GRIPPER_GOAL,
+    MOTORS,
+    PHASE,
+    SIM_KEYS,
+    STRAIN_HAT,
+    TRUE_FORCE,
+    TRUE_STRAIN,
+    motor_features,
+    telemetry_features,
+)
+
+__all__ = [
+    "ACTIVE",
+    "CONTACT",
+    "CONTROLLER_KEYS",
+    "EFFORT",
+    "EPSILON",
+    "FAULT",
+    "FORCE_HAT",
+    "GAP_MM",
+    "GRIPPER_GOAL",
+    "MOTORS",
+    "PHASE",
+    "SIM_KEYS",
+    "STRAIN_HAT",
+    "TRUE_FORCE",
+    "TRUE_STRAIN",
+    "motor_features",
+    "telemetry_features",
+]
