@@ -38,8 +38,10 @@ def row(kp: float, margin: float) -> str:
     )
 
 
-print("| kp (mm/s per %) | noise_margin_sigma | at stop, mean | at stop, max | at stop > eps "
-      "| 10 s hold peak, mean | max | peak > eps |")
+print(
+    "| kp (mm/s per %) | noise_margin_sigma | at stop, mean | at stop, max | at stop > eps "
+    "| 10 s hold peak, mean | max | peak > eps |"
+)
 print("|---|---|---|---|---|---|---|---|")
 for kp, margin in ((1, 0), (2, 0), (5, 0), (10, 0), (2, 2), (2, 3), (2, 4)):
     print(row(kp, margin))

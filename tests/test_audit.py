@@ -27,8 +27,11 @@ OBJECTS = {"soft": {"object_k_n_per_m": 2000.0}, "stiff": {"object_k_n_per_m": 8
 
 
 def _snapshot(root: Path) -> dict:
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -38,9 +41,17 @@ def session(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("audit")
     base = SO101DsgraspSimConfig(id="audit", object_diameter_mm=40.0)
-    cfg = ProtocolConfig(methods=METHODS, objects=list(OBJECTS), seeds=[0], lift=SIM_LIFT,
-                         pace=False, open_ticks=5, return_ticks=5, top_hold_ticks=25,
-                         slip_floor=0.0075)
+    cfg = ProtocolConfig(
+        methods=METHODS,
+        objects=list(OBJECTS),
+        seeds=[0],
+        lift=SIM_LIFT,
+        pace=False,
+        open_ticks=5,
+        return_ticks=5,
+        top_hold_ticks=25,
+        slip_floor=0.0075,
+    )
 
     def make_robot(method, label, seed):
         robot = SO101DsgraspSim(cell_robot_config(base, method, label, seed, OBJECTS))
@@ -91,8 +102,11 @@ def test_bound_check_tells_the_strain_law_from_fixed_force(audited):
         if method.startswith("strain"):
             assert a.bound_held, f"{method}/{rows[ep]['object']}: {a.notes}"
     # fixed_high keeps closing at v_slow with r_hat past epsilon on the stiff cube
-    stiff_fixed = [a for ep, (a,) in audits.items()
-                   if rows[ep]["method"] == "fixed_high" and rows[ep]["object"] == "stiff"]
+    stiff_fixed = [
+        a
+        for ep, (a,) in audits.items()
+        if rows[ep]["method"] == "fixed_high" and rows[ep]["object"] == "stiff"
+    ]
     assert not stiff_fixed[0].bound_held and stiff_fixed[0].violation
 
 
@@ -113,20 +127,47 @@ def test_closing_past_epsilon_is_a_violation_and_holding_is_not():
     r = np.r_[np.zeros(15), np.linspace(0.005, 0.02, 15)]
     active = np.r_[0.0, np.ones(n - 1)]
     closing_goal = np.linspace(35, 30, n)  # keeps closing throughout
-    bad = audit_episode(_trace(**{tm.PHASE: phase, tm.CONTACT: contact, tm.STRAIN_HAT: r,
-                                  tm.GRIPPER_GOAL: closing_goal, tm.ACTIVE: active}))[0]
+    bad = audit_episode(
+        _trace(
+            **{
+                tm.PHASE: phase,
+                tm.CONTACT: contact,
+                tm.STRAIN_HAT: r,
+                tm.GRIPPER_GOAL: closing_goal,
+                tm.ACTIVE: active,
+            }
+        )
+    )[0]
     assert not bad.bound_held and bad.closed_past_epsilon_ticks > 0 and bad.violation
     held_goal = closing_goal.copy()
     over = np.flatnonzero(r >= 0.01)[0]
     held_goal[over:] = held_goal[over]  # the goal stops once r_hat reaches epsilon
-    ok = audit_episode(_trace(**{tm.PHASE: phase, tm.CONTACT: contact, tm.STRAIN_HAT: r,
-                                 tm.GRIPPER_GOAL: held_goal, tm.ACTIVE: active}))[0]
+    ok = audit_episode(
+        _trace(
+            **{
+                tm.PHASE: phase,
+                tm.CONTACT: contact,
+                tm.STRAIN_HAT: r,
+                tm.GRIPPER_GOAL: held_goal,
+                tm.ACTIVE: active,
+            }
+        )
+    )[0]
     assert ok.bound_held and not ok.violation
     assert ok.contact_tick == 15 and ok.commit_tick is None and not ok.timeout
     assert ok.released_before_commit
-    assert audit_episode(_trace(**{tm.PHASE: phase, tm.CONTACT: contact, tm.STRAIN_HAT: r,
-                                   tm.GRIPPER_GOAL: held_goal, tm.ACTIVE: active}),
-                         AuditSettings(timeout_ticks=20))[0].timeout
+    assert audit_episode(
+        _trace(
+            **{
+                tm.PHASE: phase,
+                tm.CONTACT: contact,
+                tm.STRAIN_HAT: r,
+                tm.GRIPPER_GOAL: held_goal,
+                tm.ACTIVE: active,
+            }
+        ),
+        AuditSettings(timeout_ticks=20),
+    )[0].timeout
 
 
 def test_whatif_reproduces_the_recording_then_moves_the_stop(audited):
@@ -143,8 +184,11 @@ def test_whatif_reproduces_the_recording_then_moves_the_stop(audited):
         w, _ = what_if(traces[ep], a, same)
         assert (w.contact_tick, w.commit_tick) == (a.contact_tick, a.commit_tick), w
 
-    soft3 = next(ep for ep in strain_eps
-                 if rows[ep]["method"] == "strain@3.0" and rows[ep]["object"] == "soft")
+    soft3 = next(
+        ep
+        for ep in strain_eps
+        if rows[ep]["method"] == "strain@3.0" and rows[ep]["object"] == "soft"
+    )
     a = audits[soft3][0]
     lower = WhatIfConfig(epsilon_pct=1.5).apply(rec.config)
     w, wt = what_if(traces[soft3], a, lower)
@@ -152,7 +196,8 @@ def test_whatif_reproduces_the_recording_then_moves_the_stop(audited):
     assert w.stop_gap_mm > w.recorded_stop_gap_mm  # stopped wider open
     # a larger k_min halves r_hat: on this trajectory it would not have stopped in time
     softer = WhatIfConfig(k_min_n_per_m=4000.0).apply(
-        dataclasses.replace(rec.config, epsilon_pct=a.epsilon_pct))
+        dataclasses.replace(rec.config, epsilon_pct=a.epsilon_pct)
+    )
     w2, wt2 = what_if(traces[soft3], a, softer)
     assert w2.r_hat_at_recorded_stop_pct == pytest.approx(a.settled_r_hat_pct / 2, rel=0.15)
     assert "unreliable" in w2.outcome or "unknown" in w2.outcome
@@ -166,10 +211,18 @@ def test_cli_report_plots_exit_code_and_dataset_untouched(session, tmp_path, cap
     before = _snapshot(root)
     out = tmp_path / "report"
     # strain law on the stiff cube: within the bound in estimate and in truth
-    strain_eps = sorted(ep for ep, r in rows.items()
-                        if r["method"].startswith("strain") and r["object"] == "stiff")
-    code = main([f"--root={root}", f"--output_dir={out}", "--fail_on_violation=true",
-                 f"--episodes={strain_eps[:2]}", "--what_if.epsilon_pct=1.0"])
+    strain_eps = sorted(
+        ep for ep, r in rows.items() if r["method"].startswith("strain") and r["object"] == "stiff"
+    )
+    code = main(
+        [
+            f"--root={root}",
+            f"--output_dir={out}",
+            "--fail_on_violation=true",
+            f"--episodes={strain_eps[:2]}",
+            "--what_if.epsilon_pct=1.0",
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0, text
     assert "what if (epsilon_pct=1)" in text and "open loop" in text
@@ -181,8 +234,10 @@ def test_cli_report_plots_exit_code_and_dataset_untouched(session, tmp_path, cap
     assert pngs == [f"episode_{e:04d}.png" for e in strain_eps[:2]]
     assert (out / pngs[0]).stat().st_size > 10_000
     # the whole dataset, fixed_high included, breaks the bound: non-zero exit for pipelines
-    assert main([f"--root={root}", f"--output_dir={out}", "--fail_on_violation=true",
-                 "--plots=false"]) == 1
+    assert (
+        main([f"--root={root}", f"--output_dir={out}", "--fail_on_violation=true", "--plots=false"])
+        == 1
+    )
     assert main([f"--root={root}", f"--output_dir={root / 'audit'}", "--plots=false"]) == 2
     assert "inside the dataset" in capsys.readouterr().err
     assert _snapshot(root) == before
@@ -246,12 +301,20 @@ def test_dataset_without_effort_channel_points_to_the_replay(tmp_path, capsys):
     from lerobot.utils.feature_utils import hw_to_dataset_features
 
     pos = tm.motor_features()
-    features = {**hw_to_dataset_features(pos, "observation"),
-                **hw_to_dataset_features(pos, "action")}
+    features = {
+        **hw_to_dataset_features(pos, "observation"),
+        **hw_to_dataset_features(pos, "action"),
+    }
     root = tmp_path / "follower"
-    ds = LeRobotDataset.create("local/follower", fps=30, features=features, root=root,
-                               robot_type="so101_follower", use_videos=False,
-                               video_backend="pyav")
+    ds = LeRobotDataset.create(
+        "local/follower",
+        fps=30,
+        features=features,
+        root=root,
+        robot_type="so101_follower",
+        use_videos=False,
+        video_backend="pyav",
+    )
     for i in range(5):
         v = np.full(6, float(i), dtype=np.float32)
         ds.add_frame({"observation.state": v, "action": v, "task": "pick"})
@@ -271,8 +334,9 @@ def test_controller_off_recording_is_a_violation(tmp_path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        robot = SO101DsgraspSim(SO101DsgraspSimConfig(id="off", controller="off",
-                                                      object_k_n_per_m=4000.0))
+        robot = SO101DsgraspSim(
+            SO101DsgraspSimConfig(id="off", controller="off", object_k_n_per_m=4000.0)
+        )
         robot.connect()
     recorder = DatasetRecorder(tmp_path / "off", None, fps=50, task="squeeze")
     recorder.start(robot)
@@ -291,15 +355,17 @@ def test_controller_off_recording_is_a_violation(tmp_path):
     assert any("passed through" in note for note in a.notes)
 
 
-def _gate_trace(close_during_warmup: bool, n_close: int, timeout_ticks: int,
-                fault_ticks=()) -> tuple[EpisodeTrace, object]:
+def _gate_trace(
+    close_during_warmup: bool, n_close: int, timeout_ticks: int, fault_ticks=()
+) -> tuple[EpisodeTrace, object]:
     """A contact-free close through the real gate and controller, recorded frame by frame as
     the robots record it (telemetry after observe, then the command); the jaw follows its goal.
     Returns the trace and the controller's final state."""
     from lerobot_dsgrasp.gripper.gate import GripperGate
 
-    control = dataclasses.replace(ControllerConfig(), timeout_ticks=timeout_ticks,
-                                  close_during_warmup=close_during_warmup)
+    control = dataclasses.replace(
+        ControllerConfig(), timeout_ticks=timeout_ticks, close_during_warmup=close_during_warmup
+    )
     gate = GripperGate(control, units_per_m=1000.0, open_pos=40.0)  # 1 unit = 1 mm of gap
     pos, requests = 40.0, [40.0] * 3 + [0.0] * n_close
     cols: dict[str, list[float]] = {}

@@ -19,11 +19,19 @@ def follower_dataset(root, fps, episodes):
     from lerobot.utils.feature_utils import hw_to_dataset_features
 
     pos = tm.motor_features()
-    features = {**hw_to_dataset_features(pos, "observation"),
-                **hw_to_dataset_features(pos, "action")}
-    ds = LeRobotDataset.create("local/follower", fps=fps, features=features, root=root,
-                               robot_type="so101_follower", use_videos=False,
-                               video_backend="pyav")
+    features = {
+        **hw_to_dataset_features(pos, "observation"),
+        **hw_to_dataset_features(pos, "action"),
+    }
+    ds = LeRobotDataset.create(
+        "local/follower",
+        fps=fps,
+        features=features,
+        root=root,
+        robot_type="so101_follower",
+        use_videos=False,
+        video_backend="pyav",
+    )
     for gripper in episodes:
         for g in gripper:
             v = np.array([0, -30, 60, 30, 90, g], dtype=np.float32)
@@ -35,8 +43,11 @@ def follower_dataset(root, fps, episodes):
 
 def squeeze(fps, hold_s=2.0):
     """Open, then a teleoperator's 'close all the way' held for hold_s, then open."""
-    return np.r_[np.full(int(0.3 * fps), 36.0), np.full(int(hold_s * fps), 0.0),
-                 np.full(int(0.3 * fps), 36.0)]
+    return np.r_[
+        np.full(int(0.3 * fps), 36.0),
+        np.full(int(hold_s * fps), 0.0),
+        np.full(int(0.3 * fps), 36.0),
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +82,15 @@ def test_controller_prevents_the_damage_the_recording_would_cause(dataset):
 
 def test_cli_side_by_side(dataset, tmp_path, capsys):
     out = tmp_path / "r"
-    code = main([f"--root={dataset}", f"--output_dir={out}", "--replay.enabled=true",
-                 "--replay.k_n_per_m=4000", "--fail_on_violation=true"])
+    code = main(
+        [
+            f"--root={dataset}",
+            f"--output_dir={out}",
+            "--replay.enabled=true",
+            "--replay.k_n_per_m=4000",
+            "--fail_on_violation=true",
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0, text
     assert "off damage" in text and "on damage" in text
@@ -81,7 +99,19 @@ def test_cli_side_by_side(dataset, tmp_path, capsys):
     assert report["summary"] == {"damaged_off": 1, "damaged_on": 0, "episodes": 2}
     assert (out / "replay_episode_0000.png").is_file()
     # a controller that cannot save the cube fails the pipeline
-    assert main([f"--root={dataset}", f"--output_dir={out}", "--replay.enabled=true",
-                 "--replay.controller=fixed_high", "--replay.k_n_per_m=2000",
-                 "--replay.control.f_th_effort=0.5", "--plots=false", "--episodes=[0]",
-                 "--fail_on_violation=true"]) == 1
+    assert (
+        main(
+            [
+                f"--root={dataset}",
+                f"--output_dir={out}",
+                "--replay.enabled=true",
+                "--replay.controller=fixed_high",
+                "--replay.k_n_per_m=2000",
+                "--replay.control.f_th_effort=0.5",
+                "--plots=false",
+                "--episodes=[0]",
+                "--fail_on_violation=true",
+            ]
+        )
+        == 1
+    )

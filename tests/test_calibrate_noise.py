@@ -27,8 +27,9 @@ def sim_factory(**robot_kw):
     def make(speed_mm_s):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            rc = dataclasses.replace(base, controller="strain",
-                                     control=probe_control(base.control, speed_mm_s))
+            rc = dataclasses.replace(
+                base, controller="strain", control=probe_control(base.control, speed_mm_s)
+            )
             robot = SO101DsgraspSim(rc)
             robot.connect()
         return robot
@@ -59,8 +60,14 @@ def test_floor_table_is_the_paper_formula_at_both_ends():
     control = ControllerConfig()
     rows = floor_table(control, threshold=0.0099, speeds=[2.0, 5.0])
     for row in rows:
-        common = dict(threshold=0.0099, alpha=0.025, diameter_m=0.04,
-                      v_close=row.speed_mm_s * 1e-3, control_period_s=0.02, n_persist=3)
+        common = dict(
+            threshold=0.0099,
+            alpha=0.025,
+            diameter_m=0.04,
+            v_close=row.speed_mm_s * 1e-3,
+            control_period_s=0.02,
+            n_persist=3,
+        )
         assert row.floor_k_min_pct == pytest.approx(detection_floor(k=2000, **common) * 100)
         assert row.floor_k_max_pct == pytest.approx(detection_floor(k=10000, **common) * 100)
     assert [r.epsilon_ok for r in rows] == [True, True]  # 1.245 % < 1.5 % at 5 mm/s
@@ -98,10 +105,17 @@ def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys):
     from lerobot_dsgrasp.cli.calibrate_noise import main
 
     out = tmp_path / "noise.yaml"
-    code = main(["--robot.type=so101_dsgrasp_sim", "--procedure.open_request=55",
-                 "--procedure.stop_gap_mm=45", "--procedure.pace=false",
-                 "--procedure.n_closings=3", "--procedure.speeds_mm_s=[5, 10]",
-                 f"--output={out}"])
+    code = main(
+        [
+            "--robot.type=so101_dsgrasp_sim",
+            "--procedure.open_request=55",
+            "--procedure.stop_gap_mm=45",
+            "--procedure.pace=false",
+            "--procedure.n_closings=3",
+            "--procedure.speeds_mm_s=[5, 10]",
+            f"--output={out}",
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 0
     assert "recommended detector.threshold = 3.3 sigma" in text
@@ -133,8 +147,9 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
             robot.connect(calibrate=False)
         return robot
 
-    proc = NoiseProcedure(n_closings=2, speeds_mm_s=[10.0], open_request=50.0,
-                          stop_gap_mm=10.0, pace=False)
+    proc = NoiseProcedure(
+        n_closings=2, speeds_mm_s=[10.0], open_request=50.0, stop_gap_mm=10.0, pace=False
+    )
     with pytest.raises(RuntimeError, match="did not vary"):
         measure(make, proc)
     goals = fakes[0].gripper_goals
@@ -164,8 +179,9 @@ def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
             robot.connect(calibrate=False)
         return robot
 
-    proc = NoiseProcedure(n_closings=2, speeds_mm_s=[5.0], open_request=50.0,
-                          stop_gap_mm=5.0, pace=False)
+    proc = NoiseProcedure(
+        n_closings=2, speeds_mm_s=[5.0], open_request=50.0, stop_gap_mm=5.0, pace=False
+    )
     with pytest.raises(RuntimeError, match="stopped closing"):
         measure(make, proc)
     goals = fake.gripper_goals
@@ -198,8 +214,13 @@ def test_each_closing_is_one_grasp_started_at_rest():
 
     from lerobot_dsgrasp.cli.calibrate_noise import parse_args, probe_robot_config
 
-    cfg = parse_args(["--config_path=configs/trial/noise_sim.yaml", "--procedure.n_closings=3",
-                      "--procedure.speeds_mm_s=[2.0]"])
+    cfg = parse_args(
+        [
+            "--config_path=configs/trial/noise_sim.yaml",
+            "--procedure.n_closings=3",
+            "--procedure.speeds_mm_s=[2.0]",
+        ]
+    )
     starts = []  # the request of every tick on which a grasp started
 
     def make(speed_mm_s):

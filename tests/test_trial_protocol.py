@@ -31,7 +31,10 @@ def feetech_base() -> SO101DsgraspSimConfig:
     """The simulated arm speaking Feetech load units, baseline at rest (configs/trial/sim.yaml)."""
     base = SO101DsgraspSimConfig(id="trial", effort_preset="feetech", object_diameter_mm=40.0)
     control = dataclasses.replace(
-        base.control, epsilon_pct=2.0, alpha=25.0 / 0.75, f_th_effort=25.0,
+        base.control,
+        epsilon_pct=2.0,
+        alpha=25.0 / 0.75,
+        f_th_effort=25.0,
         detector=dataclasses.replace(base.control.detector, threshold=20.0),
         close_during_warmup=False,
     )
@@ -39,9 +42,16 @@ def feetech_base() -> SO101DsgraspSimConfig:
 
 
 def protocol(**kw) -> ProtocolConfig:
-    defaults = dict(methods=["strain@2.0", "fixed_high"], objects=["soft", "stiff"],
-                    seeds=[0, 1], lift=SIM_LIFT, pace=False, open_ticks=5, return_ticks=5,
-                    top_hold_ticks=30)
+    defaults = dict(
+        methods=["strain@2.0", "fixed_high"],
+        objects=["soft", "stiff"],
+        seeds=[0, 1],
+        lift=SIM_LIFT,
+        pace=False,
+        open_ticks=5,
+        return_ticks=5,
+        top_hold_ticks=30,
+    )
     return ProtocolConfig(**{**defaults, **kw})
 
 
@@ -122,13 +132,19 @@ def test_cell_config_sets_method_epsilon_object_and_seed():
     base = feetech_base()
     rc = cell_robot_config(base, Method.parse("strain@0.7"), "soft", 3, OBJECTS)
     assert (rc.controller, rc.control.epsilon_pct, rc.object_k_n_per_m, rc.seed) == (
-        "strain", 0.7, 2000.0, 3)
+        "strain",
+        0.7,
+        2000.0,
+        3,
+    )
     rc = cell_robot_config(base, Method.parse("fixed_low"), "stiff", 1, OBJECTS)
     assert (rc.controller, rc.control.epsilon_pct, rc.object_k_n_per_m) == (
-        "fixed_low", 2.0, 10000.0)
+        "fixed_low",
+        2.0,
+        10000.0,
+    )
     with pytest.raises(ValueError, match="object_overrides\\['soft'\\] sets \\['stiffness'\\]"):
-        cell_robot_config(base, Method.parse("fixed_low"), "soft", 1,
-                          {"soft": {"stiffness": 1.0}})
+        cell_robot_config(base, Method.parse("fixed_low"), "soft", 1, {"soft": {"stiffness": 1.0}})
 
 
 # -- end to end -------------------------------------------------------------------------------
@@ -185,8 +201,13 @@ def test_interrupted_session_resumes_to_the_same_results(full_session, tmp_path)
     cfg, _, reference = full_session
     path = tmp_path / "trials.csv"
     # interrupt in the middle of the third trial
-    first = run_session(cfg, path, Robots(feetech_base(), lambda r: InterruptAfter(r, 700)),
-                        NoOperator(), say=lambda s: None)
+    first = run_session(
+        cfg,
+        path,
+        Robots(feetech_base(), lambda r: InterruptAfter(r, 700)),
+        NoOperator(),
+        say=lambda s: None,
+    )
     assert first.interrupted
     assert 1 <= len(first.ran) < len(cfg.trial_keys())
     assert len(read_records(path)) == len(first.ran)  # the partial trial left nothing
@@ -206,7 +227,8 @@ class WithoutGroundTruth:
     def __init__(self, robot):
         self._robot = robot
         self.observation_features = {
-            k: v for k, v in robot.observation_features.items() if k not in tm.SIM_KEYS}
+            k: v for k, v in robot.observation_features.items() if k not in tm.SIM_KEYS
+        }
 
     def __getattr__(self, name):
         return getattr(self._robot, name)
@@ -218,12 +240,10 @@ class WithoutGroundTruth:
 
 def test_hardware_path_prompts_operator_with_validation(tmp_path):
     prompts, answers = [], iter(["", "three", "2", "", "0"])
-    op = ConsoleOperator(ask=lambda p: (prompts.append(p), next(answers))[1],
-                         say=lambda s: None)
+    op = ConsoleOperator(ask=lambda p: (prompts.append(p), next(answers))[1], say=lambda s: None)
     cfg = protocol(methods=["strain@2.0"], objects=["soft"], seeds=[0, 1])
     path = tmp_path / "hw.csv"
-    out = run_session(cfg, path, Robots(feetech_base(), WithoutGroundTruth), op,
-                      say=lambda s: None)
+    out = run_session(cfg, path, Robots(feetech_base(), WithoutGroundTruth), op, say=lambda s: None)
     assert [int(r["damage_score"]) for r in out.rows] == [2, 0]
     assert [r["score_source"] for r in out.rows] == ["operator", "operator"]
     assert sum("place the soft object" in p for p in prompts) == 2
@@ -234,9 +254,14 @@ def test_hardware_path_prompts_operator_with_validation(tmp_path):
 def test_cli_runs_a_cell_and_resumes(tmp_path, capsys):
     from lerobot_dsgrasp.cli.trial import main
 
-    args = ["--config_path=configs/trial/sim.yaml", f"--csv_path={tmp_path / 't.csv'}",
-            "--protocol.methods=[strain@1.3]", "--protocol.objects=[medium]",
-            "--protocol.seeds=[0]", "--protocol.return_ticks=5"]
+    args = [
+        "--config_path=configs/trial/sim.yaml",
+        f"--csv_path={tmp_path / 't.csv'}",
+        "--protocol.methods=[strain@1.3]",
+        "--protocol.objects=[medium]",
+        "--protocol.seeds=[0]",
+        "--protocol.return_ticks=5",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "Proposed (eps=1.3%)" in out and "1 trials run, 0 resumed" in out
@@ -291,12 +316,20 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     from lerobot_dsgrasp.cli.trial import parse_args
     from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
 
-    cfg = parse_args(["--config_path=configs/trial/hardware.yaml",
-                      f"--robot.calibration_dir={tmp_path}", "--robot.port=/dev/fake",
-                      "--protocol.methods=[strain@2.0, fixed_high]",
-                      "--protocol.objects=[medium]", "--protocol.seeds=[0]",
-                      "--protocol.pace=false", "--protocol.open_ticks=10",
-                      "--protocol.return_ticks=5", "--protocol.top_hold_ticks=20"])
+    cfg = parse_args(
+        [
+            "--config_path=configs/trial/hardware.yaml",
+            f"--robot.calibration_dir={tmp_path}",
+            "--robot.port=/dev/fake",
+            "--protocol.methods=[strain@2.0, fixed_high]",
+            "--protocol.objects=[medium]",
+            "--protocol.seeds=[0]",
+            "--protocol.pace=false",
+            "--protocol.open_ticks=10",
+            "--protocol.return_ticks=5",
+            "--protocol.top_hold_ticks=20",
+        ]
+    )
     fakes = []
 
     def make_robot(method, label, seed):
@@ -320,7 +353,8 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     # eps * k_min * D * alpha = 53 load units
     assert float(by["fixed_high"]["grip_effort"]) < float(by["strain@2.0"]["grip_effort"])
     assert float(by["strain@2.0"]["grip_effort"]) == pytest.approx(
-        0.02 * 2000 * 0.04 * 25 / 0.75, rel=0.15)
+        0.02 * 2000 * 0.04 * 25 / 0.75, rel=0.15
+    )
     assert all(f.gripper_goals for f in fakes)
 
 
@@ -358,8 +392,16 @@ def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
             robot.connect(calibrate=False)
         return robot
 
-    cfg = ProtocolConfig(methods=["strain@2.0"], objects=["soft"], seeds=[0], lift=SIM_LIFT,
-                         pace=False, open_ticks=5, return_ticks=5, top_hold_ticks=5)
+    cfg = ProtocolConfig(
+        methods=["strain@2.0"],
+        objects=["soft"],
+        seeds=[0],
+        lift=SIM_LIFT,
+        pace=False,
+        open_ticks=5,
+        return_ticks=5,
+        top_hold_ticks=5,
+    )
     op = ConsoleOperator(ask=lambda p: "", say=lambda s: None)
     with pytest.raises(GripperFaultError):
         run_session(cfg, tmp_path / "t.csv", make_robot, op, say=lambda s: None)

@@ -35,8 +35,14 @@ for trial in range(3):
 
 def _run(root: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_LEROBOT_HOME": str(root.parent / "hf")}
-    return subprocess.run([sys.executable, "-c", SESSION, str(root)], capture_output=True,
-                          text=True, env=env, cwd=REPO, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", SESSION, str(root)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=REPO,
+        timeout=300,
+    )
 
 
 def test_finished_trials_survive_a_sigkill_and_a_rerun_appends(tmp_path):

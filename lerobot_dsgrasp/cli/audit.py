@@ -145,16 +145,20 @@ def run_audit(cfg: AuditConfig) -> int:
     require_telemetry(info.state_names, info.root)
     out = cfg.resolved_output_dir()
     if out.resolve().is_relative_to(info.root):
-        raise DatasetError(f"output_dir={str(out)!r} is inside the dataset; the audit never "
-                           "writes into a dataset, choose another folder")
+        raise DatasetError(
+            f"output_dir={str(out)!r} is inside the dataset; the audit never "
+            "writes into a dataset, choose another folder"
+        )
     audits = []
     by_episode = {}
     for trace in tqdm(traces, desc="audit", unit="ep", disable=len(traces) < 5):
         grasps = audit_episode(trace, cfg.settings)
         by_episode[trace.episode_index] = grasps
         audits.extend(grasps)
-    print(f"{info.root} ({info.robot_type}, {info.fps:g} fps): "
-          f"{len(traces)} episodes, {sum(a.grasp >= 0 for a in audits)} grasps")
+    print(
+        f"{info.root} ({info.robot_type}, {info.fps:g} fps): "
+        f"{len(traces)} episodes, {sum(a.grasp >= 0 for a in audits)} grasps"
+    )
     print(audit_table(audits))
 
     whatifs, wtraces, wcfg = None, {}, None
@@ -163,12 +167,16 @@ def run_audit(cfg: AuditConfig) -> int:
         rec = infer_recorded_settings(traces_by_ep, audits, cfg.recorded)
         for note in rec.notes:
             print(f"note: {note}")
-        print(f"replaying the recorded settings reproduces {rec.contact_reproduced}/"
-              f"{rec.n_grasps} contact ticks and {rec.commit_reproduced}/{rec.n_grasps} "
-              "commit ticks")
+        print(
+            f"replaying the recorded settings reproduces {rec.contact_reproduced}/"
+            f"{rec.n_grasps} contact ticks and {rec.commit_reproduced}/{rec.n_grasps} "
+            "commit ticks"
+        )
         if rec.n_grasps and rec.commit_reproduced < rec.n_grasps:
-            print(f"note: commit ticks differ where the recording's controller was not "
-                  f"--recorded.method={cfg.recorded.method} (or its kp / v_close differ)")
+            print(
+                f"note: commit ticks differ where the recording's controller was not "
+                f"--recorded.method={cfg.recorded.method} (or its kp / v_close differ)"
+            )
         wcfg = cfg.what_if.apply(rec.config)
         whatifs = []
         for a in audits:
@@ -180,19 +188,34 @@ def run_audit(cfg: AuditConfig) -> int:
         print(f"\nwhat if ({_describe_whatif(cfg.what_if)}):")
         print(whatif_table(whatifs))
 
-    write_json(out / "audit.json", info, audits, dataclasses.asdict(cfg.settings), whatifs,
-               dataclasses.asdict(wcfg) if wcfg is not None else None)
+    write_json(
+        out / "audit.json",
+        info,
+        audits,
+        dataclasses.asdict(cfg.settings),
+        whatifs,
+        dataclasses.asdict(wcfg) if wcfg is not None else None,
+    )
     if cfg.plots:
         for trace in tqdm(traces, desc="plots", unit="ep", disable=len(traces) < 5):
-            plot_episode(out / f"episode_{trace.episode_index:04d}.png", trace,
-                         by_episode[trace.episode_index], wtraces.get(trace.episode_index),
-                         wcfg.epsilon_pct if wcfg is not None else None)
+            plot_episode(
+                out / f"episode_{trace.episode_index:04d}.png",
+                trace,
+                by_episode[trace.episode_index],
+                wtraces.get(trace.episode_index),
+                wcfg.epsilon_pct if wcfg is not None else None,
+            )
     s = summary(audits)
-    print(f"\n{s['grasps']} grasps: bound broken in {s['bound_broken']}, "
-          f"{s['timeouts']} timeouts"
-          + (f", {s['damaged']} damaged, true strain above epsilon in "
-             f"{s['true_above_epsilon']}" if "damaged" in s else "")
-          + f"; report in {out}/audit.json")
+    print(
+        f"\n{s['grasps']} grasps: bound broken in {s['bound_broken']}, "
+        f"{s['timeouts']} timeouts"
+        + (
+            f", {s['damaged']} damaged, true strain above epsilon in {s['true_above_epsilon']}"
+            if "damaged" in s
+            else ""
+        )
+        + f"; report in {out}/audit.json"
+    )
     if cfg.fail_on_violation and s["violations"]:
         print(f"dsgrasp-audit: {s['violations']} grasp(s) violated the bound", file=sys.stderr)
         return 1
@@ -200,8 +223,11 @@ def run_audit(cfg: AuditConfig) -> int:
 
 
 def _describe_whatif(w: WhatIfConfig) -> str:
-    return ", ".join(f"{f.name}={getattr(w, f.name):g}" for f in dataclasses.fields(w)
-                     if getattr(w, f.name) is not None)
+    return ", ".join(
+        f"{f.name}={getattr(w, f.name):g}"
+        for f in dataclasses.fields(w)
+        if getattr(w, f.name) is not None
+    )
 
 
 if __name__ == "__main__":

@@ -48,21 +48,32 @@ def probe_robot_config(base: RobotConfig, speed_mm_s: float) -> RobotConfig:
         changes["disable_torque_on_disconnect"] = False
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the probe's detector is below any floor on purpose
-        return dataclasses.replace(base, controller="strain", telemetry_in_state=True,
-                                   control=probe_control(base.control, speed_mm_s), **changes)
+        return dataclasses.replace(
+            base,
+            controller="strain",
+            telemetry_in_state=True,
+            control=probe_control(base.control, speed_mm_s),
+            **changes,
+        )
 
 
 def report_lines(result, control, speeds) -> list[str]:
     from lerobot_dsgrasp.hardware.noise_calibration import floor_table, speed_for_epsilon
 
-    lines = [f"{'speed mm/s':>10} {'closings':>8} {'samples':>8} {'sigma':>10} "
-             f"{'sigma rest':>10} {'baseline':>10} {'offset':>10}"]
+    lines = [
+        f"{'speed mm/s':>10} {'closings':>8} {'samples':>8} {'sigma':>10} "
+        f"{'sigma rest':>10} {'baseline':>10} {'offset':>10}"
+    ]
     for s in result.speeds:
-        lines.append(f"{s.speed_mm_s:>10g} {s.n_closings:>8} {s.n_samples:>8} {s.sigma:>10.4g} "
-                     f"{s.sigma_rest:>10.4g} {s.baseline:>10.4g} {s.offset:>10.3g}")
-    lines.append(f"\nrecommended detector.threshold = {result.n_sigma:g} sigma = "
-                 f"{result.threshold:.4g} effort units (sigma {result.sigma:.4g}, the largest "
-                 "over the speeds)")
+        lines.append(
+            f"{s.speed_mm_s:>10g} {s.n_closings:>8} {s.n_samples:>8} {s.sigma:>10.4g} "
+            f"{s.sigma_rest:>10.4g} {s.baseline:>10.4g} {s.offset:>10.3g}"
+        )
+    lines.append(
+        f"\nrecommended detector.threshold = {result.n_sigma:g} sigma = "
+        f"{result.threshold:.4g} effort units (sigma {result.sigma:.4g}, the largest "
+        "over the speeds)"
+    )
     worst = max(result.speeds, key=lambda s: abs(s.offset))
     if not control.close_during_warmup and abs(worst.offset) > 0.3 * result.threshold:
         lines.append(
@@ -70,24 +81,32 @@ def report_lines(result, control, speeds) -> list[str]:
             f"(at {worst.speed_mm_s:g} mm/s). With the baseline at rest "
             f"(close_during_warmup=false) the detector reads that as force: use a threshold of "
             f"at least |offset| + {result.n_sigma:g} sigma = "
-            f"{abs(worst.offset) + result.threshold:.4g}, or close_during_warmup=true")
+            f"{abs(worst.offset) + result.threshold:.4g}, or close_during_warmup=true"
+        )
     d = control.diameter_mm if control.diameter_mm != "auto" else control.min_diameter_mm
-    lines.append(f"\ndetection floor (paper 6.3) with this threshold, alpha={control.alpha:.4g}, "
-                 f"D={d:g} mm, N_persist={control.detector.n_persist}:")
-    lines.append(f"{'speed mm/s':>10} {'at k_min':>10} {'at k_max':>10}  "
-                 f"epsilon {control.epsilon_pct:g} %")
+    lines.append(
+        f"\ndetection floor (paper 6.3) with this threshold, alpha={control.alpha:.4g}, "
+        f"D={d:g} mm, N_persist={control.detector.n_persist}:"
+    )
+    lines.append(
+        f"{'speed mm/s':>10} {'at k_min':>10} {'at k_max':>10}  epsilon {control.epsilon_pct:g} %"
+    )
     for row in floor_table(control, result.threshold, speeds):
-        lines.append(f"{row.speed_mm_s:>10g} {row.floor_k_min_pct:>9.3g}% "
-                     f"{row.floor_k_max_pct:>9.3g}%  "
-                     f"{'certified' if row.epsilon_ok else 'BELOW THE FLOOR'}")
+        lines.append(
+            f"{row.speed_mm_s:>10g} {row.floor_k_min_pct:>9.3g}% "
+            f"{row.floor_k_max_pct:>9.3g}%  "
+            f"{'certified' if row.epsilon_ok else 'BELOW THE FLOOR'}"
+        )
     v = speed_for_epsilon(control, result.threshold)
     lines.append(
         f"k_min={control.k_min_n_per_m:g} N/m (softest), k_max={control.k_max_n_per_m:g} N/m "
         "(stiffest); the certified floor binds at k_min (docs/method.md). "
-        + (f"Fastest closing speed certifying epsilon={control.epsilon_pct:g} %: {v:.3g} mm/s."
-           if v is not None else
-           f"No closing speed certifies epsilon={control.epsilon_pct:g} %: the threshold term "
-           "alone is above it.")
+        + (
+            f"Fastest closing speed certifying epsilon={control.epsilon_pct:g} %: {v:.3g} mm/s."
+            if v is not None
+            else f"No closing speed certifies epsilon={control.epsilon_pct:g} %: the threshold "
+            "term alone is above it."
+        )
     )
     return lines
 
@@ -134,9 +153,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\n".join(report_lines(result, base.control, proc.speeds_mm_s)))
     out = Path(cfg.output).expanduser()
     write_calibration(out, result, base.control.detector)
-    print(f"\nwrote {out} (and {out.with_suffix('.json').name}); use it with "
-          f"--config_path={out} --robot.type={base.type} ..., or "
-          f"--robot.control.detector.threshold={result.threshold:.6g}")
+    print(
+        f"\nwrote {out} (and {out.with_suffix('.json').name}); use it with "
+        f"--config_path={out} --robot.type={base.type} ..., or "
+        f"--robot.control.detector.threshold={result.threshold:.6g}"
+    )
     return 0
 
 

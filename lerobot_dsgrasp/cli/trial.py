@@ -61,8 +61,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             for label in cfg.protocol.objects:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    cell_robot_config(cfg.robot, m, label, cfg.protocol.seeds[0],
-                                      cfg.object_overrides, cfg.allow_below_floor)
+                    cell_robot_config(
+                        cfg.robot,
+                        m,
+                        label,
+                        cfg.protocol.seeds[0],
+                        cfg.object_overrides,
+                        cfg.allow_below_floor,
+                    )
                 for w in caught[:1]:
                     if label == cfg.protocol.objects[0]:
                         print(f"warning ({m.label}): {w.message}", file=sys.stderr)
@@ -76,8 +82,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     state = {"robot": None, "config": None}
 
     def make_robot(method, label, seed):
-        rc = cell_robot_config(cfg.robot, method, label, seed, cfg.object_overrides,
-                               cfg.allow_below_floor)
+        rc = cell_robot_config(
+            cfg.robot, method, label, seed, cfg.object_overrides, cfg.allow_below_floor
+        )
         if state["config"] != rc:
             if state["robot"] is not None:
                 state["robot"].disconnect()
@@ -89,12 +96,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     recorder = None
     if cfg.dataset_root:
         fps = round(1.0 / cfg.robot.control.control_period_s)
-        recorder = DatasetRecorder(cfg.dataset_root, cfg.dataset_repo_id, fps,
-                                   task="dsgrasp-trial grasp and lift")
+        recorder = DatasetRecorder(
+            cfg.dataset_root, cfg.dataset_repo_id, fps, task="dsgrasp-trial grasp and lift"
+        )
     csv_path = Path(cfg.csv_path).expanduser()
     try:
-        outcome = run_session(cfg.protocol, csv_path, make_robot, ConsoleOperator(),
-                              recorder)
+        outcome = run_session(cfg.protocol, csv_path, make_robot, ConsoleOperator(), recorder)
     finally:
         if recorder is not None:
             recorder.close()
@@ -102,8 +109,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             state["robot"].disconnect()
     p = cfg.protocol
     print(table3(outcome.rows, [m.label for m in p.parsed_methods], p.objects))
-    print(f"{len(outcome.ran)} trials run, {outcome.skipped} resumed from {csv_path}"
-          + (f"; dataset {cfg.dataset_root}" if cfg.dataset_root else ""))
+    print(
+        f"{len(outcome.ran)} trials run, {outcome.skipped} resumed from {csv_path}"
+        + (f"; dataset {cfg.dataset_root}" if cfg.dataset_root else "")
+    )
     return 130 if outcome.interrupted else 0
 
 
