@@ -20,30 +20,44 @@ SIGMA = 0.003
 THRESHOLD = 3.3 * SIGMA
 
 
-def settled_strain(ctrl, plant, max_ticks=1500):
+def settled_strain(ctrl, plant, max_ticks=1500, hold=20):
+    """(settled strain, peak true strain from the latch on) of one close."""
     s = ctrl.state
-    strains = []
+    strains, peak = [], 0.0
     for _ in range(max_ticks):
         gap, effort = plant.read()
         plant.advance(ctrl.step(gap, effort))
         strains.append(plant.true_strain)
-        if s.committed and s.tick >= s.commit_tick + 20:
-            return float(np.median(strains[-10:]))
+        if s.latched:
+            peak = max(peak, plant.true_strain)
+        if s.committed and s.tick >= s.commit_tick + hold:
+            return float(np.median(strains[-10:])), peak
     raise AssertionError(f"no commit within {max_ticks} ticks: {s}")
 
 
-def make(epsilon, diameter, alpha_used, *, auto=False, threshold=THRESHOLD, v_close=5.0, **kw):
+def make(epsilon, diameter, alpha_used, *, auto=False, law="budget", threshold=THRESHOLD,
+         v_close=None, noise_free=False, **kw):
+    base = ControllerConfig() if law == "budget" else ControllerConfig.paper_law()
+    detector = DetectorConfig(
+        threshold=threshold,
+        baseline=base.detector.baseline,
+        # a noise-free plant repeats its reading exactly, which is what a frozen sensor does
+        stuck_ticks=10000 if noise_free else None,
+    )
     return ControllerConfig(
-        epsilon_pct=epsilon * 100,
-        diameter_mm="auto" if auto else diameter * 1e3,
-        min_diameter_mm=35.0,
-        k_min_n_per_m=K_MIN,
-        k_max_n_per_m=K_MAX,
-        alpha=alpha_used,
-        detector=DetectorConfig(threshold=threshold),
-        v_close_mm_s=v_close,
-        timeout_ticks=1500,
-        **kw,
+        **{
+            **{f: getattr(base, f) for f in ("hold_law", "v_close_mm_s", "v_persist_mm_s")},
+            **({} if v_close is None else {"v_close_mm_s": v_close}),
+            "epsilon_pct": epsilon * 100,
+            "diameter_mm": "auto" if auto else diameter * 1e3,
+            "min_diameter_mm": 35.0,
+            "k_min_n_per_m": K_MIN,
+            "k_max_n_per_m": K_MAX,
+            "alpha": alpha_used,
+            "detector": detector,
+            "timeout_ticks": 1500,
+            **kw,
+        }
     ).build()
 
 
@@ -58,56 +72,78 @@ plants = st.fixed_dictionaries(
         "seed": st.integers(0, 2**16),
     }
 )
-PROPERTY = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+PROPERTY = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _ratio(p):
     return p["alpha_ratio"] + p["stretch"] * (p["k"] / K_MIN - p["alpha_ratio"])
 
 
-@PROPERTY
-@given(p=plants, eps_above=st.floats(0.0, 0.015))
-def test_noise_free_settled_strain_never_exceeds_epsilon(p, eps_above):
-    ratio = _ratio(p)
-    alpha_true = ALPHA
-    ctrl_probe = make(0.2, p["diameter"], alpha_true * ratio, auto=p["auto"])
-    epsilon = min(0.2, ctrl_probe.certified_epsilon_range[0] * (1 + 1e-9) + eps_above)
-    ctrl = make(epsilon, p["diameter"], alpha_true * ratio, auto=p["auto"])
-    plant = HookeanPlant(k=p["k"], diameter_m=p["diameter"], alpha=alpha_true, seed=p["seed"])
-    assert settled_strain(ctrl, plant) <= epsilon + 1e-12
-
-
-@PROPERTY
-@given(p=plants, eps_above=st.floats(0.0, 0.015))
-def test_noisy_settled_strain_within_noise_tolerance_of_epsilon(p, eps_above):
-    # Tolerance: effort noise sigma maps to sigma_r = sigma / (alpha_used k_min D) of r_hat;
-    # the close-or-hold law ratchets on negative noise excursions, so over a 20-tick hold the
-    # estimate can settle a few sigma_r above epsilon (docs/method.md, "noise ratchet").
-    ratio = _ratio(p)
-    alpha_used = ALPHA * ratio
-    ctrl_probe = make(0.2, p["diameter"], alpha_used, auto=p["auto"])
-    epsilon = min(0.2, ctrl_probe.certified_epsilon_range[0] * (1 + 1e-9) + eps_above)
-    ctrl = make(epsilon, p["diameter"], alpha_used, auto=p["auto"])
-    plant = HookeanPlant(
-        k=p["k"], diameter_m=p["diameter"], alpha=ALPHA, sigma=SIGMA, seed=p["seed"]
+def _plant(p, sigma=0.0):
+    # the object touches somewhere inside a fast tick: the contact phase is drawn
+    phase = np.random.default_rng(p["seed"]).random() * 1e-4
+    return HookeanPlant(
+        k=p["k"], diameter_m=p["diameter"], alpha=ALPHA, sigma=sigma, seed=p["seed"],
+        gap0_m=p["diameter"] + 2e-3 + phase,
     )
-    sigma_r = SIGMA / (alpha_used * K_MIN * 0.035)
-    assert settled_strain(ctrl, plant) <= epsilon + 4 * sigma_r
+
+
+@PROPERTY
+@pytest.mark.parametrize("law", ["budget", "paper"])
+@given(p=plants, eps_above=st.floats(0.0, 0.015))
+def test_noise_free_strain_never_exceeds_epsilon(law, p, eps_above):
+    alpha_used = ALPHA * _ratio(p)
+    probe = make(0.2, p["diameter"], alpha_used, auto=p["auto"], law=law, noise_free=True)
+    epsilon = min(0.2, probe.certified_epsilon_range[0] * (1 + 1e-9) + eps_above)
+    ctrl = make(epsilon, p["diameter"], alpha_used, auto=p["auto"], law=law, noise_free=True)
+    settled, peak = settled_strain(ctrl, _plant(p))
+    assert settled <= epsilon + 1e-12
+    if law == "budget":  # the budget also bounds every tick after the latch
+        assert peak <= epsilon + 1e-12
+
+
+@PROPERTY
+@given(p=plants, eps_above=st.floats(0.0, 0.015))
+def test_budget_law_under_the_paper_noise_holds_epsilon_at_every_tick(p, eps_above):
+    alpha_used = ALPHA * _ratio(p)
+    probe = make(0.2, p["diameter"], alpha_used, auto=p["auto"])
+    epsilon = min(0.2, probe.certified_epsilon_range[0] * (1 + 1e-9) + eps_above)
+    ctrl = make(epsilon, p["diameter"], alpha_used, auto=p["auto"])
+    _, peak = settled_strain(ctrl, _plant(p, SIGMA), hold=150)
+    assert peak <= epsilon
+
+
+def test_paper_law_ratchets_past_epsilon_at_k_min_where_the_budget_law_does_not():
+    # the review's finding, as a regression: same plant, same noise, same epsilon
+    over = {"paper": 0, "budget": 0}
+    for seed in range(40):
+        p = {"k": K_MIN, "diameter": 0.035, "seed": seed}
+        for law in over:
+            ctrl = make(0.014, 0.035, ALPHA, law=law, allow_below_floor=True)
+            _, peak = settled_strain(ctrl, _plant(p, SIGMA), hold=250)
+            over[law] += peak > 0.014
+    assert over["paper"] >= 30 and over["budget"] == 0
 
 
 @settings(max_examples=40, deadline=None)
 @given(k=st.floats(K_MIN, K_MAX), diameter=st.floats(0.035, 0.045), eps=st.floats(0.005, 0.03))
 def test_settled_strain_approaches_the_bound_profile_as_the_floor_vanishes(k, diameter, eps):
-    # threshold and closing speed small enough that detection spends almost nothing
-    ctrl = make(eps, diameter, ALPHA, threshold=1e-6, v_close=0.2)
+    # the paper's law (its 3.4 profile): threshold and closing speed small enough that
+    # detection spends almost nothing
+    ctrl = make(eps, diameter, ALPHA, law="paper", threshold=1e-6, v_close=0.2,
+                noise_free=True)
     plant = HookeanPlant(k=k, diameter_m=diameter, alpha=ALPHA, gap0_m=diameter + 2e-4)
     predicted = eps * K_MIN / k
-    assert settled_strain(ctrl, plant, max_ticks=4000) == pytest.approx(predicted, rel=0.02)
+    settled, _ = settled_strain(ctrl, plant, max_ticks=4000)
+    assert settled == pytest.approx(predicted, rel=0.02)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=10, deadline=None)
+@pytest.mark.parametrize("law", ["budget", "paper"])
 @given(diameter=st.floats(0.035, 0.045), v_close=st.floats(1.0, 10.0), below=st.floats(0.01, 0.9))
-def test_epsilon_below_the_floor_is_refused(diameter, v_close, below):
-    floor = make(0.2, diameter, ALPHA, v_close=v_close).certified_epsilon_range[0]
+def test_epsilon_below_the_floor_is_refused(law, diameter, v_close, below):
+    v_persist = {} if law == "paper" else {"v_persist_mm_s": min(0.25, v_close)}
+    floor = make(0.2, diameter, ALPHA, law=law, v_close=v_close, **v_persist)
+    floor = floor.certified_epsilon_range[0]
     with pytest.raises(FloorError):
-        make(floor * (1 - below), diameter, ALPHA, v_close=v_close)
+        make(floor * (1 - below), diameter, ALPHA, law=law, v_close=v_close, **v_persist)

@@ -35,7 +35,7 @@ NAN, INF = float("nan"), float("inf")
         ("v_release_mm_s", -1.0, ">= 0"),
         ("v_persist_mm_s", 9.0, "<= v_close"),
         ("kp_mm_s_per_pct", NAN, "> 0"),
-        ("timeout_ticks", 0, "integer >= 1"),
+        ("timeout_ticks", 0, "integer in [1, 1000000]"),
         ("method", "gentle", "strain, fixed_low, fixed_high"),
     ],
 )

@@ -1,10 +1,15 @@
-"""StrainController and FixedForceController tick by tick (paper 3.5, 3.6, 6.3)."""
+"""The paper's law and the fixed-force baselines tick by tick (paper 3.5, 3.6, 6.3).
+
+The certified budget law has its own tests (test_control_budget.py, test_control_guard.py).
+"""
 
 import math
 
 import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, Phase, StiffnessFitConfig
+
+PAPER = ControllerConfig.paper_law
 
 ALPHA = 0.025
 I_IDLE = 0.12
@@ -20,7 +25,7 @@ def warm(ctrl, n=10, gap=0.05):
 
 
 def test_full_speed_before_latch_even_with_large_effort_during_confirmation():
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     warm(ctrl)
     # a huge effort that has not yet persisted must not taper the close
     assert ctrl.step(0.041, effort_for(50.0)) == pytest.approx(0.005)
@@ -31,7 +36,7 @@ def test_full_speed_before_latch_even_with_large_effort_during_confirmation():
 
 
 def test_proportional_law_after_latch_and_reclose_on_drop():
-    cfg = ControllerConfig(epsilon_pct=1.5, kp_mm_s_per_pct=2.0, diameter_mm=40.0)
+    cfg = PAPER(epsilon_pct=1.5, kp_mm_s_per_pct=2.0, diameter_mm=40.0)
     ctrl = cfg.build()
     warm(ctrl)
     f_eps = 0.015 * 2000 * 0.04  # 1.2 N is r_hat = eps
@@ -49,7 +54,7 @@ def test_proportional_law_after_latch_and_reclose_on_drop():
 
 
 def test_v_release_allows_active_opening():
-    ctrl = ControllerConfig(epsilon_pct=1.5, v_release_mm_s=0.5).build()
+    ctrl = PAPER(epsilon_pct=1.5, v_release_mm_s=0.5).build()
     warm(ctrl)
     for _ in range(3):
         v = ctrl.step(0.039, effort_for(10.0))
@@ -57,7 +62,7 @@ def test_v_release_allows_active_opening():
 
 
 def test_commit_when_command_below_fraction_and_timeout_without_contact():
-    ctrl = ControllerConfig(timeout_ticks=30).build()
+    ctrl = PAPER(timeout_ticks=30).build()
     for _ in range(30):
         ctrl.step(0.05, I_IDLE)
     assert ctrl.state.timed_out and not ctrl.state.committed
@@ -65,22 +70,26 @@ def test_commit_when_command_below_fraction_and_timeout_without_contact():
 
 
 def test_rest_warmup_holds_still():
-    ctrl = ControllerConfig(close_during_warmup=False).build()
+    ctrl = PAPER(close_during_warmup=False).build()
     commands = [ctrl.step(0.05, I_IDLE) for _ in range(10)]
     assert commands == [0.0] * 10
     assert ctrl.step(0.05, I_IDLE) == pytest.approx(0.005)
 
 
-def test_slow_persistence_between_crossing_and_latch():
-    ctrl = ControllerConfig(v_persist_mm_s=1.0).build()
+def test_slow_window_opens_at_the_first_crossing_and_stays_open_until_the_latch():
+    ctrl = PAPER(v_persist_mm_s=1.0).build()
     warm(ctrl)
+    assert ctrl.step(0.041, I_IDLE) == pytest.approx(0.005)
     assert ctrl.step(0.041, effort_for(1.0)) == pytest.approx(0.001)
-    assert ctrl.step(0.041, I_IDLE) == pytest.approx(0.005)  # spike ended: full speed again
+    # a broken persistence run does not return to v_close (paper 6.3: the window is from
+    # the first crossing to the confirmation)
+    assert ctrl.step(0.041, I_IDLE) == pytest.approx(0.001)
+    assert ctrl.detector.run == 0 and not ctrl.state.latched
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), None])
 def test_bad_samples_hold_and_report_fault(bad):
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     warm(ctrl)
     assert ctrl.step(0.045, bad) == 0.0
     assert ctrl.step(bad, I_IDLE) == 0.0
@@ -93,7 +102,7 @@ def test_bad_samples_hold_and_report_fault(bad):
 
 
 def test_bad_sample_during_squeeze_never_closes_further():
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     warm(ctrl)
     for _ in range(3):
         ctrl.step(0.0395, effort_for(0.5))
@@ -101,8 +110,27 @@ def test_bad_sample_during_squeeze_never_closes_further():
     assert ctrl.step(0.0394, float("nan")) == 0.0
 
 
+def test_fixed_force_keeps_v_slow_after_a_broken_persistence_run():
+    ctrl = PAPER(method="fixed_high", v_slow_mm_s=1.0).build()
+    warm(ctrl)
+    assert ctrl.step(0.041, effort_for(0.5)) == pytest.approx(0.001)
+    assert ctrl.step(0.041, I_IDLE) == pytest.approx(0.001)  # paper 3.6: not back to v_close
+
+
+def test_fixed_force_with_a_slow_v_slow_commits_only_when_its_force_is_reached():
+    # v_slow = 0.2 mm/s is below 5 % of v_close: a speed-based commit would fire at the latch
+    ctrl = PAPER(method="fixed_high", v_slow_mm_s=0.2).build()
+    warm(ctrl)
+    for _ in range(3):
+        v = ctrl.step(0.041, effort_for(0.5))
+    assert ctrl.state.latched and v == pytest.approx(0.0002)
+    assert not ctrl.state.committed
+    ctrl.step(0.040, effort_for(4.6))
+    assert ctrl.state.committed
+
+
 def test_fixed_low_stops_on_contact_and_creeps_at_v_slow_when_force_drops():
-    ctrl = ControllerConfig(method="fixed_low", v_slow_mm_s=1.0).build()
+    ctrl = PAPER(method="fixed_low", v_slow_mm_s=1.0).build()
     warm(ctrl)
     assert ctrl.step(0.041, effort_for(0.5)) == pytest.approx(0.001)  # first crossing: v_slow
     ctrl.step(0.041, effort_for(0.6))
@@ -112,7 +140,7 @@ def test_fixed_low_stops_on_contact_and_creeps_at_v_slow_when_force_drops():
 
 
 def test_fixed_high_stops_at_f_th_above_contact():
-    ctrl = ControllerConfig(method="fixed_high", f_th_effort=0.10).build()  # 4 N above contact
+    ctrl = PAPER(method="fixed_high", f_th_effort=0.10).build()  # 4 N above contact
     warm(ctrl)
     for _ in range(3):
         ctrl.step(0.041, effort_for(0.5))
@@ -123,7 +151,7 @@ def test_fixed_high_stops_at_f_th_above_contact():
 
 
 def test_auto_diameter_uses_gap_at_latch():
-    ctrl = ControllerConfig(diameter_mm="auto", min_diameter_mm=30.0, epsilon_pct=2.0).build()
+    ctrl = PAPER(diameter_mm="auto", min_diameter_mm=30.0, epsilon_pct=2.0).build()
     warm(ctrl)
     for _ in range(3):
         ctrl.step(0.0375, effort_for(0.5))
@@ -132,7 +160,7 @@ def test_auto_diameter_uses_gap_at_latch():
 
 
 def test_set_epsilon_checks_floor():
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     ctrl.set_epsilon(0.018)
     assert ctrl.state.epsilon == 0.018
     with pytest.raises(ValueError, match="floor"):
@@ -142,7 +170,7 @@ def test_set_epsilon_checks_floor():
 
 
 def test_reset_rearms_everything():
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     warm(ctrl)
     for _ in range(5):
         ctrl.step(0.039, effort_for(3.0))
@@ -152,11 +180,9 @@ def test_reset_rearms_everything():
     assert s.phase == Phase.WARMUP and math.isnan(s.gap_m)
 
 
-def test_online_fit_raises_k_used_within_class_range():
-    cfg = ControllerConfig(
-        epsilon_pct=5.0,
-        v_close_mm_s=0.5,
-        detector=DetectorConfig(threshold=0.001),
+def test_online_fit_raises_k_used_to_a_lower_bound_of_k():
+    cfg = PAPER(
+        epsilon_pct=5.0, v_close_mm_s=0.5, detector=DetectorConfig(threshold=0.001),
         fit=StiffnessFitConfig(enabled=True, min_travel_mm=0.2),
     )
     ctrl = cfg.build()
@@ -165,12 +191,13 @@ def test_online_fit_raises_k_used_within_class_range():
     for _ in range(600):
         v = ctrl.step(gap, effort_for(k * max(0.0, 0.040 - gap)))
         gap -= v * 0.02
-    # the through-origin slope carries the force already present at the latch, hence 5 %
-    assert ctrl.state.k_used == pytest.approx(k, rel=0.05)
+    # the fit has an intercept (the latch fires with force already present) and hands over
+    # a lower confidence bound: close to k, never above it by more than the noise allows
+    assert 0.9 * k <= ctrl.state.k_used <= k * 1.001
 
 
 def test_latch_and_commit_ticks_share_the_controller_clock_across_faults():
-    ctrl = ControllerConfig(epsilon_pct=1.5).build()
+    ctrl = PAPER(epsilon_pct=1.5).build()
     warm(ctrl)  # ticks 0-9
     ctrl.step(0.041, float("nan"))  # tick 10: rejected, unseen by the detector
     for _ in range(3):  # ticks 11-13: the persistence window; r_hat >> eps at the latch
@@ -184,7 +211,7 @@ def test_latch_and_commit_ticks_share_the_controller_clock_across_faults():
 def test_auto_diameter_with_a_non_positive_gap_at_latch_holds(gap_at_latch):
     # a mis-calibrated gap mapping: D = x_c would divide by zero or make r_hat negative,
     # and a negative r_hat drives the law to full closing speed
-    ctrl = ControllerConfig(diameter_mm="auto", epsilon_pct=1.5).build()
+    ctrl = PAPER(diameter_mm="auto", epsilon_pct=1.5).build()
     warm(ctrl)
     for _ in range(3):
         v = ctrl.step(gap_at_latch, effort_for(0.5))
@@ -194,7 +221,7 @@ def test_auto_diameter_with_a_non_positive_gap_at_latch_holds(gap_at_latch):
 
 
 def test_rest_warmup_ticks_do_not_count_toward_the_timeout():
-    ctrl = ControllerConfig(close_during_warmup=False, timeout_ticks=12).build()
+    ctrl = PAPER(close_during_warmup=False, timeout_ticks=12).build()
     for _ in range(10 + 11):
         ctrl.step(0.05, I_IDLE)
     assert not ctrl.state.timed_out and ctrl.state.closing_ticks == 11
@@ -203,7 +230,7 @@ def test_rest_warmup_ticks_do_not_count_toward_the_timeout():
 
 
 def test_noise_margin_holds_z_sigma_r_below_epsilon():
-    ctrl = ControllerConfig(epsilon_pct=1.5, noise_margin_sigma=3.0).build()
+    ctrl = PAPER(epsilon_pct=1.5, noise_margin_sigma=3.0).build()
     d = 0.003
     for i in range(10):  # warm-up efforts I_IDLE -+ d: mean I_IDLE, sample std d * sqrt(10/9)
         ctrl.step(0.05, I_IDLE + (d if i % 2 else -d))
@@ -223,7 +250,7 @@ def test_noise_margin_shrinks_the_ratchet_at_k_min():
     from lerobot_dsgrasp.sim.plant import HookeanPlant
 
     def peak(margin, seed):
-        ctrl = ControllerConfig(epsilon_pct=1.5, noise_margin_sigma=margin).build()
+        ctrl = PAPER(epsilon_pct=1.5, noise_margin_sigma=margin).build()
         plant = HookeanPlant(k=2000, diameter_m=0.04, alpha=ALPHA, sigma=0.003, seed=seed)
         s, worst = ctrl.state, 0.0
         while s.commit_tick is None or s.tick < s.commit_tick + 250:

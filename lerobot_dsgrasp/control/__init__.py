@@ -4,25 +4,31 @@ Nothing here reads a clock, a file, a port or a simulator: controllers are fed s
 return commands. See docs/method.md for each equation beside the function computing it.
 """
 
+from .certificate import Certificate, FloorParts, certified_floor
 from .config import ControllerConfig, DetectorConfig, StiffnessFitConfig
 from .controller import GraspController
 from .detector import ContactDetector, threshold_from_noise
 from .estimate import certified_true_strain, force_proxy, is_certified, stop_force, strain_estimate
+from .faults import FaultCode
 from .fixed_force import FixedForceController
 from .floor import FloorCheck, FloorError, check_floor, detection_floor
 from .spec import EPSILON_MAX, GraspSpec
 from .state import GraspState, Phase
 from .stiffness_fit import StiffnessFit
-from .strain import StrainController
+from .strain import HOLD_LAWS, StrainController
 
 __all__ = [
     "EPSILON_MAX",
+    "HOLD_LAWS",
+    "Certificate",
     "ContactDetector",
     "ControllerConfig",
     "DetectorConfig",
+    "FaultCode",
     "FixedForceController",
     "FloorCheck",
     "FloorError",
+    "FloorParts",
     "GraspController",
     "GraspSpec",
     "GraspState",
@@ -30,6 +36,7 @@ __all__ = [
     "StiffnessFit",
     "StiffnessFitConfig",
     "StrainController",
+    "certified_floor",
     "certified_true_strain",
     "check_floor",
     "detection_floor",

@@ -3,45 +3,96 @@
 Field names carry their unit where it is not SI, as users and the paper speak them; build()
 converts to the SI core once. Validation runs in __post_init__, so a bad YAML or CLI value
 fails when the config is parsed, naming the field.
+
+Defaults are the certified controller (hold_law `budget`, the slow window, a median baseline)
+on the paper's simulated sensor; `paper_law()` gives the paper's own settings, which the
+reproduction presets use.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
+from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
-from .detector import ContactDetector
+from .detector import BASELINES, ContactDetector
 from .fixed_force import FixedForceController
+from .guard import CloseGuard, GuardConfig, stuck_ticks_for
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
-from .strain import StrainController
+from .strain import HOLD_LAWS, StrainController
 from .validation import (
     require_choice,
     require_in_range,
-    require_int_at_least,
+    require_int_in_range,
     require_non_negative,
+    require_optional,
     require_positive,
 )
 
 METHODS = ("strain", "fixed_low", "fixed_high")
 AUTO = "auto"
+# The net's allowance for what the jaw map gets wrong besides its slope (mm).
+NET_BASE_TOLERANCE_MM = 0.05
 
 
 @dataclass
 class DetectorConfig:
-    """Contact detection (paper 3.1); effort units are the sensor's own."""
+    """Contact detection (paper 3.1) and the sensor it reads; effort units are the sensor's."""
 
     threshold: float = 0.0099  # dI_th: 3.3 sigma of the paper preset's 0.003 A noise
     n_warm: int = 10
     n_persist: int = 3
+    # I0 from the warm-up samples: "median" (one spike cannot move it) or the paper's "mean".
+    baseline: str = "median"
+    # The free-closing effort noise (standard deviation), as dsgrasp-calibrate-noise measures
+    # it; the certified floor and the strain budget are stated for this sigma.
+    noise_sigma: float = 0.003
+    # Free-closing level minus the rest level (signed; hardware, baseline at rest): a reading
+    # below rest while closing delays the latch by that much force.
+    free_closing_offset: float = 0.0
+    # Resolution of the reading (1 for Feetech load units; 0 = continuous): sets stuck_ticks.
+    effort_quantum: float = 0.0
+    # Exact repeats of the effort that mean a frozen sensor; None: derived from noise_sigma
+    # and effort_quantum for a false alarm below 1e-6 per tick.
+    stuck_ticks: int | None = None
+    # The calibrated rest level and how far from it a baseline may be (both or neither).
+    rest_level: float | None = None
+    rest_allowance: float | None = None
 
     def __post_init__(self) -> None:
         require_positive("detector.threshold", self.threshold, "effort units")
-        require_int_at_least("detector.n_warm", self.n_warm, 1)
-        require_int_at_least("detector.n_persist", self.n_persist, 1)
+        require_int_in_range("detector.n_warm", self.n_warm, 1, 1000)
+        require_int_in_range("detector.n_persist", self.n_persist, 1, 100)
+        require_choice("detector.baseline", self.baseline, BASELINES)
+        require_positive("detector.noise_sigma", self.noise_sigma, "effort units")
+        require_in_range(
+            "detector.free_closing_offset",
+            self.free_closing_offset,
+            -1e6,
+            1e6,
+            "effort units",
+        )
+        require_non_negative("detector.effort_quantum", self.effort_quantum, "effort units")
+        require_optional(require_int_in_range, "detector.stuck_ticks", self.stuck_ticks, 2, 10000)
+        require_optional(require_in_range, "detector.rest_level", self.rest_level, -1e6, 1e6)
+        require_optional(require_positive, "detector.rest_allowance", self.rest_allowance)
+        if (self.rest_level is None) != (self.rest_allowance is None):
+            raise ValueError(
+                f"detector.rest_level={self.rest_level!r} and detector.rest_allowance="
+                f"{self.rest_allowance!r} are invalid: give both (a calibrated rest level and "
+                "how far a baseline may be from it) or neither"
+            )
 
     def build(self) -> ContactDetector:
-        return ContactDetector(self.threshold, self.n_warm, self.n_persist)
+        return ContactDetector(self.threshold, self.n_warm, self.n_persist, self.baseline)
+
+    @property
+    def resolved_stuck_ticks(self) -> int:
+        if self.stuck_ticks is not None:
+            return self.stuck_ticks
+        return stuck_ticks_for(self.noise_sigma, self.effort_quantum)
 
 
 @dataclass
@@ -54,7 +105,7 @@ class StiffnessFitConfig:
     max_rel_se: float = 0.1  # accept when the slope's standard error is <= 10 percent of it
 
     def __post_init__(self) -> None:
-        require_int_at_least("fit.min_samples", self.min_samples, 2)
+        require_int_in_range("fit.min_samples", self.min_samples, 3, 100000)
         require_positive("fit.min_travel_mm", self.min_travel_mm, "mm")
         require_positive("fit.max_rel_se", self.max_rel_se)
 
@@ -66,32 +117,52 @@ class StiffnessFitConfig:
 
 @dataclass
 class ControllerConfig:
-    """Everything a grasp controller needs; defaults are the paper's simulation preset."""
+    """Everything a grasp controller needs (see the module docstring for the defaults)."""
 
     method: str = "strain"  # strain | fixed_low | fixed_high
     epsilon_pct: float = 1.5
     # float, or "auto": take D from the jaw gap at the contact latch (see GraspSpec)
     diameter_mm: float | str = 40.0
-    min_diameter_mm: float = 35.0  # smallest object expected; sets the floor check in auto mode
+    min_diameter_mm: float = 35.0  # smallest object expected (floor check in auto mode)
+    max_diameter_mm: float = 45.0  # largest object expected (latch-gap check in auto mode)
     k_min_n_per_m: float = 2000.0
     k_max_n_per_m: float = 10000.0
-    alpha: float = 0.025  # effort units per newton
+    alpha: float = 0.025  # effort units per newton; a lower bound certifies (paper 3.4)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
-    v_close_mm_s: float = 5.0
+    # "budget" (certified: a strain budget noise cannot ratchet) or the paper's "paper" law
+    hold_law: str = "budget"
+    # Per-grasp probability that the certificate fails at k_min (split evenly between the
+    # latch overshoot and the strain bound at the latch).
+    risk: float = 1e-4
+    v_close_mm_s: float = 4.0
     v_release_mm_s: float = 0.0
-    v_persist_mm_s: float | None = None  # slow-persistence refinement (paper 6.3); None = off
+    # Slow window: the speed from the first threshold crossing to the latch (paper 6.3);
+    # None: v_close to the latch, as in the paper's main sweep.
+    v_persist_mm_s: float | None = 0.25
     v_slow_mm_s: float = 1.0  # fixed-force baselines after the first crossing
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
-    # strain-law gain, mm/s of closing per percent of strain error; low enough that effort noise
-    # ratchets the hold little (docs/method.md, "noise ratchet")
+    # strain-law gain, mm/s of closing per percent of strain error (below the paper's
+    # saturating gain on purpose: docs/method.md, "Gain")
     kp_mm_s_per_pct: float = 2.0
     control_period_s: float = 0.02
     commit_speed_fraction: float = 0.05
     timeout_ticks: int = 500
     close_during_warmup: bool = True  # False on hardware: baseline at rest before motion
     fit: StiffnessFitConfig = field(default_factory=StiffnessFitConfig)
-    # hold this many warm-up noise sigmas (in r_hat) below epsilon; 0 = the paper's law
+    # paper law only: hold this many warm-up noise sigmas (in r_hat) below epsilon
     noise_margin_sigma: float = 0.0
+    # budget law, after the commit: re-close only when the mean r_hat over this many ticks
+    # is below epsilon - hold_window_z sigma_r / sqrt(ticks)
+    hold_window_ticks: int = 25
+    hold_window_z: float = 2.0
+    # budget law, held: how many times M still ticks may extend the budget (0: never)
+    hold_regrants: int = 8
+    # The jaw map: relative error of its slope (the jaw may travel this much more than
+    # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
+    # tolerance (None: slope error x D + goal resolution + 0.05 mm).
+    jaw_slope_error: float = 0.0
+    goal_resolution_mm: float = 0.0
+    net_tolerance_mm: float | None = None
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
 
     def __post_init__(self) -> None:
@@ -111,6 +182,12 @@ class ControllerConfig:
         if self.diameter_mm != AUTO:
             require_positive("diameter_mm", self.diameter_mm, "mm, or 'auto'")
         require_positive("min_diameter_mm", self.min_diameter_mm, "mm")
+        require_positive("max_diameter_mm", self.max_diameter_mm, "mm")
+        if self.max_diameter_mm < self.min_diameter_mm:
+            raise ValueError(
+                f"max_diameter_mm={self.max_diameter_mm!r} is invalid: expected >= "
+                f"min_diameter_mm ({self.min_diameter_mm:g})"
+            )
         require_positive("k_min_n_per_m", self.k_min_n_per_m, "N/m")
         require_positive("k_max_n_per_m", self.k_max_n_per_m, "N/m")
         if self.k_max_n_per_m < self.k_min_n_per_m:
@@ -119,6 +196,8 @@ class ControllerConfig:
                 f"({self.k_min_n_per_m:g})"
             )
         require_positive("alpha", self.alpha, "effort units per newton")
+        require_choice("hold_law", self.hold_law, HOLD_LAWS)
+        require_in_range("risk", self.risk, 0.0, 0.5, "per-grasp probability")
         require_positive("v_close_mm_s", self.v_close_mm_s, "mm/s")
         require_non_negative("v_release_mm_s", self.v_release_mm_s, "mm/s")
         if self.v_persist_mm_s is not None:
@@ -129,12 +208,28 @@ class ControllerConfig:
             require_in_range(
                 "v_slow_mm_s", self.v_slow_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
             )
+        else:
+            require_positive("v_slow_mm_s", self.v_slow_mm_s, "mm/s")
         require_non_negative("f_th_effort", self.f_th_effort, "effort units")
         require_positive("kp_mm_s_per_pct", self.kp_mm_s_per_pct, "mm/s per %")
         require_positive("control_period_s", self.control_period_s, "s")
         require_in_range("commit_speed_fraction", self.commit_speed_fraction, 0.0, 1.0)
-        require_int_at_least("timeout_ticks", self.timeout_ticks, 1)
+        require_int_in_range("timeout_ticks", self.timeout_ticks, 1, 10**6)
         require_non_negative("noise_margin_sigma", self.noise_margin_sigma)
+        if self.noise_margin_sigma > 0 and self.hold_law != "paper":
+            raise ValueError(
+                f"noise_margin_sigma={self.noise_margin_sigma!r} is invalid with hold_law="
+                f"{self.hold_law!r}: it belongs to hold_law='paper' (the budget law bounds the "
+                "strain geometrically); set hold_law: paper or noise_margin_sigma: 0"
+            )
+        require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
+        require_non_negative("hold_window_z", self.hold_window_z)
+        require_int_in_range("hold_regrants", self.hold_regrants, 0, 1000)
+        require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
+        require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
+        require_optional(
+            require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
+        )
 
     # -- conversions to the SI core ----------------------------------------------------------
     @property
@@ -146,12 +241,85 @@ class ControllerConfig:
         return None if self.diameter_mm == AUTO else self.diameter_mm * 1e-3
 
     @property
+    def reference_diameter_m(self) -> float:
+        """D in fixed-D mode; the smallest declared D in auto mode (the binding corner)."""
+        d = self.diameter_m
+        return self.min_diameter_mm * 1e-3 if d is None else d
+
+    @property
     def kp(self) -> float:
         """m/s per unit strain."""
         return self.kp_mm_s_per_pct * 1e-3 * 100.0
 
+    @property
+    def v_window_mm_s(self) -> float:
+        """The approach speed once the slow window opens."""
+        return self.v_close_mm_s if self.v_persist_mm_s is None else self.v_persist_mm_s
+
+    @property
+    def net_tolerance_m(self) -> float:
+        if self.net_tolerance_mm is not None:
+            return self.net_tolerance_mm * 1e-3
+        d = self.reference_diameter_m if self.diameter_m is not None else self.max_diameter_mm * 1e-3
+        mm = self.jaw_slope_error * d * 1e3 + self.goal_resolution_mm + NET_BASE_TOLERANCE_MM
+        return mm * 1e-3
+
     def spec(self) -> GraspSpec:
         return GraspSpec(self.epsilon, self.diameter_m, self.k_min_n_per_m)
+
+    def certificate(self) -> Certificate:
+        """The certified floor of this configuration (control/certificate.py)."""
+        det = self.detector
+        model = latch_model(
+            threshold=det.threshold,
+            noise_sigma=det.noise_sigma,
+            alpha=self.alpha,
+            k_min=self.k_min_n_per_m,
+            v_close=self.v_close_mm_s * 1e-3,
+            v_slow=self.v_window_mm_s * 1e-3,
+            control_period_s=self.control_period_s,
+            n_warm=det.n_warm,
+            n_persist=det.n_persist,
+            baseline=det.baseline,
+            free_closing_offset=det.free_closing_offset,
+            slope_error=self.jaw_slope_error,
+        )
+        return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
+
+    def _risk_shares(self) -> tuple[float, float]:
+        """(online latch bound, each still-window bound): half the risk is the floor's, the
+        other half goes to the bounds the budget is granted on."""
+        if self.hold_regrants == 0:
+            return self.risk / 2.0, self.risk / 2.0
+        return self.risk / 4.0, self.risk / 4.0 / self.hold_regrants
+
+    def guard(self, certificate: Certificate) -> CloseGuard:
+        det = self.detector
+        fixed = self.diameter_m is not None
+        return CloseGuard(
+            GuardConfig(
+                noise_sigma=det.noise_sigma,
+                stuck_ticks=det.resolved_stuck_ticks,
+                rest_level=det.rest_level,
+                rest_allowance=det.rest_allowance,
+                free_closing_offset=det.free_closing_offset,
+                baseline_at_rest=not self.close_during_warmup,
+                n_warm=det.n_warm,
+                alpha=self.alpha,
+                k_min=self.k_min_n_per_m,
+                baseline_se=certificate.model.baseline_se_n * self.alpha,
+                z_online=normal_isf(self._risk_shares()[0]),
+                z_regrant=normal_isf(self._risk_shares()[1]),
+                regrants=self.hold_regrants,
+                latch_quantile_m=certificate.latch_quantile_m,
+                lag_m=certificate.lag_m,
+                goal_resolution_m=certificate.goal_resolution_m,
+                slope_error=self.jaw_slope_error,
+                net_tolerance_m=self.net_tolerance_m,
+                net_diameter_m=self.diameter_m if fixed else self.min_diameter_mm * 1e-3,
+                max_latch_gap_m=self.diameter_m if fixed else self.max_diameter_mm * 1e-3,
+            )
+        )
 
     def build(self) -> GraspController:
         """The controller this config describes (StrainController or FixedForceController)."""
@@ -166,6 +334,8 @@ class ControllerConfig:
         )
         detector = self.detector.build()
         if self.method == "strain":
+            budget = self.hold_law == "budget"
+            certificate = self.certificate() if budget else None
             return StrainController(
                 self.spec(),
                 detector,
@@ -176,6 +346,12 @@ class ControllerConfig:
                 fit=self.fit.build(),
                 noise_margin_sigma=self.noise_margin_sigma,
                 allow_below_floor=self.allow_below_floor,
+                hold_law=self.hold_law,
+                certificate=certificate,
+                noise_sigma=self.detector.noise_sigma,
+                hold_window_ticks=self.hold_window_ticks,
+                hold_window_z=self.hold_window_z,
+                guard=self.guard(certificate) if budget else None,
                 **common,
             )
         f_th_effort = 0.0 if self.method == "fixed_low" else self.f_th_effort
@@ -186,3 +362,16 @@ class ControllerConfig:
             f_th=f_th_effort / self.alpha,
             **common,
         )
+
+    @classmethod
+    def paper_law(cls, **overrides) -> ControllerConfig:
+        """The paper's controller (section 3, simulation preset of 4.1): its law, the mean
+        baseline, v_close = 5 mm/s to the latch. What the reproduction presets run."""
+        base = cls(
+            hold_law="paper",
+            v_close_mm_s=5.0,
+            v_persist_mm_s=None,
+            detector=DetectorConfig(baseline="mean"),
+            allow_below_floor=overrides.pop("allow_below_floor", False),
+        )
+        return dataclasses.replace(base, **overrides)

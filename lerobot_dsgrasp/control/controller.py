@@ -1,14 +1,20 @@
 """What the strain controller and the fixed-force baselines share: sample checks, the
-detector, the force proxy, and the commit / timeout bookkeeping.
+detector, the force proxy, the commanded goal, and the commit / timeout bookkeeping.
 
 Commit rule (ours; the paper's law has no separate stop test): the close commits at the first
 tick from the contact latch on (the latch tick included) whose closing command is at most
-commit_speed_fraction * v_close. For the strain law that is r_hat within
-commit_speed_fraction * v_close / kp of epsilon (the proportional approach is geometric and
-may never reach epsilon exactly); for a fixed-force baseline it is the first tick its stop
-predicate holds. A close that has not committed after timeout_ticks closing ticks (warm-up at
-rest and rejected samples do not count) reports timed_out; neither event changes the command,
-the law stays active.
+commit_speed_fraction * v_close; a fixed-force baseline commits when its stop predicate
+holds. A close that has not committed after timeout_ticks closing ticks (warm-up at rest and
+rejected samples do not count) reports timed_out; under the paper's law and the baselines
+neither event changes the command, the law stays active.
+
+The approach (paper 3.6 and 6.3): v_close until the first threshold crossing, then the slow
+speed until the latch, also when a persistence run breaks (the slow window stays open).
+
+The controller integrates its own commands into the goal gap it has asked for (it starts at
+the jaw gap of the close's first valid sample, where the robots start the goal), so a closing
+limit can be kept by the command alone. With a guard (the budget law, control/guard.py) a
+fault before the latch aborts: the close reopens to its start and holds there until reset.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import math
 
 from .detector import ContactDetector
 from .estimate import force_proxy, strain_estimate
+from .faults import FaultCode
+from .guard import CloseGuard
 from .spec import GraspSpec
 from .state import GraspState, Phase
 from .validation import require_in_range, require_int_at_least, require_positive
@@ -26,6 +34,8 @@ _isfinite = math.isfinite
 # (mis-calibrated) must neither divide by zero nor flip the sign of r_hat (a negative r_hat
 # would close at full speed); a tiny D only over-estimates r_hat, the safe direction.
 MIN_AUTO_DIAMETER_M = 1e-4
+# Fault codes that describe this tick only (a hold, not an abort): cleared by a good sample.
+_PASSING = (FaultCode.REJECTED_SAMPLE, FaultCode.STUCK_EFFORT)
 
 
 class GraspController:
@@ -38,16 +48,21 @@ class GraspController:
         *,
         alpha: float,
         v_close: float,
+        v_slow: float | None = None,
         control_period_s: float = 0.02,
         commit_speed_fraction: float = 0.05,
         timeout_ticks: int = 500,
         close_during_warmup: bool = True,
         reference_diameter_m: float | None = None,
+        guard: CloseGuard | None = None,
     ):
         self.spec = spec
         self.detector = detector
         self.alpha = require_positive("alpha", alpha, "effort units per newton")
         self.v_close = require_positive("v_close", v_close, "m/s")
+        if v_slow is not None:
+            require_in_range("v_slow", v_slow, 0.0, v_close, "m/s, at most v_close")
+        self.v_slow = v_slow  # speed once the slow window opens; None: v_close to the latch
         self.control_period_s = require_positive("control_period_s", control_period_s, "s")
         self.commit_speed_fraction = require_in_range(
             "commit_speed_fraction", commit_speed_fraction, 0.0, 1.0
@@ -67,6 +82,7 @@ class GraspController:
             self.reference_diameter_m = require_positive(
                 "min_diameter_m", reference_diameter_m, "m"
             )
+        self.guard = guard
         self.state = GraspState()
         self.reset()
 
@@ -80,6 +96,8 @@ class GraspController:
         s.diameter_m = self.spec.diameter_m
         s.k_used = self.spec.k_min
         self._diameter = self.reference_diameter_m
+        if self.guard is not None:
+            self.guard.reset(self.spec.epsilon)
         self._on_reset()
 
     def _on_reset(self) -> None:
@@ -98,29 +116,45 @@ class GraspController:
             s.fault = _describe_fault(gap_m, effort)
             s.n_faults += 1
             s.consecutive_faults += 1
+            if self.guard is not None and not s.aborted:
+                s.fault_code = FaultCode.REJECTED_SAMPLE
             s.command = 0.0
             return 0.0
         s.fault = None
         s.consecutive_faults = 0
+        if not s.aborted and s.fault_code in _PASSING:  # a hold lasts while its cause does
+            s.fault_code = FaultCode.NONE
         s.gap_m = gap_m
         s.effort = effort
+        if s.aborted or s.fault_code == FaultCode.START_IN_CONTACT:
+            s.command = 0.0
+            return 0.0
+        if s.goal_gap_m is None:
+            s.goal_gap_m = s.start_gap_m = gap_m
+            if self.guard is not None and self.guard.start_in_contact(gap_m):
+                return self._start_in_contact()
         det = self.detector
         was_latched = det.latched
         det.update(gap_m, effort)
 
         if det.tick < det.n_warm:  # this sample went into the baseline I0
             s.phase = Phase.WARMUP
+            if self.guard is not None and det.armed:  # the baseline was taken on this tick
+                code = self.guard.baseline(det.i0, det.spread)
+                if code is not None:
+                    return self._fault(code)
             if not self.close_during_warmup:  # at rest: not a closing tick
                 s.command = 0.0
                 return 0.0
-            s.command = self.v_close
-            s.closing_ticks += 1
-            self._check_timeout()
-            return s.command
+            return self._issue(self.v_close)
 
         s.i0 = det.i0
         f_hat = force_proxy(effort, det.i0, self.alpha)
         s.f_hat = f_hat
+        if self.guard is not None:
+            code = self._guard_tick(effort - det.i0)
+            if code is not None:
+                return self._fault(code)
         if det.latched and not was_latched:
             s.latched = True
             s.x_c = det.x_c
@@ -131,18 +165,37 @@ class GraspController:
             if self.spec.diameter_m is None:
                 self._diameter = max(det.x_c, MIN_AUTO_DIAMETER_M)
                 s.diameter_m = self._diameter
+            if self.guard is not None:
+                code = self.guard.latch_gap(det.x_c)
+                if code is not None:
+                    return self._fault(code)
+                self.guard.grant(
+                    x_latch=det.x_c, f_hat=f_hat, diameter_m=self._diameter, epsilon=s.epsilon
+                )
+                s.ucb = self.guard.budget.ucb
+                s.budget_m = max(0.0, det.x_c - self.guard.limit())
         self._before_law(gap_m, f_hat)
         s.r_hat = strain_estimate(f_hat, s.k_used, self._diameter)
 
         command = self._law()
-        s.command = command
+        if self.guard is not None:
+            limit = self.guard.limit()
+            s.limit_gap_m = limit
+            reach = (s.goal_gap_m - limit) / self.control_period_s
+            if command > reach:
+                if not s.latched:  # the approach used its whole travel: no silent squeeze
+                    return self._fault(FaultCode.NO_LATCH)
+                command = reach  # may be an opening: the goal is pulled back to the limit
         if not s.committed:
             s.closing_ticks += 1
-            if s.latched and command <= self.commit_speed_fraction * self.v_close:
+            if s.latched and self._commits(command):
                 s.committed = True
                 s.commit_tick = s.tick
             else:
                 self._check_timeout()
+                if s.timed_out and self.guard is not None and not s.latched:
+                    return self._fault(FaultCode.TIMEOUT)
+        self._after_command(command)
         if s.committed:
             s.phase = Phase.HOLD
         elif s.latched:
@@ -151,7 +204,72 @@ class GraspController:
             s.phase = Phase.CONFIRMING
         else:
             s.phase = Phase.APPROACH
+        return self._move(command)
+
+    def _issue(self, command: float) -> float:
+        """A warm-up tick closing at v_close (counts as closing, may time out)."""
+        s = self.state
+        s.closing_ticks += 1
+        self._check_timeout()
+        if self.guard is not None:
+            if s.goal_gap_m - command * self.control_period_s <= self.guard.limit():
+                return self._fault(FaultCode.NO_LATCH)
+        return self._move(command)
+
+    def _move(self, command: float) -> float:
+        s = self.state
+        s.command = command
+        s.goal_gap_m -= command * self.control_period_s
         return command
+
+    def _guard_tick(self, rise: float) -> FaultCode | None:
+        s, det, guard = self.state, self.detector, self.guard
+        code = guard.stuck(s.effort)
+        if code is not None:
+            return code
+        if not s.latched:
+            if not det.crossed:
+                code = guard.first_moving(rise)
+                if code is not None:
+                    return code
+            if det.mirror_run >= det.n_persist:
+                return FaultCode.EFFORT_SIGN
+        return None
+
+    def _fault(self, code: FaultCode) -> float:
+        """Before the latch: abort, reopening to the start. After it: hold where the goal is."""
+        s = self.state
+        s.fault_code = code
+        if s.latched and code != FaultCode.LATCH_GAP:
+            s.phase = Phase.HOLD if s.committed else Phase.SQUEEZE
+            s.command = 0.0
+            return 0.0
+        s.aborted = True
+        s.phase = Phase.ABORTED
+        return self._move(-(s.start_gap_m - s.goal_gap_m) / self.control_period_s)
+
+    def _start_in_contact(self) -> float:
+        """The jaw is already at or inside the object: treated as in contact, with no travel
+        granted (the strain it already holds is unknown), so the goal stays where it is."""
+        s = self.state
+        s.fault_code = FaultCode.START_IN_CONTACT
+        s.latched = s.committed = True
+        s.x_c = s.start_gap_m
+        s.latch_tick = s.commit_tick = s.tick
+        s.limit_gap_m = s.start_gap_m
+        s.budget_m = 0.0
+        s.phase = Phase.HOLD
+        s.command = 0.0
+        return 0.0
+
+    def _commits(self, command: float) -> bool:
+        return command <= self.commit_speed_fraction * self.v_close
+
+    def _approach_speed(self) -> float:
+        """v_close, or the slow speed once the first threshold crossing opened the window."""
+        if self.v_slow is not None and self.detector.crossed:
+            return self.v_slow
+        return self.v_close
 
     def _check_timeout(self) -> None:
         s = self.state
@@ -159,6 +277,9 @@ class GraspController:
             s.timed_out = True
 
     def _before_law(self, gap_m: float, f_hat: float) -> None:
+        pass
+
+    def _after_command(self, command: float) -> None:
         pass
 
     def _law(self) -> float:

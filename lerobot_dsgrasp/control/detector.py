@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
-from .validation import require_int_at_least, require_positive
+from .validation import require_choice, require_int_at_least, require_positive
 
 DEFAULT_N_SIGMA = 3.3
+BASELINES = ("median", "mean")
 
 
 def threshold_from_noise(sigma: float, n_sigma: float = DEFAULT_N_SIGMA) -> float:
@@ -19,9 +20,12 @@ def threshold_from_noise(sigma: float, n_sigma: float = DEFAULT_N_SIGMA) -> floa
 class ContactDetector:
     """Latch contact when I - I0 >= dI_th has held for N_persist consecutive ticks.
 
-    I0 is the mean of the first N_warm samples (a single sample would carry its own noise
-    into every later comparison; the mean shrinks that by sqrt(N_warm)). Detection is
-    disarmed during warm-up. At the latch it records x_c (gap), I_c (effort) and the tick.
+    I0 is taken over the first N_warm samples: their mean as in the paper, or (the default
+    for the certified controller) their median, which a single spike cannot move. Detection
+    is disarmed during warm-up. At the latch it records x_c (gap), I_c (effort) and the tick.
+    `crossed` says the signal has been above threshold at least once since arming (the slow
+    window of the close opens there and stays open until the latch). `mirror_run` counts
+    consecutive ticks with I - I0 <= -dI_th: a squeeze read with the wrong sign.
     Callers feed only valid samples; the controller decides what an invalid one means.
     """
 
@@ -29,37 +33,43 @@ class ContactDetector:
         "threshold",
         "n_warm",
         "n_persist",
+        "baseline",
         "tick",
         "i0",
         "run",
+        "mirror_run",
+        "crossed",
         "latched",
         "x_c",
         "i_c",
         "latch_tick",
-        "_warm_sum",
-        "_warm_sq",
-        "_warm_n",
         "sigma",
+        "spread",
+        "_warm",
     )
 
-    def __init__(self, threshold: float, n_warm: int = 10, n_persist: int = 3):
+    def __init__(
+        self, threshold: float, n_warm: int = 10, n_persist: int = 3, baseline: str = "mean"
+    ):
         self.threshold = require_positive("detector.threshold", threshold, "effort units")
         self.n_warm = require_int_at_least("detector.n_warm", n_warm, 1)
         self.n_persist = require_int_at_least("detector.n_persist", n_persist, 1)
+        self.baseline = require_choice("detector.baseline", baseline, BASELINES)
         self.reset()
 
     def reset(self) -> None:
         self.tick = -1
         self.i0: float | None = None
         self.run = 0  # consecutive ticks at or above threshold
+        self.mirror_run = 0  # consecutive ticks at or below -threshold
+        self.crossed = False
         self.latched = False
         self.x_c: float | None = None
         self.i_c: float | None = None
         self.latch_tick: int | None = None
-        self._warm_sum = 0.0
-        self._warm_sq = 0.0
-        self._warm_n = 0
         self.sigma: float | None = None  # sample std of the warm-up efforts
+        self.spread: float | None = None  # the same without the sample farthest from I0
+        self._warm: list[float] = []
 
     @property
     def armed(self) -> bool:
@@ -74,19 +84,17 @@ class ContactDetector:
         """Feed one valid sample; returns whether contact is latched."""
         self.tick += 1
         if self.i0 is None:
-            self._warm_sum += effort
-            self._warm_sq += effort * effort
-            self._warm_n += 1
-            if self._warm_n == self.n_warm:
-                n = self.n_warm
-                self.i0 = self._warm_sum / n
-                var = (self._warm_sq - n * self.i0 * self.i0) / (n - 1) if n > 1 else 0.0
-                self.sigma = math.sqrt(var) if var > 0.0 else 0.0
+            self._warm.append(effort)
+            if len(self._warm) == self.n_warm:
+                self._take_baseline()
             return False
         if self.latched:
             return True
-        if effort - self.i0 >= self.threshold:
+        rise = effort - self.i0
+        self.mirror_run = self.mirror_run + 1 if rise <= -self.threshold else 0
+        if rise >= self.threshold:
             self.run += 1
+            self.crossed = True
             if self.run >= self.n_persist:
                 self.latched = True
                 self.x_c = gap_m
@@ -95,3 +103,27 @@ class ContactDetector:
         else:
             self.run = 0
         return self.latched
+
+    def _take_baseline(self) -> None:
+        w = sorted(self._warm)
+        n = len(w)
+        if self.baseline == "median":
+            i0 = w[n // 2] if n % 2 else 0.5 * (w[n // 2 - 1] + w[n // 2])
+        else:
+            i0 = math.fsum(w) / n
+        self.i0 = i0
+        self.sigma = _std(w)
+        # The spread check must tolerate the one spike the median ignores.
+        far = max(w, key=lambda v: abs(v - i0))
+        rest = list(w)
+        rest.remove(far)
+        self.spread = _std(rest)
+
+
+def _std(values: list[float]) -> float:
+    n = len(values)
+    if n < 2:
+        return 0.0
+    mean = math.fsum(values) / n
+    var = math.fsum((v - mean) * (v - mean) for v in values) / (n - 1)
+    return math.sqrt(var) if math.isfinite(var) else math.inf

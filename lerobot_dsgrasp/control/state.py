@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+from .faults import FaultCode
+
 
 class Phase(IntEnum):
     """Where the close is; the integer codes are what telemetry records."""
@@ -14,6 +16,7 @@ class Phase(IntEnum):
     CONFIRMING = 2  # above threshold, persistence window not yet full
     SQUEEZE = 3  # contact latched, control law acting, not yet committed
     HOLD = 4  # committed; the law stays active (re-closes if r_hat drops during a lift)
+    ABORTED = 5  # a fault before the latch ended the close (budget law); the jaw reopened
 
 
 @dataclass
@@ -40,7 +43,16 @@ class GraspState:
     commit_tick: int | None = None
     closing_ticks: int = 0
     timed_out: bool = False
-    fault: str | None = None
+    fault: str | None = None  # this tick's rejected-sample description, if any
     n_faults: int = 0
     consecutive_faults: int = 0
     command: float = 0.0
+    # -- the budget law's guard (None / NONE under the paper's law and the baselines) --
+    fault_code: FaultCode = FaultCode.NONE  # why the close aborted or holds; see faults.py
+    aborted: bool = False
+    start_gap_m: float | None = None  # the jaw at the close's first valid sample
+    goal_gap_m: float | None = None  # where the commanded goal is, integrated from the commands
+    limit_gap_m: float | None = None  # the goal never closes below this gap
+    ucb: float | None = None  # upper confidence bound of the true strain at the latch
+    budget_m: float | None = None  # closing travel granted at the latch (gap units)
+    r_hat_mean: float | None = None  # mean r_hat over the hold window (budget law, held)

@@ -1,37 +1,44 @@
-"""The epsilon-bounded close-or-hold law (paper 3.5).
+"""The epsilon-bounded close-or-hold law (paper 3.5) and its certified successor.
 
-a = clip(kp * (epsilon - r_hat), -v_release, v_close), full v_close before the contact latch.
+Before the contact latch both laws close at v_close, then (once the first threshold crossing
+opens the slow window) at v_persist. After it:
+
+- `paper`: a = clip(kp (epsilon - r_hat), -v_release, v_close) every tick, with no dead-band,
+  exactly as the paper states it. Effort noise ratchets it: every negative excursion closes a
+  little and nothing reopens, so on the softest object the true strain creeps above epsilon
+  over a hold (docs/method.md). The optional noise_margin_sigma only slows that down.
+- `budget` (the default): the same law until the commit, then a law on the mean r_hat of the
+  last M ticks, which re-closes only when that mean is below epsilon - z sigma_r / sqrt(M);
+  and at every tick the goal's closing travel since the latch is capped by the strain budget
+  of control/budget.py, so the certificate follows from geometry, not from each sample. Its
+  guard (control/guard.py) aborts a close that cannot latch safely.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 
+from .certificate import Certificate, FloorParts, speeds_for_floor
 from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
-from .validation import require_in_range, require_non_negative, require_positive
+from .validation import (
+    require_choice,
+    require_in_range,
+    require_int_at_least,
+    require_non_negative,
+    require_positive,
+)
+
+HOLD_LAWS = ("budget", "paper")
 
 
 class StrainController(GraspController):
-    """Close until the strain estimate r_hat reaches epsilon, then hold.
-
-    Before the latch the force proxy is ignored (free-closing friction must not taper the
-    close). After it a single proportional law acts, with no dead-band and, by default,
-    v_release = 0 (close-or-hold): a drop of r_hat during a lift re-closes the jaw, an
-    overshoot is clipped to a hold rather than answered by opening.
-
-    Optional slow-persistence refinement (paper 6.3): v_persist replaces v_close between the
-    first threshold crossing and the latch, cutting the floor's persistence term.
-
-    Optional noise margin (beyond the paper): with noise_margin_sigma = z > 0 the law holds at
-    r_hat = epsilon - z * sigma_r, where sigma_r = sigma_I / (alpha k D) is the warm-up's
-    effort noise seen in r_hat. A close-or-hold law ratchets shut on negative noise excursions
-    and never reopens, so without a margin the softest object's true strain creeps a few
-    sigma_r above epsilon over a hold (docs/method.md, "noise ratchet"); z = 0 is the paper.
+    """Close until the strain estimate r_hat reaches epsilon, then hold (see module docstring).
 
     The guarantee needs one tick of the law not to overshoot: kp * dt <= D (with r_hat < eps
     before the tick, the true strain after it is at most eps * max(k_min / k, kp * dt / D)).
@@ -51,22 +58,38 @@ class StrainController(GraspController):
         fit: StiffnessFit | None = None,
         noise_margin_sigma: float = 0.0,
         allow_below_floor: bool = False,
+        hold_law: str = "paper",
+        certificate: Certificate | None = None,
+        noise_sigma: float | None = None,
+        hold_window_ticks: int = 10,
+        hold_window_z: float = 2.0,
         **common,
     ):
         self.kp = require_positive("kp", kp, "m/s per unit strain")
-        self.noise_margin_sigma = require_non_negative("noise_margin_sigma", noise_margin_sigma)
+        self.hold_law = require_choice("hold_law", hold_law, HOLD_LAWS)
+        if noise_margin_sigma and hold_law != "paper":
+            raise ValueError(
+                f"noise_margin_sigma={noise_margin_sigma!r} belongs to hold_law='paper'; the "
+                "budget law bounds the strain geometrically (set hold_law: paper to use it)"
+            )
+        self.noise_margin_sigma = float(noise_margin_sigma)
         self.k_max = spec.k_min if k_max is None else require_positive("k_max", k_max, "N/m")
         if self.k_max < spec.k_min:
             raise ValueError(
                 f"k_max={self.k_max:g} N/m is invalid: expected k_max >= k_min ({spec.k_min:g} N/m)"
             )
         self.v_release = require_non_negative("v_release", v_release, "m/s")
-        if v_persist is not None:
-            require_in_range("v_persist", v_persist, 0.0, v_close, "m/s, at most v_close")
-        self.v_persist = v_persist
         self.fit = fit
         self.allow_below_floor = bool(allow_below_floor)
-        super().__init__(spec, detector, alpha=alpha, v_close=v_close, **common)
+        if hold_law == "budget" and (certificate is None or noise_sigma is None):
+            raise ValueError("hold_law='budget' needs a certificate and the calibrated noise_sigma")
+        self.certificate = certificate
+        self.noise_sigma = noise_sigma
+        self.hold_window_ticks = require_int_at_least("hold_window_ticks", hold_window_ticks, 1)
+        self.hold_window_z = float(hold_window_z)
+        self._window = [0.0] * self.hold_window_ticks
+        super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
+        self.v_persist = v_persist
         d = self.reference_diameter_m
         if self.kp * self.control_period_s > d:
             raise ValueError(
@@ -79,6 +102,7 @@ class StrainController(GraspController):
 
     # -- the certified range -----------------------------------------------------------------
     def floor_check(self, epsilon: float) -> FloorCheck:
+        """The paper's floor (6.3) over [k_min, k_max], and the speed that would reach epsilon."""
         det = self.detector
         return check_floor(
             epsilon=epsilon,
@@ -93,55 +117,159 @@ class StrainController(GraspController):
             v_persist=self.v_persist,
         )
 
+    def floor_parts(self) -> FloorParts | None:
+        """The certified floor at this controller's smallest D (budget law; None otherwise)."""
+        if self.certificate is None:
+            return None
+        return self.certificate.parts(self.reference_diameter_m)
+
+    @property
+    def floor(self) -> float:
+        """The floor epsilon is checked against: certified (budget law) or the paper's."""
+        parts = self.floor_parts()
+        if parts is not None:
+            return parts.total
+        return self.floor_check(EPSILON_MAX).floor
+
     @property
     def certified_epsilon_range(self) -> tuple[float, float]:
-        """Every epsilon in this range is above the floor over [k_min, k_max] (fractions)."""
-        return self.floor_check(EPSILON_MAX).floor, EPSILON_MAX
+        """Every epsilon in this range is at or above the floor (fractions)."""
+        return self.floor, EPSILON_MAX
 
     def _check_floor(self, epsilon: float) -> None:
-        check = self.floor_check(epsilon)
-        if epsilon < check.floor:
-            message = check.message(epsilon, self.v_close)
-            if not self.allow_below_floor:
-                raise FloorError(message)
-            warnings.warn(message, stacklevel=3)
+        floor = self.floor
+        if epsilon >= floor:
+            return
+        if self.certificate is not None:
+            message = _certified_message(
+                epsilon, self.certificate, self.reference_diameter_m, self.control_period_s
+            )
+        else:
+            message = self.floor_check(epsilon).message(epsilon, self.v_close)
+        if not self.allow_below_floor:
+            raise FloorError(message)
+        warnings.warn(message, stacklevel=3)
 
     def set_epsilon(self, epsilon: float) -> None:
-        """Change the bound (between grasps or within one), checked like the constructor."""
+        """Change the bound (between grasps or within one), checked like the constructor.
+
+        Under the budget law a change within a grasp can only shrink what is left of the
+        budget: a larger epsilon never buys travel granted at the latch for a smaller one.
+        """
         require_in_range("epsilon", epsilon, 0.0, EPSILON_MAX, "fraction")
         self._check_floor(epsilon)
         self.spec = GraspSpec(epsilon, self.spec.diameter_m, self.spec.k_min)
         self.state.epsilon = epsilon
+        if self.guard is not None:
+            self.guard.shrink(epsilon)
+            if self.state.latched:
+                self.state.budget_m = self._granted()
 
     # -- the law -----------------------------------------------------------------------------
     def _on_reset(self) -> None:
         if self.fit is not None:
             self.fit.reset()
+        self._window_n = 0
+        self._window_sum = 0.0
+        self._still_n = 0
+        self._still_f = 0.0
+        self._still_gap = 0.0
+
+    def _after_command(self, command: float) -> None:
+        """Budget law, held: M ticks with the goal still bound the strain more tightly than
+        the latch could, and may extend the budget (control/budget.py)."""
+        s = self.state
+        if self.guard is None or not s.committed or command != 0.0:
+            self._still_n = 0
+            self._still_f = self._still_gap = 0.0
+            return
+        self._still_n += 1
+        self._still_f += s.f_hat
+        self._still_gap += s.gap_m
+        if self._still_n < self.hold_window_ticks:
+            return
+        n = self._still_n
+        self.guard.regrant(
+            goal_gap=s.goal_gap_m,
+            f_hat_mean=self._still_f / n,
+            gap_mean=self._still_gap / n,
+            n=n,
+            diameter_m=self._diameter,
+            epsilon=s.epsilon,
+        )
+        s.ucb, s.budget_m = self.guard.budget.ucb, self._granted()
+        self._still_n = 0
+        self._still_f = self._still_gap = 0.0
+
+    def _granted(self) -> float:
+        """Closing travel the bounds allow from the latch position (gap units)."""
+        return max(0.0, self.state.x_c - self.guard.limit())
 
     def _before_law(self, gap_m: float, f_hat: float) -> None:
         if self.fit is None or not self.state.latched:
             return
         self.fit.update(self.state.x_c, gap_m, f_hat)
-        k_hat = self.fit.accepted()
-        if k_hat is not None:
-            # Clamped to the class range: an estimate below k_min would not be more
-            # conservative than the prior, and one above k_max is the noise the gate missed.
-            self.state.k_used = min(max(k_hat, self.spec.k_min), self.k_max)
+        k_lower = self.fit.accepted()
+        if k_lower is not None:
+            # Clamped to the class range: a bound below k_min would not be more conservative
+            # than the prior, and one above k_max is the noise the gate missed.
+            self.state.k_used = min(max(k_lower, self.spec.k_min), self.k_max)
 
     def _law(self) -> float:
         s = self.state
         if not s.latched:
-            if self.v_persist is not None and self.detector.run > 0:
-                return self.v_persist
-            return self.v_close
+            return self._approach_speed()
         target = s.epsilon
-        if self.noise_margin_sigma > 0.0:
-            noise_force = self.noise_margin_sigma * self.detector.sigma / self.alpha
-            s.noise_margin = strain_estimate(noise_force, s.k_used, self._diameter)
+        r = s.r_hat
+        if self.hold_law == "paper":
+            if self.noise_margin_sigma > 0.0:
+                noise_force = self.noise_margin_sigma * self.detector.sigma / self.alpha
+                s.noise_margin = strain_estimate(noise_force, s.k_used, self._diameter)
+                target -= s.noise_margin
+        elif s.committed:
+            # Held: act on the mean of the last M samples, and only when it is clearly low.
+            m = self.hold_window_ticks
+            i = self._window_n % m
+            self._window_sum += r - self._window[i]
+            self._window[i] = r
+            self._window_n += 1
+            if self._window_n < m:
+                return 0.0
+            r = self._window_sum / m
+            s.r_hat_mean = r
+            sigma_r = strain_estimate(self.noise_sigma / self.alpha, s.k_used, self._diameter)
+            s.noise_margin = self.hold_window_z * sigma_r / math.sqrt(m)
+            if r >= target - s.noise_margin:
+                if r > target and self.v_release > 0.0:  # opening only above epsilon itself
+                    return max(self.kp * (target - r), -self.v_release)
+                return 0.0
             target -= s.noise_margin
-        a = self.kp * (target - s.r_hat)
+        a = self.kp * (target - r)
         if a > self.v_close:
             return self.v_close
         if a < -self.v_release:
             return -self.v_release
         return a
+
+
+def _certified_message(
+    epsilon: float, certificate: Certificate, diameter_m: float, control_period_s: float
+) -> str:
+    parts = certificate.parts(diameter_m)
+    text = (
+        f"epsilon_pct={epsilon * 100:.3g} is below the certified floor "
+        f"{parts.total * 100:.3g} % for D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()})"
+    )
+    speeds = speeds_for_floor(certificate, epsilon, diameter_m, control_period_s)
+    if speeds is None:
+        hint = (
+            "no closing speed reaches it: the threshold and baseline terms alone are too "
+            "large, so calibrate a smaller detector.noise_sigma and threshold, raise "
+            "detector.n_warm or k_min_n_per_m, or raise epsilon"
+        )
+    else:
+        hint = (
+            f"v_close_mm_s<={speeds[0] * 1e3:.3g} with v_persist_mm_s<={speeds[1] * 1e3:.3g} "
+            "would reach it, or raise epsilon"
+        )
+    return f"{text}; {hint}, or set allow_below_floor=true to run uncertified"

@@ -58,3 +58,15 @@ def require_choice(field: str, value: object, choices: tuple[str, ...]) -> str:
 
 def _u(unit: str) -> str:
     return f" ({unit})" if unit else ""
+
+
+def require_int_in_range(field: str, value: object, low: int, high: int) -> int:
+    """An integer in [low, high] (bools are refused)."""
+    if not isinstance(value, Integral) or isinstance(value, bool) or not low <= value <= high:
+        raise ValueError(f"{field}={value!r} is invalid: expected an integer in [{low}, {high}]")
+    return int(value)
+
+
+def require_optional(check, field: str, value: object, *args, **kwargs):
+    """None, or a value `check` accepts."""
+    return None if value is None else check(field, value, *args, **kwargs)

@@ -1,0 +1,90 @@
+"""The strain budget of the `budget` hold law, and the geometric net under every close.
+
+A strain bound U at a jaw position x (the true strain there is at most U, except with a
+stated probability) lets the goal close to
+
+    x - B,   B = D (epsilon - U) - lag - goal_tick,  over the slope's upper bound 1 + e
+
+and no further: the travel adds at most B / D of strain, so for any object at least k_min
+stiff the true strain stays <= epsilon by geometry alone, whatever the effort samples say.
+Noise cannot ratchet past it, a drifting or frozen reading cannot squeeze past it.
+
+The first bound is granted at the contact latch, where U is the smaller of
+
+- online: the force proxy at the latch plus z sigma_tot (the tick's noise with the baseline
+  estimator's standard error), over k_min D;
+- offline: the latch quantile of the certified floor (control/certificate.py), the number
+  the config check compares epsilon with.
+
+While the jaw is held still after the commit, the mean of M samples bounds the strain at
+the goal much more tightly (the tick noise averages out, the baseline's error does not);
+up to `regrants` such bounds may extend the limit. Every bound has its own risk and the
+risks add (the controller splits its per-grasp risk between them), so the limit is the
+lowest of the bounds' limits: the true strain is below all of them but with that risk.
+
+Stiff objects latch with r_hat well above their true strain (the persistence travel buys
+them force fast), so their bounds are often above epsilon: the budget is zero and they are
+held where the latch found them, which for them is far below epsilon in true strain.
+
+The geometric net holds whatever the effort says: the goal never closes below
+D (1 - epsilon) - tolerance in fixed-D mode (the smallest declared size in auto mode).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Travel:
+    """What turns a strain bound into closing travel (metres, fractions)."""
+
+    diameter_m: float
+    lag_m: float
+    goal_resolution_m: float
+    slope_error: float
+
+    def budget_m(self, epsilon: float, ucb: float) -> float:
+        """B in measured gap units: true travel D (eps - U) less what follows unasked, over
+        the slope's upper bound (a jaw whose map under-reads its travel moves more)."""
+        true_travel = self.diameter_m * (epsilon - ucb) - self.lag_m - self.goal_resolution_m
+        return max(0.0, true_travel) / (1.0 + self.slope_error)
+
+
+@dataclass
+class StrainBudget:
+    """The closing limits of one close, in the controller's gap units (metres)."""
+
+    net_gap: float  # the goal never goes below this gap (the geometric net)
+    limit_gap: float | None = None  # from the latch on: the lowest gap the bounds allow
+    anchors: list[tuple[float, float]] = field(default_factory=list)  # (x, U) per bound
+    travel: Travel | None = None
+
+    def closing_limit(self) -> float:
+        return self.net_gap if self.limit_gap is None else max(self.limit_gap, self.net_gap)
+
+    def add_bound(self, x: float, ucb: float, epsilon: float, travel: Travel) -> None:
+        """A new strain bound U at jaw position x: the limit may only come closer to x - B
+        (the lowest limit of all bounds holds with the sum of their risks)."""
+        self.travel = travel
+        self.anchors.append((x, ucb))
+        limit = x - travel.budget_m(epsilon, ucb)
+        self.limit_gap = limit if self.limit_gap is None else min(self.limit_gap, limit)
+
+    def shrink(self, epsilon: float, net_gap: float) -> None:
+        """A live epsilon change: a smaller one raises the net and the limit, a larger one
+        never lowers either (it cannot buy back travel granted for a smaller bound)."""
+        self.net_gap = max(self.net_gap, net_gap)
+        if not self.anchors:
+            return
+        limit = min(x - self.travel.budget_m(epsilon, u) for x, u in self.anchors)
+        self.limit_gap = max(self.limit_gap, limit)
+
+    @property
+    def ucb(self) -> float | None:
+        return min((u for _, u in self.anchors), default=None)
+
+
+def net_gap_m(*, epsilon: float, diameter_m: float, tolerance_m: float) -> float:
+    """The gap below which no goal goes: D (1 - epsilon) less the jaw map's tolerance."""
+    return diameter_m * (1.0 - epsilon) - tolerance_m

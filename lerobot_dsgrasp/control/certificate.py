@@ -1,0 +1,443 @@
+"""The certified floor: the true strain the latch may already have spent, at a stated risk.
+
+The paper's floor (`detection_floor`, paper 6.3) is the noise-free strain spent before the
+latch. With effort noise the latch fires later on some grasps: the baseline I0 reads high,
+a sample just above the threshold reads low and the crossing waits a tick, a persistence run
+is broken and restarts. The certified floor is the (1 - risk) quantile of the true strain at
+the latch, at the binding corner of the certificate (k = k_min, the smallest declared D,
+the worst contact phase, the calibrated sigma), plus the travel that can follow the latch
+sample before the goal is corrected.
+
+How it is computed (exact for the model below, no sampling): the detector is a Markov chain.
+Contact starts at a phase phi of a fast tick; the approach moves s_fast = v_close dt per tick
+until the first threshold crossing, then s_slow = v_slow dt per tick (the slow window stays
+open until the latch). Sample t hits when k d_t + b + n_t - e0 >= dI_th (all in force units:
+d_t the compression, b the signed free-closing offset, n_t ~ N(0, sigma) the tick's noise,
+e0 ~ N(0, se) the baseline estimator's error). Given (phi, e0) the distribution of the first
+hit is a product of hit probabilities; after it, the run counter is a small Markov chain whose
+law depends only on the standardised margin u = (k d + b - dI_th - e0) / sigma at the first
+hit and on the margin gained per slow tick, kappa = k s_slow / sigma. So the slow phase is
+tabulated once over a grid of u, and the tail P(d_latch > x) is a sum over phases, baseline
+errors and first-hit ticks. Hits before contact are ignored, which can only overstate the
+floor (an early crossing slows the approach sooner).
+
+Everything is in metres, newtons and the sensor's effort units; strain is a fraction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from functools import lru_cache
+
+import numpy as np
+
+# Standard error of the baseline estimator per sigma / sqrt(N_warm). The median's is the
+# asymptotic sqrt(pi / 2) = 1.2533, which over-states it for small N (for N = 10 the exact
+# value is about 1.18): the conservative side.
+BASELINE_SE_FACTOR = {"mean": 1.0, "median": math.sqrt(math.pi / 2.0)}
+
+_N_PHASES = 24  # contact phases tried; the floor is the worst of them
+_E_SPAN = 7.0  # baseline errors integrated over +-7 standard errors
+_N_E = 57
+_U_SPAN = 9.0  # standardised first-hit margins tabulated over +-9
+_U_STEP = 0.02
+_MAX_FAST_TICKS = 3000
+_MAX_SLOW_TICKS = 20000
+
+
+def normal_sf(x: np.ndarray | float) -> np.ndarray:
+    """P(N(0,1) > x), with small relative error far into the tail (numpy has no erfc).
+
+    Chebyshev fit of erfc (Numerical Recipes `erfcc`), fractional error below 1.2e-7
+    everywhere, which keeps tail probabilities of 1e-6 accurate to a part in a million.
+    """
+    x = np.asarray(x, dtype=float)
+    z = np.abs(x) / math.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.5 * z)
+    poly = -z * z - 1.26551223 + t * (
+        1.00002368
+        + t
+        * (
+            0.37409196
+            + t
+            * (
+                0.09678418
+                + t
+                * (
+                    -0.18628806
+                    + t
+                    * (
+                        0.27886807
+                        + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))
+                    )
+                )
+            )
+        )
+    )
+    erfc = t * np.exp(poly)
+    return np.where(x >= 0.0, 0.5 * erfc, 1.0 - 0.5 * erfc)
+
+
+def normal_isf(p: float) -> float:
+    """z with P(N(0,1) > z) = p, by bisection on normal_sf (called once per config)."""
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"risk={p!r} is invalid: expected a probability in (0, 1)")
+    lo, hi = -40.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if float(normal_sf(mid)) > p:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class FloorParts:
+    """The certified floor and what it is made of, each a strain (fraction of D).
+
+    threshold + offset + phase + slow_window is the noise-free latch (the paper's floor with
+    the slow window and the offset); baseline_noise and latch_noise are what the noise adds at
+    the stated risk; lag and goal_tick are travel that can follow the latch sample.
+    """
+
+    threshold: float  # dI_th / (alpha k_min D)
+    offset: float  # -b / (alpha k_min D): a free-closing reading below the rest level delays
+    phase: float  # one fast tick: contact can begin just after a sample
+    slow_window: float  # N_persist - 1 slow ticks between the first crossing and the latch
+    baseline_noise: float  # the baseline estimator's error at the risk
+    latch_noise: float  # late crossings and broken persistence runs at the risk
+    lag: float  # one slow tick of jaw travel between the latch sample and the corrected goal
+    goal_tick: float  # one step of the goal's resolution (hardware)
+    risk: float  # the per-grasp probability that the latch spends more than this floor
+
+    @property
+    def latch(self) -> float:
+        """The (1 - risk) quantile of the true strain at the latch sample."""
+        return (
+            self.threshold
+            + self.offset
+            + self.phase
+            + self.slow_window
+            + self.baseline_noise
+            + self.latch_noise
+        )
+
+    @property
+    def total(self) -> float:
+        return self.latch + self.lag + self.goal_tick
+
+    def as_dict(self) -> dict[str, float]:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["latch"] = self.latch
+        out["total"] = self.total
+        return out
+
+    def describe(self) -> str:
+        pct = {k: v * 100 for k, v in self.as_dict().items() if k != "risk"}
+        return (
+            f"certified floor {pct['total']:.3f} % at risk {self.risk:.1e} per grasp = threshold "
+            f"{pct['threshold']:.3f} + offset {pct['offset']:.3f} + phase {pct['phase']:.3f} + "
+            f"slow window {pct['slow_window']:.3f} + baseline noise {pct['baseline_noise']:.3f} "
+            f"+ latch noise {pct['latch_noise']:.3f} + lag {pct['lag']:.3f} + goal tick "
+            f"{pct['goal_tick']:.3f} (%)"
+        )
+
+
+@dataclass(frozen=True)
+class LatchModel:
+    """What the latch depends on, in force units and metres (one hashable key for the cache)."""
+
+    k: float  # N/m, the binding stiffness k_min
+    threshold_n: float  # dI_th / alpha
+    sigma_n: float  # per-tick effort noise / alpha
+    baseline_se_n: float  # standard error of I0 / alpha
+    offset_n: float  # signed free-closing offset / alpha
+    s_fast: float  # true jaw travel per fast tick, m
+    s_slow: float  # true jaw travel per slow tick, m
+    n_persist: int
+    travel_scale: float = 1.0  # true travel per commanded metre (1 + the slope's error)
+
+
+def latch_model(
+    *,
+    threshold: float,
+    noise_sigma: float,
+    alpha: float,
+    k_min: float,
+    v_close: float,
+    v_slow: float,
+    control_period_s: float,
+    n_warm: int,
+    n_persist: int,
+    baseline: str = "median",
+    free_closing_offset: float = 0.0,
+    slope_error: float = 0.0,
+) -> LatchModel:
+    """The latch model of a controller configuration (SI inputs, effort in sensor units).
+
+    slope_error is the relative error the jaw map's slope may have: the jaw's true travel per
+    commanded metre is up to 1 + slope_error.
+    """
+    try:
+        factor = BASELINE_SE_FACTOR[baseline]
+    except KeyError:
+        raise ValueError(
+            f"detector.baseline={baseline!r} is invalid: expected one of "
+            f"{', '.join(BASELINE_SE_FACTOR)}"
+        ) from None
+    scale = 1.0 + slope_error
+    return LatchModel(
+        k=float(k_min),
+        threshold_n=threshold / alpha,
+        sigma_n=noise_sigma / alpha,
+        baseline_se_n=factor * noise_sigma / alpha / math.sqrt(n_warm),
+        offset_n=free_closing_offset / alpha,
+        s_fast=scale * v_close * control_period_s,
+        s_slow=scale * v_slow * control_period_s,
+        n_persist=int(n_persist),
+        travel_scale=scale,
+    )
+
+
+def noise_free_latch_m(m: LatchModel) -> float:
+    """Compression at the latch with no noise and the worst phase: the crossing tick lands a
+    whole fast tick past the threshold point, then N_persist - 1 slow ticks."""
+    return (
+        max(0.0, (m.threshold_n - m.offset_n) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
+    )
+
+
+def baseline_only_latch_m(m: LatchModel, risk: float) -> float:
+    """As noise_free_latch_m with the baseline error at its (1 - risk) quantile."""
+    e0 = normal_isf(risk) * m.baseline_se_n
+    return max(0.0, (m.threshold_n - m.offset_n + e0) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
+
+
+@lru_cache(maxsize=256)
+def latch_quantile_m(m: LatchModel, risk: float) -> float:
+    """The (1 - risk) quantile of the compression at the latch sample, worst phase (metres)."""
+    if m.sigma_n <= 0.0:
+        return baseline_only_latch_m(m, risk) if m.baseline_se_n > 0 else noise_free_latch_m(m)
+    tail = _LatchTail(m)
+    lo, hi = 0.0, noise_free_latch_m(m) + 20.0 * (m.sigma_n + m.baseline_se_n) / m.k + 4 * m.s_fast
+    while tail(hi) > risk:  # the bracket must hold the quantile
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if tail(mid) > risk:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+class _LatchTail:
+    """x -> max over contact phases of P(compression at the latch > x)."""
+
+    def __init__(self, m: LatchModel):
+        sig = m.sigma_n
+        kappa = m.k * m.s_slow / sig  # margin gained per slow tick, in sigmas
+        self.m = m
+        # -- slow phase: survival S[u, j] = P(not latched within j slow ticks | margin u) ----
+        self.u_grid = np.arange(-_U_SPAN, _U_SPAN + _U_STEP / 2, _U_STEP)
+        n_slow = int(math.ceil((2 * _U_SPAN + 8.0) / max(kappa, 1e-6))) + 4 * m.n_persist + 8
+        n_slow = min(n_slow, _MAX_SLOW_TICKS)
+        self.surv = _slow_survival(self.u_grid, kappa, m.n_persist, n_slow)
+        # -- fast phase: where the first hit lands and with what probability ---------------
+        if m.baseline_se_n > 0.0:
+            e = np.linspace(-_E_SPAN, _E_SPAN, _N_E)
+            w = np.exp(-0.5 * e * e)
+            self.e0 = e * m.baseline_se_n
+            self.w = w / w.sum()
+        else:
+            self.e0, self.w = np.zeros(1), np.ones(1)
+        phases = (np.arange(_N_PHASES) + 0.5) / _N_PHASES
+        reach = m.threshold_n - m.offset_n + _E_SPAN * m.baseline_se_n + (_U_SPAN + 1) * sig
+        n_fast = min(int(math.ceil(max(reach, 0.0) / (m.k * m.s_fast))) + 3, _MAX_FAST_TICKS)
+        d = (phases[:, None, None] + np.arange(n_fast)[None, None, :]) * m.s_fast
+        u = (m.k * d + m.offset_n - m.threshold_n - self.e0[None, :, None]) / sig
+        hit = normal_sf(-u)
+        miss_before = np.cumprod(1.0 - hit, axis=2)
+        miss_before = np.concatenate([np.ones_like(miss_before[..., :1]), miss_before[..., :-1]], 2)
+        self.p_first = miss_before * hit  # (phase, e0, tick)
+        # A close too slow to be tabulated: what has not crossed by then counts as past any x.
+        self.unhit = np.einsum("pe,e->p", miss_before[..., -1] * (1.0 - hit[..., -1]), self.w)
+        self.d_first = np.broadcast_to(d, self.p_first.shape)
+        # interpolation weights of each first-hit margin on the u grid
+        pos = (np.clip(u, -_U_SPAN, _U_SPAN) + _U_SPAN) / _U_STEP
+        self.iu = np.minimum(np.floor(pos).astype(int), len(self.u_grid) - 2)
+        self.fu = pos - self.iu
+
+    def __call__(self, x: float) -> float:
+        m = self.m
+        ticks = np.floor((x - self.d_first) / m.s_slow).astype(np.int64)
+        before = ticks < 0  # the first hit itself is already past x
+        j = np.clip(ticks, 0, self.surv.shape[1] - 1)
+        s = (1.0 - self.fu) * self.surv[self.iu, j] + self.fu * self.surv[self.iu + 1, j]
+        s = np.where(before, 1.0, s)
+        per_phase = np.einsum("pet,pet,e->p", self.p_first, s, self.w) + self.unhit
+        return float(per_phase.max())
+
+
+def _slow_survival(u: np.ndarray, kappa: float, n_persist: int, n_slow: int) -> np.ndarray:
+    """S[:, j] = P(the run has not reached N_persist within j slow ticks after the first hit).
+
+    The first hit is slow tick 0 with the run at 1; tick j hits with probability
+    Phi(u + j kappa) and a miss resets the run.
+    """
+    surv = np.empty((len(u), n_slow))
+    run = np.zeros((n_persist, len(u)))  # run[r]: P(run == r and not latched)
+    if n_persist == 1:
+        surv[:] = 0.0
+        return surv
+    run[1] = 1.0
+    surv[:, 0] = 1.0
+    for j in range(1, n_slow):
+        h = normal_sf(-(u + j * kappa))
+        alive = run.sum(0)
+        nxt = np.zeros_like(run)
+        nxt[0] = alive - (run * h).sum(0)
+        nxt[1:] = run[:-1] * h
+        run = nxt
+        surv[:, j] = run.sum(0)
+    return surv
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The certified floor of one controller configuration, for any object size D."""
+
+    model: LatchModel
+    risk: float  # the latch's share of the per-grasp risk
+    goal_resolution_m: float = 0.0
+
+    @property
+    def latch_quantile_m(self) -> float:
+        """Compression at the latch sample that is exceeded with probability `risk`."""
+        return latch_quantile_m(self.model, self.risk)
+
+    @property
+    def lag_m(self) -> float:
+        """One slow tick: the jaw may still travel it after the latch sample."""
+        return self.model.s_slow
+
+    def parts(self, diameter_m: float) -> FloorParts:
+        m, d = self.model, diameter_m
+        threshold_term = m.threshold_n / (m.k * d)
+        offset_term = max(-m.offset_n / (m.k * d), -threshold_term)
+        free = noise_free_latch_m(m)
+        base = baseline_only_latch_m(m, self.risk) if m.baseline_se_n > 0 else free
+        return FloorParts(
+            threshold=threshold_term,
+            offset=offset_term,
+            phase=m.s_fast / d,
+            slow_window=(m.n_persist - 1) * m.s_slow / d,
+            baseline_noise=(base - free) / d,
+            latch_noise=max(0.0, self.latch_quantile_m - base) / d,
+            lag=self.lag_m / d,
+            goal_tick=self.goal_resolution_m / d,
+            risk=self.risk,
+        )
+
+
+def certified_floor(
+    *,
+    threshold: float,
+    noise_sigma: float,
+    alpha: float,
+    k_min: float,
+    diameter_m: float,
+    v_close: float,
+    v_slow: float,
+    control_period_s: float,
+    n_warm: int,
+    n_persist: int,
+    risk: float,
+    baseline: str = "median",
+    free_closing_offset: float = 0.0,
+    slope_error: float = 0.0,
+    goal_resolution_m: float = 0.0,
+) -> FloorParts:
+    """The certified floor at the binding corner (k_min, this D, worst phase), in parts.
+
+    risk is the latch's share of the per-grasp risk: the probability that the true strain at
+    the latch exceeds `FloorParts.latch`.
+    """
+    model = latch_model(
+        threshold=threshold,
+        noise_sigma=noise_sigma,
+        alpha=alpha,
+        k_min=k_min,
+        v_close=v_close,
+        v_slow=v_slow,
+        control_period_s=control_period_s,
+        n_warm=n_warm,
+        n_persist=n_persist,
+        baseline=baseline,
+        free_closing_offset=free_closing_offset,
+        slope_error=slope_error,
+    )
+    return Certificate(model, risk, goal_resolution_m).parts(diameter_m)
+
+
+def speeds_for_floor(
+    certificate: Certificate, epsilon: float, diameter_m: float, control_period_s: float
+) -> tuple[float, float] | None:
+    """(v_close, v_slow) in m/s whose certified floor at D is epsilon, or None if none is.
+
+    First with the slow window's speed kept and only v_close lowered (down to it); if that is
+    not enough, both lowered together. Bisection on the exact floor (each step one DP).
+    """
+    m = certificate.model
+    scale = m.s_fast / m.s_slow if m.s_slow > 0 else 1.0
+    # However slow the close, the latch cannot come before the threshold clears the baseline
+    # error: if that alone is above epsilon no speed helps (and the DP would be long).
+    static = max(0.0, m.threshold_n - m.offset_n + normal_isf(certificate.risk) * m.baseline_se_n)
+    if static / (m.k * diameter_m) > epsilon:
+        return None
+
+    def floor_at(s_fast: float, s_slow: float) -> float:
+        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow)
+        return dataclasses.replace(certificate, model=model).parts(diameter_m).total
+
+    def solve(make) -> float | None:
+        """The t in [0.02, 1] where the floor (increasing in t) meets epsilon: regula falsi
+        (Illinois), since the floor is nearly linear in the speed; a few DPs suffice."""
+        lo, hi = 0.05, 1.0  # at most 20x slower: beyond that the answer is "none"
+        f_lo, f_hi = floor_at(*make(lo)) - epsilon, floor_at(*make(hi)) - epsilon
+        if f_lo > 0.0:
+            return None
+        if f_hi <= 0.0:
+            return hi
+        side = 0
+        for _ in range(8):
+            t = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            f_t = floor_at(*make(t)) - epsilon
+            if f_t > 0.0:
+                hi, f_hi = t, f_t
+                if side == 1:
+                    f_lo *= 0.5
+                side = 1
+            else:
+                lo, f_lo = t, f_t
+                if side == -1:
+                    f_hi *= 0.5
+                side = -1
+            if hi - lo < 1e-3:
+                break
+        return lo
+
+    if floor_at(m.s_slow, m.s_slow) <= epsilon:
+        f = solve(lambda t: (m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow))
+        s_fast, s_slow = m.s_slow + f * (m.s_fast - m.s_slow), m.s_slow
+    else:
+        f = solve(lambda t: (t * m.s_slow * scale, t * m.s_slow))
+        if f is None:
+            return None
+        s_fast, s_slow = f * m.s_slow * scale, f * m.s_slow
+    # back from true travel per tick to commanded speed
+    per = m.travel_scale * control_period_s
+    return s_fast / per, s_slow / per

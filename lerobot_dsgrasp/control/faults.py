@@ -1,0 +1,58 @@
+"""Why a grasp stopped short of the law: one code per cause, recorded as a float in telemetry.
+
+Before the contact latch a fault aborts the close (nothing is held yet: the jaw opens back to
+where the close started and the gripper refuses to close again until the request has opened).
+After the latch it holds the goal where it is: an object is in the jaw, and opening would drop
+it. Only the `budget` hold law raises these; the paper's law and the fixed-force baselines keep
+the paper's behaviour (a close that never latches just times out).
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class FaultCode(IntEnum):
+    NONE = 0
+    NO_LATCH = 1  # the approach used its whole travel budget without a contact latch
+    TIMEOUT = 2  # timeout_ticks closing ticks without a latch
+    EFFORT_SIGN = 3  # the effort moved against the squeeze: wrong effort_sign or a mirror
+    STUCK_EFFORT = 4  # the effort repeated exactly for stuck_ticks ticks: a frozen reading
+    BASELINE_SPREAD = 5  # the warm-up samples spread more than the calibrated noise allows
+    BASELINE_LEVEL = 6  # the baseline is outside the calibrated rest level and allowance
+    LATCH_GAP = 7  # the latch fired with the jaw wider than any declared object
+    START_IN_CONTACT = 8  # the close started with the jaw at or inside the object's size
+    REJECTED_SAMPLE = 9  # the sample was missing, NaN or infinite (held, never acted on)
+
+    @property
+    def reason(self) -> str:
+        return _REASONS[self]
+
+
+_REASONS = {
+    FaultCode.NONE: "no fault",
+    FaultCode.NO_LATCH: "no contact latch within the close's travel budget",
+    FaultCode.TIMEOUT: "no contact latch within timeout_ticks closing ticks",
+    FaultCode.EFFORT_SIGN: (
+        "the effort moved against the squeeze (check effort_sign: squeezing must raise it)"
+    ),
+    FaultCode.STUCK_EFFORT: "the effort reading repeated exactly: a frozen sensor",
+    FaultCode.BASELINE_SPREAD: "the warm-up effort spread more than the calibrated noise allows",
+    FaultCode.BASELINE_LEVEL: "the effort baseline is outside the calibrated rest level",
+    FaultCode.LATCH_GAP: "the contact latch fired with the jaw wider than any declared object",
+    FaultCode.START_IN_CONTACT: "the close started with the jaw at or inside the object's size",
+    FaultCode.REJECTED_SAMPLE: "a missing, NaN or infinite sample",
+}
+
+# Codes that end a close before the latch (after the latch every code holds instead).
+ABORTS = frozenset(
+    {
+        FaultCode.NO_LATCH,
+        FaultCode.TIMEOUT,
+        FaultCode.EFFORT_SIGN,
+        FaultCode.STUCK_EFFORT,
+        FaultCode.BASELINE_SPREAD,
+        FaultCode.BASELINE_LEVEL,
+        FaultCode.LATCH_GAP,
+    }
+)

@@ -1,0 +1,203 @@
+"""The budget law's guard: no silent squeeze, and no sample that looks valid can buy travel.
+
+The base controller calls the guard at fixed points of a close; each check returns a
+FaultCode (or None) and the controller acts on it: before the latch an abort (open back to
+where the close started, refuse to go on), after it a hold.
+
+- the baseline: its spread against the calibrated noise (a spike the median ignored is
+  allowed, a ramp or a disturbed warm-up is not), its level against the calibrated rest level;
+- the first moving ticks: with a baseline taken at rest and a calibrated free-closing offset,
+  the effort must move the calibrated way once the jaw moves (a wrong effort_sign shows here
+  before any contact);
+- every armed tick: an effort that repeats exactly for stuck_ticks ticks is frozen; a squeeze
+  read with the wrong sign (I - I0 <= -dI_th for N_persist ticks) is a mirror contact;
+- the latch: it must fire with the jaw no wider than the largest declared object; it grants
+  the strain budget (control/budget.py);
+- every command: the goal never closes past the closing limit (the net before the latch,
+  the budget after it); an approach that reaches the net without a latch aborts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .budget import StrainBudget, Travel, net_gap_m
+from .certificate import normal_isf
+from .faults import FaultCode
+
+# Per-tick false-alarm rate the stuck-sensor and spread checks are set for.
+FALSE_ALARM = 1e-6
+# Free-closing ticks averaged by the effort-sign check on the first moving ticks.
+SIGN_CHECK_TICKS = 5
+
+
+def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
+    """Exact repeats that betray a frozen reading at FALSE_ALARM per tick.
+
+    Two successive readings of a steady signal with Gaussian noise sigma, quantised to
+    `quantum`, agree with probability about quantum / (2 sqrt(pi) sigma); a run of n equal
+    readings needs n - 1 agreements. An analogue reading (quantum 0) never repeats by chance.
+    """
+    if quantum <= 0.0:
+        return 3
+    p_equal = min(0.5, quantum / (2.0 * math.sqrt(math.pi) * noise_sigma))
+    return 1 + math.ceil(math.log(FALSE_ALARM) / math.log(p_equal))
+
+
+def spread_limit_factor(n_warm: int) -> float:
+    """Largest warm-up spread, in calibrated sigmas, that noise alone reaches at FALSE_ALARM.
+
+    The spread is the sample standard deviation without the sample farthest from I0 (so one
+    spike passes): N_warm - 1 samples, taken as N_warm - 2 degrees of freedom (dropping the
+    extreme only lowers it). Wilson-Hilferty's chi-square quantile.
+    """
+    nu = max(1, n_warm - 2)
+    z = normal_isf(FALSE_ALARM)
+    h = 2.0 / (9.0 * nu)
+    chi2 = nu * (1.0 - h + z * math.sqrt(h)) ** 3
+    return math.sqrt(chi2 / nu)
+
+
+@dataclass
+class GuardConfig:
+    """What the guard needs, in SI and effort units (built by ControllerConfig)."""
+
+    noise_sigma: float
+    stuck_ticks: int
+    rest_level: float | None
+    rest_allowance: float | None
+    free_closing_offset: float
+    baseline_at_rest: bool
+    n_warm: int
+    alpha: float
+    k_min: float
+    baseline_se: float  # standard error of I0, effort units
+    z_online: float  # quantile of the online latch bound
+    z_regrant: float  # quantile of each bound from a still window after the commit
+    regrants: int  # how many still-window bounds a grasp may add
+    latch_quantile_m: float  # the certified floor's latch quantile, compression in metres
+    lag_m: float
+    goal_resolution_m: float
+    slope_error: float
+    net_tolerance_m: float
+    net_diameter_m: float  # D in fixed-D mode, the smallest declared D in auto mode
+    max_latch_gap_m: float  # D in fixed-D mode, the largest declared D in auto mode
+
+
+class CloseGuard:
+    def __init__(self, cfg: GuardConfig):
+        self.cfg = cfg
+        self.spread_limit = spread_limit_factor(cfg.n_warm) * cfg.noise_sigma
+        self.sigma_tot = math.hypot(cfg.noise_sigma, cfg.baseline_se)
+        self.budget: StrainBudget | None = None
+        self.reset(float("nan"))
+
+    def reset(self, epsilon: float) -> None:
+        self._last_effort: float | None = None
+        self._repeats = 0
+        self._sign_sum = 0.0
+        self._sign_n = 0
+        self.regrants_left = self.cfg.regrants
+        self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
+
+    def net_gap(self, epsilon: float) -> float:
+        c = self.cfg
+        return net_gap_m(
+            epsilon=epsilon, diameter_m=c.net_diameter_m, tolerance_m=c.net_tolerance_m
+        )
+
+    # -- checks ------------------------------------------------------------------------------
+    def start_in_contact(self, gap_m: float) -> bool:
+        return gap_m <= self.cfg.net_diameter_m + self.cfg.net_tolerance_m
+
+    def baseline(self, i0: float, spread: float) -> FaultCode | None:
+        c = self.cfg
+        if not (spread <= self.spread_limit):  # also catches a NaN or infinite spread
+            return FaultCode.BASELINE_SPREAD
+        if c.rest_level is not None and c.rest_allowance is not None:
+            if abs(i0 - c.rest_level) > c.rest_allowance:
+                return FaultCode.BASELINE_LEVEL
+        return None
+
+    def stuck(self, effort: float) -> FaultCode | None:
+        if effort == self._last_effort:
+            self._repeats += 1
+        else:
+            self._repeats = 1
+            self._last_effort = effort
+        return FaultCode.STUCK_EFFORT if self._repeats >= self.cfg.stuck_ticks else None
+
+    def first_moving(self, rise: float) -> FaultCode | None:
+        """The effort's free-closing offset must show with its calibrated sign."""
+        c = self.cfg
+        b = c.free_closing_offset
+        # Only meaningful when the baseline was taken at rest and the offset is well above
+        # the noise of a SIGN_CHECK_TICKS mean.
+        if not c.baseline_at_rest or abs(b) < 3.0 * c.noise_sigma / math.sqrt(SIGN_CHECK_TICKS):
+            return None
+        if self._sign_n >= SIGN_CHECK_TICKS:
+            return None
+        self._sign_sum += rise
+        self._sign_n += 1
+        if self._sign_n == SIGN_CHECK_TICKS:
+            mean = self._sign_sum / SIGN_CHECK_TICKS
+            if mean * math.copysign(1.0, b) < -0.5 * abs(b):
+                return FaultCode.EFFORT_SIGN
+        return None
+
+    def latch_gap(self, x_c: float) -> FaultCode | None:
+        c = self.cfg
+        return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
+
+    # -- the budget --------------------------------------------------------------------------
+    def _offset_n(self) -> float:
+        return max(0.0, -self.cfg.free_closing_offset) / self.cfg.alpha
+
+    def _travel(self, diameter_m: float) -> Travel:
+        c = self.cfg
+        return Travel(diameter_m, c.lag_m, c.goal_resolution_m, c.slope_error)
+
+    def latch_ucb(self, f_hat: float, diameter_m: float) -> float:
+        """U at the latch: the true strain there is at most this (control/budget.py)."""
+        c = self.cfg
+        online = (f_hat + c.z_online * self.sigma_tot / c.alpha + self._offset_n()) / (
+            c.k_min * diameter_m
+        )
+        return min(online, c.latch_quantile_m / diameter_m)
+
+    def grant(self, *, x_latch: float, f_hat: float, diameter_m: float, epsilon: float) -> None:
+        self.budget.add_bound(
+            x_latch, self.latch_ucb(f_hat, diameter_m), epsilon, self._travel(diameter_m)
+        )
+
+    def regrant(
+        self,
+        *,
+        goal_gap: float,
+        f_hat_mean: float,
+        gap_mean: float,
+        n: int,
+        diameter_m: float,
+        epsilon: float,
+    ) -> bool:
+        """A bound from n samples with the goal still: their mean force, the tick noise
+        averaged down, the baseline's error not, plus what a jaw still short of its goal
+        would add on reaching it. Returns whether a bound was added."""
+        c = self.cfg
+        if self.regrants_left <= 0:
+            return False
+        self.regrants_left -= 1
+        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
+        f_ucb = f_hat_mean + c.z_regrant * sigma / c.alpha + self._offset_n()
+        ucb = f_ucb / (c.k_min * diameter_m) + max(0.0, gap_mean - goal_gap) / diameter_m
+        self.budget.add_bound(goal_gap, ucb, epsilon, self._travel(diameter_m))
+        return True
+
+    def shrink(self, epsilon: float) -> None:
+        """A new, smaller epsilon raises the net and cuts the budget; a larger one does not
+        give any back."""
+        self.budget.shrink(epsilon, self.net_gap(epsilon))
+
+    def limit(self) -> float:
+        return self.budget.closing_limit()
