@@ -69,7 +69,7 @@ def test_units_convert_once_to_si():
     assert cfg.kp == pytest.approx(0.2)  # 2 mm/s per % = 0.2 m/s per unit strain
     ctrl = cfg.build()
     assert isinstance(ctrl, StrainController)
-    assert ctrl.v_close == pytest.approx(0.005)
+    assert ctrl.v_close == pytest.approx(0.004) and ctrl.v_persist == pytest.approx(0.00025)
 
 
 def test_build_picks_the_method():
@@ -81,7 +81,18 @@ def test_build_picks_the_method():
 
 def test_below_floor_refused_with_floor_and_speed_named():
     with pytest.raises(FloorError) as err:
-        ControllerConfig(epsilon_pct=0.7).build()
+        ControllerConfig(epsilon_pct=1.0).build()
+    text = str(err.value)
+    assert "certified floor 1.22 %" in text and "D = 40 mm" in text
+    assert "v_close_mm_s<=" in text and "allow_below_floor" in text
+    # the speed it names does reach epsilon
+    speed = float(text.split("v_close_mm_s<=")[1].split()[0])
+    assert ControllerConfig(epsilon_pct=1.0, v_close_mm_s=speed).build().floor <= 0.01
+
+
+def test_paper_law_below_its_floor_refused_with_the_paper_formula():
+    with pytest.raises(FloorError) as err:
+        ControllerConfig.paper_law(epsilon_pct=0.7).build()
     text = str(err.value)
     assert "floor 1.24 %" in text and "v_close_mm_s<=" in text and "allow_below_floor" in text
 
@@ -93,7 +104,7 @@ def test_below_floor_override_warns():
 
 
 def test_slow_persistence_lowers_the_floor_enough_for_a_smaller_epsilon():
-    ControllerConfig(epsilon_pct=1.0, v_persist_mm_s=1.0).build()  # floor 0.85 %
+    ControllerConfig.paper_law(epsilon_pct=1.0, v_persist_mm_s=1.0).build()  # floor 0.85 %
 
 
 def test_kp_that_could_overshoot_in_one_tick_is_refused():

@@ -9,18 +9,20 @@ and no further: the travel adds at most B / D of strain, so for any object at le
 stiff the true strain stays <= epsilon by geometry alone, whatever the effort samples say.
 Noise cannot ratchet past it, a drifting or frozen reading cannot squeeze past it.
 
-The first bound is granted at the contact latch, where U is the smaller of
+The bound is granted once, at the contact latch, where U is the smaller of
 
-- online: the force proxy at the latch plus z sigma_tot (the tick's noise with the baseline
-  estimator's standard error), over k_min D;
+- online: the mean force proxy over the persistence window plus z sigma_tot (the ticks' noise
+  averaged over the window, with the baseline estimator's standard error, which does not
+  average out), over k_min D, plus the strain the window's own travel added;
 - offline: the latch quantile of the certified floor (control/certificate.py), the number
-  the config check compares epsilon with.
+  the config check compares epsilon with, valid for every k >= k_min (a stiffer object
+  latches with less compression).
 
-While the jaw is held still after the commit, the mean of M samples bounds the strain at
-the goal much more tightly (the tick noise averages out, the baseline's error does not);
-up to `regrants` such bounds may extend the limit. Every bound has its own risk and the
-risks add (the controller splits its per-grasp risk between them), so the limit is the
-lowest of the bounds' limits: the true strain is below all of them but with that risk.
+Each is wrong with a stated probability and the two risks add, which is why the controller
+splits its per-grasp risk between the floor and this bound. Later force readings never
+extend it: at a still jaw the true strain does not change, but the reading can drift (the
+gripper's gravity torque as the wrist turns, temperature) and real produce relaxes, and either
+would read as room to close further.
 
 Stiff objects latch with r_hat well above their true strain (the persistence travel buys
 them force fast), so their bounds are often above epsilon: the budget is zero and they are
@@ -56,16 +58,15 @@ class StrainBudget:
     """The closing limits of one close, in the controller's gap units (metres)."""
 
     net_gap: float  # the goal never goes below this gap (the geometric net)
-    limit_gap: float | None = None  # from the latch on: the lowest gap the bounds allow
-    anchors: list[tuple[float, float]] = field(default_factory=list)  # (x, U) per bound
+    limit_gap: float | None = None  # from the latch on: x_L - B (the net, if that is higher)
+    anchors: list[tuple[float, float]] = field(default_factory=list)  # (x_L, U) as granted
     travel: Travel | None = None
 
     def closing_limit(self) -> float:
         return self.net_gap if self.limit_gap is None else max(self.limit_gap, self.net_gap)
 
     def add_bound(self, x: float, ucb: float, epsilon: float, travel: Travel) -> None:
-        """A new strain bound U at jaw position x: the limit may only come closer to x - B
-        (the lowest limit of all bounds holds with the sum of their risks)."""
+        """A strain bound U at jaw position x: the goal may close to x - B."""
         self.travel = travel
         self.anchors.append((x, ucb))
         limit = x - travel.budget_m(epsilon, ucb)

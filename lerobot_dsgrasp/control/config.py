@@ -155,8 +155,6 @@ class ControllerConfig:
     # is below epsilon - hold_window_z sigma_r / sqrt(ticks)
     hold_window_ticks: int = 25
     hold_window_z: float = 2.0
-    # budget law, held: how many times M still ticks may extend the budget (0: never)
-    hold_regrants: int = 8
     # The jaw map: relative error of its slope (the jaw may travel this much more than
     # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
     # tolerance (None: slope error x D + goal resolution + 0.05 mm).
@@ -224,7 +222,6 @@ class ControllerConfig:
             )
         require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
         require_non_negative("hold_window_z", self.hold_window_z)
-        require_int_in_range("hold_regrants", self.hold_regrants, 0, 1000)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(
@@ -286,13 +283,6 @@ class ControllerConfig:
         )
         return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
 
-    def _risk_shares(self) -> tuple[float, float]:
-        """(online latch bound, each still-window bound): half the risk is the floor's, the
-        other half goes to the bounds the budget is granted on."""
-        if self.hold_regrants == 0:
-            return self.risk / 2.0, self.risk / 2.0
-        return self.risk / 4.0, self.risk / 4.0 / self.hold_regrants
-
     def guard(self, certificate: Certificate) -> CloseGuard:
         det = self.detector
         fixed = self.diameter_m is not None
@@ -308,9 +298,7 @@ class ControllerConfig:
                 alpha=self.alpha,
                 k_min=self.k_min_n_per_m,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
-                z_online=normal_isf(self._risk_shares()[0]),
-                z_regrant=normal_isf(self._risk_shares()[1]),
-                regrants=self.hold_regrants,
+                z_online=normal_isf(self.risk / 2.0),
                 latch_quantile_m=certificate.latch_quantile_m,
                 lag_m=certificate.lag_m,
                 goal_resolution_m=certificate.goal_resolution_m,

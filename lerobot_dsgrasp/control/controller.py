@@ -195,7 +195,6 @@ class GraspController:
                 self._check_timeout()
                 if s.timed_out and self.guard is not None and not s.latched:
                     return self._fault(FaultCode.TIMEOUT)
-        self._after_command(command)
         if s.committed:
             s.phase = Phase.HOLD
         elif s.latched:
@@ -277,9 +276,6 @@ class GraspController:
             s.timed_out = True
 
     def _before_law(self, gap_m: float, f_hat: float) -> None:
-        pass
-
-    def _after_command(self, command: float) -> None:
         pass
 
     def _law(self) -> float:

@@ -74,8 +74,6 @@ class GuardConfig:
     k_min: float
     baseline_se: float  # standard error of I0, effort units
     z_online: float  # quantile of the online latch bound
-    z_regrant: float  # quantile of each bound from a still window after the commit
-    regrants: int  # how many still-window bounds a grasp may add
     latch_quantile_m: float  # the certified floor's latch quantile, compression in metres
     lag_m: float
     goal_resolution_m: float
@@ -98,7 +96,6 @@ class CloseGuard:
         self._repeats = 0
         self._sign_sum = 0.0
         self._sign_n = 0
-        self.regrants_left = self.cfg.regrants
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -170,29 +167,6 @@ class CloseGuard:
         self.budget.add_bound(
             x_latch, self.latch_ucb(f_hat, diameter_m), epsilon, self._travel(diameter_m)
         )
-
-    def regrant(
-        self,
-        *,
-        goal_gap: float,
-        f_hat_mean: float,
-        gap_mean: float,
-        n: int,
-        diameter_m: float,
-        epsilon: float,
-    ) -> bool:
-        """A bound from n samples with the goal still: their mean force, the tick noise
-        averaged down, the baseline's error not, plus what a jaw still short of its goal
-        would add on reaching it. Returns whether a bound was added."""
-        c = self.cfg
-        if self.regrants_left <= 0:
-            return False
-        self.regrants_left -= 1
-        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
-        f_ucb = f_hat_mean + c.z_regrant * sigma / c.alpha + self._offset_n()
-        ucb = f_ucb / (c.k_min * diameter_m) + max(0.0, gap_mean - goal_gap) / diameter_m
-        self.budget.add_bound(goal_gap, ucb, epsilon, self._travel(diameter_m))
-        return True
 
     def shrink(self, epsilon: float) -> None:
         """A new, smaller epsilon raises the net and cuts the budget; a larger one does not

@@ -171,38 +171,9 @@ class StrainController(GraspController):
             self.fit.reset()
         self._window_n = 0
         self._window_sum = 0.0
-        self._still_n = 0
-        self._still_f = 0.0
-        self._still_gap = 0.0
-
-    def _after_command(self, command: float) -> None:
-        """Budget law, held: M ticks with the goal still bound the strain more tightly than
-        the latch could, and may extend the budget (control/budget.py)."""
-        s = self.state
-        if self.guard is None or not s.committed or command != 0.0:
-            self._still_n = 0
-            self._still_f = self._still_gap = 0.0
-            return
-        self._still_n += 1
-        self._still_f += s.f_hat
-        self._still_gap += s.gap_m
-        if self._still_n < self.hold_window_ticks:
-            return
-        n = self._still_n
-        self.guard.regrant(
-            goal_gap=s.goal_gap_m,
-            f_hat_mean=self._still_f / n,
-            gap_mean=self._still_gap / n,
-            n=n,
-            diameter_m=self._diameter,
-            epsilon=s.epsilon,
-        )
-        s.ucb, s.budget_m = self.guard.budget.ucb, self._granted()
-        self._still_n = 0
-        self._still_f = self._still_gap = 0.0
 
     def _granted(self) -> float:
-        """Closing travel the bounds allow from the latch position (gap units)."""
+        """Closing travel the budget allows from the latch position (gap units)."""
         return max(0.0, self.state.x_c - self.guard.limit())
 
     def _before_law(self, gap_m: float, f_hat: float) -> None:
@@ -269,7 +240,13 @@ def _certified_message(
         )
     else:
         hint = (
-            f"v_close_mm_s<={speeds[0] * 1e3:.3g} with v_persist_mm_s<={speeds[1] * 1e3:.3g} "
-            "would reach it, or raise epsilon"
+            f"v_close_mm_s<={_down(speeds[0] * 1e3)} with v_persist_mm_s<="
+            f"{_down(speeds[1] * 1e3)} would reach it, or raise epsilon"
         )
     return f"{text}; {hint}, or set allow_below_floor=true to run uncertified"
+
+
+def _down(x: float) -> str:
+    """x to 3 significant digits, rounded toward zero (a speed limit must not round up)."""
+    digits = 2 - math.floor(math.log10(abs(x))) if x else 0
+    return f"{math.floor(x * 10**digits) / 10**digits:g}"
