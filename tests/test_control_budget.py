@@ -1,6 +1,5 @@
 """The budget hold law tick by tick (control/budget.py, control/strain.py): the strain budget
-granted at the latch, the cap on the goal, the held law on the window mean, the regrants from
-still windows, and a live epsilon change that can only shrink what is left."""
+granted at the latch, the cap on the goal, the held law on the window mean, and a live epsilon change that can only shrink what is left."""
 
 import pytest
 
@@ -58,7 +57,7 @@ def test_latch_grants_a_budget_from_the_smaller_of_the_two_bounds():
 
 def test_goal_never_closes_past_the_limit_even_when_the_effort_stays_low():
     # r_hat frozen low after the latch (a drifting sensor): the law asks to close forever
-    ctrl = budget_ctrl(hold_regrants=0)
+    ctrl = budget_ctrl()
     plant = Plant()
     plant.run(ctrl, 60)
     assert ctrl.state.latched
@@ -85,7 +84,7 @@ def test_a_goal_ahead_of_the_jaw_at_the_latch_is_pulled_back_to_the_limit():
 
 
 def test_held_law_recloses_only_on_a_clearly_low_window_mean():
-    ctrl = budget_ctrl(hold_window_ticks=10, hold_window_z=2.0, hold_regrants=0)
+    ctrl = budget_ctrl(hold_window_ticks=10, hold_window_z=2.0)
     plant = Plant()
     plant.run(ctrl, 200)
     s = ctrl.state
@@ -93,17 +92,6 @@ def test_held_law_recloses_only_on_a_clearly_low_window_mean():
     assert s.r_hat_mean is not None
     sigma_r = 0.003 / ALPHA / (K_MIN * D)
     assert s.noise_margin == pytest.approx(2.0 * sigma_r / 10**0.5)
-
-
-def test_still_windows_regrant_travel_and_the_grip_approaches_epsilon_at_k_min():
-    without = budget_ctrl(hold_regrants=0)
-    with_ = budget_ctrl()
-    p0, p1 = Plant(), Plant()
-    p0.run(without, 600)
-    p1.run(with_, 600)
-    assert p1.strain > p0.strain + 0.001  # more grip ...
-    assert p1.strain <= 0.015  # ... never past epsilon
-    assert with_.guard.regrants_left < with_.guard.cfg.regrants
 
 
 def test_a_live_epsilon_change_can_only_shrink_the_budget():
@@ -122,7 +110,7 @@ def test_a_live_epsilon_change_can_only_shrink_the_budget():
 
 
 def test_stiff_objects_get_the_offline_bound_and_stop_by_r_hat_far_below_epsilon():
-    ctrl = budget_ctrl(hold_regrants=0)
+    ctrl = budget_ctrl()
     plant = Plant(k=10000.0)
     plant.run(ctrl, 300)
     s = ctrl.state
@@ -130,7 +118,8 @@ def test_stiff_objects_get_the_offline_bound_and_stop_by_r_hat_far_below_epsilon
     # (the floor's latch quantile, valid for every k >= k_min) grants the budget
     assert s.ucb == pytest.approx(ctrl.certificate.latch_quantile_m / D)
     expected = D * (0.015 - s.ucb) - ctrl.certificate.lag_m
-    assert s.budget_m == pytest.approx(expected)
+    # counted from the larger of the last two gap samples (one slow tick more open)
+    assert expected - 0.25e-3 * DT - 1e-12 <= s.budget_m <= expected + 1e-12
     assert s.r_hat == pytest.approx(0.015, abs=0.002)  # stopped by the law, inside the budget
     assert plant.strain < 0.015 * K_MIN / 10000.0 + 0.004
 

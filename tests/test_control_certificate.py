@@ -6,7 +6,7 @@ import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, certified_floor, detection_floor
 from lerobot_dsgrasp.control.certificate import normal_isf, normal_sf
-from lerobot_dsgrasp.hookean_plant import HookeanPlant
+from lerobot_dsgrasp.sim.plant import HookeanPlant
 
 PAPER_SENSOR = dict(threshold=0.0099, noise_sigma=0.003, alpha=0.025, n_warm=10, n_persist=3)
 CORNER = dict(k_min=2000.0, diameter_m=0.035, control_period_s=0.02)

@@ -96,6 +96,7 @@ class GraspController:
         s.diameter_m = self.spec.diameter_m
         s.k_used = self.spec.k_min
         self._diameter = self.reference_diameter_m
+        self._prev_gap: float | None = None
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -124,6 +125,7 @@ class GraspController:
         s.consecutive_faults = 0
         if not s.aborted and s.fault_code in _PASSING:  # a hold lasts while its cause does
             s.fault_code = FaultCode.NONE
+        self._prev_gap = None if s.gap_m != s.gap_m else s.gap_m  # the last valid sample's
         s.gap_m = gap_m
         s.effort = effort
         if s.aborted or s.fault_code == FaultCode.START_IN_CONTACT:
@@ -162,15 +164,23 @@ class GraspController:
             s.f_hat_c = f_hat
             # the controller's tick, like commit_tick (the detector counts valid samples only)
             s.latch_tick = s.tick
+            # One glitched gap sample must not move D or the budget's anchor the unsafe way:
+            # D takes the smaller of the last two gaps, the anchor the larger.
+            prev = self._prev_gap if self._prev_gap is not None else det.x_c
             if self.spec.diameter_m is None:
-                self._diameter = max(det.x_c, MIN_AUTO_DIAMETER_M)
+                self._diameter = max(min(det.x_c, prev), MIN_AUTO_DIAMETER_M)
                 s.diameter_m = self._diameter
             if self.guard is not None:
                 code = self.guard.latch_gap(det.x_c)
                 if code is not None:
                     return self._fault(code)
                 self.guard.grant(
-                    x_latch=det.x_c, f_hat=f_hat, diameter_m=self._diameter, epsilon=s.epsilon
+                    anchor_gap=max(det.x_c, prev),
+                    f_hat_mean=force_proxy(det.run_sum / det.run, det.i0, self.alpha),
+                    n=det.run,
+                    window_travel_m=det.run_gap0 - det.x_c,
+                    diameter_m=self._diameter,
+                    epsilon=s.epsilon,
                 )
                 s.ucb = self.guard.budget.ucb
                 s.budget_m = max(0.0, det.x_c - self.guard.limit())

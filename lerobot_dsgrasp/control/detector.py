@@ -37,6 +37,8 @@ class ContactDetector:
         "tick",
         "i0",
         "run",
+        "run_sum",
+        "run_gap0",
         "mirror_run",
         "crossed",
         "latched",
@@ -61,6 +63,8 @@ class ContactDetector:
         self.tick = -1
         self.i0: float | None = None
         self.run = 0  # consecutive ticks at or above threshold
+        self.run_sum = 0.0  # their efforts summed (the latch's window mean, for the budget)
+        self.run_gap0: float | None = None  # the gap at the run's first tick
         self.mirror_run = 0  # consecutive ticks at or below -threshold
         self.crossed = False
         self.latched = False
@@ -93,7 +97,10 @@ class ContactDetector:
         rise = effort - self.i0
         self.mirror_run = self.mirror_run + 1 if rise <= -self.threshold else 0
         if rise >= self.threshold:
+            if self.run == 0:
+                self.run_sum, self.run_gap0 = 0.0, gap_m
             self.run += 1
+            self.run_sum += effort
             self.crossed = True
             if self.run >= self.n_persist:
                 self.latched = True

@@ -155,18 +155,24 @@ class CloseGuard:
         c = self.cfg
         return Travel(diameter_m, c.lag_m, c.goal_resolution_m, c.slope_error)
 
-    def latch_ucb(self, f_hat: float, diameter_m: float) -> float:
-        """U at the latch: the true strain there is at most this (control/budget.py)."""
+    def latch_ucb(self, *, f_hat_mean: float, n: int, window_travel_m: float,
+                  diameter_m: float) -> float:
+        """U at the latch: the true strain there is at most this (control/budget.py).
+
+        f_hat_mean is the force proxy averaged over the n samples of the persistence window
+        (all of them crossings, so if anything it reads high), window_travel_m how far the jaw
+        closed from the first of them to the latch.
+        """
         c = self.cfg
-        online = (f_hat + c.z_online * self.sigma_tot / c.alpha + self._offset_n()) / (
+        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
+        online = (f_hat_mean + c.z_online * sigma / c.alpha + self._offset_n()) / (
             c.k_min * diameter_m
-        )
+        ) + max(0.0, window_travel_m) / diameter_m
         return min(online, c.latch_quantile_m / diameter_m)
 
-    def grant(self, *, x_latch: float, f_hat: float, diameter_m: float, epsilon: float) -> None:
-        self.budget.add_bound(
-            x_latch, self.latch_ucb(f_hat, diameter_m), epsilon, self._travel(diameter_m)
-        )
+    def grant(self, *, anchor_gap: float, diameter_m: float, epsilon: float, **window) -> None:
+        u = self.latch_ucb(diameter_m=diameter_m, **window)
+        self.budget.add_bound(anchor_gap, u, epsilon, self._travel(diameter_m))
 
     def shrink(self, epsilon: float) -> None:
         """A new, smaller epsilon raises the net and cuts the budget; a larger one does not
