@@ -309,6 +309,24 @@ class ControllerConfig:
             )
         )
 
+    def _check_threshold_clears_the_moving_level(self) -> None:
+        """With the baseline at rest, the effort while closing free sits free_closing_offset
+        above it: a threshold closer than 3.3 sigma to that level latches on noise in the air
+        (which the budget law then aborts as a latch wider than the object)."""
+        det = self.detector
+        if self.close_during_warmup or det.free_closing_offset <= 0.0:
+            return
+        needed = det.free_closing_offset + 3.3 * det.noise_sigma
+        if det.threshold < needed:
+            margin = (det.threshold - det.free_closing_offset) / det.noise_sigma
+            raise ValueError(
+                f"detector.threshold={det.threshold:g} is invalid with detector."
+                f"free_closing_offset={det.free_closing_offset:g} and a baseline at rest: it is "
+                f"{margin:.2g} sigma above the free-closing level, so the jaw would latch on "
+                f"noise; expected detector.threshold >= {needed:.3g} (the offset + 3.3 sigma, "
+                "what dsgrasp-calibrate-noise writes)"
+            )
+
     def build(self) -> GraspController:
         """The controller this config describes (StrainController or FixedForceController)."""
         common = dict(
@@ -323,6 +341,8 @@ class ControllerConfig:
         detector = self.detector.build()
         if self.method == "strain":
             budget = self.hold_law == "budget"
+            if budget:
+                self._check_threshold_clears_the_moving_level()
             certificate = self.certificate() if budget else None
             return StrainController(
                 self.spec(),
