@@ -57,7 +57,7 @@ def test_recovers_the_configured_sigma_within_20_percent(preset):
 
 
 def test_floor_table_is_the_paper_formula_at_both_ends():
-    control = ControllerConfig()
+    control = ControllerConfig.paper_law()
     rows = floor_table(control, threshold=0.0099, speeds=[2.0, 5.0])
     for row in rows:
         common = dict(

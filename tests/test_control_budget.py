@@ -1,5 +1,6 @@
 """The budget hold law tick by tick (control/budget.py, control/strain.py): the strain budget
-granted at the latch, the cap on the goal, the held law on the window mean, and a live epsilon change that can only shrink what is left."""
+granted at the latch, the cap on the goal, the held law on the window mean, and a live
+epsilon change that can only shrink what is left."""
 
 import pytest
 

@@ -4,8 +4,13 @@ Monte-Carlo quantile of the true latch strain through the real controller object
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, certified_floor, detection_floor
-from lerobot_dsgrasp.control.certificate import normal_isf, normal_sf
+from lerobot_dsgrasp.control import (
+    ControllerConfig,
+    DetectorConfig,
+    certified_floor,
+    detection_floor,
+)
+from lerobot_dsgrasp.control.gaussian import normal_isf, normal_sf
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 
 PAPER_SENSOR = dict(threshold=0.0099, noise_sigma=0.003, alpha=0.025, n_warm=10, n_persist=3)
@@ -27,8 +32,13 @@ def test_the_default_controller_certifies_1_4_pct_on_the_softest_smallest_object
 def test_noise_free_the_floor_is_the_papers_formula_at_the_worst_phase():
     tiny = floor(noise_sigma=1e-12, v_slow=4e-3)
     paper = detection_floor(
-        threshold=0.0099, alpha=0.025, k=2000.0, diameter_m=0.035, v_close=4e-3,
-        control_period_s=0.02, n_persist=3,
+        threshold=0.0099,
+        alpha=0.025,
+        k=2000.0,
+        diameter_m=0.035,
+        v_close=4e-3,
+        control_period_s=0.02,
+        n_persist=3,
     )
     assert tiny.latch == pytest.approx(paper, rel=1e-6)
     assert tiny.baseline_noise == pytest.approx(0.0, abs=1e-9)
@@ -38,8 +48,14 @@ def test_noise_free_the_floor_is_the_papers_formula_at_the_worst_phase():
 def test_parts_add_up_and_each_knob_moves_its_own_part():
     base = floor()
     assert base.total == pytest.approx(
-        base.threshold + base.offset + base.phase + base.slow_window + base.baseline_noise
-        + base.latch_noise + base.lag + base.goal_tick
+        base.threshold
+        + base.offset
+        + base.phase
+        + base.slow_window
+        + base.baseline_noise
+        + base.latch_noise
+        + base.lag
+        + base.goal_tick
     )
     assert floor(goal_resolution_m=1.1e-4).goal_tick == pytest.approx(1.1e-4 / 0.035)
     sloped = floor(slope_error=0.1)
@@ -79,8 +95,14 @@ def latch_strains(n_runs, seed0=0):
     for i in range(n_runs):
         rng = np.random.default_rng([seed0, i])
         gap0 = 0.035 + 12 * v + rng.random() * v
-        plant = HookeanPlant(k=2000.0, diameter_m=0.035, alpha=0.025, sigma=0.003,
-                             gap0_m=gap0, seed=int(rng.integers(2**31)))
+        plant = HookeanPlant(
+            k=2000.0,
+            diameter_m=0.035,
+            alpha=0.025,
+            sigma=0.003,
+            gap0_m=gap0,
+            seed=int(rng.integers(2**31)),
+        )
         ctrl.reset()
         s = ctrl.state
         while not s.latched:
@@ -103,5 +125,7 @@ def test_certified_latch_bounds_the_monte_carlo_quantile_and_is_tight(risk, n_ru
 
 
 def test_the_detector_config_reaches_the_certificate():
-    cfg = ControllerConfig(epsilon_pct=3.0, detector=DetectorConfig(noise_sigma=0.006, threshold=0.0198))
+    cfg = ControllerConfig(
+        epsilon_pct=3.0, detector=DetectorConfig(noise_sigma=0.006, threshold=0.0198)
+    )
     assert cfg.build().floor > ControllerConfig().build().floor

@@ -35,8 +35,18 @@ def settled_strain(ctrl, plant, max_ticks=1500, hold=20):
     raise AssertionError(f"no commit within {max_ticks} ticks: {s}")
 
 
-def make(epsilon, diameter, alpha_used, *, auto=False, law="budget", threshold=THRESHOLD,
-         v_close=None, noise_free=False, **kw):
+def make(
+    epsilon,
+    diameter,
+    alpha_used,
+    *,
+    auto=False,
+    law="budget",
+    threshold=THRESHOLD,
+    v_close=None,
+    noise_free=False,
+    **kw,
+):
     base = ControllerConfig() if law == "budget" else ControllerConfig.paper_law()
     detector = DetectorConfig(
         threshold=threshold,
@@ -83,7 +93,11 @@ def _plant(p, sigma=0.0):
     # the object touches somewhere inside a fast tick: the contact phase is drawn
     phase = np.random.default_rng(p["seed"]).random() * 1e-4
     return HookeanPlant(
-        k=p["k"], diameter_m=p["diameter"], alpha=ALPHA, sigma=sigma, seed=p["seed"],
+        k=p["k"],
+        diameter_m=p["diameter"],
+        alpha=ALPHA,
+        sigma=sigma,
+        seed=p["seed"],
         gap0_m=p["diameter"] + 2e-3 + phase,
     )
 
@@ -130,8 +144,7 @@ def test_paper_law_ratchets_past_epsilon_at_k_min_where_the_budget_law_does_not(
 def test_settled_strain_approaches_the_bound_profile_as_the_floor_vanishes(k, diameter, eps):
     # the paper's law (its 3.4 profile): threshold and closing speed small enough that
     # detection spends almost nothing
-    ctrl = make(eps, diameter, ALPHA, law="paper", threshold=1e-6, v_close=0.2,
-                noise_free=True)
+    ctrl = make(eps, diameter, ALPHA, law="paper", threshold=1e-6, v_close=0.2, noise_free=True)
     plant = HookeanPlant(k=k, diameter_m=diameter, alpha=ALPHA, gap0_m=diameter + 2e-4)
     predicted = eps * K_MIN / k
     settled, _ = settled_strain(ctrl, plant, max_ticks=4000)

@@ -182,7 +182,9 @@ def test_reset_rearms_everything():
 
 def test_online_fit_raises_k_used_to_a_lower_bound_of_k():
     cfg = PAPER(
-        epsilon_pct=5.0, v_close_mm_s=0.5, detector=DetectorConfig(threshold=0.001),
+        epsilon_pct=5.0,
+        v_close_mm_s=0.5,
+        detector=DetectorConfig(threshold=0.001),
         fit=StiffnessFitConfig(enabled=True, min_travel_mm=0.2),
     )
     ctrl = cfg.build()

@@ -26,8 +26,9 @@ def run(cfg, *faults, k=2000.0, seed=0, ticks=900, gap0=None, phase=None):
     v = cfg.v_close_mm_s * 1e-3 * cfg.control_period_s
     if gap0 is None:
         gap0 = D + 14 * v + (rng.random() if phase is None else phase) * v
-    plant = HookeanPlant(k=k, diameter_m=D, alpha=ALPHA, sigma=SIGMA, i_idle=IDLE,
-                         gap0_m=gap0, seed=seed)
+    plant = HookeanPlant(
+        k=k, diameter_m=D, alpha=ALPHA, sigma=SIGMA, i_idle=IDLE, gap0_m=gap0, seed=seed
+    )
     ctrl = cfg.build()
     peak = plant.true_strain
     for t in range(ticks):
@@ -51,9 +52,10 @@ def test_one_large_spike_in_the_warmup_is_ignored_by_the_median_baseline():
     assert ctrl.state.committed and ctrl.state.fault_code == FaultCode.NONE
     assert peak <= EPS
     # the paper's mean baseline reads the spike as 0.1 A of offset and squeezes for it
-    _, paper_peak, _ = run(ControllerConfig.paper_law(epsilon_pct=EPS * 100, diameter_mm=35.0,
-                                                       allow_below_floor=True),
-                           Fault("spike", start=4, size=1.0))
+    _, paper_peak, _ = run(
+        ControllerConfig.paper_law(epsilon_pct=EPS * 100, diameter_mm=35.0, allow_below_floor=True),
+        Fault("spike", start=4, size=1.0),
+    )
     assert paper_peak > 2 * EPS
 
 
@@ -139,8 +141,9 @@ def test_a_drifting_effort_after_the_commit_cannot_buy_travel():
     probe, _, _ = run(cfg(), ticks=200, phase=0.3)
     t = probe.state.commit_tick
     for size in (-2 * SIGMA, -1.7 * SIGMA, -5 * SIGMA):
-        ctrl, peak, _ = run(cfg(), Fault("drift", start=t, ticks=400, size=size), phase=0.3,
-                            ticks=1500)
+        ctrl, peak, _ = run(
+            cfg(), Fault("drift", start=t, ticks=400, size=size), phase=0.3, ticks=1500
+        )
         assert not ctrl.state.aborted and peak <= EPS
 
 

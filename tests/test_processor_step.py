@@ -48,13 +48,14 @@ def test_registered_under_its_name():
 def test_the_step_closes_to_the_bound_and_holds(k):
     cfg = ControllerConfig(epsilon_pct=1.5, diameter_mm=40.0)
     step = DsgraspGripperStep(control=cfg)
-    plant = HookeanPlant(k=k, diameter_m=0.040, alpha=cfg.alpha, sigma=0.0, gap0_m=0.046)
+    plant = HookeanPlant(k=k, diameter_m=0.040, alpha=cfg.alpha, sigma=0.003, gap0_m=0.046)
     trace = grasp(step, plant, request=0.0, ticks=400)
     tel = trace[-1][1]
     assert tel["dsgrasp.contact"] == 1.0 and tel["dsgrasp.phase"] == 4.0
-    # certified: true strain <= eps * k_min / k (paper 3.4), or the compression already
-    # spent detecting contact when that is larger (stiff objects, paper 6.3)
+    assert tel["dsgrasp.fault_code"] == 0.0
+    # certified under the paper's noise: the true strain never passes epsilon
     eps = cfg.epsilon_pct / 100
+    assert max(t[2] for t in trace) <= eps
     floor = detection_floor(
         threshold=cfg.detector.threshold,
         alpha=cfg.alpha,
@@ -63,16 +64,16 @@ def test_the_step_closes_to_the_bound_and_holds(k):
         v_close=cfg.v_close_mm_s * 1e-3,
         control_period_s=cfg.control_period_s,
         n_persist=cfg.detector.n_persist,
+        v_persist=cfg.v_persist_mm_s * 1e-3,
     )
-    assert max(t[2] for t in trace) <= max(eps * cfg.k_min_n_per_m / k, floor) + 1e-9
     assert trace[-1][2] > 0.5 * min(eps * cfg.k_min_n_per_m / k, floor)  # it did squeeze
     goals = [t[0] for t in trace[-20:]]
-    assert max(goals) - min(goals) < 1e-3
+    assert max(goals) - min(goals) < 0.05
 
 
 def test_open_request_passes_through_and_rearms():
     step = DsgraspGripperStep()
-    plant = HookeanPlant(k=4000.0, diameter_m=0.040, alpha=0.025, gap0_m=0.046)
+    plant = HookeanPlant(k=4000.0, diameter_m=0.040, alpha=0.025, sigma=0.003, gap0_m=0.046)
     grasp(step, plant, request=0.0, ticks=300)
     assert step.gate.active
     trace = grasp(step, plant, request=70.0, ticks=1)

@@ -58,23 +58,29 @@ def test_full_speed_to_contact_then_hold_at_the_bound(rig):
     # Then full closing speed, realised as a goal step per tick, until the load clears the
     # contact threshold (the persistence ticks still close at full speed).
     steps = [a - b for a, b in zip(goals[n_warm - 1 :], goals[n_warm:], strict=False)]
-    free = [s for s, o in zip(steps, obs[n_warm + 1 :], strict=False) if o["dsgrasp.contact"] == 0]
+    # v_close until the first threshold crossing (CONFIRMING), then the slow window
+    crossed = next(i for i, o in enumerate(obs) if o["dsgrasp.phase"] >= 2.0)
+    free = steps[: crossed - n_warm - 1]
     assert len(free) > 50
     assert free == [pytest.approx(per_tick, rel=1e-9)] * len(free)
+    slow = per_tick * cfg.v_persist_mm_s / cfg.v_close_mm_s
     latch = next(i for i, o in enumerate(obs) if o["dsgrasp.contact"] == 1.0)
+    assert steps[crossed - n_warm : latch - n_warm - 1] == [pytest.approx(slow, rel=1e-9)] * (
+        latch - crossed - 1
+    )
     assert goals[latch] < 30.0  # it really closed onto the object
-    # Hold at the bound: r_hat settles just under epsilon and the goal stops moving.
+    # Hold: the goal stops moving within the budget granted at the latch, r_hat under eps.
     eps = cfg.epsilon_pct / 100
     last = obs[-1]
-    assert last["dsgrasp.phase"] == 4.0
-    assert eps * 0.9 < last["dsgrasp.strain_hat"] <= eps
+    assert last["dsgrasp.phase"] == 4.0 and last["dsgrasp.fault_code"] == 0.0
     assert max(o["dsgrasp.strain_hat"] for o in obs) <= eps
     assert abs(goals[-1] - goals[-20]) < 1e-3
-    # The load the fake servo reports at the hold is the one epsilon allows:
-    # eps * k_min * D * alpha above the baseline.
+    travel_mm = (goals[latch] - min(goals[latch:])) * robot.jaw.m_per_unit * 1e3
+    assert travel_mm <= last["dsgrasp.budget_mm"] + 1e-9
+    # The load the fake servo reports at the hold is within what epsilon allows:
+    # eps * k_min * D * alpha above the baseline (one unit of jitter aside).
     allowed = eps * cfg.k_min_n_per_m * cfg.diameter_mm * 1e-3 * cfg.alpha
-    assert fake.load() - fake.gripper.baseline_load <= allowed
-    assert fake.load() - fake.gripper.baseline_load > 0.9 * allowed
+    assert fake.load() - fake.gripper.baseline_load <= allowed + 1.0
 
 
 def test_open_passes_through_and_rearms(rig):
@@ -184,8 +190,10 @@ def test_only_changed_protection_registers_are_rewritten(rig):
 
 def test_controller_off_passes_through_but_reports_the_estimate(rig):
     robot, fake, _ = rig(controller="off")
-    obs = run(robot, 10.0, 30)
-    assert fake.gripper_goals == [10.0] * 30
+    # a leader closing over 40 ticks: the shadow's baseline is taken before the contact
+    requests = [35.0 - 25.0 * i / 39 for i in range(40)]
+    obs = [o for r in requests for o in run(robot, r, 1)]
+    assert fake.gripper_goals == pytest.approx(requests)
     assert obs[-1]["dsgrasp.strain_hat"] > 0.0  # the shadow estimator saw the squeeze
 
 
@@ -196,8 +204,8 @@ def test_epsilon_mode_every_request_is_certified(rig):
     assert fake.gripper_goals[-1] == robot.config.open_pos
     obs = run(robot, 0.2, 5)  # below the floor: raised to it
     assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(lo)
-    obs = run(robot, 99.0, 2)
-    assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(hi)
+    obs = run(robot, 99.0, 2)  # above epsilon_max_pct: clipped to it
+    assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(robot.config.epsilon_max_pct / 100)
 
 
 def test_telemetry_can_be_left_out_of_the_state(rig):
@@ -342,7 +350,7 @@ def test_a_quick_reclose_waits_for_the_jaw_to_open_before_rearming(rig):
     run(robot, 0.0, 300)
     assert robot.gate.ctrl.state.committed
     squeezed = fake.pos["gripper"]
-    assert fake.load() > fake.gripper.baseline_load + 20  # holding the object
+    assert fake.load() > fake.gripper.baseline_load + 5  # holding the object
     run(robot, 40.0, 1)  # release: passes through
     assert not robot.gate.active and fake.gripper_goals[-1] == 40.0
     obs = run(robot, 0.0, 60)  # re-close at once

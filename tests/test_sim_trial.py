@@ -11,6 +11,8 @@ from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
 from lerobot_dsgrasp.sim.trial_config import PAPER_DIAMETERS_MM, TrialConfig, draw_diameter_mm
 
 SHORT = dict(lift_ticks=40, top_hold_ticks=25, lift_height_mm=40.0)
+# The paper's controller (its law, the mean baseline, v_close to the latch at 5 mm/s)
+PAPER_LAW = dict(hold_law="paper", baseline="mean", v_close_mm_s=5.0, v_persist_mm_s=None)
 
 
 @pytest.mark.parametrize("method", ["strain", "fixed_low", "fixed_high"])
@@ -79,10 +81,15 @@ def test_trace_covers_every_tick_and_segments_in_order() -> None:
 
 
 def test_below_floor_epsilon_is_allowed_and_flagged() -> None:
-    r = run_trial(TrialConfig(epsilon_pct=0.3, k_n_per_m=10000.0, seed=0, **SHORT))
+    r = run_trial(TrialConfig(epsilon_pct=0.3, k_n_per_m=10000.0, seed=0, **SHORT, **PAPER_LAW))
     assert r.below_floor
     assert r.strain_at_stop_pct > 0.3  # the floor, not epsilon, sets the stop
     assert r.floor_pct > 0.3
+    # the budget law: so far below its certified floor that the latch cannot come within the
+    # net (D (1 - eps) less its tolerance): the close aborts rather than squeeze past it
+    b = run_trial(TrialConfig(epsilon_pct=0.3, k_n_per_m=2000.0, seed=0, **SHORT))
+    assert b.below_floor and b.certified_floor_pct > 1.0
+    assert b.aborted and b.fault_code == 1 and b.peak_strain_pct < 0.3 + 0.05 / 35 * 100
 
 
 def test_soft_cube_under_fixed_high_is_damaged() -> None:
@@ -102,13 +109,19 @@ def test_timeout_is_reported() -> None:
 
 
 def test_timeout_before_contact_stays_a_timeout_when_the_hold_commits() -> None:
-    # 15 closing ticks end before the pads reach the cube; the law, still active in the hold,
-    # then latches and commits. The close itself timed out and must be reported so.
-    r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, timeout_ticks=15, **SHORT))
+    # 15 closing ticks end before the pads reach the cube; the paper's law, still active in
+    # the hold, then latches and commits. The close itself timed out and must be reported so.
+    r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, timeout_ticks=15, **SHORT, **PAPER_LAW))
     assert r.timeout
     assert r.commit_tick == -1
     assert r.contact_tick > 15  # contact happened, after the close had timed out
     assert r.closing_time_s == pytest.approx(15 * 0.02)
+
+
+def test_the_budget_law_aborts_a_close_that_times_out_before_contact() -> None:
+    r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, timeout_ticks=15, **SHORT))
+    assert r.aborted and r.fault_code == 2  # FaultCode.TIMEOUT: reopened, nothing squeezed
+    assert r.contact_tick == -1 and not r.success and r.peak_strain_pct < 0.05
 
 
 def test_result_row_is_flat_scalars() -> None:
@@ -138,10 +151,15 @@ def test_bad_config_names_the_field(field: str, value: object) -> None:
 def test_controller_checks_run_when_the_config_is_built() -> None:
     with pytest.raises(ValueError, match=r"TrialConfig\.v_slow_mm_s=8"):
         TrialConfig(method="fixed_low", v_slow_mm_s=8.0)
-    # the floor is checked at the smallest cube a seed may draw (35 mm): 1.42 % at 5 mm/s
+    # the floor is checked at the smallest cube a seed may draw (35 mm): the paper's law's
+    # is 1.42 % at 5 mm/s, the certified one of the default close 1.39 %
     with pytest.raises(ValueError, match=r"TrialConfig\.epsilon_pct=1\.4 is below"):
-        TrialConfig(epsilon_pct=1.4, allow_below_floor=False)
-    TrialConfig(epsilon_pct=1.4, diameter_mm=40.0, allow_below_floor=False)  # floor 1.245 %
+        TrialConfig(epsilon_pct=1.4, allow_below_floor=False, **PAPER_LAW)
+    TrialConfig(epsilon_pct=1.4, diameter_mm=40.0, allow_below_floor=False, **PAPER_LAW)
+    with pytest.raises(ValueError, match=r"TrialConfig\.epsilon_pct=1\.3 is below the certified"):
+        TrialConfig(epsilon_pct=1.3, allow_below_floor=False)
+    TrialConfig(epsilon_pct=1.4, allow_below_floor=False)
+    TrialConfig(epsilon_pct=1.3, diameter_mm=40.0, allow_below_floor=False)  # floor 1.22 %
 
 
 def test_model_path_points_at_another_mjcf_of_the_arm() -> None:

@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.hardware.protocol import (
     ConsoleOperator,
@@ -29,16 +30,19 @@ OBJECTS = {"soft": {"object_k_n_per_m": 2000.0}, "stiff": {"object_k_n_per_m": 1
 
 def feetech_base() -> SO101DsgraspSimConfig:
     """The simulated arm speaking Feetech load units, baseline at rest (configs/trial/sim.yaml)."""
-    base = SO101DsgraspSimConfig(id="trial", effort_preset="feetech", object_diameter_mm=40.0)
     control = dataclasses.replace(
-        base.control,
+        SO101DsgraspSimConfig().control,
         epsilon_pct=2.0,
         alpha=25.0 / 0.75,
         f_th_effort=25.0,
-        detector=dataclasses.replace(base.control.detector, threshold=20.0),
+        detector=dataclasses.replace(
+            ControllerConfig().detector, threshold=20.0, noise_sigma=4.0, effort_quantum=1.0
+        ),
         close_during_warmup=False,
     )
-    return dataclasses.replace(base, control=control)
+    return SO101DsgraspSimConfig(
+        id="trial", effort_preset="feetech", object_diameter_mm=40.0, control=control
+    )
 
 
 def protocol(**kw) -> ProtocolConfig:

@@ -4,6 +4,7 @@
 # Run: dsgrasp-sweep --preset=floor
 name: floor
 methods: [strain]
+hold_law: [paper]          # the paper's law, as the reproduction needs (docs/results.md)
 epsilon_pct: [0.7]
 k_n_per_m: [10000]
 v_close_mm_s: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
@@ -13,5 +14,9 @@ n_traces: 2
 reports: [floor, comparison, traces]
 trial:
   effort_preset: paper
+  hold_law: paper          # also what the baselines' rows record
+  baseline: mean           # the paper's I0: the mean of the warm-up samples
+  v_close_mm_s: 5.0
+  v_persist_mm_s: null
   diameter_mm: null
   allow_below_floor: true

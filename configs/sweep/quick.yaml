@@ -2,10 +2,11 @@
 # look: dsgrasp-sweep --preset=quick
 name: quick
 methods: [strain, fixed_low, fixed_high]
+hold_law: [budget]         # the certified law (the paper's: --hold_law='[paper]')
 epsilon_pct: [1.4]
 k_n_per_m: [4000]
-v_close_mm_s: [5.0]
-v_persist_mm_s: [null]
+v_close_mm_s: [4.0]
+v_persist_mm_s: [0.25]
 n_seeds: 1
 n_traces: 2
 headline_k_n_per_m: 4000

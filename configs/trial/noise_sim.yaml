@@ -12,6 +12,8 @@ robot:
     alpha: 33.333333
     detector:
       threshold: 20.0
+      noise_sigma: 4.0          # the preset's +-3..5 units of free-closing noise
+      effort_quantum: 1.0       # whole load units
     f_th_effort: 25.0
     close_during_warmup: false
 procedure:

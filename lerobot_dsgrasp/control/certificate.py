@@ -26,12 +26,13 @@ Everything is in metres, newtons and the sensor's effort units; strain is a frac
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
+
+from .gaussian import normal_isf, normal_sf
 
 # Standard error of the baseline estimator per sigma / sqrt(N_warm). The median's is the
 # asymptotic sqrt(pi / 2) = 1.2533, which over-states it for small N (for N = 10 the exact
@@ -45,53 +46,6 @@ _U_SPAN = 9.0  # standardised first-hit margins tabulated over +-9
 _U_STEP = 0.02
 _MAX_FAST_TICKS = 3000
 _MAX_SLOW_TICKS = 20000
-
-
-def normal_sf(x: np.ndarray | float) -> np.ndarray:
-    """P(N(0,1) > x), with small relative error far into the tail (numpy has no erfc).
-
-    Chebyshev fit of erfc (Numerical Recipes `erfcc`), fractional error below 1.2e-7
-    everywhere, which keeps tail probabilities of 1e-6 accurate to a part in a million.
-    """
-    x = np.asarray(x, dtype=float)
-    z = np.abs(x) / math.sqrt(2.0)
-    t = 1.0 / (1.0 + 0.5 * z)
-    poly = -z * z - 1.26551223 + t * (
-        1.00002368
-        + t
-        * (
-            0.37409196
-            + t
-            * (
-                0.09678418
-                + t
-                * (
-                    -0.18628806
-                    + t
-                    * (
-                        0.27886807
-                        + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))
-                    )
-                )
-            )
-        )
-    )
-    erfc = t * np.exp(poly)
-    return np.where(x >= 0.0, 0.5 * erfc, 1.0 - 0.5 * erfc)
-
-
-def normal_isf(p: float) -> float:
-    """z with P(N(0,1) > z) = p, by bisection on normal_sf (called once per config)."""
-    if not 0.0 < p < 1.0:
-        raise ValueError(f"risk={p!r} is invalid: expected a probability in (0, 1)")
-    lo, hi = -40.0, 40.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if float(normal_sf(mid)) > p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True)
@@ -205,15 +159,15 @@ def latch_model(
 def noise_free_latch_m(m: LatchModel) -> float:
     """Compression at the latch with no noise and the worst phase: the crossing tick lands a
     whole fast tick past the threshold point, then N_persist - 1 slow ticks."""
-    return (
-        max(0.0, (m.threshold_n - m.offset_n) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
-    )
+    return max(0.0, (m.threshold_n - m.offset_n) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
 
 
 def baseline_only_latch_m(m: LatchModel, risk: float) -> float:
     """As noise_free_latch_m with the baseline error at its (1 - risk) quantile."""
     e0 = normal_isf(risk) * m.baseline_se_n
-    return max(0.0, (m.threshold_n - m.offset_n + e0) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
+    return (
+        max(0.0, (m.threshold_n - m.offset_n + e0) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
+    )
 
 
 @lru_cache(maxsize=256)
@@ -381,63 +335,3 @@ def certified_floor(
         slope_error=slope_error,
     )
     return Certificate(model, risk, goal_resolution_m).parts(diameter_m)
-
-
-def speeds_for_floor(
-    certificate: Certificate, epsilon: float, diameter_m: float, control_period_s: float
-) -> tuple[float, float] | None:
-    """(v_close, v_slow) in m/s whose certified floor at D is epsilon, or None if none is.
-
-    First with the slow window's speed kept and only v_close lowered (down to it); if that is
-    not enough, both lowered together. Bisection on the exact floor (each step one DP).
-    """
-    m = certificate.model
-    scale = m.s_fast / m.s_slow if m.s_slow > 0 else 1.0
-    # However slow the close, the latch cannot come before the threshold clears the baseline
-    # error: if that alone is above epsilon no speed helps (and the DP would be long).
-    static = max(0.0, m.threshold_n - m.offset_n + normal_isf(certificate.risk) * m.baseline_se_n)
-    if static / (m.k * diameter_m) > epsilon:
-        return None
-
-    def floor_at(s_fast: float, s_slow: float) -> float:
-        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow)
-        return dataclasses.replace(certificate, model=model).parts(diameter_m).total
-
-    def solve(make) -> float | None:
-        """The t in [0.02, 1] where the floor (increasing in t) meets epsilon: regula falsi
-        (Illinois), since the floor is nearly linear in the speed; a few DPs suffice."""
-        lo, hi = 0.05, 1.0  # at most 20x slower: beyond that the answer is "none"
-        f_lo, f_hi = floor_at(*make(lo)) - epsilon, floor_at(*make(hi)) - epsilon
-        if f_lo > 0.0:
-            return None
-        if f_hi <= 0.0:
-            return hi
-        side = 0
-        for _ in range(8):
-            t = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            f_t = floor_at(*make(t)) - epsilon
-            if f_t > 0.0:
-                hi, f_hi = t, f_t
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
-            else:
-                lo, f_lo = t, f_t
-                if side == -1:
-                    f_hi *= 0.5
-                side = -1
-            if hi - lo < 1e-3:
-                break
-        return lo
-
-    if floor_at(m.s_slow, m.s_slow) <= epsilon:
-        f = solve(lambda t: (m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow))
-        s_fast, s_slow = m.s_slow + f * (m.s_fast - m.s_slow), m.s_slow
-    else:
-        f = solve(lambda t: (t * m.s_slow * scale, t * m.s_slow))
-        if f is None:
-            return None
-        s_fast, s_slow = f * m.s_slow * scale, f * m.s_slow
-    # back from true travel per tick to commanded speed
-    per = m.travel_scale * control_period_s
-    return s_fast / per, s_slow / per

@@ -257,7 +257,11 @@ class ControllerConfig:
     def net_tolerance_m(self) -> float:
         if self.net_tolerance_mm is not None:
             return self.net_tolerance_mm * 1e-3
-        d = self.reference_diameter_m if self.diameter_m is not None else self.max_diameter_mm * 1e-3
+        d = (
+            self.reference_diameter_m
+            if self.diameter_m is not None
+            else self.max_diameter_mm * 1e-3
+        )
         mm = self.jaw_slope_error * d * 1e3 + self.goal_resolution_mm + NET_BASE_TOLERANCE_MM
         return mm * 1e-3
 

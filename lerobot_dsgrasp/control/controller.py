@@ -220,9 +220,11 @@ class GraspController:
         s = self.state
         s.closing_ticks += 1
         self._check_timeout()
-        if self.guard is not None:
-            if s.goal_gap_m - command * self.control_period_s <= self.guard.limit():
-                return self._fault(FaultCode.NO_LATCH)
+        past_net = self.guard is not None and (
+            s.goal_gap_m - command * self.control_period_s <= self.guard.limit()
+        )
+        if past_net:
+            return self._fault(FaultCode.NO_LATCH)
         return self._move(command)
 
     def _move(self, command: float) -> float:

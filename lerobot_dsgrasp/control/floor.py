@@ -18,8 +18,12 @@ epsilon in r_hat while their true strain stays far below it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+
+from .certificate import Certificate
+from .gaussian import normal_isf
 
 
 class FloorError(ValueError):
@@ -107,3 +111,63 @@ def check_floor(
         floor_at_k_max=at_max,
         v_close_needed=v_needed if v_needed > 0 and math.isfinite(v_needed) else None,
     )
+
+
+def speeds_for_floor(
+    certificate: Certificate, epsilon: float, diameter_m: float, control_period_s: float
+) -> tuple[float, float] | None:
+    """(v_close, v_slow) in m/s whose certified floor at D is epsilon, or None if none is.
+
+    First with the slow window's speed kept and only v_close lowered (down to it); if that is
+    not enough, both lowered together. Bisection on the exact floor (each step one DP).
+    """
+    m = certificate.model
+    scale = m.s_fast / m.s_slow if m.s_slow > 0 else 1.0
+    # However slow the close, the latch cannot come before the threshold clears the baseline
+    # error: if that alone is above epsilon no speed helps (and the DP would be long).
+    static = max(0.0, m.threshold_n - m.offset_n + normal_isf(certificate.risk) * m.baseline_se_n)
+    if static / (m.k * diameter_m) > epsilon:
+        return None
+
+    def floor_at(s_fast: float, s_slow: float) -> float:
+        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow)
+        return dataclasses.replace(certificate, model=model).parts(diameter_m).total
+
+    def solve(make) -> float | None:
+        """The t in [0.02, 1] where the floor (increasing in t) meets epsilon: regula falsi
+        (Illinois), since the floor is nearly linear in the speed; a few DPs suffice."""
+        lo, hi = 0.05, 1.0  # at most 20x slower: beyond that the answer is "none"
+        f_lo, f_hi = floor_at(*make(lo)) - epsilon, floor_at(*make(hi)) - epsilon
+        if f_lo > 0.0:
+            return None
+        if f_hi <= 0.0:
+            return hi
+        side = 0
+        for _ in range(8):
+            t = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            f_t = floor_at(*make(t)) - epsilon
+            if f_t > 0.0:
+                hi, f_hi = t, f_t
+                if side == 1:
+                    f_lo *= 0.5
+                side = 1
+            else:
+                lo, f_lo = t, f_t
+                if side == -1:
+                    f_hi *= 0.5
+                side = -1
+            if hi - lo < 1e-3:
+                break
+        return lo
+
+    if floor_at(m.s_slow, m.s_slow) <= epsilon:
+        f = solve(lambda t: (m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow))
+        s_fast, s_slow = m.s_slow + f * (m.s_fast - m.s_slow), m.s_slow
+    else:
+        f = solve(lambda t: (t * m.s_slow * scale, t * m.s_slow))
+        if f is None:
+            return None
+        s_fast, s_slow = f * m.s_slow * scale, f * m.s_slow
+    # back from true travel per tick to commanded speed
+    per = m.travel_scale * control_period_s
+    return s_fast / per, s_slow / per

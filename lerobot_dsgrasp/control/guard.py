@@ -23,8 +23,8 @@ import math
 from dataclasses import dataclass
 
 from .budget import StrainBudget, Travel, net_gap_m
-from .certificate import normal_isf
 from .faults import FaultCode
+from .gaussian import normal_isf
 
 # Per-tick false-alarm rate the stuck-sensor and spread checks are set for.
 FALSE_ALARM = 1e-6
@@ -112,9 +112,9 @@ class CloseGuard:
         c = self.cfg
         if not (spread <= self.spread_limit):  # also catches a NaN or infinite spread
             return FaultCode.BASELINE_SPREAD
-        if c.rest_level is not None and c.rest_allowance is not None:
-            if abs(i0 - c.rest_level) > c.rest_allowance:
-                return FaultCode.BASELINE_LEVEL
+        rest = c.rest_level is not None and c.rest_allowance is not None
+        if rest and abs(i0 - c.rest_level) > c.rest_allowance:
+            return FaultCode.BASELINE_LEVEL
         return None
 
     def stuck(self, effort: float) -> FaultCode | None:
@@ -155,8 +155,9 @@ class CloseGuard:
         c = self.cfg
         return Travel(diameter_m, c.lag_m, c.goal_resolution_m, c.slope_error)
 
-    def latch_ucb(self, *, f_hat_mean: float, n: int, window_travel_m: float,
-                  diameter_m: float) -> float:
+    def latch_ucb(
+        self, *, f_hat_mean: float, n: int, window_travel_m: float, diameter_m: float
+    ) -> float:
         """U at the latch: the true strain there is at most this (control/budget.py).
 
         f_hat_mean is the force proxy averaged over the n samples of the persistence window

@@ -19,8 +19,18 @@ LOWER_BOUND_Z = 3.0  # one-sided, about 1e-3 of reading stiffer than the object
 
 
 class StiffnessFit:
-    __slots__ = ("min_samples", "min_travel_m", "max_rel_se", "_n", "_sd", "_sf", "_sdd",
-                 "_sdf", "_sff", "_dmax")
+    __slots__ = (
+        "min_samples",
+        "min_travel_m",
+        "max_rel_se",
+        "_n",
+        "_sd",
+        "_sf",
+        "_sdd",
+        "_sdf",
+        "_sff",
+        "_dmax",
+    )
 
     def __init__(self, min_samples: int, min_travel_m: float, max_rel_se: float):
         self.min_samples = max(3, min_samples)  # an intercept and a slope need 3 for a residual

@@ -19,11 +19,11 @@ from __future__ import annotations
 import math
 import warnings
 
-from .certificate import Certificate, FloorParts, speeds_for_floor
+from .certificate import Certificate, FloorParts
 from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
-from .floor import FloorCheck, FloorError, check_floor
+from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
 from .validation import (

@@ -10,8 +10,13 @@ from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
 from lerobot_dsgrasp.control.validation import (
     require_choice,
     require_in_range,
-    require_int_at_least,
+    require_int_in_range,
     require_non_negative,
+)
+from lerobot_dsgrasp.gripper.calibration import (
+    EffortCalibration,
+    load_effort_calibration,
+    resolve_sensor_fields,
 )
 from lerobot_dsgrasp.gripper.gate import ACTION_MODES, CONTROLLERS, GripperGate
 
@@ -21,17 +26,52 @@ def hardware_control_defaults() -> ControllerConfig:
 
     Threshold 20 load units against a free-closing noise of +-3 to 5; alpha = 25 units per
     0.75 N; fixed_high at 25 units above contact; baseline from 10 samples at rest before
-    motion. epsilon 2.0 % sits above this configuration's detection floor (1.5 % at
-    k_min = 2000 N/m, D = 40 mm, 5 mm/s); measure your own noise and k_min before trusting it.
+    motion. Noise sigma 4 units (the middle of +-3..5), readings in whole units. epsilon 2.0 %
+    sits above this configuration's certified floor (1.79 % at k_min = 2000 N/m, D = 40 mm,
+    v_close 4 mm/s, the slow window 0.25 mm/s, with the jaw map's 10 % slope allowance and one
+    goal tick); measure your own noise, alpha and k_min (docs/hardware.md) before trusting it.
     """
     return ControllerConfig(
         epsilon_pct=2.0,
         diameter_mm=40.0,
         alpha=25.0 / 0.75,
-        detector=DetectorConfig(threshold=20.0, n_warm=10, n_persist=3),
+        detector=DetectorConfig(
+            threshold=20.0, n_warm=10, n_persist=3, noise_sigma=4.0, effort_quantum=1.0
+        ),
         f_th_effort=25.0,
         close_during_warmup=False,
+        # The jaw map's slope (69 mm/rad) is a local linearisation: the scene's jaw reads
+        # 74-76 mm/rad near a 35-45 mm opening, 7-10 % more travel than the map says.
+        jaw_slope_error=0.1,
+        # One raw tick of the STS3215 (1.534 mrad) at 69 mm/rad: the goal's resolution.
+        goal_resolution_mm=0.11,
     )
+
+
+# The fields that describe the gripper's effort sensor rather than the task: a robot fills
+# those still at a default from its own sensor (sensor_fields) or an effort calibration.
+SENSOR_FIELDS = (
+    "control.alpha",
+    "control.f_th_effort",
+    "control.close_during_warmup",
+    "control.jaw_slope_error",
+    "control.goal_resolution_mm",
+    "control.detector.threshold",
+    "control.detector.noise_sigma",
+    "control.detector.effort_quantum",
+)
+
+
+def sensor_fields(control: ControllerConfig) -> dict[str, float]:
+    """SENSOR_FIELDS as `control` sets them (a robot's sensor defaults)."""
+    out = {}
+    for key in SENSOR_FIELDS:
+        owner = control
+        *path, name = key.split(".")[1:]
+        for p in path:
+            owner = getattr(owner, p)
+        out[key] = getattr(owner, name)
+    return out
 
 
 @dataclass(kw_only=True)
@@ -56,9 +96,23 @@ class DsgraspGripperConfig:
     # epsilon mode: requests below this bound (percent) open the gripper, to open_pos.
     epsilon_open_below_pct: float = 0.1
     open_pos: float = 50.0
+    # epsilon mode: the largest bound a request maps to (the floor is the smallest).
+    epsilon_max_pct: float = 3.0
+    # A file of dsgrasp-calibrate-noise / -alpha (gripper/calibration.py): its values fill
+    # the fields still at their defaults (noise sigma, threshold, offsets, alpha, ...).
+    effort_calibration: str | None = None
     # Rejected gripper samples in a row during a grasp before the robot raises (the jaw holds
     # meanwhile); at 50 Hz, 5 ticks is 0.1 s.
     max_consecutive_faults: int = 5
+
+    def _resolve_sensor(self, sensor_defaults: dict) -> EffortCalibration | None:
+        """Fill the sensor fields still at a default: from effort_calibration if one is
+        named, else from this robot's sensor (gripper/calibration.py)."""
+        cal = None
+        if self.effort_calibration is not None:
+            cal = load_effort_calibration(self.effort_calibration)
+        resolve_sensor_fields(self, sensor_defaults, cal)
+        return cal
 
     def _validate_gripper(self) -> None:
         require_choice("controller", self.controller, CONTROLLERS)
@@ -79,12 +133,13 @@ class DsgraspGripperConfig:
         require_non_negative("open_deadband", self.open_deadband, "gripper units")
         require_in_range("epsilon_open_below_pct", self.epsilon_open_below_pct, 0.0, 20.0, "%")
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
-        require_int_at_least("max_consecutive_faults", self.max_consecutive_faults, 1)
+        require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
+        require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:
         """The gate this config describes; errors from the controller name their field."""
         try:
-            return GripperGate(
+            gate = GripperGate(
                 self.control,
                 controller=self.controller,
                 action_mode=self.gripper_action_mode,
@@ -94,7 +149,18 @@ class DsgraspGripperConfig:
                 open_deadband=self.open_deadband,
                 open_pos=self.open_pos,
                 epsilon_open_below_pct=self.epsilon_open_below_pct,
+                epsilon_max_pct=self.epsilon_max_pct,
                 max_consecutive_faults=self.max_consecutive_faults,
             )
         except ValueError as e:
             raise type(e)(f"control.{e}") from None
+        if self.gripper_action_mode == "epsilon" and gate.epsilon_range is not None:
+            floor_pct = gate.epsilon_range[0] * 100.0
+            if floor_pct > self.epsilon_max_pct:
+                raise ValueError(
+                    f"epsilon_max_pct={self.epsilon_max_pct:g} is invalid: the controller's "
+                    f"floor is {floor_pct:.3g} %, so no request could be certified; expected "
+                    f"epsilon_max_pct >= {floor_pct:.3g} (or lower the floor, see "
+                    "docs/method.md)"
+                )
+        return gate

@@ -17,6 +17,16 @@ strain bound in percent) becomes the goal position actually sent:
   so a slowly closing leader arm cannot creep the jaw shut; it starts a grasp once it is
   clear of the dead-band.
 
+A close the controller aborts (budget law, before the contact latch: no latch within its
+travel, a wrong effort sign, a frozen or implausible reading; `control/faults.py`) reopens the
+goal to where the close started and is not retried until the request has opened past the
+dead-band, so a teleop or policy that keeps asking to close does not loop; the reason is
+logged once and reported as `dsgrasp.fault_code`.
+
+On a bus that truncates the goal to whole raw ticks (LeRobot writes Goal_Position through
+`int()`), `goal_grid` rounds each goal toward open onto that grid first, so the truncation can
+never close the jaw further than the controller asked.
+
 Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
 never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
 samples in a row during a grasp, or while a close is requested outside one (it is not
@@ -32,7 +42,7 @@ import logging
 import math
 import warnings
 
-from lerobot_dsgrasp.control import ControllerConfig, GraspController, StrainController
+from lerobot_dsgrasp.control import ControllerConfig, FaultCode, GraspController, StrainController
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
@@ -59,7 +69,10 @@ def build_controller(control: ControllerConfig, controller: str) -> GraspControl
     telemetry shows what the strain estimate would have been. It may sit below the floor.
     """
     if controller == "off":
-        shadow = dataclasses.replace(control, method="strain", allow_below_floor=True)
+        # the paper's law: an observer never aborts (nothing it does reaches the jaw)
+        shadow = dataclasses.replace(
+            control, method="strain", hold_law="paper", allow_below_floor=True
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return shadow.build()
@@ -81,7 +94,9 @@ class GripperGate:
         open_deadband: float = 1.0,
         open_pos: float = 50.0,
         epsilon_open_below_pct: float = 0.1,
+        epsilon_max_pct: float = 3.0,
         max_consecutive_faults: int = 5,
+        goal_grid: tuple[float, float] | None = None,
     ):
         self.controller_name = controller
         self.action_mode = action_mode
@@ -92,7 +107,14 @@ class GripperGate:
         self.open_deadband = open_deadband
         self.open_pos = open_pos
         self.epsilon_open_below_pct = epsilon_open_below_pct
+        self.epsilon_max_pct = epsilon_max_pct
         self.max_consecutive_faults = max_consecutive_faults
+        # raw = a * goal + b on the bus, truncated there; None: the goal is sent as a float
+        self.goal_grid = goal_grid
+        self.n_aborts = 0
+        self._refusing = False  # an aborted close: no new one until the request opens
+        self._fault_code = FaultCode.NONE
+        self._z_start = 0.0
         self.active = False
         self.n_grasps = 0  # grasps started so far; the sim robot respawns its object on a new one
         self.n_releases = 0
@@ -153,6 +175,12 @@ class GripperGate:
         if request is None or not _isfinite(request) or self._pos is None:
             # A broken request, or one that cannot be classified, never moves the jaw.
             return self._hold()
+        if self._refusing:
+            if not self._opens(request):
+                # still asking to close: hold the goal where the abort reopened it
+                return self._send(self.close_dir * self._z_goal)
+            self._refusing = False
+            self._fault_code = FaultCode.NONE
         stalled = self._open_stall_ticks
         if self.action_mode == "epsilon":
             goal = self._command_epsilon(request)
@@ -166,6 +194,13 @@ class GripperGate:
 
     def _hold(self) -> float | None:
         return self._last_sent
+
+    def _opens(self, request: float) -> bool:
+        """The request asks to open: below the epsilon-mode open bound, or more open than the
+        jaw by the dead-band."""
+        if self.action_mode == "epsilon":
+            return request < self.epsilon_open_below_pct
+        return self.close_dir * request < self.close_dir * self._pos - self.open_deadband
 
     # -- the two request encodings -----------------------------------------------------------
     def _command_position(self, request: float) -> float | None:
@@ -201,9 +236,9 @@ class GripperGate:
             if self.active:
                 self._release()
             return self.open_pos
-        lo, hi = self.epsilon_range
+        lo, hi = self.epsilon_range[0], self.epsilon_max_pct / 100.0
         # Every value a policy can emit maps into the certified range (paper 6.6): below
-        # the detection floor it is raised to the floor, above the maximum clipped.
+        # the floor it is raised to the floor, above epsilon_max_pct clipped to it.
         eps = min(max(request_pct / 100.0, lo), hi)
         if not self.active:
             if self.sample_fault:
@@ -261,7 +296,8 @@ class GripperGate:
         self._open_stall_warned = False  # the jaw opened after all: warn again next time
         self.active = True
         self.n_grasps += 1
-        self._z_goal = self.close_dir * self._pos
+        self._fault_code = FaultCode.NONE
+        self._z_goal = self._z_start = self.close_dir * self._pos
         # The sample that triggered the close is this tick's: act on it now, not a tick late.
         self._step()
 
@@ -275,11 +311,41 @@ class GripperGate:
         else:
             v = self.ctrl.step(self._gap, self._effort)
         self._z_goal += v * self.dt * self.units_per_m
+        s = self.ctrl.state
+        self._fault_code = s.fault_code
+        if s.aborted:
+            self._abort(s.fault_code)
+
+    def _abort(self, code: FaultCode) -> None:
+        """The controller gave up before the latch: reopen to the start, stop asking."""
+        self._z_goal = self._z_start
+        self.active = False
+        self._refusing = True
+        self.n_aborts += 1
+        logger.warning(
+            "gripper close aborted: %s (fault_code %d, %s); the goal reopened to %.2f and the "
+            "gripper closes again once the request has opened past the dead-band",
+            code.reason,
+            int(code),
+            code.name,
+            self.close_dir * self._z_start,
+        )
 
     def _send(self, goal: float) -> float:
         goal = min(max(goal, POS_MIN), POS_MAX)
+        if self.goal_grid is not None:
+            goal = self._toward_open(goal)
         self._last_sent = goal
         return goal
+
+    def _toward_open(self, goal: float) -> float:
+        """The goal on the bus's raw grid, rounded toward open, nudged so that the bus's own
+        int() lands on that tick and not the one below."""
+        a, b = self.goal_grid
+        raw = a * goal + b
+        up = a * -self.close_dir > 0.0  # does opening raise the raw value?
+        tick = math.ceil(raw - 1e-9) if up else math.floor(raw + 1e-9)
+        return (tick + 1e-6 - b) / a
 
     def note_sent(self, goal: float) -> None:
         """What the bus actually got (a follower may clip it further)."""
@@ -288,6 +354,8 @@ class GripperGate:
     def reset(self) -> None:
         """Forget the grasp in progress (a new episode or a reconnect)."""
         self.active = False
+        self._refusing = False
+        self._fault_code = FaultCode.NONE
         self.sample_fault = False
         self.consecutive_faults = 0
         self.ctrl.reset()
@@ -308,4 +376,11 @@ class GripperGate:
             tm.FAULT: 1.0 if self.sample_fault else 0.0,
             tm.GRIPPER_GOAL: float(goal),
             tm.ACTIVE: 1.0 if active else 0.0,
+            tm.FAULT_CODE: float(self._fault_code),
+            tm.BUDGET_MM: _mm(s.budget_m) if active else 0.0,
+            tm.BASELINE: float(s.i0) if active and s.i0 is not None else 0.0,
         }
+
+
+def _mm(value_m: float | None) -> float:
+    return 0.0 if value_m is None else float(value_m) * 1e3

@@ -17,6 +17,12 @@ GRIPPER_GOAL = "dsgrasp.gripper_goal"
 # 1.0 while the controller owns the gripper (a grasp is in progress), 0.0 in pass-through:
 # the audit segments grasps with it.
 ACTIVE = "dsgrasp.active"
+# Why the controller aborted a close or holds (control/faults.py FaultCode; 0 = none).
+FAULT_CODE = "dsgrasp.fault_code"
+# Closing travel the strain budget granted at the latch (mm of jaw gap; 0 before it).
+BUDGET_MM = "dsgrasp.budget_mm"
+# The effort baseline I0 of the grasp in progress (effort units; 0 before the warm-up ends).
+BASELINE = "dsgrasp.baseline"
 TRUE_STRAIN = "dsgrasp.true_strain"
 TRUE_FORCE = "dsgrasp.true_force"
 
@@ -31,6 +37,9 @@ CONTROLLER_KEYS = (
     FAULT,
     GRIPPER_GOAL,
     ACTIVE,
+    FAULT_CODE,
+    BUDGET_MM,
+    BASELINE,
 )
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
 

@@ -133,11 +133,16 @@ def stats(speed: float, closings: list[Closing]) -> SpeedStats:
 
 
 def probe_control(control: ControllerConfig, speed_mm_s: float) -> ControllerConfig:
-    """The robot's controller config for one free closing: no latch, baseline at rest."""
+    """The robot's controller config for one free closing: no latch, baseline at rest, and
+    the paper's law (a measurement, not a grasp: the budget law's guard would abort a close
+    that cannot latch, which is the whole point here; the procedure stops it itself)."""
     return dataclasses.replace(
         control,
         method="strain",
+        hold_law="paper",
+        noise_margin_sigma=0.0,
         v_close_mm_s=speed_mm_s,
+        v_persist_mm_s=None,
         allow_below_floor=True,
         close_during_warmup=False,
         timeout_ticks=10**6,
@@ -269,37 +274,41 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
 @dataclass
 class FloorRow:
     speed_mm_s: float
-    floor_k_min_pct: float  # the certified floor (binds at k_min, docs/method.md)
-    floor_k_max_pct: float  # the paper's evaluation point
-    epsilon_ok: bool  # the configured epsilon is above the certified floor
+    floor_k_min_pct: float  # the floor the controller checks epsilon against (binds at k_min)
+    floor_k_max_pct: float  # the paper's formula at its evaluation point, k_max
+    epsilon_ok: bool  # the configured epsilon is at or above that floor
 
 
 def floor_table(control: ControllerConfig, threshold: float, speeds: list[float]) -> list[FloorRow]:
-    """The detection floor (paper 6.3) with the measured threshold at each closing speed, for
-    the softest (k_min) and stiffest (k_max) object of the configured class."""
+    """The floor with the measured threshold at each closing speed: the certified one for
+    the budget law (control/certificate.py), the paper's (6.3) for its law; beside it the
+    paper's formula at the stiffest object of the class."""
     d = control.diameter_m if control.diameter_m is not None else control.min_diameter_mm * 1e-3
     rows = []
     for v in speeds:
-        common = dict(
+        vp = None if control.v_persist_mm_s is None else min(control.v_persist_mm_s, v)
+        at_v = dataclasses.replace(
+            control,
+            method="strain",
+            v_close_mm_s=v,
+            v_persist_mm_s=vp,
+            allow_below_floor=True,
+            detector=dataclasses.replace(control.detector, threshold=threshold),
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            floor = at_v.build().floor
+        at_max = detection_floor(
+            k=control.k_max_n_per_m,
             threshold=threshold,
             alpha=control.alpha,
             diameter_m=d,
             v_close=v * 1e-3,
             control_period_s=control.control_period_s,
             n_persist=control.detector.n_persist,
-            v_persist=None
-            if control.v_persist_mm_s is None
-            else min(control.v_persist_mm_s, v) * 1e-3,
+            v_persist=None if vp is None else vp * 1e-3,
         )
-        at_min = detection_floor(k=control.k_min_n_per_m, **common)
-        at_max = detection_floor(k=control.k_max_n_per_m, **common)
-        check = check_floor(
-            epsilon=control.epsilon,
-            k_min=control.k_min_n_per_m,
-            k_max=control.k_max_n_per_m,
-            **common,
-        )
-        rows.append(FloorRow(v, at_min * 100, at_max * 100, control.epsilon >= check.floor))
+        rows.append(FloorRow(v, floor * 100, at_max * 100, control.epsilon >= floor))
     return rows
 
 

@@ -32,6 +32,9 @@ class ScriptedGripper:
     # None: the jaw is at its goal by the next read; else it moves at most this many gripper
     # units per goal write (a slow servo)
     slew_per_write: float | None = None
+    # A real Present_Load reading is never perfectly still: a -1/0/+1 unit pattern, so an
+    # exact repeat (what a frozen sensor does) only comes from a fault a test injects.
+    jitter: float = 1.0
 
 
 @dataclass
@@ -45,6 +48,7 @@ class FakeFeetechBus:
     # a value the next Present_Load read returns instead of the plant's
     bad_load: list[float] = field(default_factory=list)
     n_reads: int = 0
+    n_load_reads: int = 0
 
     def __post_init__(self) -> None:
         self.pos = dict.fromkeys(MOTORS, 0.0)
@@ -69,6 +73,7 @@ class FakeFeetechBus:
         if data_name == "Present_Position":
             return {m: self.pos[m] for m in names}
         if data_name == "Present_Load":
+            self.n_load_reads += 1
             if self.bad_load:
                 return {"gripper": self.bad_load.pop(0)}
             return {"gripper": self.load()}
@@ -115,7 +120,8 @@ class FakeFeetechBus:
         return max(0.0, g.contact_pos - self.goal["gripper"])
 
     def load(self) -> float:
-        return self.gripper.baseline_load + self.gripper.load_per_unit * self.squeeze()
+        jitter = self.gripper.jitter * (self.n_load_reads % 3 - 1)
+        return self.gripper.baseline_load + self.gripper.load_per_unit * self.squeeze() + jitter
 
     def _jaw_pos(self, goal: float) -> float:
         g = self.gripper

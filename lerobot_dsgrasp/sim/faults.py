@@ -36,12 +36,24 @@ class Fault:
     _held: float | None = field(default=None, repr=False)
     _last: float | None = field(default=None, repr=False)
 
-    KINDS = ("spike", "stuck", "drift", "step", "sign_flip", "zero", "mirror", "gap_jump",
-             "missing", "repeat")
+    KINDS = (
+        "spike",
+        "stuck",
+        "drift",
+        "step",
+        "sign_flip",
+        "zero",
+        "mirror",
+        "gap_jump",
+        "missing",
+        "repeat",
+    )
 
     def __post_init__(self) -> None:
         if self.kind not in self.KINDS:
-            raise ValueError(f"Fault.kind={self.kind!r} is invalid; accepted: {', '.join(self.KINDS)}")
+            raise ValueError(
+                f"Fault.kind={self.kind!r} is invalid; accepted: {', '.join(self.KINDS)}"
+            )
 
     def apply(self, t: int, gap: float, effort: float) -> tuple[float, float]:
         k, t0 = self.kind, self.start

@@ -47,6 +47,9 @@ class TrialResult(TrialConfig):
     gap_change_mm: float = float("nan")
     cube_speed_top_mm_s: float = float("nan")
     n_faults: int = 0
+    fault_code: int = 0  # control.FaultCode at the end of the trial (budget law)
+    aborted: bool = False  # the budget law aborted the close before a latch
+    certified_floor_pct: float | None = None  # the budget law's certified floor at this D
     floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
     # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
     # not certified
@@ -202,7 +205,10 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         scene.step()
 
     # 2. closing (the cap only guards against a controller that stopped counting ticks)
-    while not (state.committed or state.timed_out) and len(rec.r_hook) < 2 * cfg.timeout_ticks:
+    while (
+        not (state.committed or state.timed_out or state.aborted)
+        and len(rec.r_hook) < 2 * cfg.timeout_ticks
+    ):
         tick(CLOSING)
     end_of_closing = len(rec.r_hook) - 1
     grip_force = rec.force[end_of_closing]
@@ -240,7 +246,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
             settled_speed_m_s=cfg.settled_speed_mm_s * 1e-3,
         ),
     )
-    floor_pct = float("nan")
+    floor_pct, certified_floor_pct = float("nan"), None
     below_floor = False
     if isinstance(ctrl, StrainController):
         det = ctrl.detector
@@ -254,7 +260,10 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
             n_persist=det.n_persist,
             v_persist=ctrl.v_persist,
         )
-        below_floor = bool(cfg.epsilon_pct / 100.0 < ctrl.floor_check(cfg.epsilon_pct / 100).floor)
+        below_floor = bool(cfg.epsilon_pct / 100.0 < ctrl.floor)
+        parts = ctrl.floor_parts()
+        if parts is not None:
+            certified_floor_pct = 100.0 * parts.total
 
     fields = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrialConfig)}
     return TrialResult(
@@ -275,6 +284,9 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         gap_change_mm=1e3 * lift.slip_m,
         cube_speed_top_mm_s=1e3 * lift.top_speed_m_s,
         n_faults=int(state.n_faults),
+        fault_code=int(state.fault_code),
+        aborted=bool(state.aborted),
+        certified_floor_pct=certified_floor_pct,
         floor_pct=floor_pct,
         below_floor=below_floor,
         trace=rec.arrays() if cfg.record_trace else None,

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, GraspController
+from lerobot_dsgrasp.control import HOLD_LAWS, ControllerConfig, DetectorConfig, GraspController
+from lerobot_dsgrasp.control.detector import BASELINES
 
 from .effort import get_preset
 
@@ -21,6 +22,14 @@ CONTROL_PERIOD_S = 0.02
 METHODS = ("strain", "fixed_low", "fixed_high")
 EFFORT_PRESETS = ("paper", "feetech")
 PAPER_DIAMETERS_MM = (35.0, 40.0, 45.0)
+
+
+def _is_number(value: Any) -> bool:
+    return (
+        isinstance(value, int | float | np.number)
+        and not isinstance(value, bool)
+        and bool(np.isfinite(value))
+    )
 
 
 def _require(ok: bool, name: str, value: Any, accepted: str) -> None:
@@ -39,9 +48,15 @@ class TrialConfig:
     diameter_mm: float | None = None
     seed: int = 0
     effort_preset: str = "paper"
-    v_close_mm_s: float = 5.0
-    # None disables the slow-persistence refinement (paper 6.3).
-    v_persist_mm_s: float | None = None
+    # The close (ControllerConfig's defaults): v_close to the first threshold crossing, then
+    # v_persist to the latch; None runs v_close to the latch (the paper's main sweep).
+    v_close_mm_s: float = 4.0
+    v_persist_mm_s: float | None = 0.25
+    # "budget" (the certified hold law) or the paper's "paper"; the baseline estimator of
+    # the detector ("median", or the paper's "mean"); the certificate's per-grasp risk.
+    hold_law: str = "budget"
+    baseline: str = "median"
+    risk: float = 1e-4
     record_trace: bool = False
     # None: the Menagerie SO-101 shipped in so101-nexus; else an MJCF of the same arm.
     model_path: str | None = None
@@ -57,7 +72,7 @@ class TrialConfig:
     # None: the control core's defaults (ControllerConfig).
     kp_mm_s_per_pct: float | None = None
     v_slow_mm_s: float | None = None
-    # beyond the paper: hold this many warm-up noise sigmas below epsilon (0 = the paper's law)
+    # hold_law paper only: hold this many warm-up noise sigmas below epsilon
     noise_margin_sigma: float = 0.0
 
     # Object and scene.
@@ -82,6 +97,14 @@ class TrialConfig:
 
     def __post_init__(self) -> None:
         _require(self.method in METHODS, "method", self.method, " | ".join(METHODS))
+        _require(self.hold_law in HOLD_LAWS, "hold_law", self.hold_law, " | ".join(HOLD_LAWS))
+        _require(self.baseline in BASELINES, "baseline", self.baseline, " | ".join(BASELINES))
+        _require(
+            _is_number(self.risk) and 0 < self.risk <= 0.5,
+            "risk",
+            self.risk,
+            "a probability in (0, 0.5]",
+        )
         _require(
             self.effort_preset in EFFORT_PRESETS,
             "effort_preset",
@@ -235,7 +258,16 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         k_min_n_per_m=cfg.k_min_n_per_m,
         k_max_n_per_m=cfg.k_max_n_per_m,
         alpha=preset.alpha,
-        detector=DetectorConfig(threshold=preset.threshold, n_warm=10, n_persist=3),
+        detector=DetectorConfig(
+            threshold=preset.threshold,
+            n_warm=10,
+            n_persist=3,
+            baseline=cfg.baseline,
+            noise_sigma=preset.sigma,
+            effort_quantum=preset.quantum,
+        ),
+        hold_law=cfg.hold_law,
+        risk=cfg.risk,
         v_close_mm_s=cfg.v_close_mm_s,
         v_persist_mm_s=cfg.v_persist_mm_s,
         f_th_effort=preset.f_th_effort if cfg.f_th_effort is None else cfg.f_th_effort,

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_dsgrasp.control import EPSILON_MAX
+from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
 from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
 
 REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
@@ -30,9 +30,10 @@ EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 class SweepConfig:
     """A grid of trials and what to report about it.
 
-    The grid is the product methods x epsilon_pct x k_n_per_m x v_close_mm_s x v_persist_mm_s
-    x seeds, except that the fixed-force baselines ignore epsilon and the slow-persistence
-    refinement (paper 3.7), so they run once per (k, v_close, seed) with `trial.epsilon_pct`.
+    The grid is the product methods x hold_law x epsilon_pct x k_n_per_m x v_close_mm_s x
+    v_persist_mm_s x seeds, except that the fixed-force baselines ignore the hold law, epsilon
+    and the slow window (paper 3.7), so they run once per (k, v_close, seed) with
+    `trial.epsilon_pct`.
     Every other trial field (effort preset, lift, model path, cube mass, ...) comes from `trial`.
     """
 
@@ -42,9 +43,11 @@ class SweepConfig:
     methods: list[str] = field(default_factory=lambda: ["strain", "fixed_low", "fixed_high"])
     epsilon_pct: list[float] = field(default_factory=lambda: [0.7, 1.5])
     k_n_per_m: list[float] = field(default_factory=lambda: [4000.0])
-    v_close_mm_s: list[float] = field(default_factory=lambda: [5.0])
-    # null in the list = refinement off for that series.
-    v_persist_mm_s: list[float | None] = field(default_factory=lambda: [None])
+    # The strain law's hold laws: "budget" (certified, the default) and/or the paper's "paper".
+    hold_law: list[str] = field(default_factory=lambda: ["budget"])
+    v_close_mm_s: list[float] = field(default_factory=lambda: [4.0])
+    # The slow window's speed; null in the list = v_close to the latch for that series.
+    v_persist_mm_s: list[float | None] = field(default_factory=lambda: [0.25])
     n_seeds: int = 2
     seed_start: int = 0
     # 0 = one worker per core; 1 = run in this process (no pool).
@@ -93,6 +96,8 @@ def validate_sweep(cfg: SweepConfig) -> None:
             lambda e: _finite_positive(e) and e <= EPSILON_MAX_PCT,
             f"strain bounds in (0, {EPSILON_MAX_PCT:g}] %",
         )
+    if "strain" in cfg.methods:
+        _check_list("hold_law", cfg.hold_law, lambda h: h in HOLD_LAWS, " | ".join(HOLD_LAWS))
     _check_list("k_n_per_m", cfg.k_n_per_m, _finite_positive, "finite stiffnesses > 0 N/m")
     _check_list("v_close_mm_s", cfg.v_close_mm_s, _finite_positive, "finite speeds > 0 mm/s")
     _check_list(
@@ -127,7 +132,8 @@ def _check_output_dir(path: Path) -> None:
 
 
 def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
-    """Every trial of the grid, in a stable order (method, eps, k, v_close, v_persist, seed).
+    """Every trial of the grid, in a stable order (method, law, eps, k, v_close, v_persist,
+    seed).
 
     Building each TrialConfig runs its own validation, so a bad value anywhere in the grid
     fails here, before any trial starts, with the grid field that produced it.
@@ -139,13 +145,16 @@ def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
         if method == "strain":
             eps_values: Sequence[float] = cfg.epsilon_pct
             persist_values: Sequence[float | None] = cfg.v_persist_mm_s
+            laws: Sequence[str] = cfg.hold_law
         else:
             eps_values, persist_values = [cfg.trial.epsilon_pct], [None]
-        for eps, k, v, vp, seed in itertools.product(
-            eps_values, cfg.k_n_per_m, cfg.v_close_mm_s, persist_values, seeds
+            laws = [cfg.trial.hold_law]
+        for law, eps, k, v, vp, seed in itertools.product(
+            laws, eps_values, cfg.k_n_per_m, cfg.v_close_mm_s, persist_values, seeds
         ):
             overrides = dict(
                 method=method,
+                hold_law=law,
                 epsilon_pct=float(eps),
                 k_n_per_m=float(k),
                 v_close_mm_s=float(v),

@@ -16,7 +16,12 @@ from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import require_in_range, require_int_at_least
-from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig, hardware_control_defaults
+from lerobot_dsgrasp.gripper.calibration import check_units
+from lerobot_dsgrasp.gripper.config import (
+    DsgraspGripperConfig,
+    hardware_control_defaults,
+    sensor_fields,
+)
 from lerobot_dsgrasp.gripper.jaw import JawGeometry
 
 # What LeRobot's SOFollower.configure() hard-codes for the gripper.
@@ -45,6 +50,11 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        cal = self._resolve_sensor(
+            {**sensor_fields(hardware_control_defaults()), "effort_sign": 1.0}
+        )
+        if cal is not None:
+            check_units(cal, "load units", "robot.type", "so101_dsgrasp")
         self._validate_gripper()
         if self.effort_sign not in (1, -1):
             raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")

@@ -21,8 +21,10 @@ from lerobot_dsgrasp.control.validation import (
     require_non_negative,
     require_positive,
 )
+from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import build_controller
+from lerobot_dsgrasp.sim.effort import get_preset
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -68,7 +70,14 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
+        cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
+        require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)  # maybe calibrated
+        preset = get_preset(self.effort_preset)
+        if cal is not None:
+            check_units(cal, preset.units, "effort_preset", self.effort_preset)
         self._validate_gripper()
+        self._check_sensor_matches(preset)
         require_positive("object_k_n_per_m", self.object_k_n_per_m, "N/m")
         if self.object_diameter_mm is not None:
             require_in_range("object_diameter_mm", self.object_diameter_mm, 30.0, 50.0, "mm", False)
@@ -76,7 +85,6 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         require_positive("object_friction", self.object_friction)
         require_non_negative("table_friction", self.table_friction)
         require_int_at_least("seed", self.seed, 0)
-        require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         require_int_at_least("camera_width", self.camera_width, 8)
         require_int_at_least("camera_height", self.camera_height, 8)
@@ -97,6 +105,20 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                 except ValueError as e:
                     raise type(e)(f"control.{e} (for the {d:g} mm cube)") from None
 
+    def _check_sensor_matches(self, preset) -> None:
+        """The controller must be told the simulated sensor's units: a noise sigma off by the
+        preset's scale (amperes vs load units) would make every grasp abort or latch on
+        noise."""
+        sigma = self.control.detector.noise_sigma
+        if not preset.sigma / 5.0 <= sigma <= preset.sigma * 5.0:
+            raise ValueError(
+                f"control.detector.noise_sigma={sigma:g} is invalid for effort_preset="
+                f"{self.effort_preset!r} ({preset.units}, noise sigma {preset.sigma:g}): "
+                f"expected a value within 5x of {preset.sigma:g}; set the control block's "
+                "sensor fields (noise_sigma, threshold, alpha) for this sensor, or name an "
+                "effort_calibration measured on it"
+            )
+
     @property
     def object_diameters_mm(self) -> tuple[float, ...]:
         if self.object_diameter_mm is None:
@@ -106,3 +128,15 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     @property
     def control_period_s(self) -> float:
         return self.control.control_period_s
+
+
+def _preset_sensor(name: str) -> dict[str, float]:
+    """The simulated sensor's own numbers, for the controller fields left at a default."""
+    p = get_preset(name)
+    return {
+        "control.alpha": p.alpha,
+        "control.f_th_effort": p.f_th_effort,
+        "control.detector.threshold": p.threshold,
+        "control.detector.noise_sigma": p.sigma,
+        "control.detector.effort_quantum": p.quantum,
+    }

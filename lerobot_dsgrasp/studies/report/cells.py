@@ -24,11 +24,14 @@ class Setting:
     epsilon_pct: float | None
     v_close_mm_s: float
     v_persist_mm_s: float | None
+    # the strain law's hold law; rows from before it existed ran the paper's law
+    hold_law: str | None = None
 
     @property
     def sort_key(self) -> tuple:
         return (
             METHOD_ORDER.get(self.method, 9),
+            0 if self.hold_law == "budget" else 1,
             self.epsilon_pct or 0.0,
             self.v_close_mm_s,
             -1.0 if self.v_persist_mm_s is None else self.v_persist_mm_s,
@@ -36,7 +39,8 @@ class Setting:
 
     def label(self, with_speed: bool = False) -> str:
         if self.method == "strain":
-            text = f"Proposed (ε = {fmt_eps(self.epsilon_pct)} %)"
+            law = ", budget law" if self.hold_law == "budget" else ""
+            text = f"Proposed (ε = {fmt_eps(self.epsilon_pct)} %{law})"
         elif self.method == "fixed_high":
             text = "Aggressive (fixed_high)"
         elif self.method == "fixed_low":
@@ -64,6 +68,7 @@ def setting_of(row: dict[str, Any]) -> Setting:
         v_persist_mm_s=(
             None if not strain or row.get("v_persist_mm_s") is None else row["v_persist_mm_s"]
         ),
+        hold_law=row.get("hold_law", "paper") if strain else None,
     )
 
 
