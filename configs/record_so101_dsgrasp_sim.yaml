@@ -20,15 +20,19 @@ robot:
   seed: 0
   effort_preset: paper          # amperes; matches the control block below
   control:
-    epsilon_pct: 1.5
+    epsilon_pct: 1.5            # certified floor 1.39 % at k_min, D = 35 mm (docs/method.md)
+    hold_law: budget            # budget (certified) | paper (the paper's law, uncertified)
     k_min_n_per_m: 2000.0
     k_max_n_per_m: 10000.0
     alpha: 0.025                # A per N
     detector:
       threshold: 0.0099         # A: 3.3 sigma of the 0.003 A noise
+      noise_sigma: 0.003        # A: the sensor's free-closing noise the certificate assumes
+      baseline: median
       n_warm: 10
       n_persist: 3
-    v_close_mm_s: 5.0
+    v_close_mm_s: 4.0           # to the first threshold crossing ...
+    v_persist_mm_s: 0.25        # ... then the slow window to the latch
     close_during_warmup: true   # simulation: baseline during early free closing
 teleop:
   type: dsgrasp_scripted

@@ -194,13 +194,16 @@ def test_whatif_reproduces_the_recording_then_moves_the_stop(audited):
     w, wt = what_if(traces[soft3], a, lower)
     assert w.outcome == "stops earlier" and w.commit_tick < a.commit_tick
     assert w.stop_gap_mm > w.recorded_stop_gap_mm  # stopped wider open
-    # a larger k_min halves r_hat: on this trajectory it would not have stopped in time
+    # a larger k_min halves r_hat: on this trajectory the paper's law would not have stopped
+    # in time, while the budget law stops within the budget it grants at the latch
     softer = WhatIfConfig(k_min_n_per_m=4000.0).apply(
         dataclasses.replace(rec.config, epsilon_pct=a.epsilon_pct)
     )
-    w2, wt2 = what_if(traces[soft3], a, softer)
+    w2, wt2 = what_if(traces[soft3], a, dataclasses.replace(softer, hold_law="paper"))
     assert w2.r_hat_at_recorded_stop_pct == pytest.approx(a.settled_r_hat_pct / 2, rel=0.15)
     assert "unreliable" in w2.outcome or "unknown" in w2.outcome
+    w3, _ = what_if(traces[soft3], a, softer)
+    assert w3.outcome == "stops earlier"
     # a threshold above every recorded effort rise detects no contact at all
     blind = WhatIfConfig(threshold=10.0).apply(rec.config)
     assert what_if(traces[soft3], a, blind)[0].outcome.startswith("no contact")
@@ -363,8 +366,9 @@ def _gate_trace(
     Returns the trace and the controller's final state."""
     from lerobot_dsgrasp.gripper.gate import GripperGate
 
-    control = dataclasses.replace(
-        ControllerConfig(), timeout_ticks=timeout_ticks, close_during_warmup=close_during_warmup
+    # the paper's law: a close that never latches times out (the budget law would abort it)
+    control = ControllerConfig.paper_law(
+        timeout_ticks=timeout_ticks, close_during_warmup=close_during_warmup
     )
     gate = GripperGate(control, units_per_m=1000.0, open_pos=40.0)  # 1 unit = 1 mm of gap
     pos, requests = 40.0, [40.0] * 3 + [0.0] * n_close

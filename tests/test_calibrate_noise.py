@@ -138,7 +138,7 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
-        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None)))
+        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None, jitter=0.0)))
         with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
             from lerobot.robots.utils import make_robot_from_config
 

@@ -327,7 +327,7 @@ def test_summary_names_counts_and_folder(tmp_path):
     out = run_sweep(small(tmp_path), trial_fn=fake_trial)
     text = "\n".join(runner.summary_lines(out))
     assert f"{out.n_total}/{out.n_total} trials" in text
-    assert "Proposed (ε = 0.7 %)" in text and str(tmp_path / "out") in text
+    assert "Proposed (ε = 0.7 %, budget law)" in text and str(tmp_path / "out") in text
 
 
 def test_resumed_trials_from_other_code_are_flagged(tmp_path, monkeypatch):

@@ -16,10 +16,15 @@ robot:
     alpha: 33.333333            # load units per N: 25 units ~ 0.75 N at the jaw
     detector:
       threshold: 20.0           # 3.3 sigma of YOUR free-closing noise (dsgrasp-calibrate-noise)
+      noise_sigma: 4.0          # load units: YOUR free-closing noise
+      effort_quantum: 1.0
       n_warm: 10
       n_persist: 3
     f_th_effort: 25.0           # fixed_high: 25 load units above contact
-    v_close_mm_s: 5.0
+    v_close_mm_s: 4.0
+    v_persist_mm_s: 0.25
+    jaw_slope_error: 0.1
+    goal_resolution_mm: 0.11
     close_during_warmup: false  # baseline from 10 samples at rest before motion
 protocol:
   methods: [strain@0.7, strain@1.3, strain@2.0, fixed_low, fixed_high]

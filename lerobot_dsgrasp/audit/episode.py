@@ -262,8 +262,16 @@ def audit_grasp(
 
     warm = np.flatnonzero(phase == Phase.WARMUP)
     warm = warm[warm < (contact_tick if contact_tick is not None else n)]
-    baseline = float(np.mean(effort[warm])) if warm.size else float("nan")
-    if not warm.size:
+    # The controller's own I0 where the robot recorded it (its estimator may be the median);
+    # else the mean over the warm-up frames, the paper's.
+    recorded = col.get(tm.BASELINE)
+    armed = np.flatnonzero(phase != Phase.WARMUP) if recorded is not None else []
+    if len(armed) and recorded[armed[0]] != 0.0:
+        baseline = float(recorded[armed[0]])
+    elif warm.size:
+        baseline = float(np.mean(effort[warm]))
+    else:
+        baseline = float("nan")
         notes.append("no warm-up frames recorded: baseline unknown")
 
     after = slice(contact_tick, None) if contact_tick is not None else slice(0, 0)

@@ -69,9 +69,14 @@ def build_controller(control: ControllerConfig, controller: str) -> GraspControl
     telemetry shows what the strain estimate would have been. It may sit below the floor.
     """
     if controller == "off":
-        # the paper's law: an observer never aborts (nothing it does reaches the jaw)
+        # the paper's estimator (its law, its mean baseline): an observer never aborts, and
+        # nothing it does reaches the jaw
         shadow = dataclasses.replace(
-            control, method="strain", hold_law="paper", allow_below_floor=True
+            control,
+            method="strain",
+            hold_law="paper",
+            detector=dataclasses.replace(control.detector, baseline="mean"),
+            allow_below_floor=True,
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -60,11 +60,17 @@ class SO101Dsgrasp(Robot):
         cal = self.arm.calibration.get(GRIPPER)
         span = abs(cal.range_max - cal.range_min) if cal is not None else None
         self.jaw = self.config.jaw.resolved(span)
-        return self.config.make_gate(
+        gate = self.config.make_gate(
             close_dir=self.jaw.close_dir,
             units_per_m=self.jaw.units_per_m,
             closed_pos=self.jaw.closed_pos,
         )
+        if cal is not None and cal.range_max != cal.range_min:
+            # LeRobot writes int(goal / 100 * (max - min) + min) (RANGE_0_100, drive mode
+            # mirrors it): the gate rounds every goal toward open on that grid first.
+            a = (cal.range_max - cal.range_min) / 100.0
+            gate.goal_grid = (-a, float(cal.range_max)) if cal.drive_mode else (a, float(cal.range_min))
+        return gate
 
     # -- features ----------------------------------------------------------------------------
     @cached_property

@@ -32,6 +32,7 @@ PAPER_DIAMETERS_MM = (35.0, 40.0, 45.0)
 # Gripper position (0-100 over the joint range) just past the parallel pad opening, where the
 # scene always makes contact: 36 opens a few mm wider than any cube it spawns.
 SIM_OPEN_POS = 36.0
+FEETECH_GOAL_TICK_MM = 0.115
 
 
 @RobotConfig.register_subclass("so101_dsgrasp_sim")
@@ -139,4 +140,7 @@ def _preset_sensor(name: str) -> dict[str, float]:
         "control.detector.threshold": p.threshold,
         "control.detector.noise_sigma": p.sigma,
         "control.detector.effort_quantum": p.quantum,
+        # the feetech preset truncates the goal to a raw tick as LeRobot's bus does:
+        # 1.534 mrad at the jaw's ~75 mm/rad near a 35-45 mm opening
+        "control.goal_resolution_mm": FEETECH_GOAL_TICK_MM if name == "feetech" else 0.0,
     }

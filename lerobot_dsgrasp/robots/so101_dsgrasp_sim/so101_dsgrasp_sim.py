@@ -19,6 +19,7 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperGate
+from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
 
@@ -95,6 +96,7 @@ class SO101DsgraspSim(Robot):
         self.gate: GripperGate = config.make_gate(
             close_dir=-1.0, units_per_m=1.0 / 1.4e-3, closed_pos=0.0
         )
+        self._ticks_per_unit: float | None = None  # the bus's goal grid (feetech preset)
         self.n_objects = 0  # cubes spawned so far
         self._releases_seen = 0
         self._next_tick_t: float | None = None
@@ -139,6 +141,10 @@ class SO101DsgraspSim(Robot):
         m = scene.model
         lo, hi = m.jnt_range[m.joint("gripper").id]
         self._q_lo, self._q_span = float(lo), float(hi - lo)
+        self._ticks_per_unit = None
+        if cfg.effort_preset == "feetech":
+            self._ticks_per_unit = self._q_span / 100.0 * ENCODER_TICKS_PER_TURN / (2 * math.pi)
+            self.gate.goal_grid = (self._ticks_per_unit, 0.0)
         self.n_objects = 0
         self._releases_seen = self.gate.n_releases
         self._spawn()
@@ -195,6 +201,13 @@ class SO101DsgraspSim(Robot):
         self.n_objects += 1
         self.object_diameter_mm = float(diameter_mm)
 
+    def _as_the_bus_writes(self, goal: float) -> float:
+        """With the Feetech-like preset, the goal as LeRobot's bus writes it: truncated to a
+        whole raw tick (4096 per turn over the joint range), toward the closed end."""
+        if self._ticks_per_unit is None:
+            return goal
+        return math.floor(goal * self._ticks_per_unit) / self._ticks_per_unit
+
     # -- unit conversions --------------------------------------------------------------------
     def _units(self, q: float) -> float:
         return 100.0 * (q - self._q_lo) / self._q_span
@@ -237,6 +250,7 @@ class SO101DsgraspSim(Robot):
                 self._releases_seen = self.gate.n_releases
                 self._spawn()
             if gripper_goal is not None:
+                gripper_goal = self._as_the_bus_writes(gripper_goal)
                 scene.set_gripper_goal(self._q(gripper_goal))
                 sent[GRIPPER_POS] = gripper_goal
         scene.set_arm_goal(goal)
