@@ -21,7 +21,11 @@ def test_quick_preset_end_to_end_and_resume(tmp_path, capsys):
     assert all(r["k_n_per_m"] == "4000.0" for r in rows)
     table1 = (out / "table1.md").read_text()
     assert "| Method | F at term. | Grasp | Damage |" in table1
-    for label in ("Proposed (ε = 1.4 %, budget law)", "Aggressive (fixed_high)", "Gentle (stop on contact)"):
+    for label in (
+        "Proposed (ε = 1.4 %, budget law)",
+        "Aggressive (fixed_high)",
+        "Gentle (stop on contact)",
+    ):
         assert label in table1
     assert "k = 4000" in (out / "table2.md").read_text()
     for png in ["grid_heatmap.png", *(p.name for p in out.glob("trace_*.png"))]:

@@ -69,7 +69,9 @@ class SO101Dsgrasp(Robot):
             # LeRobot writes int(goal / 100 * (max - min) + min) (RANGE_0_100, drive mode
             # mirrors it): the gate rounds every goal toward open on that grid first.
             a = (cal.range_max - cal.range_min) / 100.0
-            gate.goal_grid = (-a, float(cal.range_max)) if cal.drive_mode else (a, float(cal.range_min))
+            gate.goal_grid = (
+                (-a, float(cal.range_max)) if cal.drive_mode else (a, float(cal.range_min))
+            )
         return gate
 
     # -- features ----------------------------------------------------------------------------
