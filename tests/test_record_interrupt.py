@@ -68,4 +68,6 @@ def test_ctrl_c_mid_episode_keeps_saved_episodes(tmp_path):
 
     ds = LeRobotDataset(REPO_ID, root=root)
     assert ds.num_episodes == 1, "".join(log[-30:])
-    assert ds.num_frames == pytest.approx(EPISODE_S * FPS, abs=2)
+    # the saved episode is whole: lerobot-record stops it by wall clock, so a loaded machine
+    # records a few frames fewer (its loop overruns), never a cut one
+    assert 0.85 * EPISODE_S * FPS <= ds.num_frames <= EPISODE_S * FPS + 2

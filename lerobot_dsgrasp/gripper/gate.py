@@ -130,6 +130,7 @@ class GripperGate:
         self._effort: float | None = None
         self._z_goal = 0.0
         self._last_sent: float | None = None
+        self._last_written: float | None = None
         self._open_stall_ticks = 0
         self._open_stall_warned = False
 
@@ -198,7 +199,7 @@ class GripperGate:
         return self._hold() if goal is None else self._send(goal)
 
     def _hold(self) -> float | None:
-        return self._last_sent
+        return self._last_written
 
     def _opens(self, request: float) -> bool:
         """The request asks to open: below the epsilon-mode open bound, or more open than the
@@ -338,10 +339,10 @@ class GripperGate:
 
     def _send(self, goal: float) -> float:
         goal = min(max(goal, POS_MIN), POS_MAX)
-        if self.goal_grid is not None:
-            goal = self._toward_open(goal)
+        # Requests are told apart against the goal as asked; the bus gets it on its grid.
         self._last_sent = goal
-        return goal
+        self._last_written = self._toward_open(goal) if self.goal_grid is not None else goal
+        return self._last_written
 
     def _toward_open(self, goal: float) -> float:
         """The goal on the bus's raw grid, rounded toward open, nudged so that the bus's own
@@ -350,11 +351,13 @@ class GripperGate:
         raw = a * goal + b
         up = a * -self.close_dir > 0.0  # does opening raise the raw value?
         tick = math.ceil(raw - 1e-9) if up else math.floor(raw + 1e-9)
-        return (tick + 1e-6 - b) / a
+        # int() truncates toward zero: aim a hair on the far side of the tick from zero
+        return (tick + math.copysign(1e-6, tick) - b) / a if tick else (1e-6 - b) / a
 
     def note_sent(self, goal: float) -> None:
-        """What the bus actually got (a follower may clip it further)."""
-        self._last_sent = goal
+        """What the bus actually got (a follower may clip it further, max_relative_target)."""
+        if goal != self._last_written:
+            self._last_sent = self._last_written = goal
 
     def reset(self) -> None:
         """Forget the grasp in progress (a new episode or a reconnect)."""
@@ -369,7 +372,7 @@ class GripperGate:
     def telemetry(self) -> dict[str, float]:
         s = self.ctrl.state
         active = self.active
-        goal = self._last_sent if self._last_sent is not None else (self._pos or 0.0)
+        goal = self._last_written if self._last_written is not None else (self._pos or 0.0)
         return {
             tm.EFFORT: self._effort if self._effort is not None else 0.0,
             tm.GAP_MM: self._gap * 1e3 if self._gap is not None else 0.0,
