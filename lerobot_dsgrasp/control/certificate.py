@@ -281,7 +281,7 @@ class Certificate:
     def parts(self, diameter_m: float) -> FloorParts:
         m, d = self.model, diameter_m
         threshold_term = m.threshold_n / (m.k * d)
-        offset_term = max(-m.offset_n / (m.k * d), -threshold_term)
+        offset_term = max(-m.offset_n / (m.k * d), -threshold_term) + 0.0  # no -0.000
         free = noise_free_latch_m(m)
         base = baseline_only_latch_m(m, self.risk) if m.baseline_se_n > 0 else free
         return FloorParts(

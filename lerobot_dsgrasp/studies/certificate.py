@@ -239,12 +239,14 @@ class Summary:
     aborted: int
     mean_close_ticks: float
     upper_95: float  # one-sided 95 % upper bound on the per-run exceedance probability
+    mean_final_over_bound: float  # mean final true strain / bound of the runs that held
 
     def line(self) -> str:
         return (
             f"{self.runs} runs, {self.exceed} above the bound (95 % upper bound on the risk "
             f"{self.upper_95:.2g}), worst excess {self.worst_excess * 100:+.3f} %, "
-            f"{self.aborted} aborted, mean close {self.mean_close_ticks:.1f} ticks"
+            f"{self.aborted} aborted, mean close {self.mean_close_ticks:.1f} ticks, held at "
+            f"{self.mean_final_over_bound:.0%} of the bound on average"
         )
 
 
@@ -257,6 +259,7 @@ def summarize(
     excess = [o.peak - bound(r) for r, o in zip(runs, outcomes, strict=True)]
     closes = [o.close_ticks for o in outcomes if o.close_ticks > 0]
     n, k = len(runs), sum(e > 0 for e in excess)
+    held = [o.final / bound(r) for r, o in zip(runs, outcomes, strict=True) if not o.aborted]
     return Summary(
         runs=n,
         exceed=k,
@@ -264,6 +267,7 @@ def summarize(
         aborted=sum(o.aborted for o in outcomes),
         mean_close_ticks=float(np.mean(closes)) if closes else math.nan,
         upper_95=clopper_pearson_upper(k, n),
+        mean_final_over_bound=float(np.mean(held)) if held else math.nan,
     )
 
 
