@@ -15,12 +15,16 @@ from lerobot_dsgrasp.sim.plant import HookeanPlant
 SEEDS, LONG_HOLD, EPS = 200, 500, 0.015
 
 
-def row(kp: float, margin: float) -> str:
+def row(kp: float, margin: float, law: str = "paper") -> str:
     at_stop, peak = [], []
     for seed in range(SEEDS):
-        ctrl = ControllerConfig(
-            epsilon_pct=EPS * 100, kp_mm_s_per_pct=kp, noise_margin_sigma=margin
-        ).build()
+        if law == "paper":
+            cfg = ControllerConfig.paper_law(
+                epsilon_pct=EPS * 100, kp_mm_s_per_pct=kp, noise_margin_sigma=margin
+            )
+        else:  # the certified default (budget law, its own close)
+            cfg = ControllerConfig(epsilon_pct=EPS * 100, kp_mm_s_per_pct=kp)
+        ctrl = cfg.build()
         plant = HookeanPlant(k=2000, diameter_m=0.04, alpha=0.025, sigma=0.003, seed=seed)
         strains, s = [], ctrl.state
         while s.commit_tick is None or s.tick < s.commit_tick + LONG_HOLD:
@@ -33,15 +37,17 @@ def row(kp: float, margin: float) -> str:
     a, p = np.array(at_stop) * 100, np.array(peak) * 100
     over_a, over_p = np.mean(a > EPS * 100), np.mean(p > EPS * 100)
     return (
-        f"| {kp:g} | {margin:g} | {a.mean():.3f} % | {a.max():.3f} % | {over_a:.0%} "
+        f"| {law} | {kp:g} | {margin:g} | {a.mean():.3f} % | {a.max():.3f} % | {over_a:.0%} "
         f"| {p.mean():.3f} % | {p.max():.3f} % | {over_p:.0%} |"
     )
 
 
 print(
-    "| kp (mm/s per %) | noise_margin_sigma | at stop, mean | at stop, max | at stop > eps "
-    "| 10 s hold peak, mean | max | peak > eps |"
+    "| hold law | kp (mm/s per %) | noise_margin_sigma | at stop, mean | at stop, max "
+    "| at stop > eps | 10 s hold peak, mean | max | peak > eps |"
 )
-print("|---|---|---|---|---|---|---|---|")
+print("|---|---|---|---|---|---|---|---|---|")
 for kp, margin in ((1, 0), (2, 0), (5, 0), (10, 0), (2, 2), (2, 3), (2, 4)):
     print(row(kp, margin))
+for kp in (2, 10):
+    print(row(kp, 0, law="budget"))
