@@ -135,6 +135,8 @@ def test_auto_diameter_refuses_a_latch_wider_than_any_declared_object():
     ctrl, peak, plant = run(c, transient, gap0=D + 20e-3)
     s = ctrl.state
     assert s.fault_code == FaultCode.LATCH_GAP and s.aborted and peak == 0.0
+    # the one log line names both numbers: where it latched, and the largest object
+    assert f"{s.x_c * 1e3:.2f} mm" in s.fault_detail and "45 mm" in s.fault_detail
 
 
 def test_a_drifting_effort_after_the_commit_cannot_buy_travel():

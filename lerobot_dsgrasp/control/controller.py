@@ -251,6 +251,7 @@ class GraspController:
         """Before the latch: abort, reopening to the start. After it: hold where the goal is."""
         s = self.state
         s.fault_code = code
+        s.fault_detail = self.guard.detail(code, s, self.detector)
         if s.latched and code != FaultCode.LATCH_GAP:
             s.phase = Phase.HOLD if s.committed else Phase.SQUEEZE
             s.command = 0.0

@@ -147,6 +147,35 @@ class CloseGuard:
         c = self.cfg
         return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
 
+    def detail(self, code: FaultCode, state, detector) -> str:
+        """The numbers behind a fault, for the one log line a robot prints."""
+        c, mm = self.cfg, 1e3
+        if code == FaultCode.NO_LATCH:
+            return (
+                f"the goal reached the net at gap {self.limit() * mm:.2f} mm (the object's "
+                f"{c.net_diameter_m * mm:g} mm less epsilon, less the {c.net_tolerance_m * mm:.2g} "
+                "mm tolerance) without a contact latch"
+            )
+        if code == FaultCode.LATCH_GAP:
+            return (
+                f"the latch fired at gap {state.x_c * mm:.2f} mm, wider than the largest "
+                f"declared object ({c.max_latch_gap_m * mm:g} mm, diameter_mm or "
+                f"max_diameter_mm) plus the {c.net_tolerance_m * mm:.2g} mm tolerance"
+            )
+        if code == FaultCode.BASELINE_SPREAD:
+            return (
+                f"the warm-up's spread {detector.spread:.4g} is above {self.spread_limit:.4g} "
+                f"(what detector.noise_sigma={c.noise_sigma:g} reaches once in 1e6)"
+            )
+        if code == FaultCode.BASELINE_LEVEL:
+            return (
+                f"the baseline {detector.i0:.4g} is outside detector.rest_level="
+                f"{c.rest_level:g} +- rest_allowance={c.rest_allowance:g}"
+            )
+        if code == FaultCode.STUCK_EFFORT:
+            return f"the effort read {state.effort:.6g} {c.stuck_ticks} times in a row"
+        return code.reason
+
     # -- the budget --------------------------------------------------------------------------
     def _offset_n(self) -> float:
         return max(0.0, -self.cfg.free_closing_offset) / self.cfg.alpha

@@ -49,6 +49,7 @@ class GraspState:
     command: float = 0.0
     # -- the budget law's guard (None / NONE under the paper's law and the baselines) --
     fault_code: FaultCode = FaultCode.NONE  # why the close aborted or holds; see faults.py
+    fault_detail: str | None = None  # the numbers behind it, in words
     aborted: bool = False
     start_gap_m: float | None = None  # the jaw at the close's first valid sample
     goal_gap_m: float | None = None  # where the commanded goal is, integrated from the commands

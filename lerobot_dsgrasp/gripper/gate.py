@@ -331,7 +331,7 @@ class GripperGate:
         logger.warning(
             "gripper close aborted: %s (fault_code %d, %s); the goal reopened to %.2f and the "
             "gripper closes again once the request has opened past the dead-band",
-            code.reason,
+            self.ctrl.state.fault_detail or code.reason,
             int(code),
             code.name,
             self.close_dir * self._z_start,
