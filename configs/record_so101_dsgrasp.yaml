@@ -41,7 +41,7 @@ robot:
       n_persist: 3
     f_th_effort: 25.0
     v_close_mm_s: 4.0
-    v_persist_mm_s: 0.25
+    v_persist_mm_s: 0.2
     jaw_slope_error: 0.1        # the 69 mm/rad jaw map may under-read travel by 10 %
     goal_resolution_mm: 0.11    # one raw tick of Goal_Position at the jaw
     close_during_warmup: false  # hardware: baseline at rest before motion

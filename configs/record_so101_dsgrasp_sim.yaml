@@ -32,7 +32,7 @@ robot:
       n_warm: 10
       n_persist: 3
     v_close_mm_s: 4.0           # to the first threshold crossing ...
-    v_persist_mm_s: 0.25        # ... then the slow window to the latch
+    v_persist_mm_s: 0.2         # ... then the slow window to the latch
     close_during_warmup: true   # simulation: baseline during early free closing
 teleop:
   type: dsgrasp_scripted

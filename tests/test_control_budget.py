@@ -120,7 +120,7 @@ def test_stiff_objects_get_the_offline_bound_and_stop_by_r_hat_far_below_epsilon
     assert s.ucb == pytest.approx(ctrl.certificate.latch_quantile_m / D)
     expected = D * (0.015 - s.ucb) - ctrl.certificate.lag_m
     # counted from the larger of the last two gap samples (one slow tick more open)
-    assert expected - 0.25e-3 * DT - 1e-12 <= s.budget_m <= expected + 1e-12
+    assert expected - 0.2e-3 * DT - 1e-12 <= s.budget_m <= expected + 1e-12
     assert s.r_hat == pytest.approx(0.015, abs=0.002)  # stopped by the law, inside the budget
     assert plant.strain < 0.015 * K_MIN / 10000.0 + 0.004
 

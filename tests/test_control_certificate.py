@@ -18,7 +18,15 @@ CORNER = dict(k_min=2000.0, diameter_m=0.035, control_period_s=0.02)
 
 
 def floor(**kw):
-    args = {**PAPER_SENSOR, **CORNER, "v_close": 4e-3, "v_slow": 0.25e-3, "risk": 5e-5, **kw}
+    args = {
+        **PAPER_SENSOR,
+        **CORNER,
+        "v_close": 4e-3,
+        "v_slow": 0.2e-3,
+        "risk": 5e-5,
+        "window_ticks": 93,
+        **kw,
+    }
     return certified_floor(**args)
 
 
@@ -40,9 +48,11 @@ def test_noise_free_the_floor_is_the_papers_formula_at_the_worst_phase():
         control_period_s=0.02,
         n_persist=3,
     )
-    assert tiny.latch == pytest.approx(paper, rel=1e-6)
+    # up to the quarter slow tick the phase grid allows for what lies between its points
+    grid = 0.25 * 4e-3 * 0.02 / 0.035
+    assert paper <= tiny.latch <= paper + grid
     assert tiny.baseline_noise == pytest.approx(0.0, abs=1e-9)
-    assert tiny.latch_noise == pytest.approx(0.0, abs=1e-9)
+    assert tiny.latch_noise <= grid
 
 
 def test_parts_add_up_and_each_knob_moves_its_own_part():

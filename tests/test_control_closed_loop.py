@@ -155,7 +155,7 @@ def test_settled_strain_approaches_the_bound_profile_as_the_floor_vanishes(k, di
 @pytest.mark.parametrize("law", ["budget", "paper"])
 @given(diameter=st.floats(0.035, 0.045), v_close=st.floats(1.0, 10.0), below=st.floats(0.01, 0.9))
 def test_epsilon_below_the_floor_is_refused(law, diameter, v_close, below):
-    v_persist = {} if law == "paper" else {"v_persist_mm_s": min(0.25, v_close)}
+    v_persist = {} if law == "paper" else {"v_persist_mm_s": min(0.2, v_close)}
     floor = make(0.2, diameter, ALPHA, law=law, v_close=v_close, **v_persist)
     floor = floor.certified_epsilon_range[0]
     with pytest.raises(FloorError):

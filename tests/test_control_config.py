@@ -69,7 +69,7 @@ def test_units_convert_once_to_si():
     assert cfg.kp == pytest.approx(0.2)  # 2 mm/s per % = 0.2 m/s per unit strain
     ctrl = cfg.build()
     assert isinstance(ctrl, StrainController)
-    assert ctrl.v_close == pytest.approx(0.004) and ctrl.v_persist == pytest.approx(0.00025)
+    assert ctrl.v_close == pytest.approx(0.004) and ctrl.v_persist == pytest.approx(0.0002)
 
 
 def test_build_picks_the_method():

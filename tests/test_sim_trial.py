@@ -118,10 +118,10 @@ def test_timeout_before_contact_stays_a_timeout_when_the_hold_commits() -> None:
     assert r.closing_time_s == pytest.approx(15 * 0.02)
 
 
-def test_the_budget_law_aborts_a_close_that_times_out_before_contact() -> None:
+def test_the_budget_law_reports_a_timeout_before_contact_and_stays_within_its_net() -> None:
     r = run_trial(TrialConfig(k_n_per_m=6000.0, seed=0, timeout_ticks=15, **SHORT))
-    assert r.aborted and r.fault_code == 2  # FaultCode.TIMEOUT: reopened, nothing squeezed
-    assert r.contact_tick == -1 and not r.success and r.peak_strain_pct < 0.05
+    assert r.timeout and not r.aborted and r.fault_code == 0
+    assert r.peak_strain_pct <= 1.5 + 0.05 / 35 * 100
 
 
 def test_result_row_is_flat_scalars() -> None:

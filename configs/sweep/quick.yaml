@@ -6,7 +6,7 @@ hold_law: [budget]         # the certified law (the paper's: --hold_law='[paper]
 epsilon_pct: [1.4]
 k_n_per_m: [4000]
 v_close_mm_s: [4.0]
-v_persist_mm_s: [0.25]
+v_persist_mm_s: [0.2]
 n_seeds: 1
 n_traces: 2
 headline_k_n_per_m: 4000

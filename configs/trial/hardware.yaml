@@ -22,7 +22,7 @@ robot:
       n_persist: 3
     f_th_effort: 25.0           # fixed_high: 25 load units above contact
     v_close_mm_s: 4.0
-    v_persist_mm_s: 0.25
+    v_persist_mm_s: 0.2
     jaw_slope_error: 0.1
     goal_resolution_mm: 0.11
     close_during_warmup: false  # baseline from 10 samples at rest before motion

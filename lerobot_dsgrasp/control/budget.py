@@ -34,7 +34,7 @@ D (1 - epsilon) - tolerance in fixed-D mode (the smallest declared size in auto 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -59,31 +59,29 @@ class StrainBudget:
 
     net_gap: float  # the goal never goes below this gap (the geometric net)
     limit_gap: float | None = None  # from the latch on: x_L - B (the net, if that is higher)
-    anchors: list[tuple[float, float]] = field(default_factory=list)  # (x_L, U) as granted
+    anchor: tuple[float, float] | None = None  # (x_L, U) as granted at the latch
     travel: Travel | None = None
 
     def closing_limit(self) -> float:
         return self.net_gap if self.limit_gap is None else max(self.limit_gap, self.net_gap)
 
-    def add_bound(self, x: float, ucb: float, epsilon: float, travel: Travel) -> None:
-        """A strain bound U at jaw position x: the goal may close to x - B."""
-        self.travel = travel
-        self.anchors.append((x, ucb))
-        limit = x - travel.budget_m(epsilon, ucb)
-        self.limit_gap = limit if self.limit_gap is None else min(self.limit_gap, limit)
+    def grant(self, x: float, ucb: float, epsilon: float, travel: Travel) -> None:
+        """The latch's strain bound U at jaw position x: the goal may close to x - B."""
+        self.anchor, self.travel = (x, ucb), travel
+        self.limit_gap = x - travel.budget_m(epsilon, ucb)
 
     def shrink(self, epsilon: float, net_gap: float) -> None:
-        """A live epsilon change: a smaller one raises the net and the limit, a larger one
-        never lowers either (it cannot buy back travel granted for a smaller bound)."""
+        """A live epsilon change after the latch: a smaller one raises the net and the limit,
+        a larger one never lowers either (it cannot buy back travel granted for a smaller
+        bound)."""
         self.net_gap = max(self.net_gap, net_gap)
-        if not self.anchors:
-            return
-        limit = min(x - self.travel.budget_m(epsilon, u) for x, u in self.anchors)
-        self.limit_gap = max(self.limit_gap, limit)
+        if self.anchor is not None:
+            x, u = self.anchor
+            self.limit_gap = max(self.limit_gap, x - self.travel.budget_m(epsilon, u))
 
     @property
     def ucb(self) -> float | None:
-        return min((u for _, u in self.anchors), default=None)
+        return None if self.anchor is None else self.anchor[1]
 
 
 def net_gap_m(*, epsilon: float, diameter_m: float, tolerance_m: float) -> float:

@@ -8,7 +8,9 @@ the latch, at the binding corner of the certificate (k = k_min, the smallest dec
 the worst contact phase, the calibrated sigma), plus the travel that can follow the latch
 sample before the goal is corrected.
 
-How it is computed (exact for the model below, no sampling): the detector is a Markov chain.
+How it is computed (no sampling; exact for the model below, the worst contact phase taken
+over a grid of 4 phases per slow tick of travel, plus a quarter tick for what lies between):
+the detector is a Markov chain.
 Contact starts at a phase phi of a fast tick; the approach moves s_fast = v_close dt per tick
 until the first threshold crossing, then s_slow = v_slow dt per tick (the slow window stays
 open until the latch). Sample t hits when k d_t + b + n_t - e0 >= dI_th (all in force units:
@@ -39,7 +41,8 @@ from .gaussian import normal_isf, normal_sf
 # value is about 1.18): the conservative side.
 BASELINE_SE_FACTOR = {"mean": 1.0, "median": math.sqrt(math.pi / 2.0)}
 
-_N_PHASES = 24  # contact phases tried; the floor is the worst of them
+_N_PHASES = 24  # contact phases tried (at least); the floor is the worst of them
+_PHASES_PER_SLOW_TICK = 4
 _E_SPAN = 7.0  # baseline errors integrated over +-7 standard errors
 _N_E = 57
 _U_SPAN = 9.0  # standardised first-hit margins tabulated over +-9
@@ -113,6 +116,7 @@ class LatchModel:
     s_slow: float  # true jaw travel per slow tick, m
     n_persist: int
     travel_scale: float = 1.0  # true travel per commanded metre (1 + the slope's error)
+    window_ticks: int = 10**6  # ticks without a crossing after which the slow window closes
 
 
 def latch_model(
@@ -129,6 +133,7 @@ def latch_model(
     baseline: str = "median",
     free_closing_offset: float = 0.0,
     slope_error: float = 0.0,
+    window_ticks: int = 10**6,
 ) -> LatchModel:
     """The latch model of a controller configuration (SI inputs, effort in sensor units).
 
@@ -153,6 +158,7 @@ def latch_model(
         s_slow=scale * v_slow * control_period_s,
         n_persist=int(n_persist),
         travel_scale=scale,
+        window_ticks=int(window_ticks),
     )
 
 
@@ -179,13 +185,15 @@ def latch_quantile_m(m: LatchModel, risk: float) -> float:
     lo, hi = 0.0, noise_free_latch_m(m) + 20.0 * (m.sigma_n + m.baseline_se_n) / m.k + 4 * m.s_fast
     while tail(hi) > risk:  # the bracket must hold the quantile
         hi *= 2.0
-    for _ in range(60):
+    while hi - lo > 1e-10:  # 0.1 nm of compression
         mid = 0.5 * (lo + hi)
         if tail(mid) > risk:
             lo = mid
         else:
             hi = mid
-    return hi
+    # A phase between grid points can do a little worse than the grid's worst (the tail's
+    # plateaus are a slow tick wide, sampled 4 times): a quarter slow tick more covers it.
+    return hi + 0.25 * m.s_slow
 
 
 class _LatchTail:
@@ -199,7 +207,9 @@ class _LatchTail:
         self.u_grid = np.arange(-_U_SPAN, _U_SPAN + _U_STEP / 2, _U_STEP)
         n_slow = int(math.ceil((2 * _U_SPAN + 8.0) / max(kappa, 1e-6))) + 4 * m.n_persist + 8
         n_slow = min(n_slow, _MAX_SLOW_TICKS)
-        self.surv = _slow_survival(self.u_grid, kappa, m.n_persist, n_slow)
+        self.surv = _slow_survival(
+            self.u_grid, kappa, m.n_persist, n_slow, min(m.window_ticks, n_slow)
+        )
         # -- fast phase: where the first hit lands and with what probability ---------------
         if m.baseline_se_n > 0.0:
             e = np.linspace(-_E_SPAN, _E_SPAN, _N_E)
@@ -208,7 +218,11 @@ class _LatchTail:
             self.w = w / w.sum()
         else:
             self.e0, self.w = np.zeros(1), np.ones(1)
-        phases = (np.arange(_N_PHASES) + 0.5) / _N_PHASES
+        # The tail jumps with the phase (where a slow tick's boundary meets x) and is smooth
+        # in between: a grid with _PHASES_PER_SLOW_TICK points a slow tick samples every
+        # plateau near its edge, where the worst phase lies (latch_quantile_m adds the rest).
+        n_phases = max(_N_PHASES, int(math.ceil(_PHASES_PER_SLOW_TICK * m.s_fast / m.s_slow)))
+        phases = (np.arange(n_phases) + 0.5) / n_phases
         reach = m.threshold_n - m.offset_n + _E_SPAN * m.baseline_se_n + (_U_SPAN + 1) * sig
         n_fast = min(int(math.ceil(max(reach, 0.0) / (m.k * m.s_fast))) + 3, _MAX_FAST_TICKS)
         d = (phases[:, None, None] + np.arange(n_fast)[None, None, :]) * m.s_fast
@@ -220,43 +234,70 @@ class _LatchTail:
         # A close too slow to be tabulated: what has not crossed by then counts as past any x.
         self.unhit = np.einsum("pe,e->p", miss_before[..., -1] * (1.0 - hit[..., -1]), self.w)
         self.d_first = np.broadcast_to(d, self.p_first.shape)
+        # Flatten to the (phase, e0, tick) entries that carry probability; each weighed by its
+        # baseline error's quadrature weight. What is dropped is below 1e-14 in all.
+        weight = self.p_first * self.w[None, :, None]
+        keep = weight > 1e-16
+        self.n_phases = n_phases
+        self.phase = np.broadcast_to(np.arange(n_phases)[:, None, None], weight.shape)[keep]
+        self.weight = weight[keep]
+        self.d = self.d_first[keep]
+        u = np.broadcast_to(u, weight.shape)[keep]
         # interpolation weights of each first-hit margin on the u grid
         pos = (np.clip(u, -_U_SPAN, _U_SPAN) + _U_SPAN) / _U_STEP
         self.iu = np.minimum(np.floor(pos).astype(int), len(self.u_grid) - 2)
         self.fu = pos - self.iu
 
     def __call__(self, x: float) -> float:
-        m = self.m
-        ticks = np.floor((x - self.d_first) / m.s_slow).astype(np.int64)
+        ticks = np.floor((x - self.d) / self.m.s_slow).astype(np.int64)
         before = ticks < 0  # the first hit itself is already past x
         j = np.clip(ticks, 0, self.surv.shape[1] - 1)
         s = (1.0 - self.fu) * self.surv[self.iu, j] + self.fu * self.surv[self.iu + 1, j]
         s = np.where(before, 1.0, s)
-        per_phase = np.einsum("pet,pet,e->p", self.p_first, s, self.w) + self.unhit
-        return float(per_phase.max())
+        per_phase = np.bincount(self.phase, self.weight * s, minlength=self.n_phases)
+        return float((per_phase + self.unhit).max())
 
 
-def _slow_survival(u: np.ndarray, kappa: float, n_persist: int, n_slow: int) -> np.ndarray:
+def _slow_survival(
+    u: np.ndarray, kappa: float, n_persist: int, n_slow: int, window_ticks: int
+) -> np.ndarray:
     """S[:, j] = P(the run has not reached N_persist within j slow ticks after the first hit).
 
     The first hit is slow tick 0 with the run at 1; tick j hits with probability
-    Phi(u + j kappa) and a miss resets the run.
+    Phi(u + j kappa) and a miss resets the run. After window_ticks misses in a row the slow
+    window closes (what a false crossing in the air needs); that mass is kept as "not
+    latched" for ever, which overstates the tail by its tiny probability rather than model
+    the fast ticks that would follow.
     """
     surv = np.empty((len(u), n_slow))
-    run = np.zeros((n_persist, len(u)))  # run[r]: P(run == r and not latched)
     if n_persist == 1:
         surv[:] = 0.0
         return surv
+    run = np.zeros((n_persist, len(u)))  # run[r] for r >= 1: P(run == r, not latched)
+    closes = window_ticks < n_slow  # else the window stays open: one "missed" state will do
+    streak = np.zeros((window_ticks if closes else 2, len(u)))  # streak[m]: m misses in a row
+    closed = np.zeros(len(u))
     run[1] = 1.0
     surv[:, 0] = 1.0
     for j in range(1, n_slow):
         h = normal_sf(-(u + j * kappa))
-        alive = run.sum(0)
-        nxt = np.zeros_like(run)
-        nxt[0] = alive - (run * h).sum(0)
-        nxt[1:] = run[:-1] * h
-        run = nxt
-        surv[:, j] = run.sum(0)
+        miss = 1.0 - h
+        from_runs = run[1:].sum(0)
+        from_streaks = streak[1:].sum(0)
+        nxt_run = np.zeros_like(run)
+        nxt_run[2:] = run[1:-1] * h  # run[N-1] hit: latched, gone
+        nxt_run[1] = from_streaks * h
+        nxt_streak = np.zeros_like(streak)
+        if not closes:
+            nxt_streak[1] = (from_runs + from_streaks) * miss
+        elif window_ticks > 1:
+            nxt_streak[1] = from_runs * miss
+            nxt_streak[2:] = streak[1:-1] * miss
+            closed = closed + streak[-1] * miss
+        else:
+            closed = closed + from_runs * miss
+        run, streak = nxt_run, nxt_streak
+        surv[:, j] = run[1:].sum(0) + streak[1:].sum(0) + closed
     return surv
 
 
@@ -314,6 +355,7 @@ def certified_floor(
     free_closing_offset: float = 0.0,
     slope_error: float = 0.0,
     goal_resolution_m: float = 0.0,
+    window_ticks: int = 10**6,
 ) -> FloorParts:
     """The certified floor at the binding corner (k_min, this D, worst phase), in parts.
 
@@ -333,5 +375,6 @@ def certified_floor(
         baseline=baseline,
         free_closing_offset=free_closing_offset,
         slope_error=slope_error,
+        window_ticks=window_ticks,
     )
     return Certificate(model, risk, goal_resolution_m).parts(diameter_m)

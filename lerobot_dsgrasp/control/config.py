@@ -12,6 +12,7 @@ reproduction presets use.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from .certificate import Certificate, latch_model, normal_isf
@@ -57,6 +58,12 @@ class DetectorConfig:
     # Exact repeats of the effort that mean a frozen sensor; None: derived from noise_sigma
     # and effort_quantum for a false alarm below 1e-6 per tick.
     stuck_ticks: int | None = None
+    # The slow window (from the first threshold crossing to the latch) closes again after
+    # this many ticks with no crossing, so a noise crossing in the air does not crawl the rest
+    # of the approach. None: the ticks in which the slow close raises the force at k_min by
+    # 6 sigma (in contact the force keeps rising, so a window that long and quiet is not a
+    # contact); the certified floor counts a window that closes anyway as a failure.
+    slow_window_ticks: int | None = None
     # The calibrated rest level and how far from it a baseline may be (both or neither).
     rest_level: float | None = None
     rest_allowance: float | None = None
@@ -66,6 +73,9 @@ class DetectorConfig:
         require_int_in_range("detector.n_warm", self.n_warm, 1, 1000)
         require_int_in_range("detector.n_persist", self.n_persist, 1, 100)
         require_choice("detector.baseline", self.baseline, BASELINES)
+        require_optional(
+            require_int_in_range, "detector.slow_window_ticks", self.slow_window_ticks, 1, 10**6
+        )
         require_positive("detector.noise_sigma", self.noise_sigma, "effort units")
         require_in_range(
             "detector.free_closing_offset",
@@ -85,8 +95,10 @@ class DetectorConfig:
                 "how far a baseline may be from it) or neither"
             )
 
-    def build(self) -> ContactDetector:
-        return ContactDetector(self.threshold, self.n_warm, self.n_persist, self.baseline)
+    def build(self, window_ticks: int = 10**6) -> ContactDetector:
+        return ContactDetector(
+            self.threshold, self.n_warm, self.n_persist, self.baseline, window_ticks
+        )
 
     @property
     def resolved_stuck_ticks(self) -> int:
@@ -138,7 +150,7 @@ class ControllerConfig:
     v_release_mm_s: float = 0.0
     # Slow window: the speed from the first threshold crossing to the latch (paper 6.3);
     # None: v_close to the latch, as in the paper's main sweep.
-    v_persist_mm_s: float | None = 0.25
+    v_persist_mm_s: float | None = 0.2
     v_slow_mm_s: float = 1.0  # fixed-force baselines after the first crossing
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
@@ -254,6 +266,16 @@ class ControllerConfig:
         return self.v_close_mm_s if self.v_persist_mm_s is None else self.v_persist_mm_s
 
     @property
+    def slow_window_ticks(self) -> int:
+        """Quiet ticks after which the slow window closes (DetectorConfig.slow_window_ticks)."""
+        det = self.detector
+        if det.slow_window_ticks is not None:
+            return det.slow_window_ticks
+        rise_per_tick = self.k_min_n_per_m * self.v_window_mm_s * 1e-3 * self.control_period_s
+        sigma_n = det.noise_sigma / self.alpha
+        return int(math.ceil(6.0 * sigma_n / rise_per_tick)) + det.n_persist
+
+    @property
     def net_tolerance_m(self) -> float:
         if self.net_tolerance_mm is not None:
             return self.net_tolerance_mm * 1e-3
@@ -282,10 +304,16 @@ class ControllerConfig:
             n_warm=det.n_warm,
             n_persist=det.n_persist,
             baseline=det.baseline,
-            free_closing_offset=det.free_closing_offset,
+            free_closing_offset=self._offset_seen(),
             slope_error=self.jaw_slope_error,
+            window_ticks=self.slow_window_ticks,
         )
         return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
+
+    def _offset_seen(self) -> float:
+        """The free-closing offset the detector sees: with the baseline taken while closing
+        it is inside I0 already and cancels."""
+        return 0.0 if self.close_during_warmup else self.detector.free_closing_offset
 
     def guard(self, certificate: Certificate) -> CloseGuard:
         det = self.detector
@@ -294,9 +322,12 @@ class ControllerConfig:
             GuardConfig(
                 noise_sigma=det.noise_sigma,
                 stuck_ticks=det.resolved_stuck_ticks,
-                rest_level=det.rest_level,
+                # with the baseline taken while closing, I0 sits the offset above the rest
+                rest_level=None
+                if det.rest_level is None
+                else det.rest_level + det.free_closing_offset - self._offset_seen(),
                 rest_allowance=det.rest_allowance,
-                free_closing_offset=det.free_closing_offset,
+                free_closing_offset=self._offset_seen(),
                 baseline_at_rest=not self.close_during_warmup,
                 n_warm=det.n_warm,
                 alpha=self.alpha,
@@ -342,7 +373,7 @@ class ControllerConfig:
             close_during_warmup=self.close_during_warmup,
             reference_diameter_m=self.min_diameter_mm * 1e-3,
         )
-        detector = self.detector.build()
+        detector = self.detector.build(self.slow_window_ticks)
         if self.method == "strain":
             budget = self.hold_law == "budget"
             if budget:

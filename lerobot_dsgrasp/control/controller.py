@@ -5,8 +5,9 @@ Commit rule (ours; the paper's law has no separate stop test): the close commits
 tick from the contact latch on (the latch tick included) whose closing command is at most
 commit_speed_fraction * v_close; a fixed-force baseline commits when its stop predicate
 holds. A close that has not committed after timeout_ticks closing ticks (warm-up at rest and
-rejected samples do not count) reports timed_out; under the paper's law and the baselines
-neither event changes the command, the law stays active.
+rejected samples and ticks whose close the robot held back do not count) reports timed_out;
+neither event changes the command, the law stays active (the budget law's net bounds a close
+that never latches).
 
 The approach (paper 3.6 and 6.3): v_close until the first threshold crossing, then the slow
 speed until the latch, also when a persistence run breaks (the slow window stays open).
@@ -36,6 +37,12 @@ _isfinite = math.isfinite
 MIN_AUTO_DIAMETER_M = 1e-4
 # Fault codes that describe this tick only (a hold, not an abort): cleared by a good sample.
 _PASSING = (FaultCode.REJECTED_SAMPLE, FaultCode.STUCK_EFFORT)
+# A mirrored squeeze is confirmed over at least this many ticks (N_persist = 1 would abort
+# clean closes on single noise samples).
+MIN_MIRROR_TICKS = 3
+# Valid gap samples the controller's goal is checked against (their median, so one glitched
+# sample moves nothing).
+_GAP_WINDOW = 3
 
 
 class GraspController:
@@ -91,12 +98,14 @@ class GraspController:
         """Re-arm for a new grasp: a new baseline, detector disarmed, nothing latched."""
         self.detector.reset()
         s = self.state
-        s.__init__()
+        s.__init__()  # every field back to its default, in place (the state object is shared)
         s.epsilon = self.spec.epsilon
         s.diameter_m = self.spec.diameter_m
         s.k_used = self.spec.k_min
         self._diameter = self.reference_diameter_m
         self._prev_gap: float | None = None
+        self._gaps: list[float] = []
+        self._held_from_start = False
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -117,7 +126,7 @@ class GraspController:
             s.fault = _describe_fault(gap_m, effort)
             s.n_faults += 1
             s.consecutive_faults += 1
-            if self.guard is not None and not s.aborted:
+            if self.guard is not None and s.fault_code == FaultCode.NONE:
                 s.fault_code = FaultCode.REJECTED_SAMPLE
             s.command = 0.0
             return 0.0
@@ -125,16 +134,26 @@ class GraspController:
         s.consecutive_faults = 0
         if not s.aborted and s.fault_code in _PASSING:  # a hold lasts while its cause does
             s.fault_code = FaultCode.NONE
-        self._prev_gap = None if s.gap_m != s.gap_m else s.gap_m  # the last valid sample's
+        self._prev_gap = None if math.isnan(s.gap_m) else s.gap_m  # the last valid sample's
         s.gap_m = gap_m
         s.effort = effort
-        if s.aborted or s.fault_code == FaultCode.START_IN_CONTACT:
+        if s.aborted or self._held_from_start:
             s.command = 0.0
             return 0.0
+        gaps = self._gaps
+        gaps.append(gap_m)
+        if len(gaps) > _GAP_WINDOW:
+            del gaps[0]
         if s.goal_gap_m is None:
             s.goal_gap_m = s.start_gap_m = gap_m
             if self.guard is not None and self.guard.start_in_contact(gap_m):
                 return self._start_in_contact()
+        else:
+            # The goal cannot be more open than the jaw (a jaw lags its goal while closing): a
+            # first sample that read the jaw too open must not carry the goal's record with it.
+            jaw = sorted(gaps)[len(gaps) // 2]
+            if jaw < s.goal_gap_m:
+                s.goal_gap_m = jaw
         det = self.detector
         was_latched = det.latched
         det.update(gap_m, effort)
@@ -203,8 +222,6 @@ class GraspController:
                 s.commit_tick = s.tick
             else:
                 self._check_timeout()
-                if s.timed_out and self.guard is not None and not s.latched:
-                    return self._fault(FaultCode.TIMEOUT)
         if s.committed:
             s.phase = Phase.HOLD
         elif s.latched:
@@ -243,7 +260,7 @@ class GraspController:
                 code = guard.first_moving(rise)
                 if code is not None:
                     return code
-            if det.mirror_run >= det.n_persist:
+            if det.mirror_run >= max(det.n_persist, MIN_MIRROR_TICKS):
                 return FaultCode.EFFORT_SIGN
         return None
 
@@ -265,6 +282,7 @@ class GraspController:
         granted (the strain it already holds is unknown), so the goal stays where it is."""
         s = self.state
         s.fault_code = FaultCode.START_IN_CONTACT
+        self._held_from_start = True
         s.latched = s.committed = True
         s.x_c = s.start_gap_m
         s.latch_tick = s.commit_tick = s.tick
@@ -273,6 +291,18 @@ class GraspController:
         s.phase = Phase.HOLD
         s.command = 0.0
         return 0.0
+
+    def goal_held_back(self, by_m: float) -> None:
+        """The robot applied `by_m` less closing than commanded (a request that asked for less,
+        a clipped goal): the goal the controller keeps track of moves back by that much."""
+        s = self.state
+        if by_m > 0.0 and s.goal_gap_m is not None:
+            s.goal_gap_m += by_m
+            commanded = s.command * self.control_period_s
+            if not s.committed and commanded > 0.0 and by_m >= commanded * (1 - 1e-9):
+                # nothing of this tick's close reached the jaw: it was not a closing tick
+                s.closing_ticks = max(0, s.closing_ticks - 1)
+                s.timed_out = s.closing_ticks >= self.timeout_ticks
 
     def _commits(self, command: float) -> bool:
         return command <= self.commit_speed_fraction * self.v_close

@@ -23,9 +23,10 @@ class ContactDetector:
     I0 is taken over the first N_warm samples: their mean as in the paper, or (the default
     for the certified controller) their median, which a single spike cannot move. Detection
     is disarmed during warm-up. At the latch it records x_c (gap), I_c (effort) and the tick.
-    `crossed` says the signal has been above threshold at least once since arming (the slow
-    window of the close opens there and stays open until the latch). `mirror_run` counts
-    consecutive ticks with I - I0 <= -dI_th: a squeeze read with the wrong sign.
+    `crossed` says the signal has crossed the threshold since arming, either way (the slow
+    window of the close opens there and stays open until the latch, unless `window_ticks`
+    ticks pass without another crossing: a crossing in the air, not a contact). `mirror_run`
+    counts consecutive ticks with I - I0 <= -dI_th: a squeeze read with the wrong sign.
     Callers feed only valid samples; the controller decides what an invalid one means.
     """
 
@@ -41,6 +42,8 @@ class ContactDetector:
         "run_gap0",
         "mirror_run",
         "crossed",
+        "window_ticks",
+        "quiet",
         "latched",
         "x_c",
         "i_c",
@@ -51,12 +54,19 @@ class ContactDetector:
     )
 
     def __init__(
-        self, threshold: float, n_warm: int = 10, n_persist: int = 3, baseline: str = "mean"
+        self,
+        threshold: float,
+        n_warm: int = 10,
+        n_persist: int = 3,
+        baseline: str = "mean",
+        window_ticks: int = 10**6,
     ):
         self.threshold = require_positive("detector.threshold", threshold, "effort units")
         self.n_warm = require_int_at_least("detector.n_warm", n_warm, 1)
         self.n_persist = require_int_at_least("detector.n_persist", n_persist, 1)
         self.baseline = require_choice("detector.baseline", baseline, BASELINES)
+        # the slow window closes again after this many ticks without a crossing
+        self.window_ticks = require_int_at_least("detector.slow_window_ticks", window_ticks, 1)
         self.reset()
 
     def reset(self) -> None:
@@ -67,6 +77,7 @@ class ContactDetector:
         self.run_gap0: float | None = None  # the gap at the run's first tick
         self.mirror_run = 0  # consecutive ticks at or below -threshold
         self.crossed = False
+        self.quiet = 0  # ticks since the last crossing, either way
         self.latched = False
         self.x_c: float | None = None
         self.i_c: float | None = None
@@ -95,8 +106,14 @@ class ContactDetector:
         if self.latched:
             return True
         rise = effort - self.i0
-        self.mirror_run = self.mirror_run + 1 if rise <= -self.threshold else 0
+        if rise <= -self.threshold:  # a squeeze read mirrored: slow down as for a crossing
+            self.mirror_run += 1
+            self.crossed = True
+            self.quiet = 0
+        else:
+            self.mirror_run = 0
         if rise >= self.threshold:
+            self.quiet = 0
             if self.run == 0:
                 self.run_sum, self.run_gap0 = 0.0, gap_m
             self.run += 1
@@ -109,6 +126,10 @@ class ContactDetector:
                 self.latch_tick = self.tick
         else:
             self.run = 0
+            if self.crossed and rise > -self.threshold:
+                self.quiet += 1
+                if self.quiet >= self.window_ticks:  # a crossing in the air: back to speed
+                    self.crossed = False
         return self.latched
 
     def _take_baseline(self) -> None:

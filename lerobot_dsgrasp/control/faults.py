@@ -4,7 +4,9 @@ Before the contact latch a fault aborts the close (nothing is held yet: the jaw 
 where the close started and the gripper refuses to close again until the request has opened).
 After the latch it holds the goal where it is: an object is in the jaw, and opening would drop
 it. Only the `budget` hold law raises these; the paper's law and the fixed-force baselines keep
-the paper's behaviour (a close that never latches just times out).
+the paper's behaviour. A timeout (timeout_ticks closing ticks without a commit) is reported
+by every law as `timed_out`, as in the paper, and aborts nothing: the net already stops a
+close that never latches, and a slow teleop's approach is not a fault.
 """
 
 from __future__ import annotations
@@ -15,14 +17,13 @@ from enum import IntEnum
 class FaultCode(IntEnum):
     NONE = 0
     NO_LATCH = 1  # the approach used its whole travel budget without a contact latch
-    TIMEOUT = 2  # timeout_ticks closing ticks without a latch
-    EFFORT_SIGN = 3  # the effort moved against the squeeze: wrong effort_sign or a mirror
-    STUCK_EFFORT = 4  # the effort repeated exactly for stuck_ticks ticks: a frozen reading
-    BASELINE_SPREAD = 5  # the warm-up samples spread more than the calibrated noise allows
-    BASELINE_LEVEL = 6  # the baseline is outside the calibrated rest level and allowance
-    LATCH_GAP = 7  # the latch fired with the jaw wider than any declared object
-    START_IN_CONTACT = 8  # the close started with the jaw at or inside the object's size
-    REJECTED_SAMPLE = 9  # the sample was missing, NaN or infinite (held, never acted on)
+    EFFORT_SIGN = 2  # the effort moved against the squeeze: wrong effort_sign or a mirror
+    STUCK_EFFORT = 3  # the effort repeated exactly for stuck_ticks ticks: a frozen reading
+    BASELINE_SPREAD = 4  # the warm-up samples spread more than the calibrated noise allows
+    BASELINE_LEVEL = 5  # the baseline is outside the calibrated rest level and allowance
+    LATCH_GAP = 6  # the latch fired with the jaw wider than any declared object
+    START_IN_CONTACT = 7  # the close started with the jaw at or inside the object's size
+    REJECTED_SAMPLE = 8  # the sample was missing, NaN or infinite (held, never acted on)
 
     @property
     def reason(self) -> str:
@@ -32,7 +33,6 @@ class FaultCode(IntEnum):
 _REASONS = {
     FaultCode.NONE: "no fault",
     FaultCode.NO_LATCH: "no contact latch within the close's travel budget",
-    FaultCode.TIMEOUT: "no contact latch within timeout_ticks closing ticks",
     FaultCode.EFFORT_SIGN: (
         "the effort moved against the squeeze (check effort_sign: squeezing must raise it)"
     ),
@@ -48,7 +48,6 @@ _REASONS = {
 ABORTS = frozenset(
     {
         FaultCode.NO_LATCH,
-        FaultCode.TIMEOUT,
         FaultCode.EFFORT_SIGN,
         FaultCode.STUCK_EFFORT,
         FaultCode.BASELINE_SPREAD,

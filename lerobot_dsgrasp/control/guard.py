@@ -202,12 +202,15 @@ class CloseGuard:
 
     def grant(self, *, anchor_gap: float, diameter_m: float, epsilon: float, **window) -> None:
         u = self.latch_ucb(diameter_m=diameter_m, **window)
-        self.budget.add_bound(anchor_gap, u, epsilon, self._travel(diameter_m))
+        self.budget.grant(anchor_gap, u, epsilon, self._travel(diameter_m))
 
-    def shrink(self, epsilon: float) -> None:
-        """A new, smaller epsilon raises the net and cuts the budget; a larger one does not
-        give any back."""
-        self.budget.shrink(epsilon, self.net_gap(epsilon))
+    def set_epsilon(self, epsilon: float, latched: bool) -> None:
+        """Before the latch nothing is spent: the net follows epsilon either way. After it a
+        smaller epsilon raises the net and cuts the budget, a larger one gives none back."""
+        if latched:
+            self.budget.shrink(epsilon, self.net_gap(epsilon))
+        else:
+            self.budget.net_gap = self.net_gap(epsilon)
 
     def limit(self) -> float:
         return self.budget.closing_limit()

@@ -16,6 +16,7 @@ opens the slow window) at v_persist. After it:
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -123,9 +124,10 @@ class StrainController(GraspController):
             return None
         return self.certificate.parts(self.reference_diameter_m)
 
-    @property
+    @functools.cached_property
     def floor(self) -> float:
-        """The floor epsilon is checked against: certified (budget law) or the paper's."""
+        """The floor epsilon is checked against: certified (budget law) or the paper's. It
+        does not depend on epsilon, so it is computed once (set_epsilon runs in the tick)."""
         parts = self.floor_parts()
         if parts is not None:
             return parts.total
@@ -161,7 +163,7 @@ class StrainController(GraspController):
         self.spec = GraspSpec(epsilon, self.spec.diameter_m, self.spec.k_min)
         self.state.epsilon = epsilon
         if self.guard is not None:
-            self.guard.shrink(epsilon)
+            self.guard.set_epsilon(epsilon, self.state.latched)
             if self.state.latched:
                 self.state.budget_m = self._granted()
 
@@ -171,6 +173,7 @@ class StrainController(GraspController):
             self.fit.reset()
         self._window_n = 0
         self._window_sum = 0.0
+        self._window[:] = [0.0] * self.hold_window_ticks
 
     def _granted(self) -> float:
         """Closing travel the budget allows from the latch position (gap units)."""

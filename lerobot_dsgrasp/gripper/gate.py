@@ -216,7 +216,7 @@ class GripperGate:
             if z_r < z_p - self.open_deadband:
                 self._release()
                 return request
-            self._z_goal = min(self._z_goal, z_r)
+            self._hold_back_to(z_r)
         elif z_r > z_p + self.open_deadband and (
             self._last_sent is None or z_r > cd * self._last_sent
         ):
@@ -228,7 +228,7 @@ class GripperGate:
             if self._still_opening():
                 return self._refuse_while_opening()
             self._start()
-            self._z_goal = min(self._z_goal, z_r)
+            self._hold_back_to(z_r)
         elif z_r <= cd * (self._last_sent if self._last_sent is not None else self._pos):
             return request  # opens (or keeps) the goal in force: pass through
         else:
@@ -254,8 +254,15 @@ class GripperGate:
             self._start(epsilon=eps)
         elif eps != self.ctrl.state.epsilon:
             self.ctrl.set_epsilon(eps)
-        self._z_goal = min(self._z_goal, self.z_closed)
+        self._hold_back_to(self.z_closed)
         return self.close_dir * self._z_goal
+
+    def _hold_back_to(self, z_max: float) -> None:
+        """The goal never closes past z_max (the request, or the closed end); what the
+        controller commanded beyond it was not applied, and the controller is told so."""
+        if self._z_goal > z_max:
+            self.ctrl.goal_held_back((self._z_goal - z_max) / self.units_per_m)
+            self._z_goal = z_max
 
     def _still_opening(self) -> bool:
         """The jaw is still more closed than the open goal in force (it has not got there yet

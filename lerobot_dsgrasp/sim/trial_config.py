@@ -51,7 +51,7 @@ class TrialConfig:
     # The close (ControllerConfig's defaults): v_close to the first threshold crossing, then
     # v_persist to the latch; None runs v_close to the latch (the paper's main sweep).
     v_close_mm_s: float = 4.0
-    v_persist_mm_s: float | None = 0.25
+    v_persist_mm_s: float | None = 0.2
     # "budget" (the certified hold law) or the paper's "paper"; the baseline estimator of
     # the detector ("median", or the paper's "mean"); the certificate's per-grasp risk.
     hold_law: str = "budget"

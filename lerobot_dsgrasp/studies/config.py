@@ -47,7 +47,7 @@ class SweepConfig:
     hold_law: list[str] = field(default_factory=lambda: ["budget"])
     v_close_mm_s: list[float] = field(default_factory=lambda: [4.0])
     # The slow window's speed; null in the list = v_close to the latch for that series.
-    v_persist_mm_s: list[float | None] = field(default_factory=lambda: [0.25])
+    v_persist_mm_s: list[float | None] = field(default_factory=lambda: [0.2])
     n_seeds: int = 2
     seed_start: int = 0
     # 0 = one worker per core; 1 = run in this process (no pool).
