@@ -1,162 +1,184 @@
-"""`dsgrasp-calibrate-noise`: measure the gripper's free-closing effort noise, set the threshold.
+"""`dsgrasp-calibrate-noise`: measure the gripper's free-closing effort, write the calibration.
 
     dsgrasp-calibrate-noise --robot.type=so101_dsgrasp --robot.port=/dev/ttyACM0 \\
-        --robot.id=my_follower --procedure.speeds_mm_s='[2, 5, 10]'
+        --robot.id=my_follower --procedure.speeds_mm_s='[0.25, 4, 10]'
     dsgrasp-calibrate-noise --config_path=configs/trial/noise_sim.yaml  # the simulated arm
 
 Nothing may be between the jaws on the real arm (the simulated one always holds a cube:
-stop_gap_mm keeps the closing above it). Prints sigma, dI_th = 3.3 sigma and the detection
-floor at each speed for the robot's k_min / k_max and D, and writes --output (YAML shaped like
-the robot config: `--config_path=<output>` or paste its `robot.control.detector` block).
+stop_gap_mm keeps the closing above it). Prints sigma, the rest level and its allowance, the
+free-closing offset and the effort sign it implies, the threshold, and the certified floor of
+the calibrated configuration at each speed; writes (or updates) the effort calibration file
+(--output, default outputs/calibration/<robot type>[_<id>].yaml) that the robot config names
+with `--robot.effort_calibration=<file>`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
 from lerobot_dsgrasp.hardware.noise_calibration import NoiseProcedure
+from lerobot_dsgrasp.hardware.probe import probe_robot_config
+
+__all__ = ["CalibrateNoiseConfig", "main", "parse_args", "probe_robot_config", "report_lines"]
+PROG = "dsgrasp-calibrate-noise"
 
 
 @dataclass
 class CalibrateNoiseConfig:
     robot: RobotConfig
     procedure: NoiseProcedure = field(default_factory=NoiseProcedure)
-    output: str = "dsgrasp_noise.yaml"
+    # The calibration file to write or update; None: the file robot.effort_calibration names,
+    # else outputs/calibration/<robot type>[_<id>].yaml.
+    output: str | None = None
 
 
 def parse_args(argv: Sequence[str] | None = None) -> CalibrateNoiseConfig:
     from lerobot_dsgrasp.cli.parsing import parse_config
 
-    return parse_config(CalibrateNoiseConfig, argv, "dsgrasp-calibrate-noise")
+    return parse_config(CalibrateNoiseConfig, argv, PROG)
 
 
-def probe_robot_config(base: RobotConfig, speed_mm_s: float) -> RobotConfig:
-    """The robot config of the closings at one speed (a reconnect per speed)."""
-    from lerobot_dsgrasp.hardware.noise_calibration import probe_control
+def report_lines(result, control, speeds, values: dict | None = None) -> list[str]:
+    """The measurement per speed, what it implies, and the floor of the calibrated config."""
+    from lerobot_dsgrasp.hardware import calibration_file as cf
+    from lerobot_dsgrasp.hardware.floor_report import describe, floor_table, speeds_for_epsilon
 
-    changes = {}
-    if hasattr(base, "disable_torque_on_disconnect"):
-        # Reconnecting for the next speed must not leave the arm limp in between.
-        changes["disable_torque_on_disconnect"] = False
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the probe's detector is below any floor on purpose
-        return dataclasses.replace(
-            base,
-            controller="strain",
-            telemetry_in_state=True,
-            control=probe_control(base.control, speed_mm_s),
-            **changes,
-        )
-
-
-def report_lines(result, control, speeds) -> list[str]:
-    from lerobot_dsgrasp.hardware.noise_calibration import floor_table, speed_for_epsilon
-
+    if values is None:
+        values = result.values(result.sign_observed or 1)
     lines = [
-        f"{'speed mm/s':>10} {'closings':>8} {'samples':>8} {'sigma':>10} "
-        f"{'sigma rest':>10} {'baseline':>10} {'offset':>10}"
+        f"{'speed mm/s':>10} {'closings':>8} {'samples':>8} {'sigma':>8} {'sigma rest':>10} "
+        f"{'rest':>8} {'offset':>8}"
     ]
     for s in result.speeds:
         lines.append(
-            f"{s.speed_mm_s:>10g} {s.n_closings:>8} {s.n_samples:>8} {s.sigma:>10.4g} "
-            f"{s.sigma_rest:>10.4g} {s.baseline:>10.4g} {s.offset:>10.3g}"
+            f"{s.speed_mm_s:>10g} {s.n_closings:>8} {s.n_samples:>8} {s.sigma:>8.4g} "
+            f"{s.sigma_rest:>10.4g} {s.baseline:>8.4g} {s.offset:>8.3g}"
         )
-    lines.append(
-        f"\nrecommended detector.threshold = {result.n_sigma:g} sigma = "
-        f"{result.threshold:.4g} effort units (sigma {result.sigma:.4g}, the largest "
-        "over the speeds)"
-    )
-    worst = max(result.speeds, key=lambda s: abs(s.offset))
-    if not control.close_during_warmup and abs(worst.offset) > 0.3 * result.threshold:
+    det = {k.rsplit(".", 1)[1]: v for k, v in values.items()}
+    sign = {1: "positive", -1: "negative", 0: "not determined (within noise)"}
+    lines += [
+        f"\nnoise_sigma = {det['noise_sigma']:g} {result.units} (the largest over the speeds)",
+        f"rest level {result.rest_level:.4g} over {len(result.rest_groups)} rest groups "
+        f"(closings and poses); rest_allowance = R {result.rest_spread:.3g} + 4.89 x the "
+        f"baseline's standard error = {det['rest_allowance']:g}",
+        f"free-closing offset {result.offset_mean:+.3g} +- {result.offset_se:.2g} (moving minus "
+        f"rest, as read): {sign[result.sign_observed]}",
+    ]
+    if result.sign_observed < 0:
         lines.append(
-            f"warning: while moving the effort sits {worst.offset:.3g} from its rest level "
-            f"(at {worst.speed_mm_s:g} mm/s). With the baseline at rest "
-            f"(close_during_warmup=false) the detector reads that as force: use a threshold of "
-            f"at least |offset| + {result.n_sigma:g} sigma = "
-            f"{abs(worst.offset) + result.threshold:.4g}, or close_during_warmup=true"
+            "  free closing loads the motor the way a squeeze does, so this servo reports "
+            "squeezing as negative: the file flips effort_sign and stores the levels flipped"
         )
-    d = control.diameter_mm if control.diameter_mm != "auto" else control.min_diameter_mm
     lines.append(
-        f"\ndetection floor (paper 6.3) with this threshold, alpha={control.alpha:.4g}, "
-        f"D={d:g} mm, N_persist={control.detector.n_persist}:"
+        f"detector.threshold = max(offset, 0) + {result.n_sigma:g} sigma = "
+        f"{det['threshold']:g} (free_closing_offset {det['free_closing_offset']:g}, "
+        f"effort_quantum {det['effort_quantum']:g})\n"
     )
+    calibrated = cf.apply(control, values)
+    threshold = calibrated.detector.threshold
+    rows = floor_table(calibrated, threshold, speeds)
+    found = speeds_for_epsilon(calibrated, threshold, max(20.0, *speeds))
+    lines += describe(rows, calibrated, found)
     lines.append(
-        f"{'speed mm/s':>10} {'at k_min':>10} {'at k_max':>10}  epsilon {control.epsilon_pct:g} %"
-    )
-    for row in floor_table(control, result.threshold, speeds):
-        lines.append(
-            f"{row.speed_mm_s:>10g} {row.floor_k_min_pct:>9.3g}% "
-            f"{row.floor_k_max_pct:>9.3g}%  "
-            f"{'certified' if row.epsilon_ok else 'BELOW THE FLOOR'}"
-        )
-    v = speed_for_epsilon(control, result.threshold)
-    lines.append(
-        f"k_min={control.k_min_n_per_m:g} N/m (softest), k_max={control.k_max_n_per_m:g} N/m "
-        "(stiffest); the certified floor binds at k_min (docs/method.md). "
-        + (
-            f"Fastest closing speed certifying epsilon={control.epsilon_pct:g} %: {v:.3g} mm/s."
-            if v is not None
-            else f"No closing speed certifies epsilon={control.epsilon_pct:g} %: the threshold "
-            "term alone is above it."
-        )
+        f"(alpha {calibrated.alpha:.4g} is the robot config's: dsgrasp-calibrate-alpha measures "
+        "a lower bound for it)"
     )
     return lines
 
 
+def install_tqdm_output():
+    """Warnings and log records go through tqdm.write (never into a progress bar)."""
+    import contextlib
+    import warnings
+
+    from tqdm import tqdm
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    stack = contextlib.ExitStack()
+    stack.enter_context(warnings.catch_warnings())
+    warnings.showwarning = lambda msg, cat, *a, **k: tqdm.write(
+        f"{cat.__name__}: {msg}", file=sys.stderr
+    )
+    stack.enter_context(logging_redirect_tqdm())
+    return stack
+
+
+def check_hint(base, path) -> str | None:
+    """Build the robot config the hint describes; None if it works, else why not."""
+    try:
+        dataclasses.replace(base, effort_calibration=str(path))
+    except ValueError as e:
+        return str(e)
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    from lerobot.robots.utils import make_robot_from_config
     from tqdm import tqdm
 
+    from lerobot_dsgrasp.hardware import calibration_file as cf
     from lerobot_dsgrasp.hardware.noise_calibration import measure, write_calibration
+    from lerobot_dsgrasp.hardware.probe import connect_probe, robot_flags
 
     try:
         cfg = parse_args(argv)
     except ValueError as err:
-        print(f"dsgrasp-calibrate-noise: error: {err}", file=sys.stderr)
+        print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
     base = cfg.robot
     proc = cfg.procedure
-    current = {"robot": None}
+    current = {"robot": None, "n": 0}
 
     def make_robot(speed_mm_s: float):
         if current["robot"] is not None:
             current["robot"].disconnect()
-        robot = make_robot_from_config(probe_robot_config(base, speed_mm_s))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            robot.connect()
-        current["robot"] = robot
-        return robot
+        current["robot"] = connect_probe(base, speed_mm_s, current["n"])
+        current["n"] += 1
+        return current["robot"]
 
     total = proc.n_closings * len(proc.speeds_mm_s)
-    bar = tqdm(total=total, desc="free closings", unit="closing")
+    with install_tqdm_output():
+        bar = tqdm(total=total, desc="free closings", unit="closing")
+        try:
+            result = measure(make_robot, proc, robot_type=base.type, progress=lambda: bar.update())
+        except RuntimeError as err:
+            bar.close()
+            print(f"{PROG}: error: {err}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            bar.close()
+            print(f"{PROG}: interrupted, nothing written", file=sys.stderr)
+            return 130
+        finally:
+            bar.close()
+            if current["robot"] is not None and current["robot"].is_connected:
+                current["robot"].disconnect()
+    out = cf.output_path(cfg.output, base)
     try:
-        result = measure(make_robot, proc, robot_type=base.type, progress=lambda: bar.update(1))
-    except RuntimeError as err:
-        print(f"dsgrasp-calibrate-noise: error: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("dsgrasp-calibrate-noise: interrupted, nothing written", file=sys.stderr)
-        return 130
-    finally:
-        bar.close()
-        if current["robot"] is not None and current["robot"].is_connected:
-            current["robot"].disconnect()
-    print("\n".join(report_lines(result, base.control, proc.speeds_mm_s)))
-    out = Path(cfg.output).expanduser()
-    write_calibration(out, result, base.control.detector)
+        notes = write_calibration(out, result, base.control.detector)
+    except ValueError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
+    values = cf.flatten(cf.read(out)["robot"])
+    control_values = {k: v for k, v in values.items() if k.startswith("control.")}
+    print("\n".join(report_lines(result, base.control, proc.speeds_mm_s, control_values)))
+    for note in notes:
+        print(note)
+    flags = robot_flags(base)
+    print(f"\nwrote {out} (the measurement: {out.with_suffix('.noise.json').name})")
+    print(f"use it: {flags} --robot.effort_calibration={out}")
+    problem = check_hint(base, out)
+    if problem:
+        print(f"  note: with this run's other robot settings the robot refuses it: {problem}")
     print(
-        f"\nwrote {out} (and {out.with_suffix('.json').name}); use it with "
-        f"--config_path={out} --robot.type={base.type} ..., or "
-        f"--robot.control.detector.threshold={result.threshold:.6g}"
+        f"next, alpha on a reference: dsgrasp-calibrate-alpha {flags} "
+        f"--robot.effort_calibration={out} --reference.k_n_per_m=<rate> "
+        "--reference.rel_uncertainty=<fraction> --reference.size_mm=<mm>"
     )
     return 0
 

@@ -1,47 +1,77 @@
-"""Measure the gripper's effort noise on free closings and derive the contact threshold.
+"""Measure the gripper's effort on free closings: noise, rest level, free-closing offset, sign.
 
-Paper 3.1: dI_th sits at 3-4 sigma of the measured free-closing noise (3.3 sigma here,
-`control.threshold_from_noise`). A closing is driven by the robot's own gripper gate, so
-its velocity-to-goal conversion is the robot's: the strain controller closes at the
-configured v_close with a detector that cannot latch (threshold far above any reading), the
-baseline taken at rest (close_during_warmup=false, the hardware procedure). Samples:
+A closing is driven by the robot's own gripper gate (hardware/probe.py): the strain controller
+closes at the configured v_close with a detector that cannot latch, the baseline taken at rest
+(close_during_warmup=false, the hardware procedure). Samples:
 
-- at rest: the last N_warm ticks of the open phase, jaw still (what the hardware I0 is);
+- at rest: the last N_warm ticks of the open phase, jaw still (what the hardware I0 is), once
+  per closing and once per extra arm pose of `procedure.poses`;
 - moving: the closing ticks after `skip_ticks` (the start transient), until the gap reaches
   `stop_gap_mm` (before the jaw faces, or an object, touch).
 
-sigma is the pooled within-closing standard deviation of the moving samples: the detector
-compares against a per-grasp baseline, so a level that shifts between closings is not noise.
-The mean moving-minus-rest offset is reported as well: with the baseline at rest, friction
-while moving adds to I - I0, and a threshold must clear it as well as the noise.
+What it derives (docs/hardware.md, step 2, gives the reasons):
+
+- noise_sigma: the pooled within-closing standard deviation of the moving samples, the largest
+  over the speeds (the detector compares against a per-grasp baseline, so a level that shifts
+  between closings is not noise);
+- free_closing_offset: the moving level minus the rest level, per closing. Written: the
+  smallest over the speeds (the certificate's conservative side); the threshold clears the
+  largest: threshold = max(largest offset, 0) + n_sigma sigma;
+- rest_level (mean of the rest samples) and rest_allowance = R + z se, R the largest distance
+  of one rest group's baseline from the rest level (closings and poses), se the standard error
+  of one grasp's baseline estimator (1.25 sigma_rest / sqrt(N_warm) for the median), z = 4.89
+  (two-sided 1e-6, the guard's false-alarm rate), at least one effort quantum;
+- the effort sign: free closing loads the motor the way a squeeze does (it drives the jaw
+  closed against friction), so an offset clearly below zero means the servo reports squeezing
+  as negative: the file then carries the flipped effort_sign and every signed level in the
+  frame of that sign (the offset becomes positive);
+- effort_quantum: 1 when every reading is a whole number (Feetech load units), else 0.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
+import math
 import time
-import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from lerobot_dsgrasp.control import (
-    ControllerConfig,
-    DetectorConfig,
-    check_floor,
-    detection_floor,
-    threshold_from_noise,
-)
+from lerobot_dsgrasp.control import DetectorConfig
+from lerobot_dsgrasp.control.certificate import BASELINE_SE_FACTOR
 from lerobot_dsgrasp.control.detector import DEFAULT_N_SIGMA
-from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
+from lerobot_dsgrasp.control.gaussian import normal_isf
+from lerobot_dsgrasp.control.guard import FALSE_ALARM, SIGN_CHECK_TICKS
+from lerobot_dsgrasp.control.validation import (
+    require_in_range,
+    require_int_at_least,
+    require_positive,
+)
 from lerobot_dsgrasp.gripper import telemetry as tm
 
-GRIPPER_POS = "gripper.pos"
-ARM = tm.MOTORS[:-1]
-UNREACHABLE = 1e9  # effort units: a detector threshold no reading reaches
-MOTION_MM = 0.05  # the jaw has started closing once the gap shrank by this much
+from . import calibration_file as cf
+from .floor_report import FloorRow as FloorRow
+from .floor_report import floor_table as floor_table
+from .floor_report import speed_for_epsilon as speed_for_epsilon
+from .noise_record import file_sign as file_sign
+from .noise_record import load_calibration as load_calibration
+from .noise_record import write_calibration as write_calibration
+from .probe import (
+    ARM,
+    MOTION_MM,
+    Ticker,
+    closed_request,
+    effort_units,
+    open_request,
+    quiet_probe,
+    robot_sign,
+)
+from .probe import GRIPPER_POS as GRIPPER_POS
+from .probe import UNREACHABLE as UNREACHABLE
+from .probe import probe_control as probe_control
+
+# Rest-allowance margin: a new grasp's baseline noise, two-sided at the guard's false alarm.
+Z_REST = normal_isf(FALSE_ALARM / 2.0)
 
 
 @dataclass
@@ -58,7 +88,11 @@ class NoiseProcedure:
     # be squeezed toward the closed end: stop (open, raise) once the gap has not shrunk for
     # this many ticks after the warm-up.
     stall_ticks: int = 25
-    n_sigma: float = DEFAULT_N_SIGMA
+    n_sigma: float = DEFAULT_N_SIGMA  # threshold = offset + n_sigma sigma (3.3 at least)
+    # Extra arm poses for the rest level (joint -> degrees, offsets from the starting pose),
+    # visited after the closings with the jaw open; [] measures the starting pose only.
+    poses: list[dict[str, float]] = field(default_factory=list)
+    pose_ticks: int = 100  # ticks to move between poses
     pace: bool = True  # hold each tick to the control period (real robots)
 
     def __post_init__(self) -> None:
@@ -73,7 +107,15 @@ class NoiseProcedure:
         require_positive("stop_gap_mm", self.stop_gap_mm, "mm")
         require_int_at_least("max_ticks", self.max_ticks, 10)
         require_int_at_least("stall_ticks", self.stall_ticks, 5)
-        require_positive("n_sigma", self.n_sigma)
+        require_in_range("n_sigma", self.n_sigma, cf.MIN_N_SIGMA, 10.0, "sigmas", False)
+        for pose in self.poses:
+            for joint, deg in pose.items():
+                if joint not in ARM:
+                    raise ValueError(
+                        f"poses[] joint {joint!r} is invalid: expected one of {', '.join(ARM)}"
+                    )
+                require_in_range(f"poses[].{joint}", deg, -90.0, 90.0, "degrees")
+        require_int_at_least("pose_ticks", self.pose_ticks, 1)
 
 
 @dataclass
@@ -95,19 +137,53 @@ class SpeedStats:
     baseline: float  # mean of the rest samples
     offset: float  # mean (moving - rest) level
     offset_spread: float  # std of the per-closing offsets
+    offsets: list[float] = field(default_factory=list)  # per closing
 
 
 @dataclass
 class NoiseResult:
+    """All levels in the frame of the robot the closings ran on (`robot_sign`)."""
+
     speeds: list[SpeedStats]
     sigma: float  # the largest over the speeds: the threshold must hold at each
-    threshold: float  # n_sigma * sigma
+    threshold: float  # in the written frame: max(offset_max, 0) + n_sigma * sigma
     n_sigma: float
     robot_type: str
     measured_at: str
+    sigma_rest: float = float("nan")
+    rest_level: float = float("nan")  # mean of every rest sample
+    rest_spread: float = 0.0  # R: the largest |group baseline - rest_level|
+    rest_allowance: float = float("nan")
+    rest_groups: list[float] = field(default_factory=list)  # one baseline per closing / pose
+    offset_mean: float = 0.0  # over every closing
+    offset_se: float = 0.0
+    sign_observed: int = 0  # +1 / -1: the offset's sign is clear; 0: not determined
+    robot_sign: float = 1.0
+    quantum: float = 0.0
+    units: str = ""
+    n_warm: int = 10
+    n_persist: int = 3
 
     def detector(self, base: DetectorConfig) -> DetectorConfig:
         return dataclasses.replace(base, threshold=self.threshold)
+
+    def values(self, flip: float) -> dict:
+        """The file's robot.control.detector fields in the frame robot_sign * flip."""
+        offsets = [flip * s.offset for s in self.speeds]
+        sigma = cf.round_up(self.sigma)
+        offset_min = cf.round_down(min(offsets))
+        return {
+            "control.detector.noise_sigma": sigma,
+            "control.detector.threshold": cf.recommended_threshold(
+                cf.round_up(max(offsets)), sigma, self.n_sigma
+            ),
+            "control.detector.free_closing_offset": offset_min,
+            "control.detector.rest_level": round(flip * self.rest_level, 4),
+            "control.detector.rest_allowance": cf.round_up(self.rest_allowance),
+            "control.detector.effort_quantum": self.quantum,
+            "control.detector.n_warm": self.n_warm,
+            "control.detector.n_persist": self.n_persist,
+        }
 
 
 def _pooled_std(groups: list[np.ndarray]) -> float:
@@ -119,7 +195,9 @@ def _pooled_std(groups: list[np.ndarray]) -> float:
 def stats(speed: float, closings: list[Closing]) -> SpeedStats:
     moving = [c.moving for c in closings]
     rest = [c.rest for c in closings]
-    offsets = [c.moving.mean() - c.rest.mean() for c in closings if c.moving.size and c.rest.size]
+    offsets = [
+        float(c.moving.mean() - c.rest.mean()) for c in closings if c.moving.size and c.rest.size
+    ]
     return SpeedStats(
         speed_mm_s=speed,
         n_closings=len(closings),
@@ -129,69 +207,36 @@ def stats(speed: float, closings: list[Closing]) -> SpeedStats:
         baseline=float(np.mean(np.concatenate(rest))) if rest else float("nan"),
         offset=float(np.mean(offsets)) if offsets else float("nan"),
         offset_spread=float(np.std(offsets)) if len(offsets) > 1 else float("nan"),
+        offsets=offsets,
     )
 
 
-def probe_control(control: ControllerConfig, speed_mm_s: float) -> ControllerConfig:
-    """The robot's controller config for one free closing: no latch, baseline at rest, and
-    the paper's law (a measurement, not a grasp: the budget law's guard would abort a close
-    that cannot latch, which is the whole point here; the procedure stops it itself)."""
-    return dataclasses.replace(
-        control,
-        method="strain",
-        hold_law="paper",
-        noise_margin_sigma=0.0,
-        v_close_mm_s=speed_mm_s,
-        v_persist_mm_s=None,
-        allow_below_floor=True,
-        close_during_warmup=False,
-        timeout_ticks=10**6,
-        detector=dataclasses.replace(control.detector, threshold=UNREACHABLE),
-    )
+def _rest(tick: Ticker, open_pos: float, n_ticks: int, n_rest: int) -> list[float]:
+    # Rest samples: the jaw open and still, as the hardware baseline I0 is taken. Read here
+    # rather than from the controller's warm-up phase, because the gate may have engaged
+    # already (a jaw resting a hair more open than its goal reads as a close request).
+    rest = []
+    for i in range(max(n_ticks, n_rest)):
+        obs = tick(open_pos)
+        if i >= max(n_ticks, n_rest) - n_rest and obs[tm.FAULT] < 0.5:
+            rest.append(obs[tm.EFFORT])
+    return rest
 
 
 def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float) -> Closing:
     """Open, rest, close through the gate until stop_gap_mm; returns the effort samples."""
-    period = float(robot.config.control.control_period_s)
-    next_t = [None]
-
-    def tick(gripper: float, arm: dict) -> tuple[dict, dict]:
-        if proc.pace:
-            now = time.perf_counter()
-            if next_t[0] is not None and now < next_t[0]:
-                time.sleep(next_t[0] - now)
-            next_t[0] = max(now, next_t[0] or now) + period
-        obs = robot.get_observation()
-        robot.send_action({**{f"{j}.pos": v for j, v in arm.items()}, GRIPPER_POS: gripper})
-        return obs, arm
-
-    # Open along a ramp: a servo overshooting a stepped open goal by more than the gate's
-    # dead-band reads as a close request and would start a grasp. The ramp starts from the
-    # goal in force (the previous closing's open goal), not from where the jaw is on its way
-    # there: ramp requests behind that goal would be close requests.
-    obs = robot.get_observation()
-    pos = float(obs.get(tm.GRIPPER_GOAL, obs[GRIPPER_POS]))
-    arm = {j: float(obs[f"{j}.pos"]) for j in ARM}
-    while abs(open_pos - pos) > 1e-9:
-        pos += float(np.clip(open_pos - pos, -proc.open_units_per_tick, proc.open_units_per_tick))
-        obs, _ = tick(pos, arm)
-    # Rest samples: the jaw open and still, as the hardware baseline I0 is taken. They are
-    # read here rather than from the controller's warm-up phase, because the gate may have
-    # engaged already (a jaw resting a hair more open than its goal reads as a close request).
+    tick = Ticker(robot, proc.pace)
+    tick.ramp_gripper(open_pos, proc.open_units_per_tick)
     n_rest = int(robot.config.control.detector.n_warm)
-    rest = []
-    for i in range(max(proc.open_ticks, n_rest)):
-        obs, _ = tick(open_pos, arm)
-        if i >= max(proc.open_ticks, n_rest) - n_rest and obs[tm.FAULT] < 0.5:
-            rest.append(obs[tm.EFFORT])
-    # the gate closes toward the request, never past it: ask for the closed end
-    closed = float(getattr(getattr(robot.config, "jaw", None), "closed_pos", 0.0))
+    rest = _rest(tick, open_pos, proc.open_ticks, n_rest)
+    closed = closed_request(robot.config)
     moving = []
+    obs = tick.obs
     start_gap = float(obs[tm.GAP_MM])
     moving_ticks = 0
     progress_gap, progress_tick = start_gap, n_rest  # the warm-up holds the jaw at rest
     for t in range(proc.max_ticks):
-        obs, _ = tick(closed, arm)
+        obs = tick(closed)
         if obs[tm.FAULT] > 0.5:
             continue
         gap = obs[tm.GAP_MM]
@@ -200,7 +245,7 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
         if gap < progress_gap - MOTION_MM:
             progress_gap, progress_tick = gap, t
         elif t - progress_tick > proc.stall_ticks:
-            _reopen(tick, open_pos, arm)
+            tick.reopen(open_pos)
             raise RuntimeError(
                 f"the jaw stopped closing at gap {gap:.1f} mm (no progress for "
                 f"{proc.stall_ticks} ticks at {speed_mm_s} mm/s, stop_gap_mm="
@@ -213,14 +258,14 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
         if moving_ticks > proc.skip_ticks:
             moving.append(obs[tm.EFFORT])
     else:
-        _reopen(tick, open_pos, arm)
+        tick.reopen(open_pos)
         raise RuntimeError(
             f"the jaw did not reach stop_gap_mm={proc.stop_gap_mm} within max_ticks="
             f"{proc.max_ticks} at {speed_mm_s} mm/s (gap {obs[tm.GAP_MM]:.1f} mm); is the "
             "gripper blocked or stop_gap_mm below its closed gap?"
         )
     end_gap = float(obs[tm.GAP_MM])
-    _reopen(tick, open_pos, arm)
+    tick.reopen(open_pos)
     if len(moving) < 10:
         raise RuntimeError(
             f"only {len(moving)} moving samples at {speed_mm_s} mm/s between gaps "
@@ -230,30 +275,44 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
     return Closing(speed_mm_s, np.asarray(rest), np.asarray(moving), start_gap, end_gap)
 
 
-def _reopen(tick, open_pos: float, arm: dict) -> None:
-    # An open request passes straight through the gate and ends the probe's grasp.
-    for _ in range(3):
-        tick(open_pos, arm)
+def pose_rests(robot, proc: NoiseProcedure, open_pos: float) -> list[np.ndarray]:
+    """The rest samples at each extra pose (the jaw open), then back to the starting pose."""
+    if not proc.poses:
+        return []
+    tick = Ticker(robot, proc.pace)
+    tick.ramp_gripper(open_pos, proc.open_units_per_tick)
+    start = dict(tick.arm)
+    n_rest = int(robot.config.control.detector.n_warm)
+    groups = []
+    for pose in proc.poses:
+        tick.ramp_arm({j: start[j] + pose.get(j, 0.0) for j in start}, proc.pose_ticks, open_pos)
+        groups.append(np.asarray(_rest(tick, open_pos, proc.open_ticks, n_rest)))
+    tick.ramp_arm(start, proc.pose_ticks, open_pos)
+    return groups
+
+
+def _center(x: np.ndarray, baseline: str) -> float:
+    return float(np.median(x) if baseline == "median" else np.mean(x))
 
 
 def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=None) -> NoiseResult:
-    """`make_robot(control)` returns a connected robot whose gate runs `control`."""
-    per_speed = []
+    """`make_robot(speed_mm_s)` returns a connected robot whose gate runs the probe."""
+    per_speed, all_closings, poses, config = [], [], [], None
     for v in proc.speeds_mm_s:
         closings = []
         robot = make_robot(v)
-        open_pos = (
-            proc.open_request
-            if proc.open_request is not None
-            else float(getattr(robot.config, "open_pos", 50.0))
-        )
+        config = robot.config
+        open_pos = open_request(config, proc.open_request)
         for _ in range(proc.n_closings):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # the probe is below any floor on purpose
+            with quiet_probe():
                 closings.append(free_closing(robot, proc, v, open_pos))
             if progress is not None:
                 progress()
+        if not poses:
+            with quiet_probe():
+                poses = pose_rests(robot, proc, open_pos)
         per_speed.append(stats(v, closings))
+        all_closings += closings
     sigma = max(s.sigma for s in per_speed)
     if not np.isfinite(sigma) or sigma <= 0:
         raise RuntimeError(
@@ -261,109 +320,42 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
             f"(sigma={sigma!r}): is gripper.effort the servo's Present_Load? A constant reading "
             "cannot set a threshold"
         )
-    return NoiseResult(
+    det = config.control.detector
+    rest_groups = [c.rest for c in all_closings if c.rest.size] + [g for g in poses if g.size]
+    rest_all = np.concatenate(rest_groups)
+    rest_level = float(rest_all.mean())
+    sigma_rest = _pooled_std(rest_groups)
+    sigma_rest = sigma_rest if np.isfinite(sigma_rest) else 0.0
+    centers = [_center(g, det.baseline) for g in rest_groups]
+    spread = max(abs(c - rest_level) for c in centers)
+    everything = np.concatenate([rest_all, *[c.moving for c in all_closings]])
+    quantum = 1.0 if np.all(everything == np.round(everything)) else 0.0
+    se = BASELINE_SE_FACTOR[det.baseline] * sigma_rest / math.sqrt(det.n_warm)
+    allowance = spread + max(Z_REST * se, quantum, 1e-6 * max(1.0, abs(rest_level)))
+    offsets = np.asarray([o for s in per_speed for o in s.offsets])
+    off_mean = float(offsets.mean())
+    off_se = float(offsets.std(ddof=1) / math.sqrt(offsets.size)) if offsets.size > 1 else 0.0
+    clear = abs(off_mean) >= max(3.0 * off_se, 3.0 * sigma / math.sqrt(SIGN_CHECK_TICKS))
+    result = NoiseResult(
         speeds=per_speed,
         sigma=sigma,
-        threshold=threshold_from_noise(sigma, proc.n_sigma),
+        threshold=0.0,
         n_sigma=proc.n_sigma,
-        robot_type=robot_type,
+        robot_type=robot_type or str(getattr(config, "type", "")),
         measured_at=time.strftime("%Y-%m-%dT%H:%M:%S"),
+        sigma_rest=sigma_rest,
+        rest_level=rest_level,
+        rest_spread=spread,
+        rest_allowance=allowance,
+        rest_groups=centers,
+        offset_mean=off_mean,
+        offset_se=off_se,
+        sign_observed=int(np.sign(off_mean)) if clear else 0,
+        robot_sign=robot_sign(config),
+        quantum=quantum,
+        units=effort_units(config),
+        n_warm=int(det.n_warm),
+        n_persist=int(det.n_persist),
     )
-
-
-@dataclass
-class FloorRow:
-    speed_mm_s: float
-    floor_k_min_pct: float  # the floor the controller checks epsilon against (binds at k_min)
-    floor_k_max_pct: float  # the paper's formula at its evaluation point, k_max
-    epsilon_ok: bool  # the configured epsilon is at or above that floor
-
-
-def floor_table(control: ControllerConfig, threshold: float, speeds: list[float]) -> list[FloorRow]:
-    """The floor with the measured threshold at each closing speed: the certified one for
-    the budget law (control/certificate.py), the paper's (6.3) for its law; beside it the
-    paper's formula at the stiffest object of the class."""
-    d = control.diameter_m if control.diameter_m is not None else control.min_diameter_mm * 1e-3
-    rows = []
-    for v in speeds:
-        vp = None if control.v_persist_mm_s is None else min(control.v_persist_mm_s, v)
-        at_v = dataclasses.replace(
-            control,
-            method="strain",
-            v_close_mm_s=v,
-            v_persist_mm_s=vp,
-            allow_below_floor=True,
-            detector=dataclasses.replace(control.detector, threshold=threshold),
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            floor = at_v.build().floor
-        at_max = detection_floor(
-            k=control.k_max_n_per_m,
-            threshold=threshold,
-            alpha=control.alpha,
-            diameter_m=d,
-            v_close=v * 1e-3,
-            control_period_s=control.control_period_s,
-            n_persist=control.detector.n_persist,
-            v_persist=None if vp is None else vp * 1e-3,
-        )
-        rows.append(FloorRow(v, floor * 100, at_max * 100, control.epsilon >= floor))
-    return rows
-
-
-def speed_for_epsilon(control: ControllerConfig, threshold: float) -> float | None:
-    """The fastest closing speed (mm/s) whose certified floor is at the configured epsilon."""
-    d = control.diameter_m if control.diameter_m is not None else control.min_diameter_mm * 1e-3
-    check = check_floor(
-        epsilon=control.epsilon,
-        threshold=threshold,
-        alpha=control.alpha,
-        k_min=control.k_min_n_per_m,
-        k_max=control.k_max_n_per_m,
-        diameter_m=d,
-        v_close=control.v_close_mm_s * 1e-3,
-        control_period_s=control.control_period_s,
-        n_persist=control.detector.n_persist,
-    )
-    return None if check.v_close_needed is None else check.v_close_needed * 1e3
-
-
-# -- the file the robot config loads -----------------------------------------------------------
-def write_calibration(path: Path, result: NoiseResult, detector: DetectorConfig) -> None:
-    """A YAML fragment shaped like a robot config (`robot.control.detector`), so it works as
-    `--config_path` beside `--robot.type=...` (dsgrasp-trial, lerobot-record) or pasted into
-    a record YAML; the measurement is in the comments and in a .json beside it."""
-    lines = [
-        f"# dsgrasp-calibrate-noise {result.measured_at}, robot {result.robot_type}",
-        f"# free-closing effort noise sigma = {result.sigma:.4g} effort units "
-        f"(max over {', '.join(f'{s.speed_mm_s:g}' for s in result.speeds)} mm/s)",
-        f"# detector.threshold = {result.n_sigma:g} sigma; flag form: "
-        f"--robot.control.detector.threshold={result.threshold:.6g}",
-        "robot:",
-        "  control:",
-        "    detector:",
-        f"      threshold: {result.threshold:.6g}",
-        f"      n_warm: {detector.n_warm}",
-        f"      n_persist: {detector.n_persist}",
-    ]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    path.with_suffix(".json").write_text(json.dumps(dataclasses.asdict(result), indent=2) + "\n")
-
-
-def load_calibration(path: str | Path) -> DetectorConfig:
-    """The detector settings of a file written by write_calibration."""
-    import yaml
-
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"noise calibration {str(path)!r} is not a file")
-    try:
-        data = yaml.safe_load(path.read_text())
-        return DetectorConfig(**data["robot"]["control"]["detector"])
-    except (yaml.YAMLError, KeyError, TypeError) as e:
-        raise ValueError(
-            f"noise calibration {str(path)!r} is not valid ({type(e).__name__}: {e}); expected "
-            "robot.control.detector with threshold, n_warm, n_persist"
-        ) from None
+    result.threshold = result.values(result.sign_observed or 1)["control.detector.threshold"]
+    return result
