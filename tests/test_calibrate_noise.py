@@ -17,6 +17,7 @@ from lerobot_dsgrasp.hardware.noise_calibration import (
     probe_control,
     write_calibration,
 )
+from lerobot_dsgrasp.hardware.probe import quiet_probe
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
 from lerobot_dsgrasp.sim.effort import FEETECH, PAPER
 
@@ -53,7 +54,14 @@ def test_recovers_the_configured_sigma_within_20_percent(preset):
         assert s.baseline == pytest.approx(preset.idle, abs=preset.sigma)
         assert abs(s.offset) < preset.sigma  # the modelled signal has no motion term
         assert s.n_samples > 100
-    assert result.threshold == pytest.approx(3.3 * result.sigma)
+    # 3.3 sigma above the free-closing level (here within noise of rest), rounded up
+    top = max(max(s.offset for s in result.speeds), 0.0)
+    assert result.threshold == pytest.approx(top + 3.3 * result.sigma, rel=1e-3)
+    assert result.threshold >= top + 3.3 * result.sigma
+    assert result.sign_observed == 0  # no motion term: the offset sets no sign
+    assert result.quantum == (1.0 if preset is FEETECH else 0.0)
+    assert result.rest_level == pytest.approx(preset.idle, abs=preset.sigma)
+    assert result.units == preset.units
 
 
 def test_floor_table_is_the_paper_formula_at_both_ends():
@@ -76,20 +84,112 @@ def test_floor_table_is_the_paper_formula_at_both_ends():
 
 
 def test_calibration_file_loads_into_robot_configs(tmp_path):
-    from lerobot_dsgrasp.cli.trial import parse_args
+    """Measured on the simulated arm in load units: it loads into so101_dsgrasp_sim with
+    the feetech preset and into so101_dsgrasp, and is refused, naming the units, with the
+    paper preset (issue #11: a load-unit threshold on amperes gave a 691 % floor)."""
+    from lerobot_dsgrasp.gripper.calibration import load_effort_calibration
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig
 
-    result = measure(sim_factory(), NoiseProcedure(speeds_mm_s=[5.0], **PROC))
-    path = tmp_path / "noise.yaml"
+    kw = {"effort_preset": "feetech", "control": ControllerConfig(epsilon_pct=2.0)}
+    kw["control"].close_during_warmup = False
+    result = measure(sim_factory(**kw), NoiseProcedure(speeds_mm_s=[5.0], **PROC))
+    path = tmp_path / "cal.yaml"
     write_calibration(path, result, ControllerConfig().detector)
+    cal = load_effort_calibration(path)
+    assert cal.measured["effort_units"] == "load units"
+    assert cal.measured["by"] == "dsgrasp-calibrate-noise"
+    v = cal.values
+    assert v["effort_sign"] == 1  # no motion term in the model: the sign stays
+    assert v["control.detector.noise_sigma"] == pytest.approx(result.sigma, rel=1e-3)
+    assert v["control.detector.noise_sigma"] >= result.sigma  # rounded up
+    assert v["control.detector.threshold"] >= v["control.detector.free_closing_offset"] + 3.3 * (
+        v["control.detector.noise_sigma"]
+    )
+    assert v["control.detector.rest_level"] == pytest.approx(FEETECH.idle, abs=1.5)
+    assert 5.0 < v["control.detector.rest_allowance"] < 20.0
+    assert v["control.detector.effort_quantum"] == 1.0
+    assert (v["control.detector.n_warm"], v["control.detector.n_persist"]) == (10, 3)
     det = load_calibration(path)
-    assert det.threshold == pytest.approx(result.threshold, rel=1e-5)
-    assert (det.n_warm, det.n_persist) == (10, 3)
-    meta = json.loads(path.with_suffix(".json").read_text())
+    assert det.threshold == v["control.detector.threshold"]
+    meta = json.loads(path.with_suffix(".noise.json").read_text())
     assert meta["sigma"] == pytest.approx(result.sigma)
-    cfg = parse_args([f"--config_path={path}", "--robot.type=so101_dsgrasp_sim"])
-    assert cfg.robot.control.detector.threshold == pytest.approx(result.threshold, rel=1e-5)
+
+    sim = SO101DsgraspSimConfig(effort_preset="feetech", effort_calibration=str(path))
+    hw = SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path))
+    for cfg in (sim, hw):
+        d = cfg.control.detector
+        assert d.threshold == v["control.detector.threshold"]
+        assert d.noise_sigma == v["control.detector.noise_sigma"]
+        assert d.rest_level == v["control.detector.rest_level"]
+        assert d.rest_allowance == v["control.detector.rest_allowance"]
+    assert hw.effort_sign == 1
+    with pytest.raises(ValueError, match="measured in load units, this sensor reads A"):
+        SO101DsgraspSimConfig(effort_calibration=str(path))
     with pytest.raises(ValueError, match="not a file"):
         load_calibration(tmp_path / "missing.yaml")
+
+
+def test_the_probe_never_warns_about_its_own_floor():
+    """Issue #11: 'floor 3.75e+07 %' three times into the progress bar."""
+    from lerobot_dsgrasp.cli.calibrate_noise import parse_args
+    from lerobot_dsgrasp.hardware.probe import connect_probe
+
+    cfg = parse_args(["--config_path=configs/trial/noise_sim.yaml"])
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        robots = []
+
+        def make(v):
+            robots.append(connect_probe(cfg.robot, v, len(robots)))
+            return robots[-1]
+
+        proc = dataclasses.replace(cfg.procedure, n_closings=2, speeds_mm_s=[5.0, 10.0])
+        measure(make, proc)
+    assert not [w for w in seen if "floor" in str(w.message)]
+
+
+def test_a_clearly_negative_free_closing_offset_flips_the_sign(tmp_path):
+    """Free closing loads the motor as a squeeze does: a servo whose free closing reads
+    below rest reports squeezing as negative. The file flips effort_sign and stores every
+    signed level in the flipped frame, so the robot loading it sees a positive offset."""
+    from lerobot_dsgrasp.hardware.noise_calibration import NoiseResult, SpeedStats
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig
+
+    speeds = [
+        SpeedStats(2.0, 5, 900, 3.5, 2.0, -3.0, -12.0, 0.5, [-12.0, -11.5, -12.5, -12.2, -11.8]),
+        SpeedStats(5.0, 5, 400, 4.0, 2.0, -3.0, -15.0, 0.5, [-15.0, -14.5, -15.5, -15.2, -14.8]),
+    ]
+    offsets = [o for s in speeds for o in s.offsets]
+    result = NoiseResult(
+        speeds=speeds, sigma=4.0, threshold=0.0, n_sigma=3.3, robot_type="so101_dsgrasp",
+        measured_at="now", sigma_rest=2.0, rest_level=-3.0, rest_spread=1.0,
+        rest_allowance=4.1, rest_groups=[-3.0] * 10, offset_mean=sum(offsets) / 10,
+        offset_se=0.4, sign_observed=-1, robot_sign=1.0, quantum=1.0, units="load units",
+    )  # fmt: skip
+    path = tmp_path / "cal.yaml"
+    write_calibration(path, result)
+    cfg = SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path))
+    det = cfg.control.detector
+    assert cfg.effort_sign == -1
+    assert det.free_closing_offset == pytest.approx(12.0)  # the smallest, flipped positive
+    assert det.threshold == pytest.approx(15.0 + 3.3 * 4.0)  # clears the largest
+    assert det.rest_level == pytest.approx(3.0)
+    cfg.control.build()  # the budget law's own check: threshold >= offset + 3.3 sigma
+
+
+def test_rest_levels_over_extra_poses():
+    kw = {"effort_preset": "feetech", "control": ControllerConfig(epsilon_pct=2.0)}
+    proc = NoiseProcedure(
+        speeds_mm_s=[10.0], poses=[{"shoulder_lift": -2.0}, {"wrist_roll": 3.0}],
+        pose_ticks=20, **PROC,
+    )  # fmt: skip
+    result = measure(sim_factory(**kw), proc)
+    assert len(result.rest_groups) == PROC["n_closings"] + 2
+    assert result.rest_level == pytest.approx(FEETECH.idle, abs=1.5)
+    se = 1.2533 * result.sigma_rest / 10**0.5
+    assert result.rest_allowance == pytest.approx(result.rest_spread + 4.89 * se, rel=1e-3)
+    with pytest.raises(ValueError, match="poses"):
+        NoiseProcedure(poses=[{"elbow": 5.0}])
 
 
 def test_bad_procedure_and_unreachable_stop_are_explained():
@@ -97,14 +197,16 @@ def test_bad_procedure_and_unreachable_stop_are_explained():
         NoiseProcedure(n_closings=1)
     with pytest.raises(ValueError, match="speeds_mm_s"):
         NoiseProcedure(speeds_mm_s=[])
+    with pytest.raises(ValueError, match="n_sigma=3.0 is invalid"):
+        NoiseProcedure(n_sigma=3.0)  # the robot refuses a threshold below 3.3 sigma
     with pytest.raises(RuntimeError, match="moving samples"):
         measure(sim_factory(), NoiseProcedure(speeds_mm_s=[5.0], **{**PROC, "stop_gap_mm": 70}))
 
 
-def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys):
-    from lerobot_dsgrasp.cli.calibrate_noise import main
+def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys, monkeypatch):
+    from lerobot_dsgrasp.cli.calibrate_noise import main, parse_args
 
-    out = tmp_path / "noise.yaml"
+    monkeypatch.chdir(tmp_path)  # the default output goes under ./outputs, not the repo root
     code = main(
         [
             "--robot.type=so101_dsgrasp_sim",
@@ -113,19 +215,34 @@ def test_cli_prints_threshold_and_floor_and_writes_file(tmp_path, capsys):
             "--procedure.pace=false",
             "--procedure.n_closings=3",
             "--procedure.speeds_mm_s=[5, 10]",
-            f"--output={out}",
         ]
     )
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert code == 0
-    assert "recommended detector.threshold = 3.3 sigma" in text
+    assert "floor" not in captured.err and "Warning" not in captured.err  # issue #11
+    assert "detector.threshold = max(offset, 0) + 3.3 sigma" in text
+    assert "certified (budget law) floor at k_min=2000" in text
     assert "BELOW THE FLOOR" in text and "certified" in text  # 10 mm/s breaks eps = 1.5 %
+    assert "Fastest closing certifying epsilon=1.5 %: v_close_mm_s=" in text
+    out = tmp_path / "outputs" / "calibration" / "so101_dsgrasp_sim.yaml"
     assert out.is_file() and "threshold:" in out.read_text()
+    assert out.with_suffix(".noise.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["outputs"]
+    # the printed hint is a command line that works
+    hint = next(line for line in text.splitlines() if line.startswith("use it: "))
+    flags = hint.removeprefix("use it: ").split()
+    assert f"--robot.effort_calibration={out.relative_to(tmp_path)}" in flags
+    cfg = parse_args(flags)
+    assert cfg.robot.control.detector.noise_sigma == pytest.approx(0.003, rel=0.2)  # amperes
+    assert "note:" not in text
     assert main(["--robot.type=so101_dsgrasp_sim", "--procedure.n_closings=0"]) == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "n_closings=0 is invalid" in last
 
 
 def test_hardware_robot_on_a_fake_bus(tmp_path):
-    """so101_dsgrasp on the register-level fake bus, whose load never varies: refused."""
+    """so101_dsgrasp on the register-level fake bus, its load frozen: refused."""
     from unittest import mock
 
     from lerobot_dsgrasp.robots import SO101DsgraspConfig
@@ -142,9 +259,10 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
         with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
             from lerobot.robots.utils import make_robot_from_config
 
-            robot = make_robot_from_config(rc)
-            attach(bus, fakes[-1])
-            robot.connect(calibrate=False)
+            with quiet_probe():
+                robot = make_robot_from_config(rc)
+                attach(bus, fakes[-1])
+                robot.connect(calibrate=False)
         return robot
 
     proc = NoiseProcedure(
@@ -174,9 +292,10 @@ def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
         with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
             from lerobot.robots.utils import make_robot_from_config
 
-            robot = make_robot_from_config(rc)
-            attach(bus, fake)
-            robot.connect(calibrate=False)
+            with quiet_probe():
+                robot = make_robot_from_config(rc)
+                attach(bus, fake)
+                robot.connect(calibrate=False)
         return robot
 
     proc = NoiseProcedure(
@@ -224,9 +343,8 @@ def test_each_closing_is_one_grasp_started_at_rest():
     starts = []  # the request of every tick on which a grasp started
 
     def make(speed_mm_s):
-        robot = make_robot_from_config(probe_robot_config(cfg.robot, speed_mm_s))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with quiet_probe():
+            robot = make_robot_from_config(probe_robot_config(cfg.robot, speed_mm_s))
             robot.connect()
         send = robot.send_action
 

@@ -27,6 +27,7 @@ from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
 
 import lerobot_robot_dsgrasp  # noqa: F401  (registers our types, as plugin discovery does)
+from lerobot_dsgrasp.cli import calibrate_alpha as cli_alpha
 from lerobot_dsgrasp.cli import calibrate_noise as cli_noise
 from lerobot_dsgrasp.cli import sweep as cli_sweep
 from lerobot_dsgrasp.cli import trial as cli_trial
@@ -220,6 +221,8 @@ def parser_for(path: Path):
         return (lambda argv: cli_sweep.parse_args(argv)[0]), SweepConfig
     if "protocol" in keys:
         return cli_trial.parse_args, cli_trial.TrialCLIConfig
+    if "reference" in keys:
+        return cli_alpha.parse_args, cli_alpha.CalibrateAlphaConfig
     if "procedure" in keys:
         return cli_noise.parse_args, cli_noise.CalibrateNoiseConfig
     if "dataset" in keys:

@@ -62,11 +62,11 @@ def floor_lines(base, path) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     from tqdm import tqdm
 
-    from lerobot_dsgrasp.cli.calibrate_noise import check_hint, install_tqdm_output
+    from lerobot_dsgrasp.cli.calibrate_noise import hint, install_tqdm_output
     from lerobot_dsgrasp.hardware import calibration_file as cf
     from lerobot_dsgrasp.hardware.alpha_calibration import measure
     from lerobot_dsgrasp.hardware.alpha_record import summary, write_alpha
-    from lerobot_dsgrasp.hardware.probe import connect_probe, robot_flags
+    from lerobot_dsgrasp.hardware.probe import connect_probe
 
     try:
         cfg = parse_args(argv)
@@ -107,10 +107,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"\nwrote control.alpha and effort_sign into {out} (closings: "
         f"{out.with_suffix('.alpha.json').name})"
     )
-    print(f"use it: {robot_flags(base)} --robot.effort_calibration={out}")
-    problem = check_hint(base, out)
+    flags, problem = hint(base, out)
+    print(f"use it: {flags}")
     if problem:
-        print(f"  note: with this run's other robot settings the robot refuses it: {problem}")
+        print(f"  note: the robot refuses these settings: {problem}")
     return 0
 
 

@@ -14,7 +14,6 @@ with `--robot.effort_calibration=<file>`.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -109,13 +108,38 @@ def install_tqdm_output():
     return stack
 
 
-def check_hint(base, path) -> str | None:
-    """Build the robot config the hint describes; None if it works, else why not."""
+# Task fields a hint repeats when this run set them: they decide whether the robot's floor
+# check passes with the calibrated sensor.
+TASK_FIELDS = (
+    "epsilon_pct",
+    "diameter_mm",
+    "min_diameter_mm",
+    "k_min_n_per_m",
+    "v_close_mm_s",
+    "v_persist_mm_s",
+    "close_during_warmup",
+)
+
+
+def hint(base, path) -> tuple[str, str | None]:
+    """The flags that run a robot on the calibration (the robot's own, the file, and the task
+    fields this run changed), and None if they build a robot config, else why not."""
+    from lerobot_dsgrasp.hardware.probe import robot_flags
+
+    flags = robot_flags(base).split()
+    problem = None
     try:
-        dataclasses.replace(base, effort_calibration=str(path))
+        plain = parse_args(flags).robot.control
+        for name in TASK_FIELDS:
+            value = getattr(base.control, name)
+            if value != getattr(plain, name):
+                text = "null" if value is None else str(value).lower()
+                flags.append(f"--robot.control.{name}={text}")
+        flags.append(f"--robot.effort_calibration={path}")
+        parse_args(flags)
     except ValueError as e:
-        return str(e)
-    return None
+        problem = str(e)
+    return " ".join(flags), problem
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -123,7 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from lerobot_dsgrasp.hardware import calibration_file as cf
     from lerobot_dsgrasp.hardware.noise_calibration import measure, write_calibration
-    from lerobot_dsgrasp.hardware.probe import connect_probe, robot_flags
+    from lerobot_dsgrasp.hardware.probe import connect_probe
 
     try:
         cfg = parse_args(argv)
@@ -169,16 +193,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\n".join(report_lines(result, base.control, proc.speeds_mm_s, control_values)))
     for note in notes:
         print(note)
-    flags = robot_flags(base)
+    flags, problem = hint(base, out)
     print(f"\nwrote {out} (the measurement: {out.with_suffix('.noise.json').name})")
-    print(f"use it: {flags} --robot.effort_calibration={out}")
-    problem = check_hint(base, out)
+    print(f"use it: {flags}")
     if problem:
-        print(f"  note: with this run's other robot settings the robot refuses it: {problem}")
+        print(f"  note: the robot refuses these settings: {problem}")
     print(
         f"next, alpha on a reference: dsgrasp-calibrate-alpha {flags} "
-        f"--robot.effort_calibration={out} --reference.k_n_per_m=<rate> "
-        "--reference.rel_uncertainty=<fraction> --reference.size_mm=<mm>"
+        "--reference.k_n_per_m=<rate> --reference.rel_uncertainty=<fraction> "
+        "--reference.size_mm=<mm> --procedure.open_request=<a few mm wider>"
     )
     return 0
 
