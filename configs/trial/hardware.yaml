@@ -1,22 +1,26 @@
 # The paper's hardware protocol (section 4.2) on a real SO-101 follower.
 #   dsgrasp-trial --config_path=configs/trial/hardware.yaml \
 #       --robot.port=/dev/ttyACM0 --robot.id=my_follower
-# Before the first session: calibrate the arm (lerobot-calibrate), measure the effort noise
-# (dsgrasp-calibrate-noise, then set robot.control.detector.threshold below) and check the
-# lift direction with one dry trial and no object (docs/hardware.md).
+# Before the first session: calibrate the arm (lerobot-calibrate), measure the effort noise and
+# alpha (dsgrasp-calibrate-noise, dsgrasp-calibrate-alpha), name their file with
+# --robot.effort_calibration=<file>, and check the lift direction with one dry trial and no
+# object (docs/hardware.md).
 robot:
   type: so101_dsgrasp
   port: /dev/ttyACM0            # override on the command line
   id: my_follower               # the id you calibrated with
+  # effort_calibration: outputs/calibration/so101_dsgrasp_my_follower.yaml
+  # The sensor values below are the robot's Feetech defaults (alpha 25 / 0.75 load units per
+  # N is one too): a calibration file fills every field still at its default, and a changed
+  # value here wins over the file.
   control:                      # Feetech Present_Load units (paper 4.2)
     epsilon_pct: 2.0            # the base must pass the floor check; methods set their own
     diameter_mm: 40.0           # the TPU cubes
     k_min_n_per_m: 2000.0
     k_max_n_per_m: 10000.0
-    alpha: 33.333333            # load units per N: 25 units ~ 0.75 N at the jaw
     detector:
-      threshold: 20.0           # 3.3 sigma of YOUR free-closing noise (dsgrasp-calibrate-noise)
-      noise_sigma: 4.0          # load units: YOUR free-closing noise
+      threshold: 20.0           # YOUR offset + 3.3 sigma comes from the calibration file
+      noise_sigma: 4.0          # load units: YOUR free-closing noise, likewise
       effort_quantum: 1.0
       n_warm: 10
       n_persist: 3

@@ -9,14 +9,11 @@ robot:
   type: so101_dsgrasp_sim
   effort_preset: feetech
   object_diameter_mm: 40.0
+  # The sensor fields (alpha 25 / 0.75, threshold 20, noise_sigma 4, effort_quantum 1,
+  # f_th_effort 25) are the feetech preset's; --robot.effort_calibration=<file> replaces them
+  # with a calibration's (docs/hardware.md), which an explicit value here would block.
   control:
     epsilon_pct: 2.0  # the base config must pass the floor check; methods set their own
-    alpha: 33.333333
-    detector:
-      threshold: 20.0
-      noise_sigma: 4.0          # the preset's +-3..5 units of free-closing noise
-      effort_quantum: 1.0       # whole load units
-    f_th_effort: 25.0
     close_during_warmup: false
 object_overrides:
   soft: {object_k_n_per_m: 2000.0}
