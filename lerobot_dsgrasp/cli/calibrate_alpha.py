@@ -48,14 +48,18 @@ def parse_args(argv: Sequence[str] | None = None) -> CalibrateAlphaConfig:
 
 
 def floor_lines(base, path) -> list[str]:
-    """The certified floor at the robot's own speed with the calibrated file applied."""
+    """The certified floor with the calibrated file applied, at the robot's own closing speed
+    and the speeds the noise was measured at."""
     from lerobot_dsgrasp.hardware import calibration_file as cf
     from lerobot_dsgrasp.hardware.floor_report import describe, floor_table, speeds_for_epsilon
 
-    values = {k: v for k, v in cf.flatten(cf.read(path)["robot"]).items() if k.startswith("c")}
+    data = cf.read(path)
+    values = {k: v for k, v in cf.flatten(data["robot"]).items() if k.startswith("control.")}
     control = cf.apply(base.control, values)
     th = control.detector.threshold
-    rows = floor_table(control, th, [control.v_close_mm_s])
+    noise = (data.get("measured") or {}).get("noise") or {}
+    speeds = sorted({float(control.v_close_mm_s), *noise.get("speeds_mm_s", [])})
+    rows = floor_table(control, th, speeds)
     return describe(rows, control, speeds_for_epsilon(control, th))
 
 
