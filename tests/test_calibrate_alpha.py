@@ -273,3 +273,23 @@ def test_the_sim_config_parses():
     cfg = parse_args(["--config_path=configs/trial/alpha_sim.yaml"])
     assert cfg.reference.k_n_per_m == cfg.robot.object_k_n_per_m
     assert dataclasses.asdict(cfg.procedure)["speed_mm_s"] == 0.5
+
+
+def test_ctrl_c_mid_squeeze_opens_the_jaw(tmp_path):
+    """The probe cannot latch and the arm keeps its torque: an interrupt must not leave the
+    reference squeezed."""
+    robot, fake = fake_hardware(tmp_path, load_per_unit=10.0)
+    send, pressed = robot.send_action, []
+
+    def interrupted(action):
+        if fake.squeeze() > 0.5 and not pressed:  # half a gripper unit into the reference
+            pressed.append(True)
+            raise KeyboardInterrupt
+        return send(action)
+
+    robot.send_action = interrupted
+    ref = Reference(k_n_per_m=1000.0, rel_uncertainty=0.1)
+    proc = AlphaProcedure(n_closings=2, open_request=33.0, pace=False)
+    with pytest.raises(KeyboardInterrupt):
+        measure(robot, ref, proc)
+    assert pressed and fake.squeeze() == 0.0 and fake.gripper_goals[-1] == 33.0

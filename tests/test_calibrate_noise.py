@@ -102,8 +102,9 @@ def test_calibration_file_loads_into_robot_configs(tmp_path):
     assert v["effort_sign"] == 1  # no motion term in the model: the sign stays
     assert v["control.detector.noise_sigma"] == pytest.approx(result.sigma, rel=1e-3)
     assert v["control.detector.noise_sigma"] >= result.sigma  # rounded up
-    assert v["control.detector.threshold"] >= v["control.detector.free_closing_offset"] + 3.3 * (
-        v["control.detector.noise_sigma"]
+    assert (
+        v["control.detector.threshold"]
+        >= v["control.detector.free_closing_offset"] + 3.3 * (v["control.detector.noise_sigma"])
     )
     assert v["control.detector.rest_level"] == pytest.approx(FEETECH.idle, abs=1.5)
     assert 5.0 < v["control.detector.rest_allowance"] < 20.0

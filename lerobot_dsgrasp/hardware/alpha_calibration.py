@@ -36,7 +36,15 @@ from lerobot_dsgrasp.control.validation import (
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 from .alpha_fit import AlphaBound, LineFit, alpha_bound, fit_line, nonlinearity
-from .probe import MOTION_MM, Ticker, closed_request, effort_units, open_request, quiet_probe
+from .probe import (
+    MOTION_MM,
+    Ticker,
+    closed_request,
+    effort_units,
+    open_request,
+    quiet_probe,
+    reopened_on_interrupt,
+)
 from .probe import robot_sign as get_robot_sign
 
 REFERENCE_KINDS = ("spring", "block")
@@ -302,7 +310,7 @@ def measure(robot, reference: Reference, proc: AlphaProcedure, progress=None) ->
     open_pos = open_request(cfg, proc.open_request)
     closings = []
     for _ in range(proc.n_closings):
-        with quiet_probe():
+        with quiet_probe(), reopened_on_interrupt(robot, open_pos, proc.pace):
             closings.append(squeeze(robot, proc, open_pos))
         if reference.size_mm is not None:
             first = closings[-1].gap_mm[0]

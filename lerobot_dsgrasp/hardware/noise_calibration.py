@@ -64,6 +64,7 @@ from .probe import (
     effort_units,
     open_request,
     quiet_probe,
+    reopened_on_interrupt,
     robot_sign,
 )
 from .probe import GRIPPER_POS as GRIPPER_POS
@@ -304,7 +305,7 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
         config = robot.config
         open_pos = open_request(config, proc.open_request)
         for _ in range(proc.n_closings):
-            with quiet_probe():
+            with quiet_probe(), reopened_on_interrupt(robot, open_pos, proc.pace):
                 closings.append(free_closing(robot, proc, v, open_pos))
             if progress is not None:
                 progress()

@@ -174,6 +174,18 @@ class Ticker:
             self(open_pos)
 
 
+@contextlib.contextmanager
+def reopened_on_interrupt(robot, open_pos: float, pace: bool):
+    """Ctrl-C during a probe closing opens the jaw before it propagates: the probe cannot
+    latch, and the arm keeps its torque between speeds, so it would hold whatever squeeze
+    the interrupt caught."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        Ticker(robot, pace).reopen(open_pos)
+        raise
+
+
 def closed_request(config) -> float:
     """The request that asks for the closed end (the gate never closes past a request)."""
     return float(getattr(getattr(config, "jaw", None), "closed_pos", 0.0))
