@@ -29,9 +29,14 @@ from lerobot_dsgrasp.sim.effort import FEETECH
 
 K_CUBE = 2000.0  # N/m, the simulated reference
 # The rehearsal's stated margin: with a reference known to +-5 % and an exact jaw map, the
-# bound sits within 10 % below the preset's alpha (measured: 6 %, docs/hardware.md).
+# bound sits within 10 % below the preset's alpha (measured: 6.3 %, docs/hardware.md).
 MARGIN = 0.10
-PROC = dict(n_closings=4, speed_mm_s=0.5, open_request=35.5, pace=False)
+PROC = dict(n_closings=8, speed_mm_s=0.5, open_request=35.5, pace=False)
+
+
+def eps_2() -> ControllerConfig:
+    # The feetech sim writes the goal on the bus's raw-tick grid: one tick (0.29 %) more floor
+    return ControllerConfig(epsilon_pct=2.0)
 
 
 def sim_robot(speed_mm_s: float = PROC["speed_mm_s"], **kw):
@@ -140,7 +145,9 @@ def test_writes_into_the_noise_file_in_place_and_it_loads(rehearsal, tmp_path):
     assert cal.measured["alpha"]["reference"]["k_n_per_m"] == K_CUBE
     raw = json.loads(path.with_suffix(".alpha.json").read_text())
     assert len(raw["closings"]) == PROC["n_closings"]
-    sim = SO101DsgraspSimConfig(effort_preset="feetech", effort_calibration=str(path))
+    sim = SO101DsgraspSimConfig(
+        effort_preset="feetech", effort_calibration=str(path), control=eps_2()
+    )
     hw = SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path))
     assert sim.control.alpha == hw.control.alpha == cal.values["control.alpha"]
     assert hw.effort_sign == 1
@@ -243,6 +250,7 @@ def test_cli_on_the_simulated_arm(tmp_path, capsys):
     out = tmp_path / "cal.yaml"
     argv = [
         "--config_path=configs/trial/alpha_sim.yaml", "--procedure.n_closings=3",
+        "--procedure.confidence=0.99",
         f"--output={out}",
     ]  # fmt: skip
     assert main(argv) == 0

@@ -115,7 +115,11 @@ def test_calibration_file_loads_into_robot_configs(tmp_path):
     meta = json.loads(path.with_suffix(".noise.json").read_text())
     assert meta["sigma"] == pytest.approx(result.sigma)
 
-    sim = SO101DsgraspSimConfig(effort_preset="feetech", effort_calibration=str(path))
+    sim = SO101DsgraspSimConfig(
+        effort_preset="feetech",
+        effort_calibration=str(path),
+        control=ControllerConfig(epsilon_pct=2.0),
+    )
     hw = SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path))
     for cfg in (sim, hw):
         d = cfg.control.detector

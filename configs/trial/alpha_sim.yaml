@@ -19,7 +19,7 @@ reference:
   rel_uncertainty: 0.05         # a block measured to +-5 %
   size_mm: 40.0
 procedure:
-  n_closings: 5
+  n_closings: 8
   speed_mm_s: 0.5
   open_request: 35.5            # about 43 mm: 3 mm of free closing before the cube
   pace: false

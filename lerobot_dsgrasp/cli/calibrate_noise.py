@@ -14,6 +14,7 @@ with `--robot.effort_calibration=<file>`.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -122,24 +123,24 @@ TASK_FIELDS = (
 
 
 def hint(base, path) -> tuple[str, str | None]:
-    """The flags that run a robot on the calibration (the robot's own, the file, and the task
-    fields this run changed), and None if they build a robot config, else why not."""
+    """The flags that run a robot on the calibration (the robot's own, the task fields this
+    run set away from the robot type's defaults, and the file), and None if they build a
+    robot config, else why not."""
     from lerobot_dsgrasp.hardware.probe import robot_flags
 
     flags = robot_flags(base).split()
-    problem = None
+    plain = next(f for f in dataclasses.fields(base) if f.name == "control").default_factory()
+    for name in TASK_FIELDS:
+        value = getattr(base.control, name)
+        if value != getattr(plain, name):
+            text = "null" if value is None else str(value).lower()
+            flags.append(f"--robot.control.{name}={text}")
+    flags.append(f"--robot.effort_calibration={path}")
     try:
-        plain = parse_args(flags).robot.control
-        for name in TASK_FIELDS:
-            value = getattr(base.control, name)
-            if value != getattr(plain, name):
-                text = "null" if value is None else str(value).lower()
-                flags.append(f"--robot.control.{name}={text}")
-        flags.append(f"--robot.effort_calibration={path}")
         parse_args(flags)
     except ValueError as e:
-        problem = str(e)
-    return " ".join(flags), problem
+        return " ".join(flags), str(e)
+    return " ".join(flags), None
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -89,7 +89,7 @@ class Reference:
 
 @dataclass
 class AlphaProcedure:
-    n_closings: int = 5
+    n_closings: int = 8  # t_7 = 4.79 at 0.999: fewer closings cost the bound a lot
     speed_mm_s: float = 0.5
     open_request: float | None = None  # gripper units, a few mm wider than the reference
     open_ticks: int = 25
