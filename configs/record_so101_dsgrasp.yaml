@@ -27,24 +27,17 @@ robot:
     closed_pos: 0.0             # gripper.pos with the jaws touching
     rad_per_unit: null          # from the calibration's encoder range
     gap_mm_per_rad: 69.0
-  # effort_calibration: outputs/calibration/my_follower.yaml  # dsgrasp-calibrate-noise/-alpha
+  # The sensor's numbers (alpha, threshold, noise sigma, offsets, effort sign) come from your
+  # calibration file, else from the robot's Feetech defaults (threshold 20 load units, sigma 4,
+  # alpha 25 units / 0.75 N, a 10 % jaw-slope allowance, one goal tick, baseline at rest):
+  # effort_calibration: outputs/calibration/so101_dsgrasp_my_follower.yaml
   control:
-    epsilon_pct: 2.0            # certified floor 1.79 % with these numbers (docs/hardware.md)
+    epsilon_pct: 2.0            # certified floor 1.79 % with the defaults (docs/hardware.md)
     diameter_mm: 40.0
     k_min_n_per_m: 2000.0
-    alpha: 33.333               # Present_Load units per N (25 units ~ 0.75 N, paper 4.2)
-    detector:
-      threshold: 20.0           # load units, against +-3..5 units of free-closing noise
-      noise_sigma: 4.0          # load units; measure yours (dsgrasp-calibrate-noise)
-      effort_quantum: 1.0
-      n_warm: 10
-      n_persist: 3
-    f_th_effort: 25.0
-    v_close_mm_s: 4.0
-    v_persist_mm_s: 0.2
-    jaw_slope_error: 0.1        # the 69 mm/rad jaw map may under-read travel by 10 %
-    goal_resolution_mm: 0.11    # one raw tick of Goal_Position at the jaw
-    close_during_warmup: false  # hardware: baseline at rest before motion
+    f_th_effort: 25.0           # fixed_high: 25 load units above contact
+    v_close_mm_s: 4.0           # to the first threshold crossing ...
+    v_persist_mm_s: 0.2         # ... then the slow window to the latch
 teleop:
   type: so101_leader
   port: /dev/ttyACM1

@@ -35,6 +35,8 @@ class TrialRecord:
     score_source: str  # "operator" | "simulation"
     episode_index: int  # in the recorded dataset, -1 without one
     started_at: str
+    # why the controller aborted the close (control.FaultCode; 0: it did not), budget law
+    fault_code: int = 0
 
     @classmethod
     def columns(cls) -> list[str]:

@@ -99,7 +99,7 @@ class TrialRunner:
 
     def run(self, method: Method, label: str, seed: int, episode_index: int = -1) -> TrialRecord:
         cfg = self.cfg
-        started = time.strftime("%Y-%m-%dT%H:%M:%S")
+        started_at = time.strftime("%Y-%m-%dT%H:%M:%S")
         before = [self._tick(None, self.open_pos)]  # open first, so the object can be placed
         start = self._pose()
         before += [self._tick(start, self.open_pos) for _ in range(2)]
@@ -112,12 +112,17 @@ class TrialRunner:
         frames: list[dict] = []
         closing = 0
         contact_at = commit_at = -1  # indices into frames
+        started, fault_code = False, 0
         while True:
             obs = self._tick(start, cfg.close_request)
             tick = len(frames)
             frames.append(obs)
             active = obs.get(tm.ACTIVE, 1.0) > 0.5
             phase = int(round(obs[tm.PHASE]))
+            if started and not active:  # the controller aborted the close (and reopened)
+                fault_code = int(round(obs.get(tm.FAULT_CODE, 0.0)))
+                break
+            started = started or active
             if contact_at < 0 and obs[tm.CONTACT] > 0.5:
                 contact_at = tick
             if active and phase == Phase.HOLD:
@@ -144,12 +149,16 @@ class TrialRunner:
         origin = max(first - 1, 0)
         contact_tick = len(before) + contact_at - origin if contact_at >= 0 else -1
         commit_tick = len(before) + commit_at - origin if commit_at >= 0 else -1
-        timeout = commit_tick < 0
+        timeout = commit_tick < 0 and not fault_code
         hold = [self._tick(start, cfg.close_request) for _ in range(cfg.hold_ticks)]
-        path = self._lift_targets(start)
+        # An aborted close reopened the jaw: nothing is held, so nothing is lifted.
+        path = [] if fault_code else self._lift_targets(start)
         lift = [self._tick(goal, cfg.close_request) for goal in path]
         top_goal = path[-1] if path else start
-        top = [self._tick(top_goal, cfg.close_request) for _ in range(cfg.top_hold_ticks)]
+        top = [
+            self._tick(top_goal, cfg.close_request)
+            for _ in range(0 if fault_code else cfg.top_hold_ticks)
+        ] or hold[-1:]
         release = [self._tick(top_goal, self.open_pos) for _ in range(3)]
         back = path[::-1] + [start]
         release += [
@@ -200,5 +209,6 @@ class TrialRunner:
             true_settled_pct=true_settled,
             score_source=source,
             episode_index=episode_index,
-            started_at=started,
+            started_at=started_at,
+            fault_code=fault_code,
         )
