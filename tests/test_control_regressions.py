@@ -6,7 +6,13 @@ import logging
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, FaultCode, certified_floor
+from lerobot_dsgrasp.control import (
+    ControllerConfig,
+    DetectorConfig,
+    FaultCode,
+    FloorError,
+    certified_floor,
+)
 from lerobot_dsgrasp.gripper.gate import GripperGate
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
@@ -162,3 +168,24 @@ def test_a_mirrored_crossing_slows_the_close_and_one_mirrored_sample_is_not_a_fa
         one.step(0.045, IDLE + 1e-6 * i)
     one.step(0.044, IDLE - 0.05)
     assert not one.state.aborted  # N_persist = 1 still needs 3 mirrored ticks
+
+
+def test_a_slow_window_that_closes_before_the_latch_has_no_floor_and_the_check_returns():
+    # A quiet spell of 3 ticks closes the window before most latches: more than the risk
+    # never latches in the window, so no epsilon is certified (this used to loop for ever
+    # doubling the bracket, with x reaching inf and the tick count overflowing).
+    cfg = ControllerConfig(
+        diameter_mm=35.0, epsilon_pct=3.0, detector=DetectorConfig(slow_window_ticks=3)
+    )
+    assert cfg.certificate().parts(0.035).total == float("inf")
+    with pytest.raises(FloorError, match="epsilon_pct=3 cannot be certified.*3 quiet ticks"):
+        cfg.build()
+
+
+def test_a_refusal_suggests_speeds_for_a_slow_close_too():
+    # v_close 1 mm/s, epsilon just under its floor: the suggestion lowers both speeds, and the
+    # window's quiet spell grows with the slower window (else the suggestion never certifies)
+    floor = ControllerConfig(diameter_mm=35.0, epsilon_pct=3.0, v_close_mm_s=1.0).build().floor
+    cfg = ControllerConfig(diameter_mm=35.0, epsilon_pct=floor * 95, v_close_mm_s=1.0)
+    with pytest.raises(FloorError, match=r"v_close_mm_s<=0\.\d+ with v_persist_mm_s<=0\.1"):
+        cfg.build()

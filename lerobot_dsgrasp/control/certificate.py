@@ -49,6 +49,7 @@ _U_SPAN = 9.0  # standardised first-hit margins tabulated over +-9
 _U_STEP = 0.02
 _MAX_FAST_TICKS = 3000
 _MAX_SLOW_TICKS = 20000
+_NEVER_M = 1.0  # a latch quantile past a metre of compression means it never latches
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,11 @@ def latch_quantile_m(m: LatchModel, risk: float) -> float:
     lo, hi = 0.0, noise_free_latch_m(m) + 20.0 * (m.sigma_n + m.baseline_se_n) / m.k + 4 * m.s_fast
     while tail(hi) > risk:  # the bracket must hold the quantile
         hi *= 2.0
-    while hi - lo > 1e-10:  # 0.1 nm of compression
+        if hi > _NEVER_M:
+            # More than the risk never latches within the tabulated close (the slow window
+            # closes on quiet ticks first, or the close is too slow to tabulate): no floor.
+            return math.inf
+    while hi - lo > 1e-9:  # 1 nm of compression (3e-6 % of a 35 mm object)
         mid = 0.5 * (lo + hi)
         if tail(mid) > risk:
             lo = mid
@@ -249,7 +254,7 @@ class _LatchTail:
         self.fu = pos - self.iu
 
     def __call__(self, x: float) -> float:
-        ticks = np.floor((x - self.d) / self.m.s_slow).astype(np.int64)
+        ticks = np.floor(np.minimum((x - self.d) / self.m.s_slow, 2.0**62)).astype(np.int64)
         before = ticks < 0  # the first hit itself is already past x
         j = np.clip(ticks, 0, self.surv.shape[1] - 1)
         s = (1.0 - self.fu) * self.surv[self.iu, j] + self.fu * self.surv[self.iu + 1, j]

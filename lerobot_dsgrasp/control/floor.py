@@ -113,6 +113,9 @@ def check_floor(
     )
 
 
+MIN_SUGGESTED_SPEED_M_S = 0.05e-3  # the slowest slow window a floor refusal suggests
+
+
 def speeds_for_floor(
     certificate: Certificate, epsilon: float, diameter_m: float, control_period_s: float
 ) -> tuple[float, float] | None:
@@ -130,13 +133,18 @@ def speeds_for_floor(
         return None
 
     def floor_at(s_fast: float, s_slow: float) -> float:
-        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow)
+        # The slow window's quiet spell is ticks of slow travel (ControllerConfig.
+        # slow_window_ticks): a slower window waits proportionally longer.
+        window = max(m.window_ticks, int(math.ceil(m.window_ticks * m.s_slow / s_slow)))
+        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow, window_ticks=window)
         return dataclasses.replace(certificate, model=model).parts(diameter_m).total
 
-    def solve(make) -> float | None:
-        """The t in [0.02, 1] where the floor (increasing in t) meets epsilon: regula falsi
+    per = m.travel_scale * control_period_s  # commanded speed (m/s) -> true travel per tick
+
+    def solve(make, lo: float = 0.05) -> float | None:
+        """The t in [lo, 1] where the floor (increasing in t) meets epsilon: regula falsi
         (Illinois), since the floor is nearly linear in the speed; a few DPs suffice."""
-        lo, hi = 0.05, 1.0  # at most 20x slower: beyond that the answer is "none"
+        hi = 1.0  # at most 20x slower: beyond that the answer is "none"
         f_lo, f_hi = floor_at(*make(lo)) - epsilon, floor_at(*make(hi)) - epsilon
         if f_lo > 0.0:
             return None
@@ -164,10 +172,12 @@ def speeds_for_floor(
         f = solve(lambda t: (m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow))
         s_fast, s_slow = m.s_slow + f * (m.s_fast - m.s_slow), m.s_slow
     else:
-        f = solve(lambda t: (t * m.s_slow * scale, t * m.s_slow))
+        # A slow window below MIN_SUGGESTED_SPEED takes minutes to close 5 mm (no use as
+        # advice), and its DP grows as 1 / speed: the search stops there.
+        lo = max(0.05, MIN_SUGGESTED_SPEED_M_S * per / m.s_slow)
+        f = solve(lambda t: (t * m.s_slow * scale, t * m.s_slow), lo) if lo < 1.0 else None
         if f is None:
             return None
         s_fast, s_slow = f * m.s_slow * scale, f * m.s_slow
     # back from true travel per tick to commanded speed
-    per = m.travel_scale * control_period_s
     return s_fast / per, s_slow / per

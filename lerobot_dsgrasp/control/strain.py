@@ -230,6 +230,15 @@ def _certified_message(
     epsilon: float, certificate: Certificate, diameter_m: float, control_period_s: float
 ) -> str:
     parts = certificate.parts(diameter_m)
+    if not math.isfinite(parts.total):
+        return (
+            f"epsilon_pct={epsilon * 100:.3g} cannot be certified: with these settings more "
+            f"than the risk {certificate.risk:.1e} of closes never latch (the slow window "
+            f"closes after {certificate.model.window_ticks} quiet ticks, before the contact "
+            "is confirmed, or the close is too slow to tabulate); leave "
+            "detector.slow_window_ticks unset (derived from the speeds) or raise it, or set "
+            "allow_below_floor=true to run uncertified"
+        )
     text = (
         f"epsilon_pct={epsilon * 100:.3g} is below the certified floor "
         f"{parts.total * 100:.3g} % for D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()})"
