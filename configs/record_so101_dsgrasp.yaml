@@ -16,7 +16,7 @@ robot:
   id: my_follower
   controller: strain
   gripper_action_mode: position
-  telemetry_in_state: true
+  telemetry_in_state: false     # state = the six joint positions; telemetry in the sidecar
   effort_sign: 1.0              # +1: Present_Load rises while the jaw squeezes
   gripper_max_torque_limit: 500 # LeRobot's values; EPROM, written at connect
   gripper_protection_current: 250

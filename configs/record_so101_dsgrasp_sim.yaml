@@ -12,7 +12,7 @@ robot:
   id: dsgrasp_sim
   controller: strain            # strain | fixed_low | fixed_high | off
   gripper_action_mode: position # position | epsilon
-  telemetry_in_state: true
+  telemetry_in_state: false     # state = the six joint positions; telemetry in the sidecar
   object_k_n_per_m: 4000.0
   object_diameter_mm: null      # drawn per grasp from 35 / 40 / 45 mm
   object_mass_kg: 0.05
@@ -33,7 +33,7 @@ robot:
 teleop:
   type: dsgrasp_scripted
   fps: 50
-  repeat: true                  # the pause to save an episode restarts the script: a grasp per episode
+  repeat: false                 # one script per episode, then open; the pause to save an episode restarts it
 dataset:
   repo_id: local/dsgrasp_sim
   single_task: grasp the cube and lift it

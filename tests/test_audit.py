@@ -12,6 +12,7 @@ import pytest
 
 from lerobot_dsgrasp.audit.dataset import DatasetError, EpisodeTrace, load_dataset
 from lerobot_dsgrasp.audit.episode import AuditSettings, audit_episode
+from lerobot_dsgrasp.audit.telemetry import attach_telemetry
 from lerobot_dsgrasp.audit.whatif import infer_recorded_settings, what_if
 from lerobot_dsgrasp.cli.audit import WhatIfConfig, main
 from lerobot_dsgrasp.control import ControllerConfig
@@ -40,7 +41,9 @@ def session(tmp_path_factory):
     from lerobot_dsgrasp.hardware.session import cell_robot_config
 
     tmp = tmp_path_factory.mktemp("audit")
-    base = SO101DsgraspSimConfig(id="audit", object_diameter_mm=40.0)
+    base = SO101DsgraspSimConfig(
+        id="audit", object_diameter_mm=40.0, telemetry_dir=str(tmp / "telemetry")
+    )
     cfg = ProtocolConfig(
         methods=METHODS,
         objects=list(OBJECTS),
@@ -68,8 +71,12 @@ def session(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def audited(session):
-    root, rows, _ = session
+    root, rows, tmp = session
     info, traces = load_dataset(root)
+    # the state holds the controller telemetry (the protocol sets telemetry_in_state); the
+    # ground truth comes from the robots' telemetry sidecar
+    traces, source = attach_telemetry(info, traces, tmp / "telemetry")
+    assert source.kind == "observation.state" and len(source.matches) == len(traces)
     audits = {t.episode_index: audit_episode(t) for t in traces}
     return info, {t.episode_index: t for t in traces}, audits, rows
 
@@ -322,7 +329,8 @@ def test_dataset_without_effort_channel_points_to_the_replay(tmp_path, capsys):
     ds.finalize()
     assert main([f"--root={root}", f"--output_dir={tmp_path / 'r'}"]) == 2
     err = capsys.readouterr().err
-    assert "lacks gripper.effort" in err and "replay" in err
+    assert "lacks the controller telemetry (gripper.effort" in err
+    assert "telemetry sidecar" in err and "replay" in err
 
 
 def test_controller_off_recording_is_a_violation(tmp_path):
@@ -335,7 +343,12 @@ def test_controller_off_recording_is_a_violation(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         robot = SO101DsgraspSim(
-            SO101DsgraspSimConfig(id="off", controller="off", object_k_n_per_m=4000.0)
+            SO101DsgraspSimConfig(
+                id="off",
+                controller="off",
+                object_k_n_per_m=4000.0,
+                telemetry_dir=str(tmp_path / "telemetry"),
+            )
         )
         robot.connect()
     recorder = DatasetRecorder(tmp_path / "off", None, fps=50, task="squeeze")
@@ -348,7 +361,10 @@ def test_controller_off_recording_is_a_violation(tmp_path):
         recorder.frame(obs, action)
     recorder.save()
     recorder.close()
-    _, (trace,) = load_dataset(tmp_path / "off")
+    robot.disconnect()
+    info, traces = load_dataset(tmp_path / "off")
+    (trace,), source = attach_telemetry(info, traces, tmp_path / "telemetry")
+    assert source.kind == "sidecar" and info.state_names == list(tm.motor_features())
     (a,) = audit_episode(trace)
     assert a.contact_tick is not None and a.damage
     assert not a.bound_held and a.violation

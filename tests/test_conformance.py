@@ -78,7 +78,12 @@ def robot_config(name: str, calibration_dir: Path) -> RobotConfig:
     """The type's defaults, plus what a robot cannot default (a port; where calibrations go)."""
     cls = RobotConfig.get_choice_class(name)
     fields = {f.name for f in dataclasses.fields(cls)}
-    given = {"id": "conformance", "port": "/dev/conformance", "calibration_dir": calibration_dir}
+    given = {
+        "id": "conformance",
+        "port": "/dev/conformance",
+        "calibration_dir": calibration_dir,
+        "telemetry_dir": str(calibration_dir / "telemetry"),
+    }
     return cls(**{k: v for k, v in given.items() if k in fields})
 
 
@@ -94,9 +99,10 @@ def run_robot(name: str, calibration_dir: Path) -> list[tuple[dict, dict]]:
             out = []
             for _ in range(TICKS):
                 obs = robot.get_observation()
+                telemetry = dict(robot.telemetry)
                 action = {k: float(obs[k]) for k in robot.action_features}
                 action["gripper.pos"] = 0.0  # a close request: the controller takes over
-                out.append((obs, robot.send_action(action)))
+                out.append((obs, robot.send_action(action), telemetry))
         finally:
             robot.disconnect()
     return out
@@ -108,15 +114,24 @@ def test_robot_builds_declares_features_disconnected_and_steps_deterministically
     assert not robot.is_connected and robot.name == name
     obs_ft, act_ft = robot.observation_features, robot.action_features
     assert act_ft and all(k.endswith(".pos") and v is float for k, v in act_ft.items())
-    assert {k for k, v in obs_ft.items() if v is float} >= set(act_ft) | {"dsgrasp.strain_hat"}
+    # the default state is the joint positions a policy may see; telemetry goes elsewhere
+    assert {k for k, v in obs_ft.items() if v is float} == set(act_ft)
     assert all(v is float or isinstance(v, tuple) for v in obs_ft.values())
 
     first, again = run_robot(name, tmp_path), run_robot(name, tmp_path)
     assert first == again
-    for obs, sent in first:
+    for obs, sent, telemetry in first:
         assert set(obs) == {k for k, v in obs_ft.items() if v is float}
         assert_finite(obs, f"{name} observation")
         assert_finite(sent, f"{name} sent action")
+        assert_finite(telemetry, f"{name} telemetry")
+    assert any(t["dsgrasp.active"] == 1.0 for _, _, t in first)  # the controller took over
+    # every tick went to the sidecar: two sessions (two runs), each with every tick
+    from lerobot_dsgrasp.gripper.sidecar import find_sessions, read_session
+
+    sessions = [read_session(p) for p in find_sessions(tmp_path / "telemetry")]
+    assert len(sessions) == 2 and all(s.complete.sum() == TICKS for s in sessions)
+    assert set(first[0][2]) <= set(sessions[0].telemetry)
 
 
 # -- teleoperators ------------------------------------------------------------------------------

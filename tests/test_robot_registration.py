@@ -58,7 +58,8 @@ def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
     assert isinstance(robot, SO101Dsgrasp)
     assert robot.name == "so101_dsgrasp"
     assert not robot.is_connected
-    assert "dsgrasp.strain_hat" in robot.observation_features
+    # the default state is so101_follower's: the six joint positions, as a policy expects
+    assert set(robot.observation_features) == set(robot.action_features)
     assert set(robot.action_features) == {
         f"{m}.pos"
         for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -68,7 +69,7 @@ def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
 def test_make_robot_from_config_builds_the_sim_robot():
     robot = make_robot_from_config(SO101DsgraspSimConfig(id="s"))
     assert isinstance(robot, SO101DsgraspSim) and robot.name == "so101_dsgrasp_sim"
-    assert "dsgrasp.true_strain" in robot.observation_features
+    assert "dsgrasp.true_strain" not in robot.observation_features
 
 
 @dataclass

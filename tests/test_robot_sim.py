@@ -18,9 +18,11 @@ from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
 
 
 def run_cycles(robot, teleop, n_ticks):
+    """(observation merged with the same tick's telemetry, sent action, cube height) per tick."""
     rows = []
     for _ in range(n_ticks):
         obs = robot.get_observation()
+        obs = {**robot.telemetry, **obs}
         sent = robot.send_action(teleop.get_action())
         rows.append((obs, sent, robot.scene.object_pos[2]))
     return rows
@@ -32,7 +34,9 @@ def grasp_run():
     robot = make_robot_from_config(
         SO101DsgraspSimConfig(id="t", object_diameter_mm=None, object_k_n_per_m=4000.0, seed=3)
     )
-    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig(restart_after_gap_s=None))
+    teleop = make_teleoperator_from_config(
+        ScriptedGraspTeleopConfig(restart_after_gap_s=None, repeat=True)
+    )
     robot.connect()
     teleop.connect()
     rows = run_cycles(robot, teleop, 2 * teleop.config.cycle_ticks)
@@ -43,10 +47,15 @@ def grasp_run():
 def test_factory_and_features_while_disconnected():
     robot = make_robot_from_config(SO101DsgraspSimConfig(id="x"))
     assert isinstance(robot, SO101DsgraspSim) and not robot.is_connected
-    feats = robot.observation_features
-    for key in (*tm.CONTROLLER_KEYS, *tm.SIM_KEYS, "gripper.pos", "wrist_roll.pos"):
-        assert feats[key] is float
+    # the default state is what so101_follower records: the six joint positions
+    assert robot.observation_features == tm.motor_features()
     assert set(robot.action_features) == {f"{m}.pos" for m in tm.MOTORS}
+    in_state = make_robot_from_config(SO101DsgraspSimConfig(id="x", telemetry_in_state=True))
+    feats = in_state.observation_features
+    for key in (*tm.CONTROLLER_KEYS, "gripper.pos", "wrist_roll.pos"):
+        assert feats[key] is float
+    # the simulation's ground truth never reaches a policy, in any mode
+    assert not set(tm.SIM_KEYS) & set(feats)
 
 
 def test_each_grasp_closes_to_contact_holds_within_the_bound_and_lifts(grasp_run):

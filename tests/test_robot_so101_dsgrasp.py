@@ -26,6 +26,9 @@ def rig(tmp_path):
     """A connected robot on a fake bus; yields (robot, fake, mock bus instance)."""
 
     def make(gripper: ScriptedGripper | None = None, **cfg):
+        # These tests read the telemetry off the observation (the in-state layout).
+        cfg.setdefault("telemetry_in_state", True)
+        cfg.setdefault("telemetry_dir", str(tmp_path / "telemetry"))
         fake = FakeFeetechBus(gripper=gripper or ScriptedGripper())
         with mock.patch(BUS) as bus_cls:
             robot = SO101Dsgrasp(

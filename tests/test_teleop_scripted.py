@@ -49,13 +49,22 @@ def test_one_cycle_follows_the_script():
     assert all(b <= a for a, b in zip(lift, lift[1:], strict=False))
 
 
-def test_repeat_and_single_shot():
-    cfg = ScriptedGraspTeleopConfig()
-    acts = actions(cfg, 2 * cfg.cycle_ticks)
-    assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
-    once = ScriptedGraspTeleopConfig(repeat=False)
+def test_single_shot_by_default_then_an_idle_open_tail_and_repeat_on_request():
+    once = ScriptedGraspTeleopConfig(restart_after_gap_s=None)
     tail = actions(once, once.cycle_ticks + 30)[once.cycle_ticks - 1 :]
     assert all(a == tail[0] for a in tail) and tail[0]["gripper.pos"] == once.gripper_open
+    assert all(tail[0][f"{j}.pos"] == once.grasp_pose_deg[j] for j in ARM)
+    cfg = ScriptedGraspTeleopConfig(repeat=True, restart_after_gap_s=None)
+    acts = actions(cfg, 2 * cfg.cycle_ticks)
+    assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
+
+
+def test_the_default_script_fits_a_default_episode_at_42_hz():
+    # docs/lerobot.md records with --dataset.episode_time_s=5.5: the whole script and an idle
+    # open tail must fit in the ticks a slow loop gets through in that time.
+    cfg = ScriptedGraspTeleopConfig()
+    assert cfg.cycle_ticks <= 42 * 5.5
+    assert cfg.gripper_open > cfg.gripper_close
 
 
 def test_epsilon_mode_sends_the_bound():

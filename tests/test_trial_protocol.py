@@ -237,6 +237,10 @@ class WithoutGroundTruth:
         obs = self._robot.get_observation()
         return {k: v for k, v in obs.items() if k not in tm.SIM_KEYS}
 
+    @property
+    def telemetry(self):
+        return {k: v for k, v in self._robot.telemetry.items() if k not in tm.SIM_KEYS}
+
 
 def test_hardware_path_prompts_operator_with_validation(tmp_path):
     prompts, answers = [], iter(["", "three", "2", "", "0"])

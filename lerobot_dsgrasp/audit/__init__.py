@@ -1,6 +1,7 @@
 """`dsgrasp-audit`: what a recorded dataset's gripper did, grasp by grasp.
 
 - `dataset`: read a local LeRobot dataset back, offline, as per-episode named columns;
+- `telemetry`: align each episode to the robot's telemetry sidecar (or read it from the state);
 - `episode`: the per-grasp audit from the controller's own telemetry (`GraspAudit`);
 - `whatif`: re-estimate a recorded grasp under other controller settings (open loop);
 - `replay`: replay any SO-101 dataset onto the simulated arm, controller off and on;

@@ -1,8 +1,9 @@
 """Read a local LeRobot dataset back, offline and read-only, as per-episode named columns.
 
 LeRobot stores every float observation of a robot in `observation.state`, with the names of
-its components in the feature's `names`; the dsgrasp telemetry lives there (`gripper.effort`,
-`dsgrasp.*`). Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of
+its components in the feature's `names`. The dsgrasp telemetry (`gripper.effort`, `dsgrasp.*`)
+lives there in datasets recorded with `telemetry_in_state: true` (and older ones); by default
+it is in the robot's telemetry sidecar, which `audit/telemetry.py` aligns to these episodes. Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of
 its parquet table, so video files are never decoded and nothing is written into `root`.
 """
 
@@ -31,6 +32,9 @@ class EpisodeTrace:
     fps: float
     state: dict[str, np.ndarray]
     action: dict[str, np.ndarray] = field(default_factory=dict)
+    # -1 when closing lowers gripper.pos, +1 when it raises it: the robot's jaw mapping when a
+    # telemetry sidecar gave it (audit/telemetry.py), else None (read off the data).
+    close_dir: float | None = None
 
     def __len__(self) -> int:
         return len(next(iter(self.state.values()))) if self.state else 0

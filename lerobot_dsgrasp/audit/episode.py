@@ -148,9 +148,11 @@ def require_telemetry(state_names: list[str], root: object = "") -> None:
 def close_direction(trace: EpisodeTrace) -> float:
     """-1 when closing lowers gripper.pos (stock SO-101), +1 when it raises it.
 
-    Read off the data: the jaw gap shrinks while closing, so the sign of d(pos) * d(gap)
-    tells which way is closed.
+    The robot's jaw mapping when the sidecar gave it; else read off the data: the jaw gap
+    shrinks while closing, so the sign of d(pos) * d(gap) tells which way is closed.
     """
+    if trace.close_dir is not None:
+        return trace.close_dir
     if not trace.has(POS, tm.GAP_MM):
         return -1.0
     dp = np.diff(trace.state[POS])

@@ -73,7 +73,7 @@ class ReplayConfig:
             return SO101DsgraspSimConfig(
                 id="replay",
                 controller=controller,
-                telemetry_in_state=True,
+                telemetry_sidecar=False,
                 control=dataclasses.replace(self.control, method="strain"),
                 object_k_n_per_m=self.k_n_per_m,
                 object_diameter_mm=self.diameter_mm,
@@ -149,8 +149,8 @@ def replay_episode(trace: EpisodeTrace, cfg: ReplayConfig, controller: str) -> R
         arm_keys = [f"{m}.pos" for m in tm.MOTORS[:-1]] if cfg.replay_arm else []
         true = np.empty(len(index))
         for t, i in enumerate(index):
-            obs = robot.get_observation()
-            true[t] = obs[tm.TRUE_STRAIN]
+            robot.get_observation()
+            true[t] = robot.telemetry[tm.TRUE_STRAIN]  # ground truth is never an observation
             action = {GRIPPER_POS: float(gripper[i])}
             for k in arm_keys:
                 if k in trace.action:

@@ -4,7 +4,12 @@
     dsgrasp-audit --root=DATA --fail_on_violation=true            # exit 1 if a bound broke
     dsgrasp-audit --root=DATA --what_if.epsilon_pct=1.0 --what_if.k_min_n_per_m=4000
     dsgrasp-audit --root=DATA --replay.enabled=true --replay.k_n_per_m=2500 --replay.diameter_mm=40
+    dsgrasp-audit --root=DATA --telemetry_dir=~/my_sidecars   # the robot's telemetry_dir
 
+The controller telemetry comes from the robot's telemetry sidecar (searched under the
+robots' default root, $HF_LEROBOT_HOME/dsgrasp_telemetry, or --telemetry_dir), aligned to each
+episode by its exact (observation.state, action) frames; datasets that hold the telemetry in
+observation.state (telemetry_in_state=true, older recordings) are read from there.
 The dataset is read offline and never written to; the report (JSON, one PNG per episode)
 goes to --output_dir (default ./dsgrasp_audit/<dataset folder>). Exit codes: 0 fine,
 1 a violation with --fail_on_violation, 2 bad input (missing channel, root or file).
@@ -69,6 +74,9 @@ class WhatIfConfig:
 class AuditConfig:
     root: str = ""  # the dataset folder (the one holding meta/ and data/)
     repo_id: str | None = None  # only names the dataset; default local/<folder name>
+    # Where the robot wrote its telemetry sidecar (its telemetry_dir): a root of sessions or
+    # one session folder. None: the robots' default root ($HF_LEROBOT_HOME/dsgrasp_telemetry).
+    telemetry_dir: str | None = None
     episodes: list[int] | None = None  # default: all
     output_dir: str | None = None  # default ./dsgrasp_audit/<folder name>
     plots: bool = True
@@ -127,7 +135,7 @@ def run_audit(cfg: AuditConfig) -> int:
     from tqdm import tqdm
 
     from lerobot_dsgrasp.audit.dataset import DatasetError, load_dataset
-    from lerobot_dsgrasp.audit.episode import audit_episode, require_telemetry
+    from lerobot_dsgrasp.audit.episode import audit_episode
     from lerobot_dsgrasp.audit.report import (
         audit_table,
         plot_episode,
@@ -141,8 +149,10 @@ def run_audit(cfg: AuditConfig) -> int:
         what_if,
     )
 
+    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
+
     info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
-    require_telemetry(info.state_names, info.root)
+    traces, source = attach_telemetry(info, traces, cfg.telemetry_dir)
     out = cfg.resolved_output_dir()
     if out.resolve().is_relative_to(info.root):
         raise DatasetError(
@@ -157,8 +167,11 @@ def run_audit(cfg: AuditConfig) -> int:
         audits.extend(grasps)
     print(
         f"{info.root} ({info.robot_type}, {info.fps:g} fps): "
-        f"{len(traces)} episodes, {sum(a.grasp >= 0 for a in audits)} grasps"
+        f"{len(traces)} episodes, {sum(a.grasp >= 0 for a in audits)} grasps; "
+        f"{source.describe()}"
     )
+    for note in source.notes:
+        print(f"note: {note}")
     print(audit_table(audits))
 
     whatifs, wtraces, wcfg = None, {}, None

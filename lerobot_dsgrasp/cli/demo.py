@@ -3,9 +3,12 @@
 Two short recordings of the simulated SO-101 (so101_dsgrasp_sim) driven by the scripted
 grasp teleoperator, each episode one grasp-and-lift of a fresh 4000 N/m cube whose side is
 drawn from 35 / 40 / 45 mm: first with the epsilon-bounded strain controller (epsilon 1.5 %),
-then with the firm fixed-force baseline on the same cubes. Everything runs offline
-(HF_HUB_OFFLINE=1) and is written under ./outputs/demo/<time>/; the summary per episode
-comes from the dataset alone, through the same audit `dsgrasp-audit` runs.
+then with the firm fixed-force baseline on the same cubes. The datasets hold what a policy
+sees (observation.state = the six joint positions); the robot writes its controller telemetry
+and the simulation's ground truth to its telemetry sidecar. Everything runs offline
+(HF_HUB_OFFLINE=1) and is written under ./outputs/demo/<time>/ (datasets and sidecars); the
+summary per episode comes from the dataset and its sidecar, aligned frame by frame, through the
+same audit `dsgrasp-audit` runs.
 """
 
 from __future__ import annotations
@@ -29,13 +32,16 @@ RUNS = (
 )
 
 
-def record_command(root: Path, controller: str, episodes: int, seed: int) -> list[str]:
+def record_command(
+    root: Path, controller: str, episodes: int, seed: int, telemetry_dir: Path
+) -> list[str]:
     exe = Path(sys.executable).parent / "lerobot-record"
     return [
         str(exe),
         "--robot.type=so101_dsgrasp_sim",
         "--robot.id=dsgrasp_demo",
         f"--robot.controller={controller}",
+        f"--robot.telemetry_dir={telemetry_dir}",
         "--robot.object_k_n_per_m=4000",
         "--robot.object_diameter_mm=null",
         f"--robot.seed={seed}",
@@ -72,12 +78,14 @@ def run_recording(cmd: list[str], bar: tqdm, log_path: Path) -> None:
     bar.update(1)
 
 
-def summarize(root: Path, name: str) -> list[list[str]]:
+def summarize(root: Path, name: str, telemetry_dir: Path) -> list[list[str]]:
     from lerobot_dsgrasp.audit.dataset import load_dataset
     from lerobot_dsgrasp.audit.episode import audit_episode
+    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
     from lerobot_dsgrasp.gripper import telemetry as tm
 
-    _, traces = load_dataset(root)
+    info, traces = load_dataset(root)
+    traces, _ = attach_telemetry(info, traces, telemetry_dir)
     rows = []
     for trace in traces:
         for a in audit_episode(trace):
@@ -135,12 +143,12 @@ def main(argv: list[str] | None = None) -> None:
     commands = []
     with tqdm(total=sum(n for *_, n in RUNS), desc="recording episodes", unit="ep") as bar:
         for name, controller, episodes in RUNS:
-            cmd = record_command(out / name, controller, episodes, args.seed)
+            cmd = record_command(out / name, controller, episodes, args.seed, out / "telemetry")
             commands.append(cmd)
             run_recording(cmd, bar, out / f"{name}_record.log")
     rows = []
     for name, *_ in RUNS:
-        rows += summarize(out / name, name)
+        rows += summarize(out / name, name, out / "telemetry")
     print()
     print("Simulated SO-101, one grasp-and-lift of a fresh k = 4000 N/m cube per episode")
     print("(D drawn from 35/40/45 mm; 'at stop' = median over the settle window after the")
@@ -154,7 +162,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"datasets under {out}/ ({time.perf_counter() - t0:.0f} s); recorded with:")
     for cmd in commands:
         print("  " + shlex.join(cmd))
-    print(f"audit again with: dsgrasp-audit --root={out / 'strain'}")
+    print(
+        f"audit again with: dsgrasp-audit --root={out / 'strain'} "
+        f"--telemetry_dir={out / 'telemetry'}"
+    )
 
 
 if __name__ == "__main__":

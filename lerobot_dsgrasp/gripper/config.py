@@ -44,9 +44,18 @@ class DsgraspGripperConfig:
     # percent (below epsilon_open_below_pct opens to open_pos), so a policy picks how gently
     # to grasp and every value it can emit is certified (paper 6.6). Needs controller=strain.
     gripper_action_mode: str = "position"
-    # Put the controller telemetry (gripper.effort, dsgrasp.*) into the observation; false
-    # leaves only <motor>.pos (and cameras) for policies that do not expect it.
-    telemetry_in_state: bool = True
+    # Put the controller telemetry (gripper.effort, dsgrasp.*) into the observation, hence into
+    # a dataset's observation.state. Default false: the state is the six <motor>.pos (as
+    # so101_follower records them), what a policy may see and lerobot-rollout passes on; the
+    # telemetry goes to the sidecar below. The simulation's ground truth never enters the state.
+    telemetry_in_state: bool = False
+    # The telemetry sidecar (lerobot_dsgrasp.gripper.sidecar): one folder per session (connect
+    # to disconnect) with a manifest and every tick's state, action and telemetry, which
+    # dsgrasp-audit aligns to a dataset's episodes. telemetry_dir None: the default root,
+    # $HF_LEROBOT_HOME/dsgrasp_telemetry (~/.cache/huggingface/lerobot/dsgrasp_telemetry),
+    # which dsgrasp-audit also searches by itself.
+    telemetry_sidecar: bool = True
+    telemetry_dir: str | None = None
     # The grasp controller itself; `controller` above sets its method.
     control: ControllerConfig = field(default_factory=ControllerConfig)
     # Dead-band around the jaw position (LeRobot 0-100 units): a request must be this much

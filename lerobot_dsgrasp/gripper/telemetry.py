@@ -1,5 +1,13 @@
-"""Observation keys the dsgrasp robots add (COMMON telemetry contract); all are floats so
-lerobot-record stores them in observation.state (it drops bool/int features)."""
+"""Telemetry keys of the dsgrasp robots (COMMON telemetry contract), all floats.
+
+Where they go: every key the gate reports (and, in simulation, the ground truth) is written to
+the telemetry sidecar (`gripper/sidecar.py`) every tick. By default `observation.state` holds
+only the six joint positions (`motor_features`), as `so101_follower` records them: that is
+what a policy may see and what lerobot-rollout gives it. `telemetry_in_state: true` adds the
+controller keys (`state_telemetry_features`) to the state, floats because lerobot-record drops
+bool/int features; the simulation's ground truth (`SIM_KEYS`) never enters the state, in any
+mode, so no policy is ever trained on it.
+"""
 
 from __future__ import annotations
 
@@ -39,6 +47,13 @@ def motor_features() -> dict[str, type]:
     return {f"{m}.pos": float for m in MOTORS}
 
 
+def state_telemetry_features() -> dict[str, type]:
+    """What `telemetry_in_state: true` adds to the observation: the controller keys only."""
+    return dict.fromkeys(CONTROLLER_KEYS, float)
+
+
 def telemetry_features(sim: bool = False) -> dict[str, type]:
+    """Every telemetry key a robot reports (the sidecar's columns), ground truth included
+    for the simulation. Not for observation features: see state_telemetry_features."""
     keys = CONTROLLER_KEYS + (SIM_KEYS if sim else ())
     return dict.fromkeys(keys, float)

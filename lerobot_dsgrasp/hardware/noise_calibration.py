@@ -156,7 +156,7 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
             if next_t[0] is not None and now < next_t[0]:
                 time.sleep(next_t[0] - now)
             next_t[0] = max(now, next_t[0] or now) + period
-        obs = robot.get_observation()
+        obs = _observe(robot)
         robot.send_action({**{f"{j}.pos": v for j, v in arm.items()}, GRIPPER_POS: gripper})
         return obs, arm
 
@@ -164,7 +164,7 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
     # dead-band reads as a close request and would start a grasp. The ramp starts from the
     # goal in force (the previous closing's open goal), not from where the jaw is on its way
     # there: ramp requests behind that goal would be close requests.
-    obs = robot.get_observation()
+    obs = _observe(robot)
     pos = float(obs.get(tm.GRIPPER_GOAL, obs[GRIPPER_POS]))
     arm = {j: float(obs[f"{j}.pos"]) for j in ARM}
     while abs(open_pos - pos) > 1e-9:
@@ -223,6 +223,14 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
             "stop_gap_mm"
         )
     return Closing(speed_mm_s, np.asarray(rest), np.asarray(moving), start_gap, end_gap)
+
+
+def _observe(robot) -> dict:
+    """The observation with the controller telemetry of the same tick: in the observation
+    with telemetry_in_state, else from robot.telemetry (the dsgrasp robots report it there
+    whatever the state holds)."""
+    obs = robot.get_observation()
+    return {**getattr(robot, "telemetry", {}), **obs}
 
 
 def _reopen(tick, open_pos: float, arm: dict) -> None:

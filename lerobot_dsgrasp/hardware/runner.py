@@ -52,7 +52,8 @@ class TrialRunner:
             if cfg.open_request is not None
             else float(getattr(rcfg, "open_pos", 50.0))
         )
-        self.simulated = tm.TRUE_STRAIN in robot.observation_features
+        # The simulation reports its ground truth in robot.telemetry (never as an observation).
+        self.simulated = tm.TRUE_STRAIN in getattr(robot, "telemetry", {})
         self._next_t: float | None = None
         self.obs: dict = {}
 
@@ -64,7 +65,10 @@ class TrialRunner:
         """
         if self.cfg.pace and not self.simulated:
             self._pace()
-        obs = self.obs = self.robot.get_observation()
+        obs = self.robot.get_observation()
+        if self.simulated:  # the ground truth the simulation's damage score reads
+            obs = {**obs, **{k: v for k, v in self.robot.telemetry.items() if k not in obs}}
+        self.obs = obs
         if arm is None:
             arm = self._pose()
         action = {**{f"{j}.pos": float(v) for j, v in arm.items()}, GRIPPER_POS: float(gripper)}

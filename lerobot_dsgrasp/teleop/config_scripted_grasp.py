@@ -2,99 +2,46 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
-from lerobot_dsgrasp.control.validation import (
-    require_choice,
-    require_in_range,
-    require_int_at_least,
-    require_non_negative,
+from lerobot_dsgrasp.control.validation import require_in_range
+
+from .script import (
+    ARM,
+    PHASES,
+    SIM_GRASP_POSE_DEG,
+    SIM_LIFT_POSE_DEG,
+    GraspScriptConfig,
 )
 
-ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
-PHASES = ("approach", "close", "lift", "hold", "lower", "open")
-
-# The simulated scene's grasp pose (lerobot_dsgrasp.sim.scene: grasp centre at x = 0.24 m,
-# z = 0.045 m, pitch -0.6 rad) and the same pose raised 60 mm, in degrees; a test keeps them
-# equal to what the scene solves.
-SIM_GRASP_POSE_DEG = {
-    "shoulder_pan": 0.0,
-    "shoulder_lift": -36.754,
-    "elbow_flex": 59.781,
-    "wrist_flex": 32.596,
-    "wrist_roll": 92.789,
-}
-SIM_LIFT_POSE_DEG = {
-    "shoulder_pan": 0.0,
-    "shoulder_lift": -41.058,
-    "elbow_flex": 36.591,
-    "wrist_flex": 60.090,
-    "wrist_roll": 92.789,
-}
+__all__ = [
+    "ARM",
+    "PHASES",
+    "SIM_GRASP_POSE_DEG",
+    "SIM_LIFT_POSE_DEG",
+    "ScriptedGraspTeleopConfig",
+]
 
 
 @TeleoperatorConfig.register_subclass("dsgrasp_scripted")
 @dataclass(kw_only=True)
-class ScriptedGraspTeleopConfig(TeleoperatorConfig):
-    # The script is timed in ticks of this rate: set it to the loop's fps (lerobot-record's
-    # --dataset.fps); one get_action() call is one tick.
-    fps: int = 50
-    # Phase durations, seconds. One cycle = one grasp; record with
-    # --dataset.episode_time_s=<cycle_s> and --dataset.reset_time_s=0 for a grasp per episode.
-    approach_s: float = 0.2
-    close_s: float = 1.6
-    lift_s: float = 1.0
-    hold_s: float = 1.0
-    lower_s: float = 1.0
-    # The open phase also pads the cycle: a loop running a few % under its fps cuts this
-    # dwell at the end of an episode, not the grasp.
-    open_s: float = 0.7
-    repeat: bool = True  # false: after one cycle keep sending the final (open) command
-    # A pause this long between two get_action() calls restarts the script at its first tick.
-    # lerobot-record pauses to save each episode (save_episode 108-466 ms, while the longest
-    # tick inside an episode was 24 ms: benchmarks/bench_robot.py on the 2-core dev machine),
-    # so each episode starts a fresh grasp even when the loop ran a few ticks short of its
-    # fps. None: never restart (then episodes drift against the cycle).
-    restart_after_gap_s: float | None = 0.06
-    grasp_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_GRASP_POSE_DEG))
-    lift_pose_deg: dict[str, float] = field(default_factory=lambda: dict(SIM_LIFT_POSE_DEG))
-    # What the gripper channel carries: "position" requests (open / fully closed; the
-    # robot's controller decides where to stop) or "epsilon" bounds in percent (the robot's
-    # gripper_action_mode=epsilon), 0 meaning open.
-    gripper_mode: str = "position"
-    gripper_open: float = 36.0
-    gripper_close: float = 0.0
-    epsilon_pct: float = 1.5
+class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
+    """One grasp per episode: record with --dataset.episode_time_s at least the script's
+    length at the slowest loop rate you expect (the default 5.5 s holds the default 4.6 s
+    script down to 42 Hz) and --dataset.reset_time_s=0 (or any reset time: the script idles
+    open meanwhile). fps: set it to the loop's fps (lerobot-record's --dataset.fps); one
+    get_action() call is one tick."""
+
+    # A pause this long between two get_action() calls restarts the script at its first tick:
+    # lerobot-record's pause to save an episode (save_episode took 210-330 ms for a 5.5 s
+    # episode without images and over a second with a camera, benchmarks/bench_robot.py),
+    # well above a slow tick inside an episode (the longest measured under CPU load with a
+    # 320x240 camera was 71 ms). A restart mid-script logs a warning. None: never restart.
+    restart_after_gap_s: float | None = 0.15
 
     def __post_init__(self) -> None:
-        require_int_at_least("fps", self.fps, 1)
-        for phase in PHASES:
-            require_non_negative(f"{phase}_s", getattr(self, f"{phase}_s"), "s")
-        if self.cycle_ticks < 1:
-            raise ValueError("the phase durations add up to less than one tick: nothing to do")
-        for name in ("grasp_pose_deg", "lift_pose_deg"):
-            pose = getattr(self, name)
-            if set(pose) != set(ARM):
-                raise ValueError(
-                    f"{name}={pose!r} is invalid: expected one angle (deg) for each of "
-                    + ", ".join(ARM)
-                )
+        self._validate_script()
         if self.restart_after_gap_s is not None:
             require_in_range("restart_after_gap_s", self.restart_after_gap_s, 0.0, 3600.0, "s")
-        require_choice("gripper_mode", self.gripper_mode, ("position", "epsilon"))
-        require_in_range("gripper_open", self.gripper_open, 0.0, 100.0, "gripper units", False)
-        require_in_range("gripper_close", self.gripper_close, 0.0, 100.0, "gripper units", False)
-        require_in_range("epsilon_pct", self.epsilon_pct, 0.0, 20.0, "%")
-
-    def ticks(self, phase: str) -> int:
-        return round(getattr(self, f"{phase}_s") * self.fps)
-
-    @property
-    def cycle_ticks(self) -> int:
-        return sum(self.ticks(p) for p in PHASES)
-
-    @property
-    def cycle_s(self) -> float:
-        return self.cycle_ticks / self.fps

@@ -1,9 +1,10 @@
-"""A teleoperator that plays a grasp script: approach, close, lift, hold, lower, open, repeat.
+"""A teleoperator that plays the grasp script (`teleop/script.py`), one tick per get_action().
 
-It lets lerobot-record / lerobot-teleoperate drive the simulated robot with no hardware.
-It knows nothing of the robot's state: the script is timed in calls to get_action() (one
-per loop tick), arm moves follow minimum-jerk timing between the grasp and lift poses, and
-the gripper channel only says open or close; where the jaw stops is the robot's controller.
+It lets lerobot-record / lerobot-teleoperate drive the simulated robot with no hardware. It
+knows nothing of the robot's state: the script is timed in calls to get_action() (one per
+loop tick). After the script it idles open (repeat=false, the default) until a long pause
+between two calls, lerobot-record's pause to save an episode, restarts it: one grasp per
+episode whatever the loop rate, as long as the episode holds the script's ticks.
 """
 
 from __future__ import annotations
@@ -13,9 +14,8 @@ import time
 
 from lerobot.teleoperators.teleoperator import Teleoperator
 
-from lerobot_dsgrasp.sim.trajectory import min_jerk
-
-from .config_scripted_grasp import ARM, PHASES, ScriptedGraspTeleopConfig
+from .config_scripted_grasp import ScriptedGraspTeleopConfig
+from .script import ACTION_KEYS, GraspScript
 
 logger = logging.getLogger(__name__)
 
@@ -27,19 +27,16 @@ class ScriptedGraspTeleop(Teleoperator):
     def __init__(self, config: ScriptedGraspTeleopConfig):
         super().__init__(config)
         self.config = config
+        self.script = GraspScript(config)
         self._connected = False
         self.tick = 0
+        self.n_restarts = 0
+        self.n_mid_script_restarts = 0
         self._last_call_t: float | None = None
-        bounds, start = [], 0
-        for phase in PHASES:
-            n = config.ticks(phase)
-            bounds.append((phase, start, n))
-            start += n
-        self._phases = [b for b in bounds if b[2] > 0]
 
     @property
     def action_features(self) -> dict[str, type]:
-        return {f"{m}.pos": float for m in (*ARM, "gripper")}
+        return dict.fromkeys(ACTION_KEYS, float)
 
     @property
     def feedback_features(self) -> dict[str, type]:
@@ -66,43 +63,37 @@ class ScriptedGraspTeleop(Teleoperator):
 
     def phase_at(self, tick: int) -> tuple[str, float]:
         """(phase, progress in [0, 1)) of a tick of the script."""
-        cfg = self.config
-        if tick >= cfg.cycle_ticks:
-            tick = tick % cfg.cycle_ticks if cfg.repeat else cfg.cycle_ticks - 1
-        for phase, start, n in self._phases:
-            if tick < start + n:
-                return phase, (tick - start) / n
-        raise AssertionError("unreachable: tick inside the cycle")
+        return self.script.phase_at(tick)
 
     def get_action(self) -> dict[str, float]:
         now = time.perf_counter()
         gap = self.config.restart_after_gap_s
         if gap is not None and self._last_call_t is not None and now - self._last_call_t > gap:
-            logger.info("%s: %.2f s pause, restarting the script", self, now - self._last_call_t)
-            self.tick = 0
+            self._restart(now - self._last_call_t)
         self._last_call_t = now
-        phase, progress = self.phase_at(self.tick)
+        action = self.script.action(self.tick)
         self.tick += 1
-        cfg = self.config
-        grasp, lift = cfg.grasp_pose_deg, cfg.lift_pose_deg
-        if phase == "lift":
-            s = min_jerk(progress + 1.0 / cfg.ticks("lift"))
-            pose = {j: grasp[j] + s * (lift[j] - grasp[j]) for j in ARM}
-        elif phase == "hold":
-            pose = lift
-        elif phase == "lower":
-            s = min_jerk(progress + 1.0 / cfg.ticks("lower"))
-            pose = {j: lift[j] + s * (grasp[j] - lift[j]) for j in ARM}
-        else:
-            pose = grasp
-        closing = phase in ("close", "lift", "hold", "lower")
-        if cfg.gripper_mode == "epsilon":
-            gripper = cfg.epsilon_pct if closing else 0.0
-        else:
-            gripper = cfg.gripper_close if closing else cfg.gripper_open
-        action = {f"{j}.pos": float(pose[j]) for j in ARM}
-        action["gripper.pos"] = float(gripper)
         return action
+
+    def _restart(self, pause_s: float) -> None:
+        self.n_restarts += 1
+        if self.tick > 0 and not self.script.in_tail(self.tick):
+            self.n_mid_script_restarts += 1
+            phase, _ = self.script.phase_at(self.tick)
+            logger.warning(
+                "%s: a %.3f s pause between two ticks (restart_after_gap_s=%g) restarted the "
+                "script mid-grasp (tick %d of %d, phase %s); if no episode was being saved, "
+                "the loop stalled: raise restart_after_gap_s",
+                self,
+                pause_s,
+                self.config.restart_after_gap_s,
+                self.tick,
+                self.config.cycle_ticks,
+                phase,
+            )
+        else:
+            logger.info("%s: %.2f s pause, restarting the script", self, pause_s)
+        self.tick = 0
 
     def send_feedback(self, feedback: dict) -> None:
         pass

@@ -20,6 +20,8 @@ from lerobot.utils.decorators import check_if_not_connected
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperGate
 
+from ..sidecar_session import open_sidecar
+
 from .config_so101_dsgrasp import (
     LEROBOT_MAX_TORQUE_LIMIT,
     LEROBOT_OVERLOAD_TORQUE,
@@ -55,6 +57,7 @@ class SO101Dsgrasp(Robot):
         self.cameras = self.arm.cameras
         self.gate = self._make_gate()
         self._last_obs: dict | None = None
+        self._sidecar = None
 
     def _make_gate(self) -> GripperGate:
         cal = self.arm.calibration.get(GRIPPER)
@@ -71,7 +74,7 @@ class SO101Dsgrasp(Robot):
     def observation_features(self) -> dict[str, type | tuple]:
         features = dict(self.arm.observation_features)
         if self.config.telemetry_in_state:
-            features.update(tm.telemetry_features(sim=False))
+            features.update(tm.state_telemetry_features())
         return features
 
     @cached_property
@@ -94,6 +97,16 @@ class SO101Dsgrasp(Robot):
         self.calibration = self.arm.calibration
         self.gate = self._make_gate()
         self._last_obs = None
+        jaw = self.jaw
+        self._sidecar = open_sidecar(
+            self,
+            jaw={
+                "close_dir": jaw.close_dir,
+                "closed_pos": jaw.closed_pos,
+                "units_per_m": jaw.units_per_m,
+                "m_per_unit": jaw.m_per_unit,
+            },
+        )
 
     def calibrate(self) -> None:
         self.arm.calibrate()
@@ -126,6 +139,9 @@ class SO101Dsgrasp(Robot):
 
     @check_if_not_connected
     def disconnect(self) -> None:
+        if self._sidecar is not None:
+            self._sidecar.close()
+            self._sidecar = None
         self.arm.disconnect()
 
     # -- the tick ----------------------------------------------------------------------------
@@ -147,8 +163,11 @@ class SO101Dsgrasp(Robot):
         if obs is None:
             obs = dict(self._last_obs)
         self._last_obs = obs
+        telemetry = self.gate.telemetry()
         if self.config.telemetry_in_state:
-            obs = {**obs, **self.gate.telemetry()}
+            obs = {**obs, **{k: telemetry[k] for k in tm.CONTROLLER_KEYS}}
+        if self._sidecar is not None:
+            self._sidecar.observe(obs, telemetry)
         return obs
 
     def _read_effort(self) -> float | None:
@@ -173,6 +192,8 @@ class SO101Dsgrasp(Robot):
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict:
+        if self._sidecar is not None:
+            self._sidecar.act(action)
         action = dict(action)
         if GRIPPER_POS in action:
             goal = self.gate.command(_as_float(action[GRIPPER_POS]))

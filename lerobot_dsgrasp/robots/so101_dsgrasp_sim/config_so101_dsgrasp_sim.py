@@ -59,12 +59,19 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     realtime: bool = False
     # Open MuJoCo's passive viewer (needs a display).
     viewer: bool = False
-    # Add a rendered RGB image to the observation (needs an OpenGL backend, e.g. MUJOCO_GL=egl).
+    # Add a rendered RGB image to the observation. Rendering is offscreen: MUJOCO_GL=egl is
+    # chosen by itself where Mesa's EGL is installed (else osmesa); set MUJOCO_GL to override.
     camera: bool = False
     camera_key: str = "front"
     camera_width: int = 128
     camera_height: int = 96
     camera_name: str | None = None  # a camera of the model; None: a free camera on the grasp
+    # What the camera draws. Shadows and multisampling (MSAA samples) cost render time; the
+    # arm's visual meshes (348 k triangles) cost tens of ms a frame without a GPU, so by default
+    # its collision primitives stand in for them (see benchmarks/bench_robot.py).
+    camera_shadows: bool = False
+    camera_meshes: bool = False
+    camera_samples: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -80,6 +87,9 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         require_int_at_least("camera_width", self.camera_width, 8)
         require_int_at_least("camera_height", self.camera_height, 8)
+        require_in_range("camera_width", self.camera_width, 8, 640, "pixels", False)
+        require_in_range("camera_height", self.camera_height, 8, 480, "pixels", False)
+        require_int_at_least("camera_samples", self.camera_samples, 0)
         if self.control.control_period_s != 0.02:
             raise ValueError(
                 f"control.control_period_s={self.control.control_period_s!r} is invalid for "

@@ -20,61 +20,16 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperGate
 
+from ..sidecar_session import open_sidecar
+from .camera import SimCamera, choose_gl_backend
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
+
+choose_gl_backend()  # before anything imports mujoco: EGL offscreen where available
 
 logger = logging.getLogger(__name__)
 
 ARM = tm.MOTORS[:-1]
 GRIPPER_POS = "gripper.pos"
-
-
-class SimCamera:
-    """A rendered view of the scene.
-
-    It exists from the robot's construction, because lerobot-record sizes its image writer
-    threads from `len(robot.cameras)` before it connects the robot; the renderer (and mujoco)
-    only comes with `connect(scene)`.
-    """
-
-    def __init__(self, width: int, height: int, camera_name: str | None):
-        self.width, self.height = width, height
-        self.camera_name = camera_name
-        self._renderer = None
-        self._scene = None
-        self._camera = None
-
-    @property
-    def is_connected(self) -> bool:
-        return self._renderer is not None
-
-    def connect(self, scene) -> None:
-        import mujoco
-
-        try:
-            renderer = mujoco.Renderer(scene.model, self.height, self.width)
-        except Exception as e:  # mujoco raises several types when no GL context exists
-            raise RuntimeError(
-                "so101_dsgrasp_sim camera=true needs an OpenGL backend for MuJoCo rendering "
-                f"(set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or camera=false): {e}"
-            ) from e
-        if self.camera_name is not None:
-            self._camera = self.camera_name
-        else:
-            cam = mujoco.MjvCamera()
-            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            cam.lookat[:] = scene.grasp_center_pos
-            cam.distance, cam.azimuth, cam.elevation = 0.35, 135.0, -25.0
-            self._camera = cam
-        self._scene, self._renderer = scene, renderer
-
-    def read_latest(self) -> np.ndarray:
-        self._renderer.update_scene(self._scene.data, camera=self._camera)
-        return self._renderer.render().copy()
-
-    def disconnect(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-        self._renderer = self._scene = self._camera = None
 
 
 class SO101DsgraspSim(Robot):
@@ -88,7 +43,12 @@ class SO101DsgraspSim(Robot):
         self.cameras: dict[str, SimCamera] = {}
         if config.camera:
             self.cameras[config.camera_key] = SimCamera(
-                config.camera_width, config.camera_height, config.camera_name
+                config.camera_width,
+                config.camera_height,
+                config.camera_name,
+                shadows=config.camera_shadows,
+                meshes=config.camera_meshes,
+                samples=config.camera_samples,
             )
         self._viewer = None
         # Placeholder slope until connect() reads the model's jaw; recomputed every tick.
@@ -98,13 +58,14 @@ class SO101DsgraspSim(Robot):
         self.n_objects = 0  # cubes spawned so far
         self._releases_seen = 0
         self._next_tick_t: float | None = None
+        self._sidecar = None
 
     # -- features ----------------------------------------------------------------------------
     @cached_property
     def observation_features(self) -> dict[str, type | tuple]:
         features: dict[str, type | tuple] = dict(tm.motor_features())
         if self.config.telemetry_in_state:
-            features.update(tm.telemetry_features(sim=True))
+            features.update(tm.state_telemetry_features())  # never the ground truth
         if self.config.camera:
             cfg = self.config
             features[cfg.camera_key] = (cfg.camera_height, cfg.camera_width, 3)
@@ -153,10 +114,23 @@ class SO101DsgraspSim(Robot):
 
             self._viewer = mujoco.viewer.launch_passive(m, scene.data)
         self._next_tick_t = None
+        self._sidecar = open_sidecar(
+            self,
+            jaw={
+                "close_dir": -1.0,
+                "closed_pos": 0.0,
+                "units_per_m": self.gate.units_per_m,
+                "note": "a hinge: units_per_m is recomputed every tick at the goal's opening",
+            },
+            extra={"scene": str(scene.model_path)},
+        )
         logger.info("%s connected (MuJoCo scene %s)", self, scene.model_path)
 
     @check_if_not_connected
     def disconnect(self) -> None:
+        if self._sidecar is not None:
+            self._sidecar.close()
+            self._sidecar = None
         for cam in self.cameras.values():
             cam.disconnect()
         if self._viewer is not None:
@@ -214,14 +188,20 @@ class SO101DsgraspSim(Robot):
         slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
         self.gate.units_per_m = 100.0 / self._q_span / max(slope_m_per_rad, 1e-4)
         self.gate.observe(obs[GRIPPER_POS], scene.gap_m, scene.effort)
+        telemetry = self.telemetry
         if self.config.telemetry_in_state:
-            obs.update(self.telemetry)
+            for key in tm.CONTROLLER_KEYS:
+                obs[key] = telemetry[key]
+        if self._sidecar is not None:
+            self._sidecar.observe(obs, telemetry)
         for key, cam in self.cameras.items():
             obs[key] = cam.read_latest()
         return obs
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict:
+        if self._sidecar is not None:
+            self._sidecar.act(action)
         scene = self.scene
         goal = scene.arm_goal
         for i, name in enumerate(ARM):
@@ -256,9 +236,23 @@ class SO101DsgraspSim(Robot):
             time.sleep(max(0.0, self._next_tick_t - now))
         self._next_tick_t += period
 
+    def new_episode(self, seed: int | None = None) -> None:
+        """Start afresh without reconnecting (the scene stays compiled): forget the grasp in
+        progress, open the jaw and spawn a fresh cube at the arm's grasp pose; with a seed,
+        cube i from now on uses the pair (seed, i), as after a connect with that seed."""
+        if seed is not None:
+            self.config.seed = int(seed)
+            self.n_objects = 0
+        self.gate.reset()
+        self._releases_seen = self.gate.n_releases
+        self._spawn()
+        # The goal now in force is the respawn opening, as after a connect.
+        self.gate.note_sent(self._units(self.scene.gripper_goal_q))
+
     @property
     def telemetry(self) -> dict[str, float]:
-        """Controller telemetry plus the simulator's ground truth."""
+        """Controller telemetry plus the simulator's ground truth (the sidecar's columns; the
+        ground truth never goes into the observation)."""
         out = self.gate.telemetry()
         if self.scene is not None:
             out[tm.TRUE_STRAIN] = float(self.scene.true_strain)

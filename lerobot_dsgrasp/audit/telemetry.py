@@ -1,0 +1,225 @@
+"""The controller telemetry of a dataset's episodes, from the robot's telemetry sidecar.
+
+A dataset recorded with the defaults holds only the six joint positions in
+`observation.state`; the telemetry the audit needs (`gripper.effort`, `dsgrasp.*`, the
+simulation's ground truth) is in the sidecar the robot wrote (`lerobot_dsgrasp.gripper.sidecar`).
+Each episode is found there by its exact float32 sequence of (`observation.state`, `action`)
+pairs: the values a frame stores are the values the robot returned and received in one tick.
+Only ticks holding both an observation and the action that followed it are searched, in
+order, so robot ticks that are not frames (a reset loop, a re-recorded episode,
+lerobot-rollout's warm-up observation and its return to the initial position, other
+datasets recorded in the same session) never confuse the match: an episode's frames are
+consecutive such ticks. An episode that matches nowhere, or at more than one place (two
+identical recordings of a deterministic simulation), is refused by name.
+
+Older datasets (and `telemetry_in_state: true` ones) carry the controller telemetry in
+`observation.state` itself; they are audited from there, and a sidecar, when one matches,
+only adds what the state lacks (the ground truth).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.sidecar import (
+    Session,
+    SidecarError,
+    find_sessions,
+    read_manifest,
+    read_session,
+    resolve_root,
+)
+
+from .dataset import DatasetError, DatasetInfo, EpisodeTrace
+from .episode import REQUIRED_KEYS
+
+
+@dataclass
+class Match:
+    episode: int
+    session: Path
+    first_tick: int
+    last_tick: int
+
+
+@dataclass
+class TelemetrySource:
+    """Where the audited telemetry came from."""
+
+    kind: str  # "observation.state" | "sidecar"
+    root: Path | None = None
+    sessions_searched: int = 0
+    matches: list[Match] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def describe(self) -> str:
+        if self.kind == "observation.state":
+            extra = f" (+ ground truth from {len(self.matches)} sidecar match(es))"
+            return "telemetry from observation.state" + (extra if self.matches else "")
+        sessions = sorted({m.session.name for m in self.matches})
+        return (
+            f"telemetry from the sidecar: {len(self.matches)} episode(s) aligned in "
+            f"{len(sessions)} session(s) under {self.root} ({', '.join(sessions)})"
+        )
+
+
+def _rows_as_keys(values: np.ndarray) -> np.ndarray:
+    """Each float32 row as one opaque value: rows compare equal iff every bit is equal."""
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    return values.view(np.dtype((np.void, 4 * values.shape[1]))).ravel()
+
+
+def _episode_keys(trace: EpisodeTrace, state_names, action_names) -> np.ndarray:
+    cols = [trace.state[n] for n in state_names] + [trace.action[n] for n in action_names]
+    # The dataset stored float32; load_dataset widened it to float64 exactly, so this is exact.
+    return _rows_as_keys(np.stack(cols, axis=1).astype(np.float32))
+
+
+class _Candidate:
+    """One session's searchable ticks in the dataset's columns."""
+
+    def __init__(self, session: Session, state_names, action_names):
+        s_idx = [session.state_names.index(n) for n in state_names]
+        a_idx = [session.action_names.index(n) for n in action_names]
+        self.session = session
+        self.rows = np.flatnonzero(session.complete)
+        values = np.concatenate(
+            [session.state[self.rows][:, s_idx], session.action[self.rows][:, a_idx]], axis=1
+        )
+        self.keys = _rows_as_keys(values)
+
+    def find(self, episode: np.ndarray) -> list[int]:
+        """Start positions (into self.rows) where the episode's rows occur consecutively."""
+        n = len(episode)
+        if n == 0 or n > len(self.keys):
+            return []
+        starts = np.flatnonzero(self.keys[: len(self.keys) - n + 1] == episode[0])
+        return [int(c) for c in starts if np.array_equal(self.keys[c : c + n], episode)]
+
+
+def _compatible(manifest: dict, info: DatasetInfo) -> bool:
+    if info.robot_type and manifest.get("robot_type") not in (None, info.robot_type):
+        return False
+    state, action = set(manifest.get("state_names", [])), set(manifest.get("action_names", []))
+    return set(info.state_names) <= state and set(info.action_names) <= action
+
+
+def has_state_telemetry(info: DatasetInfo) -> bool:
+    return all(k in info.state_names for k in REQUIRED_KEYS)
+
+
+def attach_telemetry(
+    info: DatasetInfo, traces: list[EpisodeTrace], telemetry_dir: str | Path | None = None
+) -> tuple[list[EpisodeTrace], TelemetrySource]:
+    """The episodes with their controller telemetry, from observation.state or the sidecar.
+
+    telemetry_dir: a sidecar root (default: the robots' default root) or one session folder.
+    Raises DatasetError, naming the episode, when the telemetry cannot be found uniquely.
+    """
+    root = resolve_root(telemetry_dir)
+    in_state = has_state_telemetry(info)
+    if in_state and tm.TRUE_STRAIN in info.state_names:
+        return traces, TelemetrySource("observation.state")  # an old dataset: all there
+    if not info.action_names:
+        if in_state:
+            return traces, TelemetrySource("observation.state")
+        raise DatasetError(
+            f"{info.root}: no 'action' feature, so its episodes cannot be aligned to the "
+            "robot's telemetry sidecar (the match is on observation.state and action)"
+        )
+    sessions = [p for p in find_sessions(root) if _compatible(_manifest_or_none(p), info)]
+    if not sessions and not in_state:
+        raise DatasetError(_no_sidecar_message(info, root, telemetry_dir))
+
+    found: dict[int, list[tuple[_Candidate, int]]] = {t.episode_index: [] for t in traces}
+    episode_keys = {
+        t.episode_index: _episode_keys(t, info.state_names, info.action_names) for t in traces
+    }
+    kept: list[_Candidate] = []
+    for path in sessions:
+        try:
+            cand = _Candidate(read_session(path), info.state_names, info.action_names)
+        except (SidecarError, OSError, ValueError) as e:
+            raise DatasetError(f"telemetry sidecar {path}: {e}") from None
+        hit = False
+        for ep, keys in episode_keys.items():
+            for start in cand.find(keys):
+                found[ep].append((cand, start))
+                hit = True
+        if hit:
+            kept.append(cand)
+
+    source = TelemetrySource(
+        "observation.state" if in_state else "sidecar", root, sessions_searched=len(sessions)
+    )
+    out = []
+    for trace in traces:
+        ep = trace.episode_index
+        hits = found[ep]
+        if len(hits) != 1:
+            if in_state:  # the sidecar only adds the ground truth: audit without it
+                if hits:
+                    source.notes.append(f"episode {ep}: {len(hits)} sidecar matches, not used")
+                out.append(trace)
+                continue
+            raise DatasetError(_refusal(trace, hits, root, len(sessions)))
+        cand, start = hits[0]
+        rows = cand.rows[start : start + len(trace)]
+        s = cand.session
+        added = {k: v[rows] for k, v in s.telemetry.items() if k not in trace.state}
+        close_dir = (s.manifest.get("jaw") or {}).get("close_dir")
+        out.append(
+            dataclasses.replace(
+                trace,
+                state={**trace.state, **added},
+                close_dir=float(close_dir) if close_dir is not None else trace.close_dir,
+            )
+        )
+        source.matches.append(Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]])))
+    return out, source
+
+
+def _manifest_or_none(path: Path) -> dict:
+    try:
+        return read_manifest(path)
+    except SidecarError:
+        return {"robot_type": "?", "state_names": [], "action_names": []}
+
+
+def _no_sidecar_message(info: DatasetInfo, root: Path, telemetry_dir) -> str:
+    missing = [k for k in REQUIRED_KEYS if k not in info.state_names]
+    where = "the default root" if telemetry_dir in (None, "") else "--telemetry_dir"
+    return (
+        f"{info.root}: observation.state holds {', '.join(info.state_names)} and lacks the "
+        f"controller telemetry ({', '.join(missing)}), and no telemetry sidecar of a "
+        f"{info.robot_type or 'matching'} robot with these features is under {root} ({where}). "
+        "A dsgrasp robot writes one per session (robot fields telemetry_sidecar, default true, "
+        "and telemetry_dir): pass --telemetry_dir=<the robot's telemetry_dir>. A dataset of a "
+        "plain so101_follower has none: use the replay audit (--replay.enabled=true)."
+    )
+
+
+def _refusal(trace: EpisodeTrace, hits, root: Path, n_sessions: int) -> str:
+    ep, n = trace.episode_index, len(trace)
+    if not hits:
+        return (
+            f"episode {ep}: its {n} frames (observation.state, action) match no run of "
+            f"consecutive robot ticks in the {n_sessions} telemetry session(s) under {root}; "
+            "was it recorded with telemetry_sidecar=false, or into another --telemetry_dir?"
+        )
+    where = "; ".join(
+        f"{c.session.path.name} ticks {int(c.session.tick[c.rows[s]])}-"
+        f"{int(c.session.tick[c.rows[s + n - 1]])}"
+        for c, s in hits[:5]
+    )
+    return (
+        f"episode {ep}: its {n} frames match {len(hits)} runs of robot ticks ({where}), so "
+        "its telemetry cannot be told apart (identical recordings, e.g. a deterministic "
+        "simulation run twice with the same seed, or an arm that did not move). Point "
+        "--telemetry_dir at the one session folder that recorded it."
+    )
