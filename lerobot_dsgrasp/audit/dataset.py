@@ -3,8 +3,9 @@
 LeRobot stores every float observation of a robot in `observation.state`, with the names of
 its components in the feature's `names`. The dsgrasp telemetry (`gripper.effort`, `dsgrasp.*`)
 lives there in datasets recorded with `telemetry_in_state: true` (and older ones); by default
-it is in the robot's telemetry sidecar, which `audit/telemetry.py` aligns to these episodes. Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of
-its parquet table, so video files are never decoded and nothing is written into `root`.
+it is in the robot's telemetry sidecar, which `audit/telemetry.py` aligns to these episodes.
+Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of its parquet
+table, so video files are never decoded and nothing is written into `root`.
 """
 
 from __future__ import annotations

@@ -143,13 +143,12 @@ def run_audit(cfg: AuditConfig) -> int:
         whatif_table,
         write_json,
     )
+    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
     from lerobot_dsgrasp.audit.whatif import (
         at_recorded_epsilon,
         infer_recorded_settings,
         what_if,
     )
-
-    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
 
     info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
     traces, source = attach_telemetry(info, traces, cfg.telemetry_dir)

@@ -21,7 +21,6 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperGate
 
 from ..sidecar_session import open_sidecar
-
 from .config_so101_dsgrasp import (
     LEROBOT_MAX_TORQUE_LIMIT,
     LEROBOT_OVERLOAD_TORQUE,

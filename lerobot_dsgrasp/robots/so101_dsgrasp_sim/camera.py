@@ -119,7 +119,9 @@ class SimCamera:
         self._scene, self._renderer, self._option = scene, renderer, option
 
     def read_latest(self) -> np.ndarray:
-        self._renderer.update_scene(self._scene.data, camera=self._camera, scene_option=self._option)
+        self._renderer.update_scene(
+            self._scene.data, camera=self._camera, scene_option=self._option
+        )
         return self._renderer.render()  # a fresh array each call
 
     def disconnect(self) -> None:
