@@ -1,5 +1,7 @@
 """End to end through LeRobot's own CLIs: lerobot-record of the simulated robot (as a
-subprocess, flags and --config_path), the dataset read back offline, lerobot-replay."""
+subprocess, flags and --config_path) with the defaults (observation.state = the six joint
+positions, the telemetry in the robot's sidecar), the dataset read back offline and aligned
+to its sidecar, dsgrasp-audit on it, lerobot-replay."""
 
 from __future__ import annotations
 
@@ -31,6 +33,12 @@ EPISODE_S = "3.3"
 
 def _env(tmp: Path) -> dict[str, str]:
     return {**os.environ, "HF_HUB_OFFLINE": "1", "HF_LEROBOT_HOME": str(tmp / "hf_lerobot")}
+
+
+def _sidecars(tmp: Path) -> Path:
+    """Where the robots of these recordings wrote their sidecars: the default root under the
+    HF_LEROBOT_HOME the subprocesses got."""
+    return tmp / "hf_lerobot" / "dsgrasp_telemetry"
 
 
 def _record(args: list[str], tmp: Path) -> subprocess.CompletedProcess:
@@ -79,34 +87,42 @@ def _load(root):
     return LeRobotDataset(REPO_ID, root=root)
 
 
-def _episodes(ds):
-    h = ds.hf_dataset.with_format("numpy")
-    state = np.stack(h["observation.state"])
-    action = np.stack(h["action"])
-    ep = np.asarray(h["episode_index"])
-    names = ds.features["observation.state"]["names"]
+def _episodes(root, sidecars: Path):
+    """Per episode: (state and telemetry columns aligned from the sidecar, action array)."""
+    from lerobot_dsgrasp.audit.dataset import load_dataset
+    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
+
+    info, traces = load_dataset(root)
+    traces, source = attach_telemetry(info, traces, sidecars)
+    assert source.kind == "sidecar"
     return [
-        ({n: state[ep == e, i] for i, n in enumerate(names)}, action[ep == e])
-        for e in range(ds.num_episodes)
+        (t.state, np.stack([t.action[n] for n in info.action_names], axis=1)) for t in traces
     ]
 
 
-def test_recorded_dataset_loads_offline_with_the_telemetry(recorded):
-    _, root = recorded
+def test_recorded_dataset_holds_what_a_policy_sees_and_the_sidecar_the_rest(recorded):
+    from lerobot_dsgrasp.gripper.sidecar import find_sessions, read_session
+
+    tmp, root = recorded
     ds = _load(root)
     assert ds.num_episodes == 2 and ds.fps == 50
     assert ds.meta.robot_type == "so101_dsgrasp_sim"
-    names = ds.features["observation.state"]["names"]
-    for key in (*tm.CONTROLLER_KEYS, *tm.SIM_KEYS):
-        assert key in names
+    # the state a policy trains on: so101_follower's six joint positions, nothing else
+    assert ds.features["observation.state"]["names"] == list(tm.motor_features())
     assert ds.features["action"]["names"][-1] == "gripper.pos"
+    (session,) = [read_session(p) for p in find_sessions(_sidecars(tmp))]
+    m = session.manifest
+    assert m["robot_type"] == "so101_dsgrasp_sim" and m["robot_id"] == "e2e"
+    assert m["config"]["control"]["epsilon_pct"] == 1.5 and m["jaw"]["close_dir"] == -1.0
+    for key in (*tm.CONTROLLER_KEYS, *tm.SIM_KEYS):
+        assert key in session.telemetry
+    assert session.complete.sum() >= ds.num_frames
 
 
 def test_each_episode_is_one_bounded_grasp(recorded):
-    _, root = recorded
-    ds = _load(root)
+    tmp, root = recorded
     eps, k_min, k = 0.015, 2000.0, 4000.0
-    for state, action in _episodes(ds):
+    for state, action in _episodes(root, _sidecars(tmp)):
         contact = state[tm.CONTACT] > 0
         assert contact.any() and not contact[0]  # a fresh grasp, not the last one's hold
         hold = state[tm.PHASE] == 4.0
@@ -127,6 +143,10 @@ def test_record_from_the_sim_yaml(recorded):
         [
             f"--config_path={REPO / 'configs/record_so101_dsgrasp_sim.yaml'}",
             f"--dataset.root={root}",
+            # its own sidecar folder: with the same seed and cube this recording's first
+            # episode could equal the flags recording's, which the audit would refuse as
+            # ambiguous
+            f"--robot.telemetry_dir={tmp / 'yaml_sidecars'}",
             "--dataset.num_episodes=1",
             f"--dataset.episode_time_s={EPISODE_S}",
             *SHORT_SCRIPT,
@@ -137,8 +157,28 @@ def test_record_from_the_sim_yaml(recorded):
 
     ds = LeRobotDataset("local/dsgrasp_sim", root=root)
     assert ds.num_episodes == 1
-    ((state, _),) = _episodes(ds)
+    ((state, _),) = _episodes(root, tmp / "yaml_sidecars")
     assert (state[tm.CONTACT] > 0).any()
+
+
+def test_dsgrasp_audit_reads_a_default_recording_from_its_sidecar(recorded, tmp_path):
+    tmp, root = recorded
+    out = subprocess.run(
+        [
+            str(BIN / "dsgrasp-audit"),
+            f"--root={root}",
+            f"--output_dir={tmp_path / 'audit'}",
+            "--plots=false",
+            "--fail_on_violation=true",
+        ],
+        capture_output=True,
+        text=True,
+        env=_env(tmp),  # the default root under this HF_LEROBOT_HOME: no flag needed
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "telemetry from the sidecar: 2 episode(s) aligned" in out.stdout
+    assert "2 grasps: bound broken in 0" in out.stdout
 
 
 def test_real_robot_yaml_parses_into_a_record_config():
@@ -158,7 +198,7 @@ def test_real_robot_yaml_parses_into_a_record_config():
     assert cfg.robot.control.detector.threshold == 20.0
 
 
-def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatch):
+def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatch, tmp_path):
     """Episode 0 started from a fresh scene; replaying its actions onto a fresh sim robot with
     the same seed must reproduce the recorded states (the simulation is deterministic)."""
     import lerobot.scripts.lerobot_replay as replay_script
@@ -166,7 +206,7 @@ def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatc
 
     from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
 
-    _, root = recorded
+    tmp, root = recorded
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     seen: list[dict] = []
     make = replay_script.make_robot_from_config
@@ -177,7 +217,7 @@ def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatc
 
         def observe():
             obs = get()
-            seen.append(obs)
+            seen.append({**robot.telemetry, **obs})
             return obs
 
         robot.get_observation = observe
@@ -186,12 +226,14 @@ def test_replay_onto_the_sim_robot_reproduces_the_recording(recorded, monkeypatc
     monkeypatch.setattr(replay_script, "make_robot_from_config", capture)
     replay_script.replay(
         ReplayConfig(
-            robot=SO101DsgraspSimConfig(id="e2e", object_diameter_mm=40.0),
+            robot=SO101DsgraspSimConfig(
+                id="e2e", object_diameter_mm=40.0, telemetry_dir=str(tmp_path / "replay")
+            ),
             dataset=DatasetReplayConfig(repo_id=REPO_ID, episode=0, root=str(root), fps=50),
             play_sounds=False,
         )
     )
-    (state, _), _ = _episodes(_load(root))
+    (state, _), _ = _episodes(root, _sidecars(tmp))
     assert len(seen) == len(state[tm.CONTACT])
     for key in ("gripper.pos", tm.CONTACT, tm.PHASE, tm.TRUE_STRAIN):
         replayed = np.array([o[key] for o in seen], dtype=np.float32)
@@ -216,7 +258,7 @@ def test_teleoperate_drives_the_sim_robot(monkeypatch):
     teleop_script.teleoperate(
         TeleoperateConfig(
             teleop=ScriptedGraspTeleopConfig(restart_after_gap_s=None),
-            robot=SO101DsgraspSimConfig(id="tele"),
+            robot=SO101DsgraspSimConfig(id="tele", telemetry_sidecar=False),
             fps=50,
             teleop_time_s=1.2,
         )

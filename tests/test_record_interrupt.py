@@ -46,6 +46,9 @@ def test_ctrl_c_mid_episode_keeps_saved_episodes(tmp_path):
         text=True,
         env=env,
         cwd=REPO,
+        # The child must act on SIGINT even when this test runs in a background job, whose
+        # children inherit SIGINT ignored.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     log = []
     deadline = time.monotonic() + 300
@@ -68,4 +71,17 @@ def test_ctrl_c_mid_episode_keeps_saved_episodes(tmp_path):
 
     ds = LeRobotDataset(REPO_ID, root=root)
     assert ds.num_episodes == 1, "".join(log[-30:])
-    assert ds.num_frames == pytest.approx(EPISODE_S * FPS, abs=2)
+    # The saved episode is whole: its frames are a run of the robot's own ticks (the sidecar
+    # the robot wrote until the interrupt), and the interrupted one's ticks came after it.
+    # How many frames a 3 s episode gets depends on the machine's load: not asserted.
+    from lerobot_dsgrasp.audit.dataset import load_dataset
+    from lerobot_dsgrasp.audit.telemetry import attach_telemetry
+    from lerobot_dsgrasp.gripper.sidecar import find_sessions, read_session
+
+    sidecars = tmp_path / "hf" / "dsgrasp_telemetry"
+    info, traces = load_dataset(root)
+    _, source = attach_telemetry(info, traces, sidecars)
+    (match,) = source.matches
+    assert match.first_tick <= 1 and match.last_tick - match.first_tick + 1 == ds.num_frames
+    (session,) = [read_session(p) for p in find_sessions(sidecars)]
+    assert session.complete.sum() > ds.num_frames + 10
