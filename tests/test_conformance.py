@@ -1,9 +1,10 @@
 """One conformance check per kind, over everything this plugin registers or ships.
 
-Found by discovery, so a new robot, teleoperator, processor step, sweep preset or YAML file is
-covered the moment it exists: LeRobot's registries filtered to this package, the files under
-configs/. Each kind has one check: it builds from its defaults, declares its features while
-disconnected, and steps a few ticks twice with the same result and no NaN.
+Found by discovery, so a new robot, teleoperator, processor step, environment, policy, sweep
+preset or YAML file is covered the moment it exists: LeRobot's registries filtered to this
+package, the files under configs/. Each kind has one check: it builds from its defaults,
+declares its features while disconnected, and steps a few ticks twice with the same result and
+no NaN (an env resets and steps; a policy selects an action).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 from unittest import mock
 
 import draccus
+import numpy as np
 import pytest
 import yaml
 from lerobot.processor import (
@@ -23,6 +25,8 @@ from lerobot.processor import (
     robot_action_observation_to_transition,
     transition_to_robot_action,
 )
+from lerobot.configs import PreTrainedConfig
+from lerobot.envs import EnvConfig
 from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
 
@@ -53,6 +57,8 @@ STEPS = sorted(
     for name in ProcessorStepRegistry.list()
     if ProcessorStepRegistry.get(name).__module__.startswith(OURS)
 )
+ENVS = ours(EnvConfig.get_known_choices())
+POLICIES = ours(PreTrainedConfig.get_known_choices())
 PRESETS = sorted(p.stem for p in (CONFIGS / "sweep").glob("*.yaml"))
 YAMLS = sorted(str(p.relative_to(CONFIGS)) for p in CONFIGS.rglob("*.yaml"))
 
@@ -60,6 +66,7 @@ YAMLS = sorted(str(p.relative_to(CONFIGS)) for p in CONFIGS.rglob("*.yaml"))
 def test_discovery_finds_what_the_readme_lists():
     assert {"so101_dsgrasp", "so101_dsgrasp_sim"} <= set(ROBOTS)
     assert "dsgrasp_scripted" in TELEOPS and "dsgrasp_gripper" in STEPS
+    assert ENVS == ["dsgrasp_sim"] and POLICIES == ["dsgrasp_reference"]
     assert {"paper", "floor", "bound", "quick"} <= set(PRESETS)
 
 
@@ -203,6 +210,67 @@ def test_processor_step_builds_declares_features_and_steps_deterministically(nam
     for action, telemetry in first:
         assert_finite(action, f"{name} action")
         assert_finite(telemetry, f"{name} telemetry")
+
+
+# -- environments -------------------------------------------------------------------------------
+def run_env(name: str) -> list:
+    """One vectorised env, as lerobot-eval makes it: reset with a seed, TICKS steps of the
+    reference script's actions."""
+    from lerobot.envs import make_env
+
+    from lerobot_dsgrasp.teleop.script import ACTION_KEYS, GraspScript, GraspScriptConfig
+
+    cfg = EnvConfig.get_choice_class(name)()
+    envs = make_env(cfg, n_envs=2)
+    (vec,) = (v for group in envs.values() for v in group.values())
+    script = GraspScript(GraspScriptConfig())
+    try:
+        obs, _ = vec.reset(seed=[3, 4])
+        out = [obs]
+        for t in range(TICKS):
+            a = np.array([[script.action(t)[k] for k in ACTION_KEYS]] * 2, dtype=np.float32)
+            obs, reward, terminated, truncated, info = vec.step(a)
+            out.append(obs)
+    finally:
+        vec.close()
+    return out
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_env_builds_resets_and_steps_deterministically(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # its per-episode file goes under outputs/ here
+    cfg = EnvConfig.get_choice_class(name)()
+    assert cfg.features and set(cfg.features) <= set(cfg.features_map)
+    first = run_env(name)
+    again = run_env(name)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a["agent_pos"], b["agent_pos"])
+    for obs in first:
+        # a policy sees the joint positions (and images), never the simulation's ground truth
+        assert set(obs) <= {"agent_pos", "pixels"}
+        assert obs["agent_pos"].shape == (2, 6) and np.isfinite(obs["agent_pos"]).all()
+    assert not np.array_equal(first[0]["agent_pos"][0], first[-1]["agent_pos"][0])  # it moved
+
+
+# -- policies -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", POLICIES)
+def test_policy_builds_from_an_env_and_selects_an_action(name):
+    import torch
+    from lerobot.policies import make_policy, make_pre_post_processors
+
+    env_cfg = EnvConfig.get_choice_class(ENVS[0])()
+    policy_cfg = PreTrainedConfig.get_choice_class(name)(device="cpu")
+    policy = make_policy(policy_cfg, env_cfg=env_cfg)
+    pre, post = make_pre_post_processors(policy_cfg)
+    batch = pre({"observation.state": torch.zeros(3, 6)})
+
+    def actions():
+        policy.reset()
+        return [post(policy.select_action(batch)) for _ in range(TICKS)]
+
+    first = actions()
+    assert all(torch.equal(a, b) for a, b in zip(first, actions(), strict=True))
+    assert all(a.shape == (3, 6) and torch.isfinite(a).all() for a in first)
 
 
 # -- sweep presets ------------------------------------------------------------------------------

@@ -18,7 +18,10 @@ LAYERS = (
     ("control",),
     ("gripper", "sim"),
     ("robots", "teleop", "processor"),
-    ("studies", "audit", "hardware"),
+    # envs: the gymnasium env drives the so101_dsgrasp_sim robot (and so its gate and the
+    # sim); policies: the reference policy plays teleop/script.py. Both are what LeRobot
+    # registers for lerobot-eval, on top of the robots and the teleop.
+    ("studies", "audit", "hardware", "envs", "policies"),
     ("cli",),
 )
 # Imports between folders of one layer, each with its reason.

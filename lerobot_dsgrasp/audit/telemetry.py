@@ -45,6 +45,7 @@ class Match:
     session: Path
     first_tick: int
     last_tick: int
+    rate_hz: float  # the loop rate of these ticks, from the robot's monotonic clock
 
 
 @dataclass
@@ -62,9 +63,11 @@ class TelemetrySource:
             extra = f" (+ ground truth from {len(self.matches)} sidecar match(es))"
             return "telemetry from observation.state" + (extra if self.matches else "")
         sessions = sorted({m.session.name for m in self.matches})
+        rates = [m.rate_hz for m in self.matches if np.isfinite(m.rate_hz)]
+        rate = f", loop {min(rates):.1f}-{max(rates):.1f} Hz" if rates else ""
         return (
             f"telemetry from the sidecar: {len(self.matches)} episode(s) aligned in "
-            f"{len(sessions)} session(s) under {self.root} ({', '.join(sessions)})"
+            f"{len(sessions)} session(s) under {self.root} ({', '.join(sessions)}{rate})"
         )
 
 
@@ -180,7 +183,9 @@ def attach_telemetry(
                 close_dir=float(close_dir) if close_dir is not None else trace.close_dir,
             )
         )
-        source.matches.append(Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]])))
+        span = float(s.t[rows[-1]] - s.t[rows[0]])
+        rate = (len(rows) - 1) / span if len(rows) > 1 and span > 0 else float("nan")
+        source.matches.append(Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]]), rate))
     return out, source
 
 
