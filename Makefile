@@ -25,10 +25,20 @@ $(PY):
 	echo "creating $(VENV) with $$py"; \
 	"$$py" -m venv $(VENV)
 
+# A fresh install downloads lerobot, torch and mujoco (about 6 GB in the venv, 2-3 minutes):
+# say so first, then print one numbered line per package pip collects (the full log is kept).
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	@echo "installing this package with pip install -e '.[dev]' into $(VENV): on a fresh machine"
+	@echo "lerobot, torch and mujoco download and install (about 6 GB, 2-3 minutes); progress below,"
+	@echo "full log in $(VENV)/pip-install.log"
+	@$(PY) -m pip install --quiet --upgrade pip
+	@set -o pipefail; $(PY) -m pip install -e '.[dev]' 2>&1 | tee $(VENV)/pip-install.log \
+	  | awk '/^(Collecting|Downloading|Installing collected|Successfully installed)/ \
+	         { n++; printf "  [%3d] %s\n", n, substr($$0, 1, 100); fflush() }' \
+	  || { echo "pip install failed; the end of $(VENV)/pip-install.log:" >&2; \
+	       tail -n 30 $(VENV)/pip-install.log >&2; exit 1; }
 	@touch $(STAMP)
+	@echo "installed: $(VENV) is ready"
 
 test: $(STAMP)
 	$(PY) -m ruff check .

@@ -28,7 +28,7 @@ SHORT_SCRIPT = [
     "--teleop.lower_s=0.4",
     "--teleop.open_s=0.4",
 ]
-EPISODE_S = "3.3"
+EPISODE_S = "3.8"  # the 3.3 s script and an idle tail, down to a 43 Hz loop
 
 
 def _env(tmp: Path) -> dict[str, str]:

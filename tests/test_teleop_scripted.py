@@ -110,3 +110,61 @@ def test_a_pause_restarts_the_script(monkeypatch):
     assert teleop.tick == 3
     teleop.get_action()  # 0.96 s after the previous call: an episode was being saved
     assert teleop.tick == 1
+
+
+def _clocked(monkeypatch, times):
+    import lerobot_dsgrasp.teleop.scripted_grasp as mod
+
+    clock = iter(times)
+    monkeypatch.setattr(mod.time, "perf_counter", lambda: next(clock))
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+    teleop.connect()
+    return teleop
+
+
+def test_a_slow_tick_mid_grasp_does_not_restart_but_warns(monkeypatch, caplog):
+    cfg = ScriptedGraspTeleopConfig()
+    mid = cfg.ticks("approach") + 20  # inside the close phase
+    times = [0.02 * i for i in range(mid)] + [0.02 * mid + 0.5, 0.02 * mid + 0.52]
+    teleop = _clocked(monkeypatch, times)
+    with caplog.at_level("WARNING"):
+        for _ in range(len(times)):
+            teleop.get_action()
+    assert teleop.tick == mid + 2 and teleop.n_restarts == 0
+    assert "mid-grasp" in caplog.text and "goes on" in caplog.text
+
+
+def test_a_very_long_pause_mid_grasp_restarts_with_a_warning(monkeypatch, caplog):
+    cfg = ScriptedGraspTeleopConfig()
+    mid = cfg.ticks("approach") + 20
+    times = [0.02 * i for i in range(mid)] + [0.02 * mid + 2.0]
+    teleop = _clocked(monkeypatch, times)
+    with caplog.at_level("WARNING"):
+        for _ in range(len(times)):
+            teleop.get_action()
+    assert teleop.tick == 1 and teleop.n_mid_script_restarts == 1
+    assert "restarted the script" in caplog.text and "episode_time_s" in caplog.text
+
+
+@pytest.mark.parametrize("rate_hz", [50.0, 42.0])
+def test_one_grasp_per_episode_under_lerobot_records_timing(monkeypatch, rate_hz):
+    """lerobot-record's loop, timed: episodes of 5.5 s at the loop's rate, a save pause of
+    0.11 s between them (the shortest measured), slow ticks of 40 ms now and then."""
+    cfg = ScriptedGraspTeleopConfig()
+    times, t, per_episode = [], 0.0, []
+    for _ in range(4):
+        n = int(5.5 * rate_hz)
+        per_episode.append(n)
+        for i in range(n):
+            t += 0.040 if i % 37 == 5 else 1.0 / rate_hz
+            times.append(t)
+        t += 0.11
+    teleop = _clocked(monkeypatch, times)
+    grips = [teleop.get_action()["gripper.pos"] for _ in range(len(times))]
+    start = 0
+    for n in per_episode:
+        ep = grips[start : start + n]
+        closes = sum(1 for a, b in zip(ep, ep[1:], strict=False) if a > b)
+        assert ep[0] == cfg.gripper_open and closes == 1, (rate_hz, start)
+        assert ep[-1] == cfg.gripper_open  # the episode ends in the idle open tail
+        start += n

@@ -176,7 +176,7 @@ def grasp_segments(trace: EpisodeTrace) -> list[tuple[int, int, int]]:
     first = np.flatnonzero(active & ~np.concatenate([[False], active[:-1]]))
     ends = np.flatnonzero(active & ~np.concatenate([active[1:], [False]])) + 1
     starts = np.maximum(first - 1, 0)
-    spans = list(starts[1:]) + [n]
+    spans = list(starts[1:]) + [n] if len(starts) else []  # no active frame: no grasp
     return [(int(s), int(e), int(sp)) for s, e, sp in zip(starts, ends, spans, strict=True)]
 
 

@@ -160,18 +160,28 @@ def attach_telemetry(
     source = TelemetrySource(
         "observation.state" if in_state else "sidecar", root, sessions_searched=len(sessions)
     )
+    order = {id(c): i for i, c in enumerate(kept)}  # sessions in start-time order
+    chosen, by_order = _resolve_in_recording_order(
+        found, order, {t.episode_index: len(t) for t in traces}
+    )
+    if by_order:
+        source.notes.append(
+            "some episodes' frames occur more than once in the sidecar (identical runs of a "
+            "deterministic simulation); each was placed by recording order (episode after "
+            "episode, session after session)"
+        )
     out = []
     for trace in traces:
         ep = trace.episode_index
         hits = found[ep]
-        if len(hits) != 1:
+        if ep not in chosen:
             if in_state:  # the sidecar only adds the ground truth: audit without it
                 if hits:
                     source.notes.append(f"episode {ep}: {len(hits)} sidecar matches, not used")
                 out.append(trace)
                 continue
             raise DatasetError(_refusal(trace, hits, root, len(sessions)))
-        cand, start = hits[0]
+        cand, start = chosen[ep]
         rows = cand.rows[start : start + len(trace)]
         s = cand.session
         added = {k: v[rows] for k, v in s.telemetry.items() if k not in trace.state}
@@ -187,6 +197,50 @@ def attach_telemetry(
         rate = (len(rows) - 1) / span if len(rows) > 1 and span > 0 else float("nan")
         source.matches.append(Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]]), rate))
     return out, source
+
+
+def _resolve_in_recording_order(found: dict, order: dict, lengths: dict) -> tuple[dict, bool]:
+    """The run of ticks of each episode: its only match, or, where an episode's frames occur
+    more than once, the only one consistent with recording order (episode k + 1's ticks come
+    after episode k's, in the same session or a later one). Returns ({episode: (candidate,
+    start)} for the episodes so determined, whether the order was needed). An episode left out
+    is ambiguous (or unmatched); a dataset whose episodes are not in recording order (merged
+    from others) keeps only its unique matches."""
+    chosen = {ep: hits[0] for ep, hits in found.items() if len(hits) == 1}
+    if all(len(hits) <= 1 for hits in found.values()):
+        return chosen, False
+    chain = [ep for ep in sorted(found) if found[ep]]
+
+    def first(ep, hit):
+        cand, start = hit
+        return (order[id(cand)], start)
+
+    def after(ep, hit):
+        cand, start = hit
+        return (order[id(cand)], start + lengths[ep])
+
+    def counts(seq, fits):
+        # assignments of the episodes before (in seq order) compatible with each hit, capped at 2
+        out = []
+        for i, ep in enumerate(seq):
+            if i == 0:
+                out.append([1] * len(found[ep]))
+                continue
+            prev, before = seq[i - 1], list(zip(found[seq[i - 1]], out[-1], strict=True))
+            out.append(
+                [min(2, sum(c for h2, c in before if fits(prev, h2, ep, h))) for h in found[ep]]
+            )
+        return out
+
+    fwd = counts(chain, lambda p, hp, e, h: after(p, hp) <= first(e, h))
+    bwd = counts(chain[::-1], lambda p, hp, e, h: after(e, h) <= first(p, hp))[::-1]
+    if not any(fwd[-1]):
+        return chosen, False  # not in recording order: only the unique matches stand
+    for i, ep in enumerate(chain):
+        used = [h for h, f, b in zip(found[ep], fwd[i], bwd[i], strict=True) if f and b]
+        if len(used) == 1:
+            chosen[ep] = used[0]
+    return chosen, True
 
 
 def _manifest_or_none(path: Path) -> dict:

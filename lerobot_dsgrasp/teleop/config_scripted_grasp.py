@@ -34,14 +34,21 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
     open meanwhile). fps: set it to the loop's fps (lerobot-record's --dataset.fps); one
     get_action() call is one tick."""
 
-    # A pause this long between two get_action() calls restarts the script at its first tick:
-    # lerobot-record's pause to save an episode (save_episode took 210-330 ms for a 5.5 s
-    # episode without images and over a second with a camera, benchmarks/bench_robot.py),
-    # well above a slow tick inside an episode (the longest measured under CPU load with a
-    # 320x240 camera was 71 ms). A restart mid-script logs a warning. None: never restart.
-    restart_after_gap_s: float | None = 0.15
+    # A pause this long between two get_action() calls, once the grasp is over (open phase or
+    # idle tail), restarts the script at its first tick: lerobot-record's pause to save an
+    # episode. Measured (benchmarks/bench_robot.py, 2 cores, 2 busy processes beside it): the
+    # longest pause inside an episode 42 ms, with a 320x240 camera; save_episode of a 5.5 s
+    # episode 114-365 ms without a camera, 1.6-2.6 s with one. None: never restart.
+    restart_after_gap_s: float | None = 0.08
+    # During a grasp a pause restarts the script only when it is this long (an episode shorter
+    # than the script, saved mid-grasp), with a warning; a shorter one is a slow tick, warned
+    # about and ignored.
+    restart_mid_grasp_after_s: float = 1.0
 
     def __post_init__(self) -> None:
         self._validate_script()
         if self.restart_after_gap_s is not None:
             require_in_range("restart_after_gap_s", self.restart_after_gap_s, 0.0, 3600.0, "s")
+        require_in_range(
+            "restart_mid_grasp_after_s", self.restart_mid_grasp_after_s, 0.0, 3600.0, "s"
+        )

@@ -127,6 +127,12 @@ class GraspScript:
         """True once the script is over (repeat=false): the idle open tail."""
         return not self.config.repeat and tick >= self.config.cycle_ticks
 
+    def grasp_over(self, tick: int) -> bool:
+        """True from the open phase on (the gripper has let go) and in the idle tail, or before
+        the close phase: a restart then cuts no grasp."""
+        phase, _ = self.phase_at(tick)
+        return phase in ("open", "approach") or self.in_tail(tick)
+
     def action(self, tick: int) -> dict[str, float]:
         phase, progress = self.phase_at(tick)
         cfg = self.config

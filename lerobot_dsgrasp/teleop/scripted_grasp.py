@@ -2,9 +2,10 @@
 
 It lets lerobot-record / lerobot-teleoperate drive the simulated robot with no hardware. It
 knows nothing of the robot's state: the script is timed in calls to get_action() (one per
-loop tick). After the script it idles open (repeat=false, the default) until a long pause
-between two calls, lerobot-record's pause to save an episode, restarts it: one grasp per
-episode whatever the loop rate, as long as the episode holds the script's ticks.
+loop tick). After the script it idles open (repeat=false, the default) until a pause between
+two calls, lerobot-record's pause to save an episode, restarts it: one grasp per episode
+whatever the loop rate, as long as the episode holds the script's ticks. A pause during a
+grasp (a slow tick) does not restart it unless it is very long; both are logged as warnings.
 """
 
 from __future__ import annotations
@@ -69,31 +70,46 @@ class ScriptedGraspTeleop(Teleoperator):
         now = time.perf_counter()
         gap = self.config.restart_after_gap_s
         if gap is not None and self._last_call_t is not None and now - self._last_call_t > gap:
-            self._restart(now - self._last_call_t)
+            self._on_pause(now - self._last_call_t)
         self._last_call_t = now
         action = self.script.action(self.tick)
         self.tick += 1
         return action
 
-    def _restart(self, pause_s: float) -> None:
-        self.n_restarts += 1
-        if self.tick > 0 and not self.script.in_tail(self.tick):
-            self.n_mid_script_restarts += 1
-            phase, _ = self.script.phase_at(self.tick)
+    def _on_pause(self, pause_s: float) -> None:
+        cfg = self.config
+        if self.script.grasp_over(self.tick):
+            logger.info("%s: %.2f s pause, restarting the script", self, pause_s)
+            self.n_restarts += 1
+            self.tick = 0
+            return
+        phase, _ = self.script.phase_at(self.tick)
+        where = f"tick {self.tick} of {cfg.cycle_ticks}, phase {phase}"
+        if pause_s > cfg.restart_mid_grasp_after_s:
             logger.warning(
-                "%s: a %.3f s pause between two ticks (restart_after_gap_s=%g) restarted the "
-                "script mid-grasp (tick %d of %d, phase %s); if no episode was being saved, "
-                "the loop stalled: raise restart_after_gap_s",
+                "%s: a %.2f s pause mid-grasp (%s) restarted the script: was an episode saved "
+                "before the script ended? An episode must hold the script's %d ticks at the "
+                "loop's rate: lengthen --dataset.episode_time_s",
                 self,
                 pause_s,
-                self.config.restart_after_gap_s,
-                self.tick,
-                self.config.cycle_ticks,
-                phase,
+                where,
+                cfg.cycle_ticks,
             )
+            self.n_restarts += 1
+            self.n_mid_script_restarts += 1
+            self.tick = 0
         else:
-            logger.info("%s: %.2f s pause, restarting the script", self, pause_s)
-        self.tick = 0
+            logger.warning(
+                "%s: a %.3f s pause between two ticks mid-grasp (%s); the script goes on (it "
+                "restarts mid-grasp only after %g s: restart_mid_grasp_after_s). If "
+                "lerobot-record saved an episode here, the episode is shorter than the "
+                "script's %d ticks at the loop's rate: lengthen --dataset.episode_time_s",
+                self,
+                pause_s,
+                where,
+                cfg.restart_mid_grasp_after_s,
+                cfg.cycle_ticks,
+            )
 
     def send_feedback(self, feedback: dict) -> None:
         pass
