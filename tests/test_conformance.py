@@ -19,14 +19,14 @@ import draccus
 import numpy as np
 import pytest
 import yaml
+from lerobot.configs import PreTrainedConfig
+from lerobot.envs import EnvConfig
 from lerobot.processor import (
     ProcessorStepRegistry,
     RobotProcessorPipeline,
     robot_action_observation_to_transition,
     transition_to_robot_action,
 )
-from lerobot.configs import PreTrainedConfig
-from lerobot.envs import EnvConfig
 from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
 
