@@ -264,3 +264,36 @@ def test_an_observation_no_action_followed_is_written_at_disconnect(tmp_path):
     (path,) = find_sessions(tmp_path)
     s = read_session(path)
     assert len(s) == 1 and s.flags[0] == HAS_OBS
+
+
+def test_dsgrasp_attach_writes_a_copy_that_audits_without_its_sidecar(tmp_path, capsys):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_dsgrasp.audit.dataset import TELEMETRY
+    from lerobot_dsgrasp.cli.attach import main
+
+    robot, episodes = _record_session(tmp_path / "telemetry")
+    _dataset(tmp_path / "ds", robot, episodes)
+    out = tmp_path / "copy"
+    args = [f"--root={tmp_path / 'ds'}", f"--output_dir={out}"]
+    assert main([*args, f"--telemetry_dir={tmp_path / 'telemetry'}"]) == 0
+    assert "dsgrasp.telemetry" in capsys.readouterr().out
+    copy = LeRobotDataset("local/copy", root=out)
+    names = copy.features[TELEMETRY]["names"]
+    assert tm.TRUE_STRAIN in names and tm.STRAIN_HAT in names
+    # the state is untouched, and no policy reads the telemetry (nor the ground truth in it)
+    assert copy.features["observation.state"]["names"] == list(tm.motor_features())
+    assert TELEMETRY not in dataset_to_policy_features(copy.features)
+    info, traces = load_dataset(out)
+    traces, source = attach_telemetry(info, traces, tmp_path / "no_sidecar_here")
+    assert source.kind == "dsgrasp.telemetry"
+    original, _ = attach_telemetry(*load_dataset(tmp_path / "ds"), tmp_path / "telemetry")
+    for a, b in zip(traces, original, strict=True):
+        np.testing.assert_allclose(
+            a.state[tm.STRAIN_HAT], b.state[tm.STRAIN_HAT].astype(np.float32), rtol=0, atol=0
+        )
+        (grasp,) = audit_episode(a)
+        assert grasp.contact_tick is not None and grasp.true_peak_pct is not None
+    assert main([*args, f"--telemetry_dir={tmp_path / 'telemetry'}"]) == 2  # exists: refused
+    assert "exists" in capsys.readouterr().err

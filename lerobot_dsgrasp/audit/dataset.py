@@ -19,6 +19,9 @@ import numpy as np
 
 STATE = "observation.state"
 ACTION = "action"
+# The telemetry dsgrasp-attach writes into a copy of a dataset: its own feature, outside what
+# policies read (LeRobot makes policy inputs of observation.* features only).
+TELEMETRY = "dsgrasp.telemetry"
 
 
 class DatasetError(ValueError):
@@ -53,6 +56,8 @@ class DatasetInfo:
     total_episodes: int
     state_names: list[str]
     action_names: list[str]
+    # Names of the dsgrasp.telemetry feature (a dsgrasp-attach copy), merged into the traces.
+    telemetry_names: list[str] = field(default_factory=list)
 
 
 def _names(feature: dict, key: str, root: Path) -> list[str]:
@@ -108,6 +113,7 @@ def load_dataset(
         )
     state_names = _names(features[STATE], STATE, root)
     action_names = _names(features[ACTION], ACTION, root) if ACTION in features else []
+    telemetry_names = _names(features[TELEMETRY], TELEMETRY, root) if TELEMETRY in features else []
     data_dir = root / "data"
     if not data_dir.is_dir() or not any(data_dir.rglob("*.parquet")):
         raise DatasetError(f"{root}: no episode data (data/**/*.parquet is missing)")
@@ -141,6 +147,7 @@ def load_dataset(
         ds = LeRobotDataset(repo_id, root=root, episodes=episodes, video_backend="pyav")
         table = ds.hf_dataset.with_format("numpy")
         columns = [STATE, "episode_index"] + ([ACTION] if action_names else [])
+        columns += [TELEMETRY] if telemetry_names else []
         data = table.select_columns(columns)[:]
     except DatasetError:
         raise
@@ -155,15 +162,21 @@ def load_dataset(
     action = None
     if action_names:
         action = np.asarray(data[ACTION], dtype=np.float64).reshape(-1, len(action_names))
+    telemetry = None
+    if telemetry_names:
+        telemetry = np.asarray(data[TELEMETRY], dtype=np.float64).reshape(-1, len(telemetry_names))
     ep_index = np.asarray(data["episode_index"])
     traces = []
     for ep in np.unique(ep_index):
         rows = ep_index == ep
+        attached = {}
+        if telemetry is not None:
+            attached = {n: telemetry[rows, i] for i, n in enumerate(telemetry_names)}
         traces.append(
             EpisodeTrace(
                 episode_index=int(ep),
                 fps=float(info["fps"]),
-                state={n: state[rows, i] for i, n in enumerate(state_names)},
+                state={**attached, **{n: state[rows, i] for i, n in enumerate(state_names)}},
                 action={}
                 if action is None
                 else {n: action[rows, i] for i, n in enumerate(action_names)},
@@ -177,5 +190,6 @@ def load_dataset(
         total_episodes=int(info.get("total_episodes", len(traces))),
         state_names=state_names,
         action_names=action_names,
+        telemetry_names=telemetry_names,
     )
     return meta, traces

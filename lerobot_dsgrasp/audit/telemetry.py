@@ -14,7 +14,8 @@ identical recordings of a deterministic simulation), is refused by name.
 
 Older datasets (and `telemetry_in_state: true` ones) carry the controller telemetry in
 `observation.state` itself; they are audited from there, and a sidecar, when one matches,
-only adds what the state lacks (the ground truth).
+only adds what the state lacks (the ground truth). A copy written by `dsgrasp-attach`
+(`attach_to_copy`) carries it as its own feature, `dsgrasp.telemetry`, and needs no sidecar.
 """
 
 from __future__ import annotations
@@ -52,16 +53,16 @@ class Match:
 class TelemetrySource:
     """Where the audited telemetry came from."""
 
-    kind: str  # "observation.state" | "sidecar"
+    kind: str  # "observation.state" | "dsgrasp.telemetry" (an attached copy) | "sidecar"
     root: Path | None = None
     sessions_searched: int = 0
     matches: list[Match] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
     def describe(self) -> str:
-        if self.kind == "observation.state":
+        if self.kind != "sidecar":
             extra = f" (+ ground truth from {len(self.matches)} sidecar match(es))"
-            return "telemetry from observation.state" + (extra if self.matches else "")
+            return f"telemetry from {self.kind}" + (extra if self.matches else "")
         sessions = sorted({m.session.name for m in self.matches})
         rates = [m.rate_hz for m in self.matches if np.isfinite(m.rate_hz)]
         rate = f", loop {min(rates):.1f}-{max(rates):.1f} Hz" if rates else ""
@@ -113,7 +114,9 @@ def _compatible(manifest: dict, info: DatasetInfo) -> bool:
 
 
 def has_state_telemetry(info: DatasetInfo) -> bool:
-    return all(k in info.state_names for k in REQUIRED_KEYS)
+    """The dataset carries the controller telemetry itself: in observation.state
+    (telemetry_in_state, older datasets) or as the dsgrasp.telemetry feature (dsgrasp-attach)."""
+    return all(k in info.state_names or k in info.telemetry_names for k in REQUIRED_KEYS)
 
 
 def attach_telemetry(
@@ -126,11 +129,12 @@ def attach_telemetry(
     """
     root = resolve_root(telemetry_dir)
     in_state = has_state_telemetry(info)
-    if in_state and tm.TRUE_STRAIN in info.state_names:
-        return traces, TelemetrySource("observation.state")  # an old dataset: all there
+    kind = "dsgrasp.telemetry" if info.telemetry_names else "observation.state"
+    if in_state and tm.TRUE_STRAIN in info.state_names + info.telemetry_names:
+        return traces, TelemetrySource(kind)  # an old or attached dataset: all there
     if not info.action_names:
         if in_state:
-            return traces, TelemetrySource("observation.state")
+            return traces, TelemetrySource(kind)
         raise DatasetError(
             f"{info.root}: no 'action' feature, so its episodes cannot be aligned to the "
             "robot's telemetry sidecar (the match is on observation.state and action)"
@@ -157,9 +161,7 @@ def attach_telemetry(
         if hit:
             kept.append(cand)
 
-    source = TelemetrySource(
-        "observation.state" if in_state else "sidecar", root, sessions_searched=len(sessions)
-    )
+    source = TelemetrySource(kind if in_state else "sidecar", root, sessions_searched=len(sessions))
     order = {id(c): i for i, c in enumerate(kept)}  # sessions in start-time order
     chosen, by_order = _resolve_in_recording_order(
         found, order, {t.episode_index: len(t) for t in traces}
@@ -282,3 +284,48 @@ def _refusal(trace: EpisodeTrace, hits, root: Path, n_sessions: int) -> str:
         "simulation run twice with the same seed, or an arm that did not move). Point "
         "--telemetry_dir at the one session folder that recorded it."
     )
+
+
+def attach_to_copy(
+    root: str | Path,
+    output_dir: str | Path,
+    repo_id: str | None = None,
+    telemetry_dir: str | Path | None = None,
+) -> tuple[Path, list[str], TelemetrySource]:
+    """Write a copy of the dataset at root with its sidecar telemetry as the feature
+    `dsgrasp.telemetry` (float32, one named column per telemetry key), through LeRobot's
+    dataset tools (`add_features`). observation.state is unchanged; policies never read the
+    new feature. Returns (the copy's root, the column names, where the telemetry came from)."""
+    from lerobot.datasets.dataset_tools import add_features
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from .dataset import TELEMETRY, load_dataset
+
+    out = Path(output_dir).expanduser().resolve()
+    if out.exists():
+        raise DatasetError(f"output_dir={str(out)!r} exists; choose a new folder for the copy")
+    info, traces = load_dataset(root, repo_id)
+    if info.telemetry_names:
+        raise DatasetError(f"{info.root} already has a {TELEMETRY!r} feature")
+    traces, source = attach_telemetry(info, traces, telemetry_dir)
+    keys = sorted({k for t in traces for k in t.state} - set(info.state_names))
+    if not keys:
+        raise DatasetError(f"{info.root}: no telemetry beyond observation.state to attach")
+    table = {
+        t.episode_index: np.stack(
+            [t.state.get(k, np.full(len(t), np.nan)) for k in keys], axis=1
+        ).astype(np.float32)
+        for t in traces
+    }
+
+    def value(row, episode, frame):
+        return table[int(episode)][int(frame)]
+
+    ds = LeRobotDataset(info.repo_id, root=info.root, video_backend="pyav")
+    add_features(
+        ds,
+        {TELEMETRY: (value, {"dtype": "float32", "shape": [len(keys)], "names": keys})},
+        output_dir=out,
+        repo_id=f"{info.repo_id}_telemetry",
+    )
+    return out, keys, source
