@@ -94,7 +94,7 @@ def test_cli_side_by_side(dataset, tmp_path, capsys):
     text = capsys.readouterr().out
     assert code == 0, text
     assert "off damage" in text and "on damage" in text
-    assert "damage in 1/2 episodes as recorded, 0/2 with the controller on" in text
+    assert "damage in 1/2 episodes with the requests unbounded, 0/2 with the controller on" in text
     report = json.loads((out / "replay.json").read_text())
     assert report["summary"] == {"damaged_off": 1, "damaged_on": 0, "episodes": 2}
     assert (out / "replay_episode_0000.png").is_file()

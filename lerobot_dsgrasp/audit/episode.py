@@ -132,12 +132,12 @@ def require_telemetry(state_names: list[str], root: object = "") -> None:
     if not missing:
         return
     hint = (
-        "it was recorded without the effort channel (plain so101_follower, or "
-        "telemetry_in_state=false); use the replay audit (dsgrasp-audit --replay.enabled=true) "
-        "to replay its gripper commands onto so101_dsgrasp_sim"
+        "the telemetry of a dsgrasp robot's recording is in its telemetry sidecar "
+        "(lerobot_dsgrasp.audit.telemetry.attach_telemetry aligns it); a plain so101_follower "
+        "recording has none: use the replay audit (dsgrasp-audit --replay.enabled=true) to "
+        "replay its gripper commands onto so101_dsgrasp_sim"
         if tm.EFFORT in missing
-        else "record with --robot.type=so101_dsgrasp or so101_dsgrasp_sim and "
-        "telemetry_in_state=true"
+        else "record with --robot.type=so101_dsgrasp or so101_dsgrasp_sim"
     )
     raise DatasetError(
         f"{root}: observation.state lacks {', '.join(missing)}; {hint}. "

@@ -226,7 +226,7 @@ def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> None:
 
     t = np.arange(result.n_ticks) / SIM_FPS
     fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(t, result.off.true_strain * 100, label="controller off (as recorded)")
+    ax.plot(t, result.off.true_strain * 100, label="controller off (requests unbounded)")
     ax.plot(t, result.on.true_strain * 100, label=f"controller on ({cfg.controller})")
     ax.axhline(cfg.damage_strain_pct, color="tab:red", ls="--", lw=1, label="damage line")
     ax.axhline(cfg.control.epsilon_pct, color="k", ls=":", lw=1, label="epsilon")
@@ -269,6 +269,12 @@ def run_replay_audit(cfg) -> int:
         f"epsilon {rc.control.epsilon_pct:g} %, k_min {rc.control.k_min_n_per_m:g} N/m"
     )
     print(replay_table(results))
+    if str(info.robot_type).startswith("so101_dsgrasp"):
+        print(
+            f"note: recorded on {info.robot_type}, whose controller bounded these requests: "
+            "'off' shows what the recorded requests do unbounded, not what the recording did "
+            "(dsgrasp-audit without --replay audits that, from the robot's telemetry sidecar)"
+        )
     print(
         "held% = the largest strain held for >= "
         f"{rc.damage_ticks} ticks (damage when above {rc.damage_strain_pct:g} %)"
@@ -290,7 +296,7 @@ def run_replay_audit(cfg) -> int:
             plot_replay(out / f"replay_episode_{r.episode:04d}.png", r, rc)
     s = report["summary"]
     print(
-        f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes as recorded, "
+        f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes with the requests unbounded, "
         f"{s['damaged_on']}/{s['episodes']} with the controller on; report in "
         f"{out}/replay.json"
     )
