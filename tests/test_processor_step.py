@@ -130,3 +130,24 @@ def test_a_sample_the_robot_rejected_is_not_acted_on():
     assert step.telemetry["dsgrasp.fault"] == 1.0
     out = pipe(({"gripper.pos": 0.0}, obs))
     assert out["gripper.pos"] < before  # a good sample resumes the close
+
+
+def test_the_step_can_write_its_own_telemetry_sidecar(tmp_path):
+    from lerobot_dsgrasp.gripper.sidecar import find_sessions, read_session
+
+    step = DsgraspGripperStep(telemetry_sidecar=True, telemetry_dir=str(tmp_path))
+    pipe = RobotProcessorPipeline(
+        steps=[step],
+        to_transition=robot_action_observation_to_transition,
+        to_output=transition_to_robot_action,
+    )
+    for i in range(5):
+        obs = {"gripper.pos": 40.0 - i, "gripper.effort": 0.1, "wrist_roll.pos": 1.0}
+        pipe(({"gripper.pos": 0.0, "wrist_roll.pos": 1.0}, obs))
+    (path,) = find_sessions(tmp_path)
+    s = read_session(path)
+    assert s.manifest["robot_type"] == "dsgrasp_gripper" and s.complete.sum() == 5
+    assert s.state_names == ["gripper.pos", "gripper.effort", "wrist_roll.pos"]
+    assert s.action[:, 0].tolist() == [0.0] * 5  # the request, not the bounded goal
+    assert s.telemetry["dsgrasp.active"][-1] == 1.0
+    assert not DsgraspGripperStep().telemetry_sidecar  # off unless asked for

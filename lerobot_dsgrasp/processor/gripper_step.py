@@ -51,6 +51,10 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     position_key: str = "gripper.pos"
     effort_key: str = "gripper.effort"
     effort_sign: float = 1.0
+    # Write the step's own telemetry sidecar (gripper/sidecar.py: the tick's float observation
+    # keys, the action it received, its gate's telemetry) under telemetry_dir, one session from
+    # the first action to the process's end; off by default inside a user's pipeline.
+    telemetry_sidecar: bool = False
 
     def __post_init__(self) -> None:
         # from_pretrained passes the saved get_config() back, nested configs as dicts.
@@ -66,6 +70,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
         self.gate: GripperGate = self.make_gate(
             close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
         )
+        self._sidecar = None
 
     def action(self, action: RobotAction) -> RobotAction:
         observation = self.transition.get(TransitionKey.OBSERVATION) or {}
@@ -88,6 +93,8 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             effort *= self.effort_sign
         gap = self._jaw.gap_m(pos) if pos is not None else None
         self.gate.observe(pos, gap, effort)
+        if self.telemetry_sidecar:
+            self._write_sidecar(observation, action)  # the request, before the gate rewrites it
         goal = self.gate.command(_finite_or_none(action[self.position_key]))
         if goal is None:
             del action[self.position_key]  # nothing safe to send yet: the robot keeps its goal
@@ -98,6 +105,32 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     @property
     def telemetry(self) -> dict[str, float]:
         return self.gate.telemetry()
+
+    def _write_sidecar(self, observation: dict, action: RobotAction) -> None:
+        """This tick: the observation, the gate's telemetry on its sample and the request it
+        answers; the same layout the robots write."""
+        from lerobot_dsgrasp.gripper.sidecar import SidecarWriter
+
+        if self._sidecar is None:
+            state = [k for k, v in observation.items() if isinstance(v, float | int)]
+            jaw = self._jaw
+            self._sidecar = SidecarWriter(
+                self.telemetry_dir,
+                robot_type=STEP_NAME,
+                robot_id=None,
+                state_names=state,
+                action_names=list(action),
+                manifest={
+                    "config": self.get_config(),
+                    "jaw": {
+                        "close_dir": jaw.close_dir,
+                        "closed_pos": jaw.closed_pos,
+                        "units_per_m": jaw.units_per_m,
+                    },
+                },
+            )
+        self._sidecar.observe(observation, self.gate.telemetry())
+        self._sidecar.act(action)
 
     def reset(self) -> None:
         self.gate.reset()
