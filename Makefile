@@ -25,18 +25,23 @@ $(PY):
 	echo "creating $(VENV) with $$py"; \
 	"$$py" -m venv $(VENV)
 
-# A fresh install downloads lerobot, torch and mujoco (about 6 GB in the venv, 2-3 minutes):
-# say so first, then print one numbered line per package pip collects (the full log is kept).
+# A fresh install downloads lerobot, torch and mujoco (6.3 GB in the venv, 1 min 54 s on the dev
+# machine): say so first, then print one numbered line per package pip collects and, while pip
+# installs them without a word, the seconds elapsed every 20 s (the full log is kept).
 $(STAMP): pyproject.toml | $(PY)
 	@echo "installing this package with pip install -e '.[dev]' into $(VENV): on a fresh machine"
-	@echo "lerobot, torch and mujoco download and install (about 6 GB, 2-3 minutes); progress below,"
+	@echo "lerobot, torch and mujoco download and install (about 6 GB, a few minutes); progress below,"
 	@echo "full log in $(VENV)/pip-install.log"
 	@$(PY) -m pip install --quiet --upgrade pip
-	@set -o pipefail; $(PY) -m pip install -e '.[dev]' 2>&1 | tee $(VENV)/pip-install.log \
+	@set -o pipefail; start=$$SECONDS; \
+	( while sleep 20; do echo "  ... $$((SECONDS - start)) s"; done ) & beat=$$!; \
+	$(PY) -m pip install -e '.[dev]' 2>&1 | tee $(VENV)/pip-install.log \
 	  | awk '/^(Collecting|Downloading|Installing collected|Successfully installed)/ \
-	         { n++; printf "  [%3d] %s\n", n, substr($$0, 1, 100); fflush() }' \
-	  || { echo "pip install failed; the end of $(VENV)/pip-install.log:" >&2; \
-	       tail -n 30 $(VENV)/pip-install.log >&2; exit 1; }
+	         { n++; printf "  [%3d] %s\n", n, substr($$0, 1, 100); fflush() }'; \
+	status=$$?; kill $$beat 2>/dev/null; \
+	if [ $$status -ne 0 ]; then echo "pip install failed; the end of $(VENV)/pip-install.log:" >&2; \
+	  tail -n 30 $(VENV)/pip-install.log >&2; exit 1; fi; \
+	echo "  pip took $$((SECONDS - start)) s"
 	@touch $(STAMP)
 	@echo "installed: $(VENV) is ready"
 
