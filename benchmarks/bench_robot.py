@@ -399,7 +399,7 @@ def main() -> None:
         bench_camera(20 if args.quick else 200)
         bench_sim_camera(100 if args.quick else 1500)
         for camera in (False, True):
-            bench_record_loop(2.0 if args.quick else 5.5, 2 if args.quick else 4, camera)
+            bench_record_loop(2.0 if args.quick else 6.0, 2 if args.quick else 4, camera)
     finally:
         for p in hogs:  # only the processes this run started
             p.terminate()

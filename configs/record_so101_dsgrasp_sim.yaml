@@ -38,7 +38,7 @@ dataset:
   repo_id: local/dsgrasp_sim
   single_task: grasp the cube and lift it
   fps: 50                       # the simulation advances 20 ms per action
-  episode_time_s: 5.5           # the script's cycle: approach, close, lift, hold, lower, open
+  episode_time_s: 6.0           # the 3.4 s script (approach .. open) and an idle open tail, down to 28 Hz
   reset_time_s: 0
   num_episodes: 4
   video: false

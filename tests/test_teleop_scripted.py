@@ -59,11 +59,12 @@ def test_single_shot_by_default_then_an_idle_open_tail_and_repeat_on_request():
     assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
 
 
-def test_the_default_script_fits_a_default_episode_at_42_hz():
-    # docs/lerobot.md records with --dataset.episode_time_s=5.5: the whole script and an idle
-    # open tail must fit in the ticks a slow loop gets through in that time.
+def test_the_default_script_fits_a_default_episode_at_the_slowest_rate_measured():
+    # docs/lerobot.md records with --dataset.episode_time_s=6: the whole script and an idle
+    # open tail must fit in the ticks the slowest measured loop (30.9 Hz, a camera and two busy
+    # processes on 2 cores) gets through in that time.
     cfg = ScriptedGraspTeleopConfig()
-    assert cfg.cycle_ticks <= 42 * 5.5
+    assert cfg.cycle_ticks < 30.9 * 6
     assert cfg.gripper_open > cfg.gripper_close
 
 
@@ -146,19 +147,19 @@ def test_a_very_long_pause_mid_grasp_restarts_with_a_warning(monkeypatch, caplog
     assert "restarted the script" in caplog.text and "episode_time_s" in caplog.text
 
 
-@pytest.mark.parametrize("rate_hz", [50.0, 42.0])
+@pytest.mark.parametrize("rate_hz", [50.0, 31.0])
 def test_one_grasp_per_episode_under_lerobot_records_timing(monkeypatch, rate_hz):
-    """lerobot-record's loop, timed: episodes of 5.5 s at the loop's rate, a save pause of
-    0.11 s between them (the shortest measured), slow ticks of 40 ms now and then."""
+    """lerobot-record's loop, timed: episodes of 6 s at the loop's rate, a save pause of
+    0.12 s between them (the shortest measured), slow ticks of 80 ms now and then."""
     cfg = ScriptedGraspTeleopConfig()
     times, t, per_episode = [], 0.0, []
     for _ in range(4):
-        n = int(5.5 * rate_hz)
+        n = int(6.0 * rate_hz)
         per_episode.append(n)
         for i in range(n):
-            t += 0.040 if i % 37 == 5 else 1.0 / rate_hz
+            t += 0.080 if i % 37 == 5 else 1.0 / rate_hz
             times.append(t)
-        t += 0.11
+        t += 0.12
     teleop = _clocked(monkeypatch, times)
     grips = [teleop.get_action()["gripper.pos"] for _ in range(len(times))]
     start = 0

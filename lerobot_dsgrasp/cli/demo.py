@@ -24,7 +24,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-EPISODE_S = 5.5  # the scripted teleop's default cycle: one grasp per episode
+EPISODE_S = 6.0  # the scripted teleop's 3.4 s script and an idle tail: one grasp per episode
 RUNS = (
     # (name, controller, episodes)
     ("strain", "strain", 3),

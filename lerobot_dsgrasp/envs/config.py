@@ -52,8 +52,8 @@ if GYM_ID not in gym.registry:
 class DsgraspSimEnvConfig(EnvConfig):
     task: str | None = TASK
     fps: int = 50
-    # 5 s at 50 Hz: the reference script (4.6 s) and an idle open tail.
-    episode_length: int = 250
+    # 4 s at 50 Hz: the reference script (3.4 s) and an idle open tail.
+    episode_length: int = 200
     # Who owns the gripper, and its settings (the simulation preset, amperes).
     controller: str = "strain"
     control: ControllerConfig = field(default_factory=ControllerConfig)

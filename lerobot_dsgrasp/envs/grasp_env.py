@@ -38,7 +38,7 @@ class GraspLiftEnv(gym.Env):
     def __init__(
         self,
         robot,
-        episode_length: int = 250,
+        episode_length: int = 200,
         lift_success_mm: float = 30.0,
         lift_hold_ticks: int = 10,
         damage_strain_pct: float = 1.5,

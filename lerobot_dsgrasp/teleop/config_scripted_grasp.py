@@ -29,17 +29,18 @@ __all__ = [
 @dataclass(kw_only=True)
 class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
     """One grasp per episode: record with --dataset.episode_time_s at least the script's
-    length at the slowest loop rate you expect (the default 5.5 s holds the default 4.6 s
-    script down to 42 Hz) and --dataset.reset_time_s=0 (or any reset time: the script idles
-    open meanwhile). fps: set it to the loop's fps (lerobot-record's --dataset.fps); one
+    length at the slowest loop rate you expect (the default 6 s holds the default 3.4 s script
+    down to 28 Hz) and --dataset.reset_time_s=0 (or any reset time: the script idles open
+    meanwhile). fps: set it to the loop's fps (lerobot-record's --dataset.fps); one
     get_action() call is one tick."""
 
     # A pause this long between two get_action() calls, once the grasp is over (open phase or
     # idle tail), restarts the script at its first tick: lerobot-record's pause to save an
-    # episode. Measured (benchmarks/bench_robot.py, 2 cores, 2 busy processes beside it): the
-    # longest pause inside an episode 42 ms, with a 320x240 camera; save_episode of a 5.5 s
-    # episode 114-365 ms without a camera, 1.6-2.6 s with one. None: never restart.
-    restart_after_gap_s: float | None = 0.08
+    # episode. Measured (benchmarks/bench_robot.py on 2 cores, 4 x 6 s episodes): the longest
+    # pause between two ticks inside an episode 36 ms, 79 ms with two busy processes beside it
+    # (and a 320x240 camera); save_episode 125-180 ms without a camera, 1.0-1.2 s with one, and
+    # longer under load. None: never restart.
+    restart_after_gap_s: float | None = 0.1
     # During a grasp a pause restarts the script only when it is this long (an episode shorter
     # than the script, saved mid-grasp), with a warning; a shorter one is a slow tick, warned
     # about and ignored.

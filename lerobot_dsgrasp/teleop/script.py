@@ -49,14 +49,16 @@ class GraspScriptConfig:
 
     # The script is timed in ticks of this rate: set it to the loop's fps.
     fps: int = 50
-    # Phase durations, seconds: 4.6 s = 230 ticks at 50 Hz. An episode of 5.5 s holds the whole
-    # script down to a loop rate of 230 / 5.5 = 42 Hz, and ends in an idle open tail.
+    # Phase durations, seconds: 3.4 s = 170 ticks at 50 Hz. An episode of 6 s holds the whole
+    # script down to a loop rate of 170 / 6 = 28.3 Hz (the slowest measured: 30.9 Hz, recording
+    # with a 320x240 camera beside two busy processes on 2 cores, benchmarks/bench_robot.py
+    # --cpu_load=2), and ends in an idle open tail.
     approach_s: float = 0.2
-    close_s: float = 1.6
-    lift_s: float = 1.0
-    hold_s: float = 0.6
-    lower_s: float = 0.8
-    open_s: float = 0.4
+    close_s: float = 1.3
+    lift_s: float = 0.8
+    hold_s: float = 0.4
+    lower_s: float = 0.4
+    open_s: float = 0.3
     # false (default): after one script the gripper stays open at the grasp pose (the idle
     # tail) until a restart; true: the script starts over at once.
     repeat: bool = False
