@@ -297,3 +297,15 @@ def test_dsgrasp_attach_writes_a_copy_that_audits_without_its_sidecar(tmp_path, 
         assert grasp.contact_tick is not None and grasp.true_peak_pct is not None
     assert main([*args, f"--telemetry_dir={tmp_path / 'telemetry'}"]) == 2  # exists: refused
     assert "exists" in capsys.readouterr().err
+
+
+def test_identical_sessions_are_told_apart_by_the_command_line_that_recorded(tmp_path):
+    from lerobot_dsgrasp.audit.telemetry import _recorded_into
+
+    root = tmp_path / "ds"
+    ok = {"argv": ["lerobot-record", "--dataset.root=ds"], "cwd": str(tmp_path)}
+    other = {"argv": ["lerobot-record", f"--dataset.root={tmp_path / 'other'}"], "cwd": "/"}
+    by_repo = {"argv": ["x", "--dataset.repo_id=me/ds"], "hf_lerobot_home": str(tmp_path / "h")}
+    assert _recorded_into(ok, root) and not _recorded_into(other, root)
+    assert _recorded_into(by_repo, tmp_path / "h" / "me" / "ds")
+    assert not _recorded_into({}, root)

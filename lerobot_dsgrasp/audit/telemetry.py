@@ -162,6 +162,13 @@ def attach_telemetry(
             kept.append(cand)
 
     source = TelemetrySource(kind if in_state else "sidecar", root, sessions_searched=len(sessions))
+    # Identical runs in several sessions: keep the session whose command line recorded into
+    # this dataset, where one does.
+    for ep, hits in found.items():
+        if len({id(c) for c, _ in hits}) > 1:
+            own = [(c, st) for c, st in hits if _recorded_into(c.session.manifest, info.root)]
+            if own:
+                found[ep] = own
     order = {id(c): i for i, c in enumerate(kept)}  # sessions in start-time order
     chosen, by_order = _resolve_in_recording_order(
         found, order, {t.episode_index: len(t) for t in traces}
@@ -243,6 +250,28 @@ def _resolve_in_recording_order(found: dict, order: dict, lengths: dict) -> tupl
         if len(used) == 1:
             chosen[ep] = used[0]
     return chosen, True
+
+
+def _recorded_into(manifest: dict, root: Path) -> bool:
+    """Whether the session's command line wrote the dataset at root (--dataset.root, or
+    --dataset.repo_id under HF_LEROBOT_HOME, resolved as that process saw them)."""
+    cwd = Path(manifest.get("cwd") or ".")
+    home = manifest.get("hf_lerobot_home")
+    root = Path(root).resolve()
+    for arg in manifest.get("argv") or []:
+        key, _, value = str(arg).partition("=")
+        if key == "--dataset.root" and value:
+            where = Path(value).expanduser()
+            if (where if where.is_absolute() else cwd / where).resolve() == root:
+                return True
+        elif (
+            key == "--dataset.repo_id"
+            and value
+            and home
+            and (Path(home).expanduser() / value).resolve() == root
+        ):
+            return True
+    return False
 
 
 def _manifest_or_none(path: Path) -> dict:

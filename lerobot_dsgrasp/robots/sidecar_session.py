@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import sys
 from importlib import metadata
 
@@ -54,6 +55,10 @@ def open_sidecar(robot, jaw: dict, extra: dict | None = None) -> SidecarWriter |
             "mujoco": _version("mujoco"),
         },
         "argv": list(sys.argv),
+        # where a relative --dataset.root on that command line points, and where LeRobot puts
+        # a dataset given only a repo_id: the audit's tie-break between identical sessions
+        "cwd": os.getcwd(),
+        "hf_lerobot_home": os.environ.get("HF_LEROBOT_HOME"),
         **(extra or {}),
     }
     writer = SidecarWriter(
