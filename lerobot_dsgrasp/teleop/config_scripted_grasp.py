@@ -36,10 +36,10 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
 
     # A pause this long between two get_action() calls, once the grasp is over (open phase or
     # idle tail), restarts the script at its first tick: lerobot-record's pause to save an
-    # episode. Measured (benchmarks/bench_robot.py on 2 cores, 4 x 6 s episodes): the longest
-    # pause between two ticks inside an episode 36 ms, 79 ms with two busy processes beside it
-    # (and a 320x240 camera); save_episode 125-180 ms without a camera, 1.0-1.2 s with one, and
-    # longer under load. None: never restart.
+    # episode. Measured (benchmarks/bench_robot.py [5], 2 cores, 4 episodes per run): the longest
+    # pause between two ticks inside an episode was 36 ms on the quietest run and 79 ms with a
+    # 320x240 camera and two busy processes beside it; save_episode took at least 125 ms
+    # without a camera (1.0 s with one), longer under load. None: never restart.
     restart_after_gap_s: float | None = 0.1
     # During a grasp a pause restarts the script only when it is this long (an episode shorter
     # than the script, saved mid-grasp), with a warning; a shorter one is a slow tick, warned
