@@ -57,7 +57,7 @@ def test_recovers_the_configured_sigma_within_20_percent(preset):
 
 
 def test_floor_table_is_the_paper_formula_at_both_ends():
-    control = ControllerConfig()
+    control = ControllerConfig.paper_law()
     rows = floor_table(control, threshold=0.0099, speeds=[2.0, 5.0])
     for row in rows:
         common = dict(
@@ -138,7 +138,7 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
-        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None)))
+        fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None, jitter=0.0)))
         with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
             from lerobot.robots.utils import make_robot_from_config
 
