@@ -1,14 +1,24 @@
-"""The reference policy: the grasp script, one tick per select_action() call."""
+"""The reference policy: the grasp script, one tick per select_action() call.
+
+One difference from the teleoperator: during the approach the gripper request is the jaw's own
+observed position (`observation.state`'s gripper.pos), so the jaw stays where the env spawned it
+(2 mm wider than the cube) instead of opening wide first, and the close starts from there as the
+paper's trials start it (and as the matching `dsgrasp-sweep` cell does). A long free close would
+give effort noise more ticks to open the controller's slow window early.
+"""
 
 from __future__ import annotations
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from lerobot_dsgrasp.teleop.script import ACTION_KEYS, GraspScript
 
 from .configuration_dsgrasp_reference import NAME, DsgraspReferenceConfig
+
+GRIPPER = ACTION_KEYS.index("gripper.pos")  # the env's state and action share this order
 
 
 class DsgraspReferencePolicy(PreTrainedPolicy):
@@ -37,10 +47,15 @@ class DsgraspReferencePolicy(PreTrainedPolicy):
         return 1
 
     def _action(self, batch: dict) -> Tensor:
+        phase, _ = self.script.phase_at(self.tick)
         act = self.script.action(self.tick)
         self.tick += 1
         row = torch.tensor([act[k] for k in ACTION_KEYS], dtype=torch.float32)
-        return row.expand(self._batch_size(batch), -1).clone()
+        out = row.expand(self._batch_size(batch), -1).clone()
+        state = batch.get(OBS_STATE)
+        if phase == "approach" and self.tick <= self.config.cycle_ticks and state is not None:
+            out[:, GRIPPER] = state[:, GRIPPER].to(out.dtype).cpu()  # leave the jaw where it is
+        return out
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

@@ -1,0 +1,63 @@
+"""lerobot-eval runs the dsgrasp_sim env and the dsgrasp_reference policy, found by plugin
+discovery alone, and the per-episode records land beside eval's own output."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+BIN = Path(sys.executable).parent
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("controller", "damaged"), [("strain", False), ("fixed_high", True)])
+def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, controller, damaged):
+    out = tmp_path / "eval"
+    proc = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            "--policy.type=dsgrasp_reference",
+            "--env.type=dsgrasp_sim",
+            f"--env.controller={controller}",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=2",
+            f"--output_dir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "HF_HUB_OFFLINE": "1"},
+        cwd=tmp_path,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    rows = [json.loads(line) for line in (out / "dsgrasp_episodes.jsonl").read_text().splitlines()]
+    assert sorted(r["seed"] for r in rows) == [1000, 1001]  # the genuine rollouts only
+    for r in rows:
+        assert r["grasp"] and r["damage"] == damaged and r["success"] == (not damaged)
+        assert r["controller"] == controller and r["epsilon_pct"] == pytest.approx(1.5)
+        assert r["fault_code"] == 0 and r["peak_true_strain_pct"] > 0
+    assert info["overall"]["pc_success"] == (0.0 if damaged else 100.0)
+
+
+def test_the_reference_policy_leaves_the_jaw_where_it_is_during_the_approach():
+    from lerobot_dsgrasp.policies.configuration_dsgrasp_reference import DsgraspReferenceConfig
+    from lerobot_dsgrasp.policies.modeling_dsgrasp_reference import DsgraspReferencePolicy
+
+    cfg = DsgraspReferenceConfig()
+    policy = DsgraspReferencePolicy(cfg)
+    state = torch.tensor([[0, 0, 0, 0, 0, 31.5], [0, 0, 0, 0, 0, 33.25]])
+    policy.reset()
+    first = policy.select_action({"observation.state": state})
+    assert first[:, 5].tolist() == [31.5, 33.25]  # each env's own jaw, not the wide open
+    for _ in range(cfg.ticks("approach")):
+        closing = policy.select_action({"observation.state": state})
+    assert closing[:, 5].tolist() == [cfg.gripper_close] * 2
+    with pytest.raises(NotImplementedError, match="nothing to train"):
+        policy.forward({})
