@@ -16,6 +16,7 @@ BIN = Path(sys.executable).parent
         "dsgrasp-sweep",
         "dsgrasp-audit",
         "dsgrasp-calibrate-noise",
+        "dsgrasp-calibrate-alpha",
         "dsgrasp-trial",
         "dsgrasp-attach",
     ],
