@@ -90,10 +90,12 @@ def test_nan_effort_never_closes_further():
     step = DsgraspGripperStep()
     pipe = pipeline(step)
     out = None
-    for _ in range(15):
-        out = pipe(({"gripper.pos": 0.0}, {"gripper.pos": 30.0, "gripper.effort": 0.12}))
+    for i in range(15):  # wider than the object, a jittering effort: the close is under way
+        obs = {"gripper.pos": 45.0, "gripper.effort": 0.12 + 0.001 * (i % 3)}
+        out = pipe(({"gripper.pos": 0.0}, obs))
     before = out["gripper.pos"]
-    out = pipe(({"gripper.pos": 0.0}, {"gripper.pos": 30.0, "gripper.effort": float("nan")}))
+    assert before < 45.0
+    out = pipe(({"gripper.pos": 0.0}, {"gripper.pos": 45.0, "gripper.effort": float("nan")}))
     assert out["gripper.pos"] == before
     assert step.telemetry["dsgrasp.fault"] == 1.0
 
@@ -117,19 +119,29 @@ def _config_name(directory) -> str:
 
 def test_a_sample_the_robot_rejected_is_not_acted_on():
     # so101_dsgrasp with controller=off reports the last good effort on a rejected sample,
-    # with dsgrasp.fault = 1: the step must hold, not close on the stale value.
+    # with dsgrasp.fault = 1: the step must hold, not close on the stale value. The jaw starts
+    # wider than the object (a start inside it is START_IN_CONTACT) and the effort jitters
+    # (an exactly repeated reading is STUCK_EFFORT).
     step = DsgraspGripperStep()
     pipe = pipeline(step)
-    obs = {"gripper.pos": 30.0, "gripper.effort": 0.12, "dsgrasp.fault": 0.0}
+
+    def obs(i, fault=0.0):
+        return {
+            "gripper.pos": 45.0,
+            "gripper.effort": 0.12 + 0.001 * (i % 3),
+            "dsgrasp.fault": fault,
+        }
+
     out = None
-    for _ in range(15):
-        out = pipe(({"gripper.pos": 0.0}, obs))
+    for i in range(15):
+        out = pipe(({"gripper.pos": 0.0}, obs(i)))
     before = out["gripper.pos"]
-    for _ in range(3):
-        out = pipe(({"gripper.pos": 0.0}, {**obs, "dsgrasp.fault": 1.0}))
+    assert before < 45.0 and step.telemetry["dsgrasp.fault_code"] == 0.0  # closing
+    for i in range(3):
+        out = pipe(({"gripper.pos": 0.0}, obs(i, fault=1.0)))
         assert out["gripper.pos"] == before
     assert step.telemetry["dsgrasp.fault"] == 1.0
-    out = pipe(({"gripper.pos": 0.0}, obs))
+    out = pipe(({"gripper.pos": 0.0}, obs(0)))
     assert out["gripper.pos"] < before  # a good sample resumes the close
 
 

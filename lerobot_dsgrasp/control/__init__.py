@@ -5,9 +5,10 @@ return commands. See docs/method.md for each equation beside the function comput
 """
 
 from .certificate import Certificate, FloorParts, certified_floor
-from .config import ControllerConfig, DetectorConfig, StiffnessFitConfig
+from .config import ControllerConfig
 from .controller import GraspController
 from .detector import ContactDetector, threshold_from_noise
+from .detector_config import DetectorConfig, StiffnessFitConfig
 from .estimate import certified_true_strain, force_proxy, is_certified, stop_force, strain_estimate
 from .faults import FaultCode
 from .fixed_force import FixedForceController

@@ -8,9 +8,8 @@ strain bound in percent) becomes the goal position actually sent:
   strain law, then holds. Its velocity command is realised by moving the goal position each
   tick (the STS3215 has no current mode), never further closed than the request itself;
 - a request to open passes through unchanged and ends the grasp; the next close re-arms the
-  controller (new baseline, detector disarmed) once the jaw has reached the open goal
-  (a jaw that never gets there is reported once by a logged warning, see
-  OPEN_STALL_WARN_TICKS);
+  controller (new baseline, detector disarmed) once the jaw has reached the open goal (a
+  jaw that never gets there is logged once, see OPEN_STALL_WARN_TICKS);
 - `open_deadband` around the jaw position: a grasp starts only when the request is more than
   that more closed than the jaw, and ends only when it is more than that more open (the jaw
   position jitters and overshoots). A smaller closing request is held, never passed through,
