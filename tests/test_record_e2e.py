@@ -95,9 +95,7 @@ def _episodes(root, sidecars: Path):
     info, traces = load_dataset(root)
     traces, source = attach_telemetry(info, traces, sidecars)
     assert source.kind == "sidecar"
-    return [
-        (t.state, np.stack([t.action[n] for n in info.action_names], axis=1)) for t in traces
-    ]
+    return [(t.state, np.stack([t.action[n] for n in info.action_names], axis=1)) for t in traces]
 
 
 def test_recorded_dataset_holds_what_a_policy_sees_and_the_sidecar_the_rest(recorded):
