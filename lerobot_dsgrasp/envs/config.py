@@ -14,7 +14,8 @@ appended as one JSON line to `episodes_file`, by default `dsgrasp_episodes.jsonl
 lerobot-eval's own output (its eval_info.json keeps only reward, success and seed).
 
 The defaults are what the controller's certificate covers: k = 4000 N/m >= k_min = 2000 N/m,
-epsilon 1.5 % above the detection floor of every cube size at 5 mm/s.
+epsilon 1.5 % above the certified floor of every cube size at the default close (1.39 % at
+35 mm: v_close 4 mm/s, a 0.2 mm/s slow window).
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerobot_dsgrasp.control import FaultCode
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import is_damaged, longest_run_above
 
@@ -29,7 +30,7 @@ ACTION_KEYS = tuple(f"{m}.pos" for m in tm.MOTORS)
 # lerobot-eval passes this in reset(options=...) for a genuine new rollout (gymnasium's
 # autoreset passes nothing); lerobot.envs.utils.NEW_ROLLOUT_OPTION.
 NEW_ROLLOUT_OPTION = "lerobot_new_rollout"
-FAULT_CODE = "dsgrasp.fault_code"  # reported by gates that classify faults; else dsgrasp.fault
+FAULT_CODE = tm.FAULT_CODE  # reported by gates that classify faults; else dsgrasp.fault
 
 
 class GraspLiftEnv(gym.Env):
@@ -179,7 +180,7 @@ class GraspLiftEnv(gym.Env):
         if code is not None and self._fault_code == 0 and code != 0 and math.isfinite(code):
             self._fault_code = int(code)
         elif code is None and faulted and self._fault_code == 0:
-            self._fault_code = 1
+            self._fault_code = int(FaultCode.REJECTED_SAMPLE)
         rise = float(robot.scene.object_pos[2]) - self._cube_z0
         self._max_rise = max(self._max_rise, rise)
         self._rise_run = self._rise_run + 1 if rise >= self.lift_success_m else 0
