@@ -18,6 +18,7 @@ BIN = Path(sys.executable).parent
         "dsgrasp-calibrate-noise",
         "dsgrasp-calibrate-alpha",
         "dsgrasp-trial",
+        "dsgrasp-attach",
     ],
 )
 def test_console_script_help(script):

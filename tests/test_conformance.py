@@ -1,9 +1,10 @@
 """One conformance check per kind, over everything this plugin registers or ships.
 
-Found by discovery, so a new robot, teleoperator, processor step, sweep preset or YAML file is
-covered the moment it exists: LeRobot's registries filtered to this package, the files under
-configs/. Each kind has one check: it builds from its defaults, declares its features while
-disconnected, and steps a few ticks twice with the same result and no NaN.
+Found by discovery, so a new robot, teleoperator, processor step, environment, policy, sweep
+preset or YAML file is covered the moment it exists: LeRobot's registries filtered to this
+package, the files under configs/. Each kind has one check: it builds from its defaults,
+declares its features while disconnected, and steps a few ticks twice with the same result and
+no NaN (an env resets and steps; a policy selects an action).
 """
 
 from __future__ import annotations
@@ -15,8 +16,11 @@ from pathlib import Path
 from unittest import mock
 
 import draccus
+import numpy as np
 import pytest
 import yaml
+from lerobot.configs import PreTrainedConfig
+from lerobot.envs import EnvConfig
 from lerobot.processor import (
     ProcessorStepRegistry,
     RobotProcessorPipeline,
@@ -54,6 +58,8 @@ STEPS = sorted(
     for name in ProcessorStepRegistry.list()
     if ProcessorStepRegistry.get(name).__module__.startswith(OURS)
 )
+ENVS = ours(EnvConfig.get_known_choices())
+POLICIES = ours(PreTrainedConfig.get_known_choices())
 PRESETS = sorted(p.stem for p in (CONFIGS / "sweep").glob("*.yaml"))
 YAMLS = sorted(str(p.relative_to(CONFIGS)) for p in CONFIGS.rglob("*.yaml"))
 
@@ -61,6 +67,7 @@ YAMLS = sorted(str(p.relative_to(CONFIGS)) for p in CONFIGS.rglob("*.yaml"))
 def test_discovery_finds_what_the_readme_lists():
     assert {"so101_dsgrasp", "so101_dsgrasp_sim"} <= set(ROBOTS)
     assert "dsgrasp_scripted" in TELEOPS and "dsgrasp_gripper" in STEPS
+    assert ENVS == ["dsgrasp_sim"] and POLICIES == ["dsgrasp_reference"]
     assert {"paper", "floor", "bound", "quick"} <= set(PRESETS)
 
 
@@ -79,7 +86,12 @@ def robot_config(name: str, calibration_dir: Path) -> RobotConfig:
     """The type's defaults, plus what a robot cannot default (a port; where calibrations go)."""
     cls = RobotConfig.get_choice_class(name)
     fields = {f.name for f in dataclasses.fields(cls)}
-    given = {"id": "conformance", "port": "/dev/conformance", "calibration_dir": calibration_dir}
+    given = {
+        "id": "conformance",
+        "port": "/dev/conformance",
+        "calibration_dir": calibration_dir,
+        "telemetry_dir": str(calibration_dir / "telemetry"),
+    }
     return cls(**{k: v for k, v in given.items() if k in fields})
 
 
@@ -95,9 +107,10 @@ def run_robot(name: str, calibration_dir: Path) -> list[tuple[dict, dict]]:
             out = []
             for _ in range(TICKS):
                 obs = robot.get_observation()
+                telemetry = dict(robot.telemetry)
                 action = {k: float(obs[k]) for k in robot.action_features}
                 action["gripper.pos"] = 0.0  # a close request: the controller takes over
-                out.append((obs, robot.send_action(action)))
+                out.append((obs, robot.send_action(action), telemetry))
         finally:
             robot.disconnect()
     return out
@@ -109,15 +122,24 @@ def test_robot_builds_declares_features_disconnected_and_steps_deterministically
     assert not robot.is_connected and robot.name == name
     obs_ft, act_ft = robot.observation_features, robot.action_features
     assert act_ft and all(k.endswith(".pos") and v is float for k, v in act_ft.items())
-    assert {k for k, v in obs_ft.items() if v is float} >= set(act_ft) | {"dsgrasp.strain_hat"}
+    # the default state is the joint positions a policy may see; telemetry goes elsewhere
+    assert {k for k, v in obs_ft.items() if v is float} == set(act_ft)
     assert all(v is float or isinstance(v, tuple) for v in obs_ft.values())
 
     first, again = run_robot(name, tmp_path), run_robot(name, tmp_path)
     assert first == again
-    for obs, sent in first:
+    for obs, sent, telemetry in first:
         assert set(obs) == {k for k, v in obs_ft.items() if v is float}
         assert_finite(obs, f"{name} observation")
         assert_finite(sent, f"{name} sent action")
+        assert_finite(telemetry, f"{name} telemetry")
+    assert any(t["dsgrasp.active"] == 1.0 for _, _, t in first)  # the controller took over
+    # every tick went to the sidecar: two sessions (two runs), each with every tick
+    from lerobot_dsgrasp.gripper.sidecar import find_sessions, read_session
+
+    sessions = [read_session(p) for p in find_sessions(tmp_path / "telemetry")]
+    assert len(sessions) == 2 and all(s.complete.sum() == TICKS for s in sessions)
+    assert set(first[0][2]) <= set(sessions[0].telemetry)
 
 
 # -- teleoperators ------------------------------------------------------------------------------
@@ -189,6 +211,67 @@ def test_processor_step_builds_declares_features_and_steps_deterministically(nam
     for action, telemetry in first:
         assert_finite(action, f"{name} action")
         assert_finite(telemetry, f"{name} telemetry")
+
+
+# -- environments -------------------------------------------------------------------------------
+def run_env(name: str) -> list:
+    """One vectorised env, as lerobot-eval makes it: reset with a seed, TICKS steps of the
+    reference script's actions."""
+    from lerobot.envs import make_env
+
+    from lerobot_dsgrasp.teleop.script import ACTION_KEYS, GraspScript, GraspScriptConfig
+
+    cfg = EnvConfig.get_choice_class(name)()
+    envs = make_env(cfg, n_envs=2)
+    (vec,) = (v for group in envs.values() for v in group.values())
+    script = GraspScript(GraspScriptConfig())
+    try:
+        obs, _ = vec.reset(seed=[3, 4])
+        out = [obs]
+        for t in range(TICKS):
+            a = np.array([[script.action(t)[k] for k in ACTION_KEYS]] * 2, dtype=np.float32)
+            obs, reward, terminated, truncated, info = vec.step(a)
+            out.append(obs)
+    finally:
+        vec.close()
+    return out
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_env_builds_resets_and_steps_deterministically(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # its per-episode file goes under outputs/ here
+    cfg = EnvConfig.get_choice_class(name)()
+    assert cfg.features and set(cfg.features) <= set(cfg.features_map)
+    first = run_env(name)
+    again = run_env(name)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a["agent_pos"], b["agent_pos"])
+    for obs in first:
+        # a policy sees the joint positions (and images), never the simulation's ground truth
+        assert set(obs) <= {"agent_pos", "pixels"}
+        assert obs["agent_pos"].shape == (2, 6) and np.isfinite(obs["agent_pos"]).all()
+    assert not np.array_equal(first[0]["agent_pos"][0], first[-1]["agent_pos"][0])  # it moved
+
+
+# -- policies -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", POLICIES)
+def test_policy_builds_from_an_env_and_selects_an_action(name):
+    import torch
+    from lerobot.policies import make_policy, make_pre_post_processors
+
+    env_cfg = EnvConfig.get_choice_class(ENVS[0])()
+    policy_cfg = PreTrainedConfig.get_choice_class(name)(device="cpu")
+    policy = make_policy(policy_cfg, env_cfg=env_cfg)
+    pre, post = make_pre_post_processors(policy_cfg)
+    batch = pre({"observation.state": torch.zeros(3, 6)})
+
+    def actions():
+        policy.reset()
+        return [post(policy.select_action(batch)) for _ in range(TICKS)]
+
+    first = actions()
+    assert all(torch.equal(a, b) for a, b in zip(first, actions(), strict=True))
+    assert all(a.shape == (3, 6) and torch.isfinite(a).all() for a in first)
 
 
 # -- sweep presets ------------------------------------------------------------------------------

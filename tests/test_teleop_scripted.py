@@ -49,13 +49,23 @@ def test_one_cycle_follows_the_script():
     assert all(b <= a for a, b in zip(lift, lift[1:], strict=False))
 
 
-def test_repeat_and_single_shot():
-    cfg = ScriptedGraspTeleopConfig()
-    acts = actions(cfg, 2 * cfg.cycle_ticks)
-    assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
-    once = ScriptedGraspTeleopConfig(repeat=False)
+def test_single_shot_by_default_then_an_idle_open_tail_and_repeat_on_request():
+    once = ScriptedGraspTeleopConfig(restart_after_gap_s=None)
     tail = actions(once, once.cycle_ticks + 30)[once.cycle_ticks - 1 :]
     assert all(a == tail[0] for a in tail) and tail[0]["gripper.pos"] == once.gripper_open
+    assert all(tail[0][f"{j}.pos"] == once.grasp_pose_deg[j] for j in ARM)
+    cfg = ScriptedGraspTeleopConfig(repeat=True, restart_after_gap_s=None)
+    acts = actions(cfg, 2 * cfg.cycle_ticks)
+    assert acts[: cfg.cycle_ticks] == acts[cfg.cycle_ticks :]
+
+
+def test_the_default_script_fits_a_default_episode_at_the_slowest_rate_measured():
+    # docs/lerobot.md records with --dataset.episode_time_s=6: the whole script and an idle
+    # open tail must fit in the ticks the slowest measured loop (30.9 Hz, a camera and two busy
+    # processes on 2 cores) gets through in that time.
+    cfg = ScriptedGraspTeleopConfig()
+    assert cfg.cycle_ticks < 30.9 * 6
+    assert cfg.gripper_open > cfg.gripper_close
 
 
 def test_epsilon_mode_sends_the_bound():
@@ -101,3 +111,61 @@ def test_a_pause_restarts_the_script(monkeypatch):
     assert teleop.tick == 3
     teleop.get_action()  # 0.96 s after the previous call: an episode was being saved
     assert teleop.tick == 1
+
+
+def _clocked(monkeypatch, times):
+    import lerobot_dsgrasp.teleop.scripted_grasp as mod
+
+    clock = iter(times)
+    monkeypatch.setattr(mod.time, "perf_counter", lambda: next(clock))
+    teleop = make_teleoperator_from_config(ScriptedGraspTeleopConfig())
+    teleop.connect()
+    return teleop
+
+
+def test_a_slow_tick_mid_grasp_does_not_restart_but_warns(monkeypatch, caplog):
+    cfg = ScriptedGraspTeleopConfig()
+    mid = cfg.ticks("approach") + 20  # inside the close phase
+    times = [0.02 * i for i in range(mid)] + [0.02 * mid + 0.5, 0.02 * mid + 0.52]
+    teleop = _clocked(monkeypatch, times)
+    with caplog.at_level("WARNING"):
+        for _ in range(len(times)):
+            teleop.get_action()
+    assert teleop.tick == mid + 2 and teleop.n_restarts == 0
+    assert "mid-grasp" in caplog.text and "goes on" in caplog.text
+
+
+def test_a_very_long_pause_mid_grasp_restarts_with_a_warning(monkeypatch, caplog):
+    cfg = ScriptedGraspTeleopConfig()
+    mid = cfg.ticks("approach") + 20
+    times = [0.02 * i for i in range(mid)] + [0.02 * mid + 2.0]
+    teleop = _clocked(monkeypatch, times)
+    with caplog.at_level("WARNING"):
+        for _ in range(len(times)):
+            teleop.get_action()
+    assert teleop.tick == 1 and teleop.n_mid_script_restarts == 1
+    assert "restarted the script" in caplog.text and "episode_time_s" in caplog.text
+
+
+@pytest.mark.parametrize("rate_hz", [50.0, 31.0])
+def test_one_grasp_per_episode_under_lerobot_records_timing(monkeypatch, rate_hz):
+    """lerobot-record's loop, timed: episodes of 6 s at the loop's rate, a save pause of
+    0.12 s between them (the shortest measured), slow ticks of 80 ms now and then."""
+    cfg = ScriptedGraspTeleopConfig()
+    times, t, per_episode = [], 0.0, []
+    for _ in range(4):
+        n = int(6.0 * rate_hz)
+        per_episode.append(n)
+        for i in range(n):
+            t += 0.080 if i % 37 == 5 else 1.0 / rate_hz
+            times.append(t)
+        t += 0.12
+    teleop = _clocked(monkeypatch, times)
+    grips = [teleop.get_action()["gripper.pos"] for _ in range(len(times))]
+    start = 0
+    for n in per_episode:
+        ep = grips[start : start + n]
+        closes = sum(1 for a, b in zip(ep, ep[1:], strict=False) if a > b)
+        assert ep[0] == cfg.gripper_open and closes == 1, (rate_hz, start)
+        assert ep[-1] == cfg.gripper_open  # the episode ends in the idle open tail
+        start += n
