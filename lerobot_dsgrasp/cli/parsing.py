@@ -1,5 +1,6 @@
 """draccus parsing shared by the console scripts: a bad value ends as one ValueError whose
-message is the dataclass check's own (it names the field, the value and what is accepted)."""
+message names the field by its full dotted path (as typed: `robot.control.epsilon_pct`), the
+value and what is accepted (robots/config_errors.py roots our classes' own checks)."""
 
 from __future__ import annotations
 
@@ -7,19 +8,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from lerobot_dsgrasp.control.validation import error_message
+from lerobot_dsgrasp.robots import config_errors
 
-def config_error_message(err: BaseException, prefixes: tuple[str, ...] = ()) -> str:
-    """The innermost ValueError under draccus's parsing errors, else draccus's first line.
 
-    draccus wraps the ValueError of a dataclass __post_init__ in one or more ParsingErrors;
-    `prefixes`, when given, keeps only messages that start with one of them.
-    """
-    cause = err
-    while cause.__cause__ is not None:
-        cause = cause.__cause__
-    if isinstance(cause, ValueError) and (not prefixes or str(cause).startswith(prefixes)):
-        return str(cause)
-    return str(err).splitlines()[0]
+def config_error_message(err: BaseException) -> str:
+    """One line for a parsing error (control.validation.error_message): the rooted message
+    of our config classes when the chain holds one, else draccus's field path with the
+    innermost error's text."""
+    return error_message(err)
 
 
 def parse_config(cls, argv: Sequence[str] | None, prog: str):
@@ -27,6 +24,7 @@ def parse_config(cls, argv: Sequence[str] | None, prog: str):
     import draccus
     from draccus.utils import ParsingError
 
+    config_errors.install()
     args = list(sys.argv[1:] if argv is None else argv)
     config_path = None
     for i, a in enumerate(args):
@@ -39,7 +37,7 @@ def parse_config(cls, argv: Sequence[str] | None, prog: str):
             del args[i : i + 2]
             break
     if config_path is not None and not Path(config_path).is_file():
-        raise ValueError(f"config_path={config_path!r} is not a file")
+        raise ValueError(f"config_path={config_path!r} is not a file: expected a YAML config")
     try:
         return draccus.parse(cls, config_path=config_path, args=args, prog=prog)
     except ParsingError as err:

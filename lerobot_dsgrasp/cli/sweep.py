@@ -75,7 +75,7 @@ def parse_args(argv: Sequence[str] | None = None):
     import draccus
     from draccus.utils import ParsingError
 
-    from lerobot_dsgrasp.cli.parsing import config_error_message
+    from lerobot_dsgrasp.cli.parsing import config_error_message, config_errors
     from lerobot_dsgrasp.studies.config import SweepConfig
 
     args = list(sys.argv[1:] if argv is None else argv)
@@ -91,12 +91,15 @@ def parse_args(argv: Sequence[str] | None = None):
         if given is not None:
             config_path = Path(str(given))
             if not config_path.is_file():
-                raise ValueError(f"config_path={str(config_path)!r} is not a file")
+                raise ValueError(
+                    f"config_path={str(config_path)!r} is not a file: expected a YAML config"
+                )
+    config_errors.install()
     try:
         cfg = draccus.parse(SweepConfig, config_path=config_path, args=args, prog="dsgrasp-sweep")
     except ParsingError as err:
         # The trial's own checks (TrialConfig.__post_init__) surface here as decoding errors.
-        raise ValueError(config_error_message(err, ("TrialConfig.", "SweepConfig."))) from err
+        raise ValueError(config_error_message(err)) from err
     return cfg, dry_run
 
 

@@ -16,103 +16,31 @@ from dataclasses import dataclass, field
 
 from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
-from .detector import BASELINES, ContactDetector
+from .detector_config import (
+    MAX_DIAMETER_MM,
+    MAX_EFFORT,
+    MAX_SPEED_MM_S,
+    MAX_STIFFNESS,
+    SPEED_WHY,
+    DetectorConfig,
+    StiffnessFitConfig,
+)
 from .fixed_force import FixedForceController
-from .guard import CloseGuard, GuardConfig, stuck_ticks_for
+from .guard import CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
-from .stiffness_fit import StiffnessFit
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
     require_optional,
-    require_positive,
 )
 
 METHODS = ("strain", "fixed_low", "fixed_high")
 AUTO = "auto"
 # The net's allowance for what the jaw map gets wrong besides its slope (mm).
 NET_BASE_TOLERANCE_MM = 0.05
-
-
-@dataclass
-class DetectorConfig:
-    """Contact detection (paper 3.1) and the sensor it reads; effort units are the sensor's."""
-
-    threshold: float = 0.0099  # dI_th: 3.3 sigma of the paper preset's 0.003 A noise
-    n_warm: int = 10
-    n_persist: int = 3
-    # I0 from the warm-up samples: "median" (one spike cannot move it) or the paper's "mean".
-    baseline: str = "median"
-    # The free-closing effort noise (standard deviation), as dsgrasp-calibrate-noise measures
-    # it; the certified floor and the strain budget are stated for this sigma.
-    noise_sigma: float = 0.003
-    # Free-closing level minus the rest level (signed; hardware, baseline at rest): a reading
-    # below rest while closing delays the latch by that much force.
-    free_closing_offset: float = 0.0
-    # Resolution of the reading (1 for Feetech load units; 0 = continuous): sets stuck_ticks.
-    effort_quantum: float = 0.0
-    # Exact repeats of the effort that mean a frozen sensor; None: derived from noise_sigma
-    # and effort_quantum for a false alarm below 1e-6 per tick.
-    stuck_ticks: int | None = None
-    # The calibrated rest level and how far from it a baseline may be (both or neither).
-    rest_level: float | None = None
-    rest_allowance: float | None = None
-
-    def __post_init__(self) -> None:
-        require_positive("detector.threshold", self.threshold, "effort units")
-        require_int_in_range("detector.n_warm", self.n_warm, 1, 1000)
-        require_int_in_range("detector.n_persist", self.n_persist, 1, 100)
-        require_choice("detector.baseline", self.baseline, BASELINES)
-        require_positive("detector.noise_sigma", self.noise_sigma, "effort units")
-        require_in_range(
-            "detector.free_closing_offset",
-            self.free_closing_offset,
-            -1e6,
-            1e6,
-            "effort units",
-        )
-        require_non_negative("detector.effort_quantum", self.effort_quantum, "effort units")
-        require_optional(require_int_in_range, "detector.stuck_ticks", self.stuck_ticks, 2, 10000)
-        require_optional(require_in_range, "detector.rest_level", self.rest_level, -1e6, 1e6)
-        require_optional(require_positive, "detector.rest_allowance", self.rest_allowance)
-        if (self.rest_level is None) != (self.rest_allowance is None):
-            raise ValueError(
-                f"detector.rest_level={self.rest_level!r} and detector.rest_allowance="
-                f"{self.rest_allowance!r} are invalid: give both (a calibrated rest level and "
-                "how far a baseline may be from it) or neither"
-            )
-
-    def build(self) -> ContactDetector:
-        return ContactDetector(self.threshold, self.n_warm, self.n_persist, self.baseline)
-
-    @property
-    def resolved_stuck_ticks(self) -> int:
-        if self.stuck_ticks is not None:
-            return self.stuck_ticks
-        return stuck_ticks_for(self.noise_sigma, self.effort_quantum)
-
-
-@dataclass
-class StiffnessFitConfig:
-    """Online Hookean fit with acceptance gate (paper 3.2); off by default, as in the paper."""
-
-    enabled: bool = False
-    min_samples: int = 5
-    min_travel_mm: float = 0.5
-    max_rel_se: float = 0.1  # accept when the slope's standard error is <= 10 percent of it
-
-    def __post_init__(self) -> None:
-        require_int_in_range("fit.min_samples", self.min_samples, 3, 100000)
-        require_positive("fit.min_travel_mm", self.min_travel_mm, "mm")
-        require_positive("fit.max_rel_se", self.max_rel_se)
-
-    def build(self) -> StiffnessFit | None:
-        if not self.enabled:
-            return None
-        return StiffnessFit(self.min_samples, self.min_travel_mm * 1e-3, self.max_rel_se)
 
 
 @dataclass
@@ -164,6 +92,7 @@ class ControllerConfig:
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
 
     def __post_init__(self) -> None:
+        check_types(self, ControllerConfig)
         require_choice("method", self.method, METHODS)
         require_in_range("epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%")
         if isinstance(self.diameter_mm, str):
@@ -178,26 +107,28 @@ class ControllerConfig:
             else:
                 self.diameter_mm = AUTO
         if self.diameter_mm != AUTO:
-            require_positive("diameter_mm", self.diameter_mm, "mm, or 'auto'")
-        require_positive("min_diameter_mm", self.min_diameter_mm, "mm")
-        require_positive("max_diameter_mm", self.max_diameter_mm, "mm")
+            require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
+        require_in_range("min_diameter_mm", self.min_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
+        require_in_range("max_diameter_mm", self.max_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         if self.max_diameter_mm < self.min_diameter_mm:
             raise ValueError(
                 f"max_diameter_mm={self.max_diameter_mm!r} is invalid: expected >= "
                 f"min_diameter_mm ({self.min_diameter_mm:g})"
             )
-        require_positive("k_min_n_per_m", self.k_min_n_per_m, "N/m")
-        require_positive("k_max_n_per_m", self.k_max_n_per_m, "N/m")
+        require_in_range("k_min_n_per_m", self.k_min_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
+        require_in_range("k_max_n_per_m", self.k_max_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
         if self.k_max_n_per_m < self.k_min_n_per_m:
             raise ValueError(
                 f"k_max_n_per_m={self.k_max_n_per_m!r} is invalid: expected >= k_min_n_per_m "
                 f"({self.k_min_n_per_m:g})"
             )
-        require_positive("alpha", self.alpha, "effort units per newton")
+        require_in_range("alpha", self.alpha, 0.0, MAX_EFFORT, "effort units per newton")
         require_choice("hold_law", self.hold_law, HOLD_LAWS)
         require_in_range("risk", self.risk, 0.0, 0.5, "per-grasp probability")
-        require_positive("v_close_mm_s", self.v_close_mm_s, "mm/s")
-        require_non_negative("v_release_mm_s", self.v_release_mm_s, "mm/s")
+        require_in_range("v_close_mm_s", self.v_close_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
+        require_in_range(
+            "v_release_mm_s", self.v_release_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY, False
+        )
         if self.v_persist_mm_s is not None:
             require_in_range(
                 "v_persist_mm_s", self.v_persist_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
@@ -207,13 +138,13 @@ class ControllerConfig:
                 "v_slow_mm_s", self.v_slow_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
             )
         else:
-            require_positive("v_slow_mm_s", self.v_slow_mm_s, "mm/s")
-        require_non_negative("f_th_effort", self.f_th_effort, "effort units")
-        require_positive("kp_mm_s_per_pct", self.kp_mm_s_per_pct, "mm/s per %")
-        require_positive("control_period_s", self.control_period_s, "s")
+            require_in_range("v_slow_mm_s", self.v_slow_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
+        require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
+        require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
+        require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
         require_in_range("commit_speed_fraction", self.commit_speed_fraction, 0.0, 1.0)
         require_int_in_range("timeout_ticks", self.timeout_ticks, 1, 10**6)
-        require_non_negative("noise_margin_sigma", self.noise_margin_sigma)
+        require_in_range("noise_margin_sigma", self.noise_margin_sigma, 0.0, 10.0, "sigma", False)
         if self.noise_margin_sigma > 0 and self.hold_law != "paper":
             raise ValueError(
                 f"noise_margin_sigma={self.noise_margin_sigma!r} is invalid with hold_law="
@@ -221,7 +152,7 @@ class ControllerConfig:
                 "strain geometrically); set hold_law: paper or noise_margin_sigma: 0"
             )
         require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
-        require_non_negative("hold_window_z", self.hold_window_z)
+        require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(

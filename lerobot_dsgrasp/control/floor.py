@@ -60,15 +60,18 @@ class FloorCheck:
         text = (
             f"epsilon_pct={epsilon * 100:.3g} is below the contact-detection floor "
             f"{self.floor * 100:.3g} % at v_close_mm_s={v_close * 1e3:.3g} over the configured "
-            f"stiffness range (the floor binds at k_min; paper section 6.3)"
+            f"stiffness range (the floor binds at k_min; paper section 6.3): expected "
+            f"epsilon_pct >= {self.floor * 100:.3g}"
         )
-        if self.v_close_needed is None:
+        needed = None if self.v_close_needed is None else self.v_close_needed * 1e3
+        if needed is None or needed < 0.5:  # slower than 0.5 mm/s is no practical close
             return text + (
-                "; no closing speed reaches it: the threshold term alone exceeds epsilon, so "
-                "lower detector.threshold, raise alpha's accuracy or k_min, or raise epsilon"
+                "; no practical closing speed reaches it: the threshold term alone is too large,"
+                " so lower detector.threshold, raise alpha's accuracy or k_min, or set "
+                "allow_below_floor=true to run anyway"
             )
         return text + (
-            f"; a closing speed of v_close_mm_s<={self.v_close_needed * 1e3:.3g} (or the "
+            f"; or a closing speed of v_close_mm_s<={needed:.3g} (or the "
             "slow-persistence refinement v_persist_mm_s) would reach it, or set "
             "allow_below_floor=true to run anyway"
         )

@@ -223,27 +223,40 @@ class StrainController(GraspController):
         return a
 
 
+# A close slower than this is no practical hint (a 10 mm approach would take 20 s).
+MIN_PRACTICAL_V_CLOSE_MM_S = 0.5
+
+
 def _certified_message(
     epsilon: float, certificate: Certificate, diameter_m: float, control_period_s: float
 ) -> str:
     parts = certificate.parts(diameter_m)
+    floor_pct = parts.total * 100
     text = (
-        f"epsilon_pct={epsilon * 100:.3g} is below the certified floor "
-        f"{parts.total * 100:.3g} % for D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()})"
+        f"epsilon_pct={epsilon * 100:.3g} is below the certified floor {floor_pct:.3g} % for "
+        f"D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()}): expected epsilon_pct >= "
+        f"{_up(floor_pct)}"
     )
     speeds = speeds_for_floor(certificate, epsilon, diameter_m, control_period_s)
-    if speeds is None:
+    if speeds is None or speeds[0] * 1e3 < MIN_PRACTICAL_V_CLOSE_MM_S:
+        slower = "" if speeds is None else f" (only v_close_mm_s<={_down(speeds[0] * 1e3)} would)"
         hint = (
-            "no closing speed reaches it: the threshold and baseline terms alone are too "
-            "large, so calibrate a smaller detector.noise_sigma and threshold, raise "
-            "detector.n_warm or k_min_n_per_m, or raise epsilon"
+            f"no practical closing speed reaches it{slower}: the threshold and baseline terms "
+            "alone are too large, so calibrate a smaller detector.noise_sigma and threshold, "
+            "raise detector.n_warm or k_min_n_per_m"
         )
     else:
         hint = (
-            f"v_close_mm_s<={_down(speeds[0] * 1e3)} with v_persist_mm_s<="
-            f"{_down(speeds[1] * 1e3)} would reach it, or raise epsilon"
+            f"or v_close_mm_s<={_down(speeds[0] * 1e3)} with v_persist_mm_s<="
+            f"{_down(speeds[1] * 1e3)} would reach it"
         )
     return f"{text}; {hint}, or set allow_below_floor=true to run uncertified"
+
+
+def _up(x: float) -> str:
+    """x to 3 significant digits, rounded up (a floor must not round down)."""
+    digits = 2 - math.floor(math.log10(abs(x))) if x else 0
+    return f"{math.ceil(x * 10**digits - 1e-9) / 10**digits:g}"
 
 
 def _down(x: float) -> str:

@@ -6,8 +6,17 @@ robot YAML or a CLI flag is fixed from the message alone.
 
 from __future__ import annotations
 
+import collections.abc
+import dataclasses
+import functools
 import math
+import os
+import re
+import types
+import typing
 from numbers import Integral, Real
+
+import numpy as np
 
 
 def _is_real(value: object) -> bool:
@@ -70,3 +79,169 @@ def require_int_in_range(field: str, value: object, low: int, high: int) -> int:
 def require_optional(check, field: str, value: object, *args, **kwargs):
     """None, or a value `check` accepts."""
     return None if value is None else check(field, value, *args, **kwargs)
+
+
+def require_bool(field: str, value: object) -> bool:
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"{field}={value!r} is invalid: expected true or false")
+    return bool(value)
+
+
+# -- every field of a config has a value of its declared type --------------------------------
+def check_types(obj: object, cls: type | None = None, prefix: str = "") -> None:
+    """Each init field of the dataclass `cls` (default: type(obj)) holds a value of its
+    annotated type, and every number in it is finite (NaN and inf are never a setting).
+
+    Runs before the range checks, so a None or a string in a numeric field fails here with the
+    field's name and what it takes, not inside numpy or a comparison. The message names the
+    field relative to `obj`; a caller that nests it prefixes the path (`rooted`).
+    """
+    for name, tp in _field_types(cls or type(obj)).items():
+        value = getattr(obj, name)
+        expected = _mismatch(tp, value)
+        if expected is not None:
+            raise ValueError(f"{prefix}{name}={value!r} is invalid: expected {expected}")
+
+
+@functools.cache
+def _field_types(cls: type) -> dict[str, object]:
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init and f.name in hints}
+
+
+def describe_type(tp: object) -> str:
+    """What a value of annotation `tp` looks like, in the words of an error message."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is type(None):
+        return "null"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(describe_type(a) for a in args)
+    if tp is bool:
+        return "true or false"
+    if tp is int:
+        return "an integer"
+    if tp is float:
+        return "a finite number"
+    if tp is str:
+        return "a string"
+    if tp is typing.Any:
+        return "any value"
+    if origin in (list, tuple, set, collections.abc.Sequence):
+        return f"a list of ({describe_type(args[0])})" if args else "a list"
+    if origin in (dict, collections.abc.Mapping):
+        if len(args) == 2:
+            return f"a mapping of ({describe_type(args[0])}) to ({describe_type(args[1])})"
+        return "a mapping"
+    if isinstance(tp, type) and issubclass(tp, os.PathLike):
+        return "a path"
+    return f"a {getattr(tp, '__name__', tp)}"
+
+
+def _mismatch(tp: object, value: object) -> str | None:
+    """None if `value` fits annotation `tp`, else what was expected."""
+    return None if _fits(tp, value) else describe_type(tp)
+
+
+def _fits(tp: object, value: object) -> bool:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is typing.Any or isinstance(tp, typing.TypeVar):
+        return True
+    if tp is type(None):
+        return value is None
+    if origin in (typing.Union, types.UnionType):
+        return any(_fits(a, value) for a in args)
+    if tp is bool:
+        return isinstance(value, bool | np.bool_)
+    if tp is int:
+        return isinstance(value, Integral) and not isinstance(value, bool)
+    if tp is float:
+        return _is_real(value) and math.isfinite(value)
+    if tp is str:
+        return isinstance(value, str)
+    if origin in (list, tuple, set, collections.abc.Sequence):
+        if not isinstance(value, list | tuple | set) or isinstance(value, str):
+            return False
+        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+            args = args[:1]
+        return not args or all(_fits(args[0], v) for v in value)
+    if origin in (dict, collections.abc.Mapping):
+        if not isinstance(value, dict):
+            return False
+        items = value.items()
+        return len(args) != 2 or all(_fits(args[0], k) and _fits(args[1], v) for k, v in items)
+    if isinstance(tp, type):
+        if issubclass(tp, os.PathLike):
+            return isinstance(value, str | os.PathLike)
+        return isinstance(value, tp)
+    return True  # an annotation this check does not model (Literal, a TypeVar bound, ...)
+
+
+# -- naming a field by its full path -----------------------------------------------------------
+_FIELD = re.compile(r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?==|\[)")
+
+
+def leading_field(message: str) -> str | None:
+    """The dotted field a message starts with (`control.epsilon_pct` in
+    "control.epsilon_pct=1 is below ..."), or None."""
+    m = _FIELD.match(message)
+    return m.group(1) if m else None
+
+
+def rooted(message: str, path: collections.abc.Sequence[str]) -> str:
+    """`message` (about a field of a config at `path`) with the field named from the root:
+    rooted("control.epsilon_pct=1 ...", ["robot"]) -> "robot.control.epsilon_pct=1 ...".
+    A field already naming the tail of the path is not repeated ("detector.n_warm" under
+    robot.control.detector); a message naming no field gets the path as a prefix."""
+    path = [str(p) for p in path]
+    if not path:
+        return message
+    field = leading_field(message)
+    if field is None:
+        return f"{'.'.join(path)}: {message}"
+    parts = field.split(".")
+    overlap = 0
+    for k in range(min(len(path), len(parts)), 0, -1):
+        if path[-k:] == parts[:k]:
+            overlap = k
+            break
+    full = ".".join(path + parts[overlap:])
+    return full + message[len(field) :]
+
+
+def prefixed(err: ValueError, prefix: str) -> ValueError:
+    """The same error (same type) about the field under `prefix` (a dotted path)."""
+    message = rooted(str(err), prefix.split("."))
+    try:
+        new = type(err)(message)
+    except TypeError:  # an error type with its own constructor
+        new = ValueError(message)
+    new.__cause__ = err.__cause__
+    return new
+
+
+def error_message(err: BaseException) -> str:
+    """One line for a config error and its causes (draccus's parsing errors included, by
+    duck typing): a message already rooted at the full field path (`rooted_message`) wins;
+    else the path of the innermost decoding error (`key_path`) with its text and the
+    innermost cause's, so both which field and why are kept; else the innermost ValueError
+    with the outer error's first line."""
+    chain: list[BaseException] = []
+    e: BaseException | None = err
+    while e is not None and e not in chain:
+        chain.append(e)
+        e = e.__cause__
+    for e in chain:
+        if getattr(e, "rooted_message", None):
+            return " ".join(str(e.rooted_message).split())
+    innermost = chain[-1]
+    for e in chain:
+        key_path = getattr(e, "key_path", None)
+        if key_path:
+            why = " ".join(str(getattr(e, "message", e)).split())
+            if isinstance(innermost, ValueError) and innermost is not e:
+                why = f"{why} ({innermost})"
+            return f"{'.'.join(str(k) for k in key_path)}: {why}"
+    first = " ".join(str(err).splitlines()[0].split()) if str(err) else type(err).__name__
+    if isinstance(innermost, ValueError) and innermost is not err:
+        return f"{innermost} ({first})"
+    return first

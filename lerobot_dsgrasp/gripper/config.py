@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
 from lerobot_dsgrasp.control.validation import (
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
 )
 from lerobot_dsgrasp.gripper.calibration import (
     EffortCalibration,
@@ -115,6 +115,7 @@ class DsgraspGripperConfig:
         return cal
 
     def _validate_gripper(self) -> None:
+        check_types(self, DsgraspGripperConfig)
         require_choice("controller", self.controller, CONTROLLERS)
         require_choice("gripper_action_mode", self.gripper_action_mode, ACTION_MODES)
         if self.gripper_action_mode == "epsilon" and self.controller != "strain":
@@ -130,7 +131,7 @@ class DsgraspGripperConfig:
             )
         if self.controller != "off":
             self.control.method = self.controller
-        require_non_negative("open_deadband", self.open_deadband, "gripper units")
+        require_in_range("open_deadband", self.open_deadband, 0.0, 100.0, "gripper units", False)
         require_in_range("epsilon_open_below_pct", self.epsilon_open_below_pct, 0.0, 20.0, "%")
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from lerobot_dsgrasp.control.validation import require_in_range, require_positive
+from lerobot_dsgrasp.control.validation import check_types, require_in_range
 
 ENCODER_TICKS_PER_TURN = 4096
 # Menagerie SO-101 gripper joint range [-0.1745, 1.7453] rad, spread over 0-100 units.
@@ -43,10 +43,12 @@ class JawGeometry:
     gap_mm_per_rad: float = DEFAULT_GAP_MM_PER_RAD
 
     def __post_init__(self) -> None:
+        check_types(self, JawGeometry, "jaw.")
         require_in_range("jaw.closed_pos", self.closed_pos, 0.0, 100.0, "gripper units", False)
         if self.rad_per_unit is not None:
-            require_positive("jaw.rad_per_unit", self.rad_per_unit, "rad per gripper unit")
-        require_positive("jaw.gap_mm_per_rad", self.gap_mm_per_rad, "mm/rad")
+            # 100 units span the encoder's range: more than 0.1 rad per unit is > 1.6 turns
+            require_in_range("jaw.rad_per_unit", self.rad_per_unit, 0.0, 0.1, "rad per unit")
+        require_in_range("jaw.gap_mm_per_rad", self.gap_mm_per_rad, 0.0, 1000.0, "mm/rad")
 
     @property
     def close_dir(self) -> float:

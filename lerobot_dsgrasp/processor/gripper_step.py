@@ -30,6 +30,7 @@ from lerobot.processor import (
 )
 
 from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control.validation import check_types, error_message, prefixed
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import GripperGate
@@ -55,9 +56,10 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     def __post_init__(self) -> None:
         # from_pretrained passes the saved get_config() back, nested configs as dicts.
         if isinstance(self.control, dict):
-            self.control = draccus.decode(ControllerConfig, self.control)
+            self.control = _decode("control", ControllerConfig, self.control)
         if isinstance(self.jaw, dict):
-            self.jaw = draccus.decode(JawGeometry, self.jaw)
+            self.jaw = _decode("jaw", JawGeometry, self.jaw)
+        check_types(self, DsgraspGripperStep)
         self._validate_gripper()
         if self.effort_sign not in (1, -1):
             raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")
@@ -109,6 +111,14 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
         return features  # same keys in and out; only the gripper value changes
+
+
+def _decode(name: str, cls: type, raw: dict):
+    """A saved nested config back from its dict; errors name the field under `name`."""
+    try:
+        return draccus.decode(cls, raw)
+    except Exception as e:  # draccus wraps the class's own ValueError in its ParsingError
+        raise prefixed(ValueError(error_message(e)), name) from None
 
 
 def _finite_or_none(value: Any) -> float | None:

@@ -13,8 +13,22 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_dsgrasp.control import HOLD_LAWS, ControllerConfig, DetectorConfig, GraspController
+from lerobot_dsgrasp.control import (
+    EPSILON_MAX,
+    HOLD_LAWS,
+    ControllerConfig,
+    DetectorConfig,
+    GraspController,
+)
 from lerobot_dsgrasp.control.detector import BASELINES
+from lerobot_dsgrasp.control.validation import (
+    check_types,
+    require_choice,
+    require_in_range,
+    require_int_at_least,
+    require_int_in_range,
+    require_optional,
+)
 
 from .effort import get_preset
 
@@ -22,19 +36,8 @@ CONTROL_PERIOD_S = 0.02
 METHODS = ("strain", "fixed_low", "fixed_high")
 EFFORT_PRESETS = ("paper", "feetech")
 PAPER_DIAMETERS_MM = (35.0, 40.0, 45.0)
-
-
-def _is_number(value: Any) -> bool:
-    return (
-        isinstance(value, int | float | np.number)
-        and not isinstance(value, bool)
-        and bool(np.isfinite(value))
-    )
-
-
-def _require(ok: bool, name: str, value: Any, accepted: str) -> None:
-    if not ok:
-        raise ValueError(f"TrialConfig.{name}={value!r} is invalid; accepted: {accepted}")
+MAX_K = 1e6  # N/m: MuJoCo's soft contact is stable to about this at the scene's 2 ms step
+MAX_TICKS = 100_000  # a phase of 2000 s at 50 Hz
 
 
 @dataclass
@@ -96,132 +99,54 @@ class TrialConfig:
     settled_speed_mm_s: float = 5.0
 
     def __post_init__(self) -> None:
-        _require(self.method in METHODS, "method", self.method, " | ".join(METHODS))
-        _require(self.hold_law in HOLD_LAWS, "hold_law", self.hold_law, " | ".join(HOLD_LAWS))
-        _require(self.baseline in BASELINES, "baseline", self.baseline, " | ".join(BASELINES))
-        _require(
-            _is_number(self.risk) and 0 < self.risk <= 0.5,
-            "risk",
-            self.risk,
-            "a probability in (0, 0.5]",
-        )
-        _require(
-            self.effort_preset in EFFORT_PRESETS,
-            "effort_preset",
-            self.effort_preset,
-            " | ".join(EFFORT_PRESETS),
-        )
-        _require(
-            np.isfinite(self.epsilon_pct) and self.epsilon_pct > 0,
-            "epsilon_pct",
-            self.epsilon_pct,
-            "a finite percentage > 0",
-        )
-        _require(
-            np.isfinite(self.k_n_per_m) and self.k_n_per_m > 0,
-            "k_n_per_m",
-            self.k_n_per_m,
-            "a finite stiffness > 0 N/m",
-        )
+        check_types(self, TrialConfig)
+        require_choice("method", self.method, METHODS)
+        require_choice("hold_law", self.hold_law, HOLD_LAWS)
+        require_choice("baseline", self.baseline, BASELINES)
+        require_in_range("risk", self.risk, 0.0, 0.5, "a per-grasp probability")
+        require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
+        require_in_range("epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%")
+        require_in_range("k_n_per_m", self.k_n_per_m, 0.0, MAX_K, "N/m")
         if self.diameter_mm is not None:
-            _require(
-                np.isfinite(self.diameter_mm) and 30.0 <= self.diameter_mm <= 50.0,
-                "diameter_mm",
-                self.diameter_mm,
-                "None (drawn from 35/40/45) or a cube side in [30, 50] mm",
+            require_in_range(
+                "diameter_mm", self.diameter_mm, 30.0, 50.0, "mm, or null: 35/40/45 drawn", False
             )
-        _require(
-            isinstance(self.seed, int | np.integer) and self.seed >= 0,
-            "seed",
-            self.seed,
-            "an integer >= 0",
-        )
-        _require(
-            np.isfinite(self.v_close_mm_s) and 0 < self.v_close_mm_s <= 50,
-            "v_close_mm_s",
-            self.v_close_mm_s,
-            "a closing speed in (0, 50] mm/s",
-        )
+        require_int_at_least("seed", self.seed, 0)
+        require_in_range("v_close_mm_s", self.v_close_mm_s, 0.0, 50.0, "mm/s")
         if self.v_persist_mm_s is not None:
-            _require(
-                np.isfinite(self.v_persist_mm_s) and 0 < self.v_persist_mm_s <= self.v_close_mm_s,
-                "v_persist_mm_s",
-                self.v_persist_mm_s,
-                "None or a speed in (0, v_close_mm_s] mm/s",
+            require_in_range(
+                "v_persist_mm_s", self.v_persist_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
             )
-        for name in (
-            "k_min_n_per_m",
-            "k_max_n_per_m",
-            "cube_mass_kg",
-            "friction",
-            "slip_tolerance_mm",
-            "settled_speed_mm_s",
-        ):
-            value = getattr(self, name)
-            _require(np.isfinite(value) and value > 0, name, value, "a finite value > 0")
-        _require(
-            self.k_max_n_per_m >= self.k_min_n_per_m,
-            "k_max_n_per_m",
-            self.k_max_n_per_m,
-            f"a stiffness >= k_min_n_per_m={self.k_min_n_per_m}",
-        )
-        _require(
-            np.isfinite(self.table_friction) and self.table_friction >= 0,
-            "table_friction",
-            self.table_friction,
-            "a finite value >= 0",
-        )
-        _require(
-            np.isfinite(self.noise_margin_sigma) and self.noise_margin_sigma >= 0,
-            "noise_margin_sigma",
-            self.noise_margin_sigma,
-            "a finite value >= 0",
-        )
-        for name in ("kp_mm_s_per_pct", "v_slow_mm_s"):
-            value = getattr(self, name)
-            if value is not None:
-                _require(np.isfinite(value) and value > 0, name, value, "None or a value > 0")
-        if self.opening_mm is not None:
-            _require(
-                np.isfinite(self.opening_mm) and 0 < self.opening_mm <= 30,
-                "opening_mm",
-                self.opening_mm,
-                "None or a free travel in (0, 30] mm",
+        require_in_range("k_min_n_per_m", self.k_min_n_per_m, 0.0, MAX_K, "N/m")
+        require_in_range("k_max_n_per_m", self.k_max_n_per_m, 0.0, MAX_K, "N/m")
+        if self.k_max_n_per_m < self.k_min_n_per_m:
+            raise ValueError(
+                f"k_max_n_per_m={self.k_max_n_per_m!r} is invalid: expected a stiffness >= "
+                f"k_min_n_per_m={self.k_min_n_per_m!r}"
             )
-        if self.f_th_effort is not None:
-            _require(
-                np.isfinite(self.f_th_effort) and self.f_th_effort >= 0,
-                "f_th_effort",
-                self.f_th_effort,
-                "None or a finite effort >= 0",
-            )
+        require_in_range("cube_mass_kg", self.cube_mass_kg, 0.0, 1.0, "kg")
+        require_in_range("friction", self.friction, 0.0, 100.0)
+        require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)
+        require_in_range("slip_tolerance_mm", self.slip_tolerance_mm, 0.0, 1000.0, "mm")
+        require_in_range("settled_speed_mm_s", self.settled_speed_mm_s, 0.0, 1000.0, "mm/s")
+        require_in_range("noise_margin_sigma", self.noise_margin_sigma, 0.0, 10.0, "sigma", False)
+        require_optional(
+            require_in_range, "kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, 100.0, "mm/s per %"
+        )
+        require_optional(require_in_range, "v_slow_mm_s", self.v_slow_mm_s, 0.0, 50.0, "mm/s")
+        require_optional(
+            require_in_range, "opening_mm", self.opening_mm, 0.0, 30.0, "mm of free travel"
+        )
+        require_optional(
+            require_in_range, "f_th_effort", self.f_th_effort, 0.0, 1e6, "effort units", False
+        )
         for name in ("timeout_ticks", "lift_ticks", "top_hold_ticks"):
-            value = getattr(self, name)
-            _require(isinstance(value, int) and value >= 1, name, value, "an integer >= 1")
-        _require(
-            isinstance(self.hold_ticks, int) and self.hold_ticks >= 10,
-            "hold_ticks",
-            self.hold_ticks,
-            "an integer >= 10 (strain at stop is the median of the last 10)",
-        )
-        _require(
-            np.isfinite(self.lift_height_mm) and 0 < self.lift_height_mm <= 150,
-            "lift_height_mm",
-            self.lift_height_mm,
-            "a lift in (0, 150] mm",
-        )
-        _require(
-            np.isfinite(self.damage_strain_pct) and self.damage_strain_pct > 0,
-            "damage_strain_pct",
-            self.damage_strain_pct,
-            "a percentage > 0",
-        )
-        _require(
-            isinstance(self.damage_ticks, int) and self.damage_ticks >= 1,
-            "damage_ticks",
-            self.damage_ticks,
-            "an integer >= 1",
-        )
+            require_int_in_range(name, getattr(self, name), 1, MAX_TICKS)
+        # strain at stop is the median of the last 10 hold ticks
+        require_int_in_range("hold_ticks", self.hold_ticks, 10, MAX_TICKS)
+        require_in_range("lift_height_mm", self.lift_height_mm, 0.0, 150.0, "mm")
+        require_in_range("damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
+        require_int_in_range("damage_ticks", self.damage_ticks, 1, MAX_TICKS)
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
         # sweep fails before its first trial instead of in every one of them.
@@ -230,7 +155,7 @@ class TrialConfig:
                 self, min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
             )
         except ValueError as err:
-            raise ValueError(f"TrialConfig.{err}") from None
+            raise err from None  # names its field (epsilon_pct=... is below the floor)
 
 
 def draw_diameter_mm(seed: int) -> float:

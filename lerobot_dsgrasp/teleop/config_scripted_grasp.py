@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 from lerobot.teleoperators.config import TeleoperatorConfig
 
 from lerobot_dsgrasp.control.validation import (
+    check_types,
     require_choice,
     require_in_range,
-    require_int_at_least,
-    require_non_negative,
+    require_int_in_range,
 )
 
 ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -69,11 +69,15 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
     epsilon_pct: float = 1.5
 
     def __post_init__(self) -> None:
-        require_int_at_least("fps", self.fps, 1)
+        check_types(self)
+        require_int_in_range("fps", self.fps, 1, 1000)
         for phase in PHASES:
-            require_non_negative(f"{phase}_s", getattr(self, f"{phase}_s"), "s")
+            require_in_range(f"{phase}_s", getattr(self, f"{phase}_s"), 0.0, 3600.0, "s", False)
         if self.cycle_ticks < 1:
-            raise ValueError("the phase durations add up to less than one tick: nothing to do")
+            raise ValueError(
+                f"close_s={self.close_s!r} is invalid with the other phase durations: they add "
+                f"up to less than one tick at fps={self.fps}; expected a cycle of >= 1 tick"
+            )
         for name in ("grasp_pose_deg", "lift_pose_deg"):
             pose = getattr(self, name)
             if set(pose) != set(ARM):
@@ -81,6 +85,8 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
                     f"{name}={pose!r} is invalid: expected one angle (deg) for each of "
                     + ", ".join(ARM)
                 )
+            for joint, angle in pose.items():
+                require_in_range(f"{name}.{joint}", angle, -360.0, 360.0, "degrees", False)
         if self.restart_after_gap_s is not None:
             require_in_range("restart_after_gap_s", self.restart_after_gap_s, 0.0, 3600.0, "s")
         require_choice("gripper_mode", self.gripper_mode, ("position", "epsilon"))

@@ -15,7 +15,12 @@ from lerobot.robots.config import RobotConfig
 from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.validation import require_in_range, require_int_at_least
+from lerobot_dsgrasp.control.validation import (
+    check_types,
+    require_in_range,
+    require_int_in_range,
+    require_positive,
+)
 from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import (
     DsgraspGripperConfig,
@@ -31,6 +36,26 @@ LEROBOT_OVERLOAD_TORQUE = 25
 # Present_Load is sign-magnitude with the sign at bit 10: |load| <= 1023 by construction,
 # and the servo's own scale tops out at 1000 (0.1 % duty); anything above is a bad read.
 MAX_ABS_LOAD = 1000.0
+MAX_READ_RETRIES = 10
+MOTORS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
+
+
+def check_max_relative_target(value) -> None:
+    """None, a finite step > 0 for every motor, or one per motor name (LeRobot's semantics:
+    the largest goal step away from the present position, in the motor's units)."""
+    if value is None:
+        return
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(MOTORS))
+        if unknown:
+            raise ValueError(
+                f"max_relative_target={value!r} is invalid: {unknown} are not motors; expected "
+                f"keys among {', '.join(MOTORS)}"
+            )
+        for motor, step in value.items():
+            require_positive(f"max_relative_target.{motor}", step, "a goal step, motor units")
+        return
+    require_positive("max_relative_target", value, "a goal step, motor units")
 
 
 @RobotConfig.register_subclass("so101_dsgrasp")
@@ -49,6 +74,7 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
     gripper_overload_torque: int = LEROBOT_OVERLOAD_TORQUE  # percent of max torque once overloaded
 
     def __post_init__(self) -> None:
+        check_types(self)  # LeRobot's fields too: a None gain would fail at connect
         super().__post_init__()
         cal = self._resolve_sensor(
             {**sensor_fields(hardware_control_defaults()), "effort_sign": 1.0}
@@ -66,8 +92,14 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
             "gripper_protection_current",
             "gripper_overload_torque",
         ):
-            require_int_at_least(name, getattr(self, name), 1)
-        require_int_at_least("num_read_retries", self.num_read_retries, 0)
+            require_int_in_range(name, getattr(self, name), 1, 1000)
+        for name in ("position_p_coefficient", "position_i_coefficient", "position_d_coefficient"):
+            require_int_in_range(name, getattr(self, name), 0, 255)  # one-byte registers
+        # every retry is one more bus round trip inside the same 20 ms control tick
+        require_int_in_range("num_read_retries", self.num_read_retries, 0, MAX_READ_RETRIES)
+        if not self.port.strip():
+            raise ValueError("port='' is invalid: expected the arm's serial port (/dev/ttyACM0)")
+        check_max_relative_target(self.max_relative_target)
         # Build once so a bad controller config (epsilon below the floor, kp too high, ...)
         # fails here, at construction, with the field named.
         jaw = self.jaw.resolved(None)

@@ -15,16 +15,18 @@ from dataclasses import dataclass
 from lerobot.robots.config import RobotConfig
 
 from lerobot_dsgrasp.control.validation import (
+    check_types,
     require_choice,
     require_in_range,
     require_int_at_least,
-    require_non_negative,
-    require_positive,
+    require_int_in_range,
 )
 from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import build_controller
 from lerobot_dsgrasp.sim.effort import get_preset
+
+from ..so101_dsgrasp.config_so101_dsgrasp import check_max_relative_target
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -68,8 +70,12 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     camera_width: int = 128
     camera_height: int = 96
     camera_name: str | None = None  # a camera of the model; None: a free camera on the grasp
+    # As the so101_follower field: clip each goal to this step around the present position
+    # (degrees for the arm, 0-100 units for the gripper); the gripper is never clipped closed.
+    max_relative_target: float | dict[str, float] | None = None
 
     def __post_init__(self) -> None:
+        check_types(self)
         super().__post_init__()
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
         cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
@@ -79,16 +85,20 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
             check_units(cal, preset.units, "effort_preset", self.effort_preset)
         self._validate_gripper()
         self._check_sensor_matches(preset)
-        require_positive("object_k_n_per_m", self.object_k_n_per_m, "N/m")
+        # MuJoCo's soft contact is stable to about 1e6 N/m at the scene's 2 ms step
+        require_in_range("object_k_n_per_m", self.object_k_n_per_m, 0.0, 1e6, "N/m")
         if self.object_diameter_mm is not None:
             require_in_range("object_diameter_mm", self.object_diameter_mm, 30.0, 50.0, "mm", False)
         require_in_range("object_mass_kg", self.object_mass_kg, 0.0, 1.0, "kg")
-        require_positive("object_friction", self.object_friction)
-        require_non_negative("table_friction", self.table_friction)
+        require_in_range("object_friction", self.object_friction, 0.0, 100.0)
+        require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)
         require_int_at_least("seed", self.seed, 0)
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
-        require_int_at_least("camera_width", self.camera_width, 8)
-        require_int_at_least("camera_height", self.camera_height, 8)
+        require_int_in_range("camera_width", self.camera_width, 8, 4096)
+        require_int_in_range("camera_height", self.camera_height, 8, 4096)
+        if not self.camera_key.strip():
+            raise ValueError("camera_key='' is invalid: expected a name for the image feature")
+        check_max_relative_target(self.max_relative_target)
         if self.control.control_period_s != 0.02:
             raise ValueError(
                 f"control.control_period_s={self.control.control_period_s!r} is invalid for "
