@@ -149,14 +149,14 @@ def test_bad_config_names_the_field(field: str, value: object) -> None:
 
 
 def test_controller_checks_run_when_the_config_is_built() -> None:
-    with pytest.raises(ValueError, match=r"TrialConfig\.v_slow_mm_s=8"):
+    with pytest.raises(ValueError, match=r"^v_slow_mm_s=8"):
         TrialConfig(method="fixed_low", v_slow_mm_s=8.0)
     # the floor is checked at the smallest cube a seed may draw (35 mm): the paper's law's
     # is 1.42 % at 5 mm/s, the certified one of the default close 1.39 %
-    with pytest.raises(ValueError, match=r"TrialConfig\.epsilon_pct=1\.4 is below"):
+    with pytest.raises(ValueError, match=r"^epsilon_pct=1\.4 is below"):
         TrialConfig(epsilon_pct=1.4, allow_below_floor=False, **PAPER_LAW)
     TrialConfig(epsilon_pct=1.4, diameter_mm=40.0, allow_below_floor=False, **PAPER_LAW)
-    with pytest.raises(ValueError, match=r"TrialConfig\.epsilon_pct=1\.3 is below the certified"):
+    with pytest.raises(ValueError, match=r"^epsilon_pct=1\.3 is below the certified"):
         TrialConfig(epsilon_pct=1.3, allow_below_floor=False)
     TrialConfig(epsilon_pct=1.4, allow_below_floor=False)
     TrialConfig(epsilon_pct=1.3, diameter_mm=40.0, allow_below_floor=False)  # floor 1.22 %

@@ -161,11 +161,11 @@ def test_baselines_ignore_epsilon_and_persistence(tmp_path):
     ],
 )
 def test_bad_sweep_fields_name_field_value_and_accepted(tmp_path, field, value, needle):
-    cfg = small(tmp_path, **{field: value})
     with pytest.raises(ValueError) as exc:
-        run_sweep(cfg, trial_fn=counting_trial)
+        run_sweep(small(tmp_path, **{field: value}), trial_fn=counting_trial)
     msg = str(exc.value)
-    assert f"SweepConfig.{field}=" in msg and needle in msg and "accepted" in msg
+    assert msg.startswith(f"{field}=") and needle in msg
+    assert "accepted" in msg or "expected" in msg
     assert not (tmp_path / "out").exists()  # nothing ran, nothing written
 
 
@@ -173,7 +173,7 @@ def test_bad_output_dir(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     for out in (blocker, blocker / "sub"):
-        with pytest.raises(ValueError, match="SweepConfig.output_dir="):
+        with pytest.raises(ValueError, match="^output_dir="):
             run_sweep(small(tmp_path, output_dir=str(out)), trial_fn=counting_trial)
 
 
@@ -181,7 +181,7 @@ def test_grid_point_rejected_by_trial_config_names_the_point(tmp_path):
     # v_persist above the slowest v_close is refused by TrialConfig itself.
     cfg = small(tmp_path, v_close_mm_s=[1.0, 5.0], v_persist_mm_s=[2.0])
     CALLS.clear()
-    with pytest.raises(ValueError, match=r"v_persist_mm_s=2\.0.*TrialConfig\.v_persist_mm_s"):
+    with pytest.raises(ValueError, match=r"^v_persist_mm_s=2\.0 is invalid.*grid point"):
         run_sweep(cfg, trial_fn=counting_trial)
     assert CALLS == []
 
@@ -189,8 +189,8 @@ def test_grid_point_rejected_by_trial_config_names_the_point(tmp_path):
 @pytest.mark.parametrize(
     ("trial", "needle"),
     [
-        (dict(v_slow_mm_s=10.0), r"TrialConfig\.v_slow_mm_s=10\.0"),  # > v_close, baselines
-        (dict(allow_below_floor=False), r"TrialConfig\.epsilon_pct=0\.7 is below the .*floor"),
+        (dict(v_slow_mm_s=10.0), r"^trial\.v_slow_mm_s=10\.0"),  # > v_close, baselines
+        (dict(allow_below_floor=False), r"^epsilon_pct=0\.7 is below the .*floor"),
     ],
 )
 def test_grid_point_the_controller_would_refuse_fails_before_any_trial(tmp_path, trial, needle):
@@ -207,9 +207,9 @@ def test_unknown_preset_and_bad_values_on_the_cli(capsys):
     assert "preset='nope'" in err and "paper" in err and "quick" in err
     assert cli.main(["--preset=quick", "--trial.effort_preset=ampere", "--dry_run"]) == 2
     err = capsys.readouterr().err
-    assert "TrialConfig.effort_preset='ampere'" in err and "feetech" in err
+    assert "trial.effort_preset='ampere'" in err and "feetech" in err
     assert cli.main(["--preset=quick", "--n_seeds=0", "--dry_run"]) == 2
-    assert "SweepConfig.n_seeds=0" in capsys.readouterr().err
+    assert "n_seeds=0" in capsys.readouterr().err
 
 
 def test_resume_redoes_nothing_after_an_interrupt(tmp_path):

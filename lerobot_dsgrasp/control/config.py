@@ -30,6 +30,7 @@ from .guard import CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -158,6 +159,7 @@ class ControllerConfig:
         require_optional(
             require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
         )
+        check_finite(self, ControllerConfig)
 
     # -- conversions to the SI core ----------------------------------------------------------
     @property

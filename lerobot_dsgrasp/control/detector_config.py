@@ -9,6 +9,7 @@ from .detector import BASELINES, ContactDetector
 from .guard import stuck_ticks_for
 from .stiffness_fit import StiffnessFit
 from .validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -18,13 +19,14 @@ from .validation import (
 
 # Upper bounds that say what a value means, so an absurd one is refused with the reason:
 # the SO-101's jaw opens about 100 mm; a jaw closing faster than 100 mm/s cannot stop within a
-# 20 ms tick of contact; stiffer than 1e8 N/m compresses less than the encoder resolves; 1e6
-# effort units is far past any sensor's range (Feetech loads top out at 1000).
+# 20 ms tick of contact; stiffer than 1e8 N/m compresses less than the encoder resolves; 1e9
+# effort units is far past any sensor's range (Feetech loads top out at 1000; 1e9 is what
+# dsgrasp-calibrate-noise sets as a threshold no reading reaches).
 MAX_DIAMETER_MM = 150.0
 MAX_SPEED_MM_S = 100.0
 SPEED_WHY = "mm/s; faster cannot stop within a tick of contact"
 MAX_STIFFNESS = 1e8
-MAX_EFFORT = 1e6
+MAX_EFFORT = 1e9
 
 
 @dataclass
@@ -81,6 +83,7 @@ class DetectorConfig:
                 f"{self.rest_allowance!r} are invalid: give both (a calibrated rest level and "
                 "how far a baseline may be from it) or neither"
             )
+        check_finite(self, DetectorConfig, "detector.")
 
     def build(self) -> ContactDetector:
         return ContactDetector(self.threshold, self.n_warm, self.n_persist, self.baseline)
@@ -106,6 +109,7 @@ class StiffnessFitConfig:
         require_int_in_range("fit.min_samples", self.min_samples, 3, 100000)
         require_in_range("fit.min_travel_mm", self.min_travel_mm, 0.0, MAX_DIAMETER_MM, "mm")
         require_in_range("fit.max_rel_se", self.max_rel_se, 0.0, 10.0)
+        check_finite(self, StiffnessFitConfig, "fit.")
 
     def build(self) -> StiffnessFit | None:
         if not self.enabled:

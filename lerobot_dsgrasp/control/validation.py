@@ -90,16 +90,29 @@ def require_bool(field: str, value: object) -> bool:
 # -- every field of a config has a value of its declared type --------------------------------
 def check_types(obj: object, cls: type | None = None, prefix: str = "") -> None:
     """Each init field of the dataclass `cls` (default: type(obj)) holds a value of its
-    annotated type, and every number in it is finite (NaN and inf are never a setting).
+    annotated type.
 
     Runs before the range checks, so a None or a string in a numeric field fails here with the
-    field's name and what it takes, not inside numpy or a comparison. The message names the
-    field relative to `obj`; a caller that nests it prefixes the path (`rooted`).
+    field's name and what it takes, not inside numpy or a comparison. NaN and inf pass as
+    numbers here, for the range checks to refuse with their range; `check_finite` at the end of
+    a `__post_init__` refuses them in every field that has no range check. The message names
+    the field relative to `obj`; a caller that nests it prefixes the path (`rooted`).
     """
+    _check(obj, cls, prefix, finite=False)
+
+
+def check_finite(obj: object, cls: type | None = None, prefix: str = "") -> None:
+    """Every number in every field (lists and mappings included) is finite."""
+    _check(obj, cls, prefix, finite=True)
+
+
+def _check(obj: object, cls: type | None, prefix: str, finite: bool) -> None:
     for name, tp in _field_types(cls or type(obj)).items():
         value = getattr(obj, name)
-        expected = _mismatch(tp, value)
-        if expected is not None:
+        if not _fits(tp, value, finite):
+            expected = describe_type(tp)
+            if finite and _fits(tp, value, False):
+                expected = f"{expected} (not NaN or infinite)"
             raise ValueError(f"{prefix}{name}={value!r} is invalid: expected {expected}")
 
 
@@ -137,25 +150,20 @@ def describe_type(tp: object) -> str:
     return f"a {getattr(tp, '__name__', tp)}"
 
 
-def _mismatch(tp: object, value: object) -> str | None:
-    """None if `value` fits annotation `tp`, else what was expected."""
-    return None if _fits(tp, value) else describe_type(tp)
-
-
-def _fits(tp: object, value: object) -> bool:
+def _fits(tp: object, value: object, finite: bool) -> bool:
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if tp is typing.Any or isinstance(tp, typing.TypeVar):
         return True
     if tp is type(None):
         return value is None
     if origin in (typing.Union, types.UnionType):
-        return any(_fits(a, value) for a in args)
+        return any(_fits(a, value, finite) for a in args)
     if tp is bool:
         return isinstance(value, bool | np.bool_)
     if tp is int:
         return isinstance(value, Integral) and not isinstance(value, bool)
     if tp is float:
-        return _is_real(value) and math.isfinite(value)
+        return _is_real(value) and (math.isfinite(value) or not finite)
     if tp is str:
         return isinstance(value, str)
     if origin in (list, tuple, set, collections.abc.Sequence):
@@ -163,12 +171,14 @@ def _fits(tp: object, value: object) -> bool:
             return False
         if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
             args = args[:1]
-        return not args or all(_fits(args[0], v) for v in value)
+        return not args or all(_fits(args[0], v, finite) for v in value)
     if origin in (dict, collections.abc.Mapping):
         if not isinstance(value, dict):
             return False
         items = value.items()
-        return len(args) != 2 or all(_fits(args[0], k) and _fits(args[1], v) for k, v in items)
+        return len(args) != 2 or all(
+            _fits(args[0], k, finite) and _fits(args[1], v, finite) for k, v in items
+        )
     if isinstance(tp, type):
         if issubclass(tp, os.PathLike):
             return isinstance(value, str | os.PathLike)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -136,6 +137,7 @@ class DsgraspGripperConfig:
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
+        check_finite(self, DsgraspGripperConfig)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:
         """The gate this config describes; errors from the controller name their field."""

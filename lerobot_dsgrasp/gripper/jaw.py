@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from lerobot_dsgrasp.control.validation import check_types, require_in_range
+from lerobot_dsgrasp.control.validation import check_finite, check_types, require_in_range
 
 ENCODER_TICKS_PER_TURN = 4096
 # Menagerie SO-101 gripper joint range [-0.1745, 1.7453] rad, spread over 0-100 units.
@@ -49,6 +49,7 @@ class JawGeometry:
             # 100 units span the encoder's range: more than 0.1 rad per unit is > 1.6 turns
             require_in_range("jaw.rad_per_unit", self.rad_per_unit, 0.0, 0.1, "rad per unit")
         require_in_range("jaw.gap_mm_per_rad", self.gap_mm_per_rad, 0.0, 1000.0, "mm/rad")
+        check_finite(self, JawGeometry, "jaw.")
 
     @property
     def close_dir(self) -> float:

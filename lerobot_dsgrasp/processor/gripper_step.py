@@ -30,7 +30,12 @@ from lerobot.processor import (
 )
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.validation import check_types, error_message, prefixed
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    error_message,
+    prefixed,
+)
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import GripperGate
@@ -63,6 +68,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
         self._validate_gripper()
         if self.effort_sign not in (1, -1):
             raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")
+        check_finite(self, DsgraspGripperStep)
         jaw = self.jaw.resolved(None)
         self._jaw = jaw
         self.gate: GripperGate = self.make_gate(

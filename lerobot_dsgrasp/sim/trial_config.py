@@ -22,6 +22,7 @@ from lerobot_dsgrasp.control import (
 )
 from lerobot_dsgrasp.control.detector import BASELINES
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -147,6 +148,7 @@ class TrialConfig:
         require_in_range("lift_height_mm", self.lift_height_mm, 0.0, 150.0, "mm")
         require_in_range("damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
         require_int_in_range("damage_ticks", self.damage_ticks, 1, MAX_TICKS)
+        check_finite(self, TrialConfig)
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
         # sweep fails before its first trial instead of in every one of them.

@@ -20,10 +20,26 @@ from typing import Any
 import numpy as np
 
 from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
-from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
+from lerobot_dsgrasp.control.validation import check_finite, check_types, leading_field, rooted
+from lerobot_dsgrasp.sim.trial_config import MAX_K, METHODS, TrialConfig
 
 REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
+# expand_trials holds one TrialConfig per trial in memory, and a trial is about a second of
+# one core: a million is days of compute already.
+MAX_TRIALS = 1_000_000
+MAX_SEEDS = 100_000
+MAX_WORKERS = 1024
+# The grid axes expand_trials sets on each trial, by the sweep field that lists them.
+GRID_FIELDS = {
+    "method": "methods",
+    "hold_law": "hold_law",
+    "epsilon_pct": "epsilon_pct",
+    "k_n_per_m": "k_n_per_m",
+    "v_close_mm_s": "v_close_mm_s",
+    "v_persist_mm_s": "v_persist_mm_s",
+    "seed": "seed_start",
+}
 
 
 @dataclass
@@ -62,12 +78,28 @@ class SweepConfig:
     show_progress: bool = True
     trial: TrialConfig = field(default_factory=TrialConfig)
 
+    def __post_init__(self) -> None:
+        check_types(self, SweepConfig)
+        validate_sweep(self, check_output_dir=False)
+        check_finite(self, SweepConfig)
+
     def resolved_output_dir(self) -> Path:
         return Path(self.output_dir) if self.output_dir else Path("outputs") / "sweep" / self.name
 
+    def n_trials(self) -> int:
+        """The size of the grid (expand_trials' length)."""
+        seeds = self.n_seeds
+        n = 0
+        for method in self.methods:
+            if method == "strain":
+                n += len(self.hold_law) * len(self.epsilon_pct) * len(self.v_persist_mm_s)
+            else:
+                n += 1
+        return n * len(self.k_n_per_m) * len(self.v_close_mm_s) * seeds
+
 
 def _bad(field_name: str, value: Any, accepted: str) -> ValueError:
-    return ValueError(f"SweepConfig.{field_name}={value!r} is invalid; accepted: {accepted}")
+    return ValueError(f"{field_name}={value!r} is invalid; accepted: {accepted}")
 
 
 def _finite_positive(x: Any) -> bool:
@@ -84,7 +116,7 @@ def _check_list(name: str, values: Any, ok: Callable[[Any], bool], accepted: str
         raise _bad(name, values, f"a list of distinct {accepted} (duplicates would run twice)")
 
 
-def validate_sweep(cfg: SweepConfig) -> None:
+def validate_sweep(cfg: SweepConfig, check_output_dir: bool = True) -> None:
     """Check the sweep's own fields; raises ValueError naming field, value and what is accepted."""
     if not isinstance(cfg.name, str) or not cfg.name or "/" in cfg.name:
         raise _bad("name", cfg.name, "a non-empty name without '/'")
@@ -98,7 +130,12 @@ def validate_sweep(cfg: SweepConfig) -> None:
         )
     if "strain" in cfg.methods:
         _check_list("hold_law", cfg.hold_law, lambda h: h in HOLD_LAWS, " | ".join(HOLD_LAWS))
-    _check_list("k_n_per_m", cfg.k_n_per_m, _finite_positive, "finite stiffnesses > 0 N/m")
+    _check_list(
+        "k_n_per_m",
+        cfg.k_n_per_m,
+        lambda k: _finite_positive(k) and k <= MAX_K,
+        f"finite stiffnesses in (0, {MAX_K:g}] N/m",
+    )
     _check_list("v_close_mm_s", cfg.v_close_mm_s, _finite_positive, "finite speeds > 0 mm/s")
     _check_list(
         "v_persist_mm_s",
@@ -106,17 +143,35 @@ def validate_sweep(cfg: SweepConfig) -> None:
         lambda v: v is None or _finite_positive(v),
         "null (refinement off) or finite speeds > 0 mm/s",
     )
-    for name, low in (("n_seeds", 1), ("seed_start", 0), ("workers", 0), ("n_traces", 0)):
+    for name, low, high in (
+        ("n_seeds", 1, MAX_SEEDS),
+        ("seed_start", 0, None),
+        ("workers", 0, MAX_WORKERS),
+        ("n_traces", 0, MAX_SEEDS),
+    ):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise _bad(name, value, f"an integer >= {low}")
+        if high is not None and value > high:
+            raise _bad(name, value, f"an integer in [{low}, {high}]")
     if not isinstance(cfg.reports, list | tuple) or any(r not in REPORTS for r in cfg.reports):
         raise _bad("reports", cfg.reports, "a list drawn from " + " | ".join(REPORTS))
-    if not _finite_positive(cfg.headline_k_n_per_m):
-        raise _bad("headline_k_n_per_m", cfg.headline_k_n_per_m, "a finite stiffness > 0 N/m")
+    if not _finite_positive(cfg.headline_k_n_per_m) or cfg.headline_k_n_per_m > MAX_K:
+        raise _bad(
+            "headline_k_n_per_m", cfg.headline_k_n_per_m, f"a stiffness in (0, {MAX_K:g}] N/m"
+        )
     if not isinstance(cfg.trial, TrialConfig):
         raise _bad("trial", cfg.trial, "a TrialConfig")
-    _check_output_dir(cfg.resolved_output_dir())
+    n = cfg.n_trials()
+    if n > MAX_TRIALS:
+        raise _bad(
+            "n_seeds",
+            cfg.n_seeds,
+            f"a grid of at most {MAX_TRIALS:,} trials (this one has {n:,}: each is about a "
+            "second of one core, and expand_trials holds them all in memory)",
+        )
+    if check_output_dir:
+        _check_output_dir(cfg.resolved_output_dir())
 
 
 def _check_output_dir(path: Path) -> None:
@@ -165,9 +220,21 @@ def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
             try:
                 trials.append(dataclasses.replace(cfg.trial, **overrides))
             except ValueError as err:
-                point = ", ".join(f"{k_}={v_!r}" for k_, v_ in overrides.items())
-                raise ValueError(f"sweep '{cfg.name}' grid point ({point}): {err}") from err
+                raise _grid_error(cfg, overrides, err) from err
     return trials
+
+
+def _grid_error(cfg: SweepConfig, overrides: dict, err: ValueError) -> ValueError:
+    """A trial the grid produced was refused: name the field as the user sets it, the grid's
+    list (epsilon_pct, ...) for an axis, trial.<field> for everything else."""
+    message = str(err)
+    field = leading_field(message)
+    if field is not None and field in GRID_FIELDS:
+        message = GRID_FIELDS[field] + message[len(field) :]
+    else:
+        message = rooted(message, ["trial"])
+    point = ", ".join(f"{k}={v!r}" for k, v in overrides.items())
+    return ValueError(f"{message} (sweep '{cfg.name}' grid point {point})")
 
 
 def trace_indices(n_trials: int, n_traces: int) -> set[int]:

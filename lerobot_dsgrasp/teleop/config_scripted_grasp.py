@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from lerobot.teleoperators.config import TeleoperatorConfig
 
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -93,6 +94,7 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
         require_in_range("gripper_open", self.gripper_open, 0.0, 100.0, "gripper units", False)
         require_in_range("gripper_close", self.gripper_close, 0.0, 100.0, "gripper units", False)
         require_in_range("epsilon_pct", self.epsilon_pct, 0.0, 20.0, "%")
+        check_finite(self)
 
     def ticks(self, phase: str) -> int:
         return round(getattr(self, f"{phase}_s") * self.fps)

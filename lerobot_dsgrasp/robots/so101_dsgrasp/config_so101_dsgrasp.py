@@ -16,6 +16,7 @@ from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
     check_types,
     require_in_range,
     require_int_in_range,
@@ -100,6 +101,7 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
         if not self.port.strip():
             raise ValueError("port='' is invalid: expected the arm's serial port (/dev/ttyACM0)")
         check_max_relative_target(self.max_relative_target)
+        check_finite(self)
         # Build once so a bad controller config (epsilon below the floor, kp too high, ...)
         # fails here, at construction, with the field named.
         jaw = self.jaw.resolved(None)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from lerobot.robots.config import RobotConfig
 
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
     check_types,
     require_choice,
     require_in_range,
@@ -99,6 +100,7 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         if not self.camera_key.strip():
             raise ValueError("camera_key='' is invalid: expected a name for the image feature")
         check_max_relative_target(self.max_relative_target)
+        check_finite(self)
         if self.control.control_period_s != 0.02:
             raise ValueError(
                 f"control.control_period_s={self.control.control_period_s!r} is invalid for "
