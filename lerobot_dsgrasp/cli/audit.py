@@ -21,7 +21,12 @@ from pathlib import Path
 from lerobot_dsgrasp.audit.episode import AuditSettings
 from lerobot_dsgrasp.audit.replay import ReplayConfig
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.validation import require_int_at_least, require_positive
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    require_int_at_least,
+    require_positive,
+)
 
 
 @dataclass
@@ -36,12 +41,14 @@ class WhatIfConfig:
     kp_mm_s_per_pct: float | None = None
 
     def __post_init__(self) -> None:
+        check_types(self, WhatIfConfig, "what_if.")
         for name in ("epsilon_pct", "k_min_n_per_m", "alpha", "threshold", "kp_mm_s_per_pct"):
             value = getattr(self, name)
             if value is not None:
                 require_positive(f"what_if.{name}", value)
         if self.n_persist is not None:
             require_int_at_least("what_if.n_persist", self.n_persist, 1)
+        check_finite(self, WhatIfConfig, "what_if.")
 
     @property
     def enabled(self) -> bool:

@@ -22,7 +22,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.validation import require_int_in_range, require_positive
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    require_in_range,
+    require_int_in_range,
+)
 
 
 @dataclass
@@ -36,9 +41,14 @@ class StudyConfig:
     output_dir: str = "outputs/certificate"
 
     def __post_init__(self) -> None:
-        for name in ("corner_runs", "broad_runs", "fault_seeds", "paper_runs", "workers"):
+        check_types(self, StudyConfig, "study.")
+        for name in ("corner_runs", "broad_runs", "fault_seeds", "paper_runs"):
             require_int_in_range(f"study.{name}", getattr(self, name), 0, 10**7)
-        require_positive("study.hold_s", self.hold_s, "s")
+        require_int_in_range("study.workers", self.workers, 0, 1024)
+        require_in_range("study.hold_s", self.hold_s, 0.0, 3600.0, "s")
+        if not self.output_dir.strip():
+            raise ValueError("study.output_dir='' is invalid: expected a folder for the results")
+        check_finite(self, StudyConfig, "study.")
 
 
 @dataclass

@@ -22,7 +22,10 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
+from lerobot_dsgrasp.control.validation import check_finite, check_types, require_choice
 from lerobot_dsgrasp.hardware.protocol import ProtocolConfig
+
+CONFIG_CHANGE = ("refuse", "resume")
 
 
 @dataclass
@@ -38,6 +41,24 @@ class TrialCLIConfig:
     # The paper runs epsilon = 0.7 and 1.3 percent below the certified detection floor of its
     # hardware settings; true runs them with a warning, false refuses them.
     allow_below_floor: bool = True
+    # A rerun with a csv_path that holds trials of another config: "refuse" (the default)
+    # names what changed; "resume" runs the missing trials anyway, beside the old ones.
+    on_config_change: str = "refuse"
+
+    def __post_init__(self) -> None:
+        check_types(self, TrialCLIConfig)
+        require_choice("on_config_change", self.on_config_change, CONFIG_CHANGE)
+        if not self.csv_path.strip():
+            raise ValueError("csv_path='' is invalid: expected the trial CSV's path")
+        mode = getattr(self.robot, "gripper_action_mode", "position")
+        if mode != "position":
+            raise ValueError(
+                f"robot.gripper_action_mode={mode!r} is invalid for dsgrasp-trial: the protocol "
+                f"sends gripper positions (close_request={self.protocol.close_request:g}), which "
+                "an epsilon-mode robot reads as strain bounds; expected 'position' (the methods "
+                "list sets each trial's epsilon)"
+            )
+        check_finite(self, TrialCLIConfig)
 
 
 def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:

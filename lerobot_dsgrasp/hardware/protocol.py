@@ -17,7 +17,6 @@ On so101_dsgrasp_sim the score comes from the simulated ground truth instead (se
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -25,10 +24,11 @@ from typing import Protocol
 import numpy as np
 
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
     require_in_range,
     require_int_at_least,
-    require_non_negative,
-    require_positive,
+    require_int_in_range,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, longest_run_above
@@ -37,6 +37,7 @@ ARM = tm.MOTORS[:-1]
 GRIPPER_POS = "gripper.pos"
 CONTROLLERS = ("strain", "fixed_low", "fixed_high")
 PAPER_METHODS = ["strain@0.7", "strain@1.3", "strain@2.0", "fixed_low", "fixed_high"]
+MAX_TICKS = 100_000  # a phase of 2000 s at 50 Hz
 SCORE_HELP = "0 = no visible damage, 1 = slight marks, 2 = clear dent, 3 = crushed"
 
 
@@ -57,8 +58,8 @@ class Method:
         name, _, eps = str(text).strip().partition("@")
         if name not in CONTROLLERS or (name == "strain") != bool(eps):
             raise ValueError(
-                f"methods entry {text!r} is invalid: expected strain@<epsilon %> (e.g. "
-                f"strain@0.7), fixed_low or fixed_high"
+                f"methods=[{text!r}] is invalid: methods entry {text!r} is not strain@<epsilon "
+                "%> (e.g. strain@0.7), fixed_low or fixed_high; expected a list of those"
             )
         if not eps:
             return cls(name, name, None)
@@ -67,9 +68,10 @@ class Method:
             value = float(eps)
         except ValueError:
             raise ValueError(
-                f"methods entry {text!r} is invalid: {eps!r} is not an epsilon in %"
+                f"methods=[{text!r}] is invalid: methods entry {text!r} has {eps!r}, not an "
+                "epsilon in %; expected strain@<epsilon %> with epsilon in (0, 20]"
             ) from None
-        require_in_range(f"epsilon of methods entry {text!r}", value, 0.0, 20.0, "%")
+        require_in_range(f"methods=[{text!r}]: epsilon", value, 0.0, 20.0, "%")
         return cls(label, name, value)
 
 
@@ -82,14 +84,15 @@ class LiftWaypoint:
     joints: dict[str, float] = field(default_factory=lambda: {"shoulder_lift": -10.0})
 
     def __post_init__(self) -> None:
-        require_int_at_least("lift.ticks", self.ticks, 1)
+        check_types(self, LiftWaypoint, "lift.")
+        require_int_in_range("lift.ticks", self.ticks, 1, MAX_TICKS)
         for name, value in self.joints.items():
-            if f"{name}.pos" not in {f"{m}.pos" for m in ARM}:
+            if name not in ARM:
                 raise ValueError(
-                    f"lift joint {name!r} is invalid: expected one of {', '.join(ARM)}"
+                    f"lift.joints={self.joints!r} is invalid: lift joint {name!r} is not an arm "
+                    f"joint; expected keys among {', '.join(ARM)}"
                 )
-            if not math.isfinite(value):
-                raise ValueError(f"lift joint {name}={value!r} is invalid: expected degrees")
+            require_in_range(f"lift.joints.{name}", value, -360.0, 360.0, "degrees", False)
 
 
 @dataclass
@@ -118,6 +121,7 @@ class ProtocolConfig:
     pace: bool = True
 
     def __post_init__(self) -> None:
+        check_types(self, ProtocolConfig)
         self.parsed_methods = [Method.parse(m) for m in self.methods]
         if not self.parsed_methods:
             raise ValueError("methods=[] is invalid: expected at least one method")
@@ -128,7 +132,7 @@ class ProtocolConfig:
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"seeds={self.seeds!r} is invalid: expected distinct integers")
         for s in self.seeds:
-            require_int_at_least("seeds[]", s, 0)
+            require_int_at_least(f"seeds={self.seeds!r}: seed", s, 0)
         for name in (
             "open_ticks",
             "hold_ticks",
@@ -137,18 +141,24 @@ class ProtocolConfig:
             "timeout_ticks",
             "damage_ticks",
         ):
-            require_int_at_least(name, getattr(self, name), 1)
-        require_non_negative("slip_floor", self.slip_floor, "effort units")
+            require_int_in_range(name, getattr(self, name), 1, MAX_TICKS)
+        require_in_range("slip_floor", self.slip_floor, 0.0, 1e9, "effort units", False)
         require_in_range("close_request", self.close_request, 0.0, 100.0, "gripper units", False)
         if self.open_request is not None:
             require_in_range("open_request", self.open_request, 0.0, 100.0, "gripper units", False)
-        require_positive("damage_strain_pct", self.damage_strain_pct, "%")
+        require_in_range("damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
         ss = self.score_strain_pct
-        if len(ss) != 3 or any(b <= a for a, b in zip(ss, ss[1:], strict=False)) or ss[0] <= 0:
+        if (
+            len(ss) != 3
+            or any(b <= a for a, b in zip(ss, ss[1:], strict=False))
+            or not ss[0] > 0
+            or not ss[-1] <= 100
+        ):
             raise ValueError(
-                f"score_strain_pct={ss!r} is invalid: expected 3 increasing strains (%) for "
-                "scores 1, 2 and 3"
+                f"score_strain_pct={ss!r} is invalid: expected 3 increasing strains in (0, 100] "
+                "% for scores 1, 2 and 3"
             )
+        check_finite(self, ProtocolConfig)
 
     def trial_keys(self) -> list[tuple[str, str, int]]:
         return [
