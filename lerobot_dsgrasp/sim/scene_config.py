@@ -3,9 +3,15 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
+
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    require_in_range,
+    require_int_in_range,
+)
 
 from .pads import FIXED_PAD, MOVING_PAD, PadSpec
 
@@ -34,17 +40,17 @@ class SceneConfig:
     settle_s: float = 0.3  # arm settles under gravity before the cube is placed
 
     def __post_init__(self) -> None:
-        for name in ("timestep_s", "impratio", "contact_damping_s", "settle_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"SceneConfig.{name}={value!r} is invalid; expected > 0")
-        for name in ("substeps", "solver_iterations"):
-            value = getattr(self, name)
-            if not (isinstance(value, int) and value >= 1):
-                raise ValueError(f"SceneConfig.{name}={value!r} is invalid; expected int >= 1")
+        check_types(self, SceneConfig)
+        require_in_range("timestep_s", self.timestep_s, 0.0, 0.1, "s")
+        require_in_range("impratio", self.impratio, 0.0, 1e4)
+        require_in_range("contact_damping_s", self.contact_damping_s, 0.0, 1.0, "s")
+        require_in_range("settle_s", self.settle_s, 0.0, 60.0, "s")
+        require_int_in_range("substeps", self.substeps, 1, 1000)
+        require_int_in_range("solver_iterations", self.solver_iterations, 1, 10000)
+        check_finite(self, SceneConfig)
         if self.model_path is not None and not Path(self.model_path).is_file():
             raise ValueError(
-                f"SceneConfig.model_path={self.model_path!r} is not a file; expected an MJCF "
+                f"model_path={self.model_path!r} is not a file: expected an MJCF "
                 "of the SO-101 (joints " + ", ".join(JOINTS) + "), or None for Menagerie's"
             )
 
@@ -64,23 +70,9 @@ class ObjectParams:
     table_friction: float = 0.0
 
     def __post_init__(self) -> None:
-        checks = {
-            "k_n_per_m": self.k_n_per_m > 0,
-            "diameter_m": 0.030 <= self.diameter_m <= 0.050,
-            "mass_kg": 0.0 < self.mass_kg <= 1.0,
-            "friction": self.friction > 0,
-            "table_friction": self.table_friction >= 0,
-        }
-        accepted = {
-            "k_n_per_m": "> 0 N/m",
-            "diameter_m": "a cube side in [0.030, 0.050] m",
-            "mass_kg": "(0, 1] kg",
-            "friction": "> 0",
-            "table_friction": ">= 0",
-        }
-        for name, ok in checks.items():
-            value = getattr(self, name)
-            if not (ok and math.isfinite(value)):
-                raise ValueError(
-                    f"ObjectParams.{name}={value!r} is invalid; accepted: {accepted[name]}"
-                )
+        check_types(self, ObjectParams)
+        require_in_range("k_n_per_m", self.k_n_per_m, 0.0, 1e6, "N/m")
+        require_in_range("diameter_m", self.diameter_m, 0.030, 0.050, "m, a cube side", False)
+        require_in_range("mass_kg", self.mass_kg, 0.0, 1.0, "kg")
+        require_in_range("friction", self.friction, 0.0, 100.0)
+        require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 
 from lerobot.robots.config import RobotConfig
 
@@ -100,6 +101,11 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         if not self.camera_key.strip():
             raise ValueError("camera_key='' is invalid: expected a name for the image feature")
         check_max_relative_target(self.max_relative_target)
+        if self.model_path is not None and not Path(self.model_path).expanduser().is_file():
+            raise ValueError(
+                f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
+                "or null for the Menagerie model of so101-nexus"
+            )
         check_finite(self)
         if self.control.control_period_s != 0.02:
             raise ValueError(
