@@ -20,12 +20,14 @@ from pathlib import Path
 
 from lerobot_dsgrasp.audit.episode import AuditSettings
 from lerobot_dsgrasp.audit.replay import ReplayConfig
-from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control import EPSILON_MAX, ControllerConfig
+from lerobot_dsgrasp.control.detector_config import MAX_EFFORT, MAX_SPEED_MM_S, MAX_STIFFNESS
 from lerobot_dsgrasp.control.validation import (
     check_finite,
     check_types,
-    require_int_at_least,
-    require_positive,
+    require_in_range,
+    require_int_in_range,
+    require_optional,
 )
 
 
@@ -42,12 +44,18 @@ class WhatIfConfig:
 
     def __post_init__(self) -> None:
         check_types(self, WhatIfConfig, "what_if.")
-        for name in ("epsilon_pct", "k_min_n_per_m", "alpha", "threshold", "kp_mm_s_per_pct"):
-            value = getattr(self, name)
-            if value is not None:
-                require_positive(f"what_if.{name}", value)
-        if self.n_persist is not None:
-            require_int_at_least("what_if.n_persist", self.n_persist, 1)
+        # the bounds of the controller config each overrides (control/config.py)
+        for name, high, unit in (
+            ("epsilon_pct", EPSILON_MAX * 100, "%"),
+            ("k_min_n_per_m", MAX_STIFFNESS, "N/m"),
+            ("alpha", MAX_EFFORT, "effort units per newton"),
+            ("threshold", MAX_EFFORT, "effort units"),
+            ("kp_mm_s_per_pct", MAX_SPEED_MM_S, "mm/s per %"),
+        ):
+            require_optional(
+                require_in_range, f"what_if.{name}", getattr(self, name), 0.0, high, unit
+            )
+        require_optional(require_int_in_range, "what_if.n_persist", self.n_persist, 1, 100)
         check_finite(self, WhatIfConfig, "what_if.")
 
     @property
@@ -87,6 +95,12 @@ class AuditConfig:
     what_if: WhatIfConfig = field(default_factory=WhatIfConfig)
     settings: AuditSettings = field(default_factory=AuditSettings)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+
+    def __post_init__(self) -> None:
+        check_types(self, AuditConfig)
+        for e in self.episodes or ():
+            if e < 0:
+                raise ValueError(f"episodes={self.episodes!r} is invalid: expected indices >= 0")
 
     def resolved_output_dir(self) -> Path:
         if self.output_dir:

@@ -58,6 +58,9 @@ class CertifyConfig:
     )
     study: StudyConfig = field(default_factory=StudyConfig)
 
+    def __post_init__(self) -> None:
+        check_types(self, CertifyConfig)
+
 
 def parse_args(argv: Sequence[str] | None = None) -> CertifyConfig:
     from lerobot_dsgrasp.cli.parsing import parse_config

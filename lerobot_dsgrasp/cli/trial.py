@@ -13,6 +13,7 @@ episode of a LeRobot dataset, which `dsgrasp-audit --root=...` reads back.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import warnings
 from collections.abc import Sequence
@@ -22,7 +23,13 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
-from lerobot_dsgrasp.control.validation import check_finite, check_types, require_choice
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    leading_field,
+    prefixed,
+    require_choice,
+)
 from lerobot_dsgrasp.hardware.protocol import ProtocolConfig
 
 CONFIG_CHANGE = ("refuse", "resume")
@@ -67,6 +74,42 @@ def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
     return parse_config(TrialCLIConfig, argv, "dsgrasp-trial")
 
 
+def check_cells(cfg: TrialCLIConfig) -> list[str]:
+    """Build every cell's robot config (and so validate it) before the arm moves; returns the
+    warnings to print, one per method. Errors name the field as typed (robot.*)."""
+    from lerobot_dsgrasp.hardware.session import cell_robot_config
+
+    lines = []
+    for m in cfg.protocol.parsed_methods:
+        for label in cfg.protocol.objects:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    cell_robot_config(
+                        cfg.robot,
+                        m,
+                        label,
+                        cfg.protocol.seeds[0],
+                        cfg.object_overrides,
+                        cfg.allow_below_floor,
+                    )
+                except ValueError as err:
+                    raise _cell_error(cfg, err, f"method {m.label}, object {label}") from None
+            for w in caught[:1]:
+                if label == cfg.protocol.objects[0]:
+                    lines.append(f"warning ({m.label}): {w.message}")
+    return lines
+
+
+def _cell_error(cfg: TrialCLIConfig, err: ValueError, cell: str) -> ValueError:
+    """A robot field's refusal names it robot.<field>; the others are top-level fields."""
+    field = leading_field(str(err)) or ""
+    robot_fields = {f.name for f in dataclasses.fields(cfg.robot)}
+    if field.split(".")[0] in robot_fields:
+        err = prefixed(err, "robot")
+    return ValueError(f"{err} ({cell})")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from lerobot.robots.utils import make_robot_from_config
 
@@ -77,22 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         cfg = parse_args(argv)
-        # Every cell's config is built (and so validated) before the arm moves.
-        for m in cfg.protocol.parsed_methods:
-            for label in cfg.protocol.objects:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    cell_robot_config(
-                        cfg.robot,
-                        m,
-                        label,
-                        cfg.protocol.seeds[0],
-                        cfg.object_overrides,
-                        cfg.allow_below_floor,
-                    )
-                for w in caught[:1]:
-                    if label == cfg.protocol.objects[0]:
-                        print(f"warning ({m.label}): {w.message}", file=sys.stderr)
+        for line in check_cells(cfg):
+            print(line, file=sys.stderr)
         read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
     except ValueError as err:
         print(f"dsgrasp-trial: error: {err}", file=sys.stderr)

@@ -61,9 +61,13 @@ def load_effort_calibration(path: str | Path) -> EffortCalibration:
     """Read a calibration file; errors name the file and what was expected."""
     import yaml
 
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"effort_calibration={str(path)!r} is invalid: no such file")
+    given = str(path)
+    path = Path(path).expanduser()
+    if not given.strip() or not path.is_file():
+        raise ValueError(
+            f"effort_calibration={given!r} is invalid: no such file; expected the YAML that "
+            "dsgrasp-calibrate-noise or dsgrasp-calibrate-alpha wrote, or null"
+        )
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:

@@ -65,7 +65,11 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
         if isinstance(self.jaw, dict):
             self.jaw = _decode("jaw", JawGeometry, self.jaw)
         check_types(self, DsgraspGripperStep)
+        self._resolve_sensor({})  # an effort_calibration fills the sensor fields at a default
         self._validate_gripper()
+        for name in ("position_key", "effort_key"):
+            if not getattr(self, name).strip():
+                raise ValueError(f"{name}='' is invalid: expected an observation key")
         if self.effort_sign not in (1, -1):
             raise ValueError(f"effort_sign={self.effort_sign!r} is invalid: expected 1 or -1")
         check_finite(self, DsgraspGripperStep)

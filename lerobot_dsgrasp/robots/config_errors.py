@@ -34,7 +34,10 @@ class ConfigFieldError(DecodingError, ValueError):
     """A config value refused; the message names the field from the root of the config."""
 
     def __init__(self, key_path: Sequence[str], message: str):
-        DecodingError.__init__(self, tuple(key_path), message)
+        # The path is in the message already: an empty key_path keeps draccus from adding it
+        # again (a union field, teleop: TeleoperatorConfig | None, re-wraps its members' errors).
+        DecodingError.__init__(self, (), message)
+        self.field_path = tuple(key_path)
         self.rooted_message = message  # what control.validation.error_message looks for
 
     def __str__(self) -> str:
@@ -63,24 +66,25 @@ def _undecodable(cls: type, raw: Any, path: tuple[str, ...], err: DecodingError)
         fields = ", ".join(f.name for f in dataclasses.fields(cls) if f.init)
         text = err.message.splitlines()[0]
         return ConfigFieldError(key, f"{name or cls.__name__}: {text}; the fields are {fields}")
-    value, tp = _lookup(cls, raw, rel)
+    depth, value, tp = _lookup(cls, raw, rel)
     if tp is None:
         return ConfigFieldError(key, f"{name}: {' '.join(err.message.split())}")
+    name = ".".join((*path, *rel[:depth]))
     return ConfigFieldError(key, f"{name}={value!r} is invalid: expected {describe_type(tp)}")
 
 
-def _lookup(cls: type, raw: Any, rel: tuple[str, ...]) -> tuple[Any, object | None]:
-    """The raw value at `rel` under `raw` and its annotation in `cls` (None if unknown)."""
+def _lookup(cls: type, raw: Any, rel: tuple[str, ...]) -> tuple[int, Any, object | None]:
+    """The field `rel` names under `cls` (down through nested configs, stopping at a list or
+    mapping field, whose item draccus names as field.0): how many parts name it, its raw value
+    and its annotation (None if unknown)."""
     tp: object | None = cls
     value = raw
-    for part in rel:
-        if isinstance(value, dict):
-            value = value.get(part)
-        if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-            tp = typing.get_type_hints(tp).get(part)
-        else:
-            tp = None
-    return value, tp
+    for depth, part in enumerate(rel):
+        if not (isinstance(tp, type) and dataclasses.is_dataclass(tp)):
+            return depth, value, tp if depth else None
+        tp = typing.get_type_hints(tp).get(part)
+        value = value.get(part) if isinstance(value, dict) else None
+    return len(rel), value, tp
 
 
 def _ours(cls: type) -> bool:

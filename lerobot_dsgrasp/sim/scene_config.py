@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +48,10 @@ class SceneConfig:
         require_in_range("settle_s", self.settle_s, 0.0, 60.0, "s")
         require_int_in_range("substeps", self.substeps, 1, 1000)
         require_int_in_range("solver_iterations", self.solver_iterations, 1, 10000)
+        # the SO-101 reaches about 0.4 m
+        require_in_range("grasp_x_m", self.grasp_x_m, 0.0, 0.5, "m")
+        require_in_range("grasp_z_m", self.grasp_z_m, -0.5, 0.5, "m")
+        require_in_range("pitch_rad", self.pitch_rad, -math.pi, math.pi, "rad")
         check_finite(self, SceneConfig)
         if self.model_path is not None and not Path(self.model_path).is_file():
             raise ValueError(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -148,6 +149,11 @@ class TrialConfig:
         require_in_range("lift_height_mm", self.lift_height_mm, 0.0, 150.0, "mm")
         require_in_range("damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
         require_int_in_range("damage_ticks", self.damage_ticks, 1, MAX_TICKS)
+        if self.model_path is not None and not Path(self.model_path).expanduser().is_file():
+            raise ValueError(
+                f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
+                "or null for the Menagerie model of so101-nexus"
+            )
         check_finite(self, TrialConfig)
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a

@@ -28,6 +28,7 @@ EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 # expand_trials holds one TrialConfig per trial in memory, and a trial is about a second of
 # one core: a million is days of compute already.
 MAX_TRIALS = 1_000_000
+MAX_V_CLOSE = 50.0  # mm/s, TrialConfig's bound
 MAX_SEEDS = 100_000
 MAX_WORKERS = 1024
 # The grid axes expand_trials sets on each trial, by the sweep field that lists them.
@@ -136,12 +137,17 @@ def validate_sweep(cfg: SweepConfig, check_output_dir: bool = True) -> None:
         lambda k: _finite_positive(k) and k <= MAX_K,
         f"finite stiffnesses in (0, {MAX_K:g}] N/m",
     )
-    _check_list("v_close_mm_s", cfg.v_close_mm_s, _finite_positive, "finite speeds > 0 mm/s")
+    _check_list(
+        "v_close_mm_s",
+        cfg.v_close_mm_s,
+        lambda v: _finite_positive(v) and v <= MAX_V_CLOSE,
+        f"speeds in (0, {MAX_V_CLOSE:g}] mm/s",
+    )
     _check_list(
         "v_persist_mm_s",
         cfg.v_persist_mm_s,
-        lambda v: v is None or _finite_positive(v),
-        "null (refinement off) or finite speeds > 0 mm/s",
+        lambda v: v is None or (_finite_positive(v) and v <= MAX_V_CLOSE),
+        f"null (refinement off) or speeds in (0, {MAX_V_CLOSE:g}] mm/s",
     )
     for name, low, high in (
         ("n_seeds", 1, MAX_SEEDS),

@@ -20,7 +20,6 @@ from lerobot_dsgrasp.control.validation import (
     check_types,
     require_in_range,
     require_int_in_range,
-    require_positive,
 )
 from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import (
@@ -38,6 +37,8 @@ LEROBOT_OVERLOAD_TORQUE = 25
 # and the servo's own scale tops out at 1000 (0.1 % duty); anything above is a bad read.
 MAX_ABS_LOAD = 1000.0
 MAX_READ_RETRIES = 10
+# max_relative_target: a goal step in the motor's units (degrees, or -100..100 / 0..100)
+MAX_STEP_WHY = "a goal step in motor units; 360 degrees is no limit at all"
 MOTORS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
 
 
@@ -54,9 +55,11 @@ def check_max_relative_target(value) -> None:
                 f"keys among {', '.join(MOTORS)}"
             )
         for motor, step in value.items():
-            require_positive(f"max_relative_target.{motor}", step, "a goal step, motor units")
+            require_in_range(
+                f"max_relative_target={value!r}: {motor}", step, 0.0, 360.0, MAX_STEP_WHY
+            )
         return
-    require_positive("max_relative_target", value, "a goal step, motor units")
+    require_in_range("max_relative_target", value, 0.0, 360.0, MAX_STEP_WHY)
 
 
 @RobotConfig.register_subclass("so101_dsgrasp")
