@@ -101,5 +101,7 @@ def test_yaml_with_an_invalid_field_is_refused(tmp_path):
     path.write_text("robot:\n  type: so101_dsgrasp\n  port: /dev/x\n  controller: gentle\n")
     with pytest.raises(Exception) as info:
         draccus.parse(_Holder, config_path=str(path), args=[])
-    # draccus wraps our ValueError; the traceback a user sees shows it as the cause.
-    assert "controller='gentle' is invalid" in str(info.value.__cause__)
+    # our error, named from the root of the config (robots/config_errors.py): a DecodingError,
+    # which LeRobot's parser prints as its one `error:` line
+    assert str(info.value).startswith("robot.controller='gentle' is invalid: expected one of")
+    assert isinstance(info.value, draccus.utils.DecodingError)

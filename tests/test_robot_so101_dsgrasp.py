@@ -197,15 +197,21 @@ def test_controller_off_passes_through_but_reports_the_estimate(rig):
     assert obs[-1]["dsgrasp.strain_hat"] > 0.0  # the shadow estimator saw the squeeze
 
 
-def test_epsilon_mode_every_request_is_certified(rig):
+def test_epsilon_mode_every_request_is_certified(rig, caplog):
     robot, fake, _ = rig(gripper_action_mode="epsilon")
     lo, hi = robot.gate.epsilon_range
     run(robot, 0.01, 3)  # below epsilon_open_below_pct: open
     assert fake.gripper_goals[-1] == robot.config.open_pos
     obs = run(robot, 0.2, 5)  # below the floor: raised to it
     assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(lo)
-    obs = run(robot, 99.0, 2)  # above epsilon_max_pct: clipped to it
+    obs = run(robot, 10.0, 2)  # above epsilon_max_pct: clipped to it
     assert obs[-1]["dsgrasp.epsilon"] == pytest.approx(robot.config.epsilon_max_pct / 100)
+    # A position (a leader's 36, a teleop in position mode) is no strain bound: held, and said
+    held = fake.gripper_goals[-1]
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.gripper.gate"):
+        run(robot, 36.0, 3)
+    assert fake.gripper_goals[-3:] == [held] * 3
+    assert sum("no strain bound" in r.getMessage() for r in caplog.records) == 1
 
 
 def test_telemetry_can_be_left_out_of_the_state(rig):

@@ -1,58 +1,52 @@
-"""The gripper command path shared by both robots and the processor step.
+"""The gripper command path shared by both robots and the processor step (docs/lerobot.md,
+"What happens to the gripper command", says the same at length).
 
 Each tick a gripper request (a position in LeRobot's 0-100 units, or in `epsilon` mode a
 strain bound in percent) becomes the goal position actually sent:
 
-- a request to close further than the jaw is now starts (or continues) a grasp: the grasp
-  controller of `lerobot_dsgrasp.control` closes at full speed to contact, then follows the
-  strain law, then holds. Its velocity command is realised by moving the goal position each
-  tick (the STS3215 has no current mode), never further closed than the request itself;
-- a request to open passes through unchanged and ends the grasp; the next close re-arms the
-  controller (new baseline, detector disarmed) once the jaw has reached the open goal
-  (a jaw that never gets there is reported once by a logged warning, see
-  OPEN_STALL_WARN_TICKS);
-- `open_deadband` around the jaw position: a grasp starts only when the request is more than
-  that more closed than the jaw, and ends only when it is more than that more open (the jaw
-  position jitters and overshoots). A smaller closing request is held, never passed through,
-  so a slowly closing leader arm cannot creep the jaw shut; it starts a grasp once it is
-  clear of the dead-band.
+- a request more closed than the jaw by more than `open_deadband` starts (or continues) a
+  grasp: the controller of `lerobot_dsgrasp.control` closes to contact, follows its law and
+  holds, its velocity realised by moving the goal each tick, never past the request;
+- a request more open than that passes through and ends the grasp; the next close re-arms
+  the controller once the jaw has reached the open goal (OPEN_STALL_WARN_TICKS);
+- a smaller closing request is held, never passed through (nothing creeps the jaw shut).
 
-A close the controller aborts (budget law, before the contact latch: no latch within its
-travel, a wrong effort sign, a frozen or implausible reading; `control/faults.py`) reopens the
-goal to where the close started and is not retried until the request has opened past the
-dead-band, so a teleop or policy that keeps asking to close does not loop; the reason is
-logged once and reported as `dsgrasp.fault_code`.
-
-On a bus that truncates the goal to whole raw ticks (LeRobot writes Goal_Position through
-`int()`), `goal_grid` rounds each goal toward open onto that grid first, so the truncation can
-never close the jaw further than the controller asked.
+A close the controller aborts (`control/faults.py`) reopens to where it started and is not
+retried until the request has opened past the dead-band. `goal_grid` rounds each goal toward
+open on a bus that truncates it to raw ticks.
 
 Sample faults (unreadable or implausible position/effort) make the controller hold: the goal
-never moves toward closing on a rejected sample. After `max_consecutive_faults` rejected
-samples in a row during a grasp, or while a close is requested outside one (it is not
-started), `GripperFaultError` is raised.
-
-Everything here is plain Python on top of the control core; the robots supply the samples.
+never moves toward closing on a rejected sample (also with controller `off`). After
+`max_consecutive_faults` rejected samples in a row during a grasp before the contact latch,
+or while a close is requested outside one, `GripperFaultError` is raised. Once the latch has
+fired an object is in the jaw: faults then hold the goal for as long as they last and never
+raise (raising ends the recording, and LeRobot's disconnect would turn the torque off and
+drop the object); a warning says so once per burst.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
-import warnings
 
-from lerobot_dsgrasp.control import ControllerConfig, FaultCode, GraspController, StrainController
+from lerobot_dsgrasp.control import EPSILON_MAX, ControllerConfig, FaultCode, StrainController
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.controllers import build_controller, toward_open
+from lerobot_dsgrasp.gripper.gate_notices import OPEN_STALL_WARN_TICKS, GateNotices
+
+__all__ = [
+    "ACTION_MODES",
+    "CONTROLLERS",
+    "OPEN_STALL_WARN_TICKS",
+    "GripperFaultError",
+    "GripperGate",
+    "build_controller",
+    "logger",
+]
 
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
 ACTION_MODES = ("position", "epsilon")
 POS_MIN, POS_MAX = 0.0, 100.0
-# Close requests refused in a row because the jaw has not reached the open goal, after which
-# a warning says why the gripper does not close (a slow jaw gets there in a few ticks; one
-# blocked by an object or a misplaced open_pos never does).
-OPEN_STALL_WARN_TICKS = 25
-
 logger = logging.getLogger(__name__)
 
 _isfinite = math.isfinite
@@ -62,29 +56,7 @@ class GripperFaultError(RuntimeError):
     """The gripper could not be sensed for too long during a grasp (it was held meanwhile)."""
 
 
-def build_controller(control: ControllerConfig, controller: str) -> GraspController:
-    """The controller for `controller` (the robot config's choice), from the embedded config.
-
-    `off` still runs a strain controller, as an observer: its command is ignored, so the
-    telemetry shows what the strain estimate would have been. It may sit below the floor.
-    """
-    if controller == "off":
-        # the paper's estimator (its law, its mean baseline): an observer never aborts, and
-        # nothing it does reaches the jaw
-        shadow = dataclasses.replace(
-            control,
-            method="strain",
-            hold_law="paper",
-            detector=dataclasses.replace(control.detector, baseline="mean"),
-            allow_below_floor=True,
-        )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return shadow.build()
-    return dataclasses.replace(control, method=controller).build()
-
-
-class GripperGate:
+class GripperGate(GateNotices):
     """Gripper request in, goal position out; see the module docstring."""
 
     def __init__(
@@ -133,6 +105,27 @@ class GripperGate:
         self._last_written: float | None = None
         self._open_stall_ticks = 0
         self._open_stall_warned = False
+        self._before: tuple[float, float | None, float | None] = (0.0, None, None)
+        self._holding_warned = False
+        self._mode_warned = False
+
+    @property
+    def holding(self) -> bool:
+        """An object is in the jaw: a grasp is in progress and its contact latch fired."""
+        return self.active and bool(self.ctrl.state.latched)
+
+    @property
+    def goal_in_force(self) -> float | None:
+        """The goal last written before this tick's command (None: none yet)."""
+        return self._before[2]
+
+    def hold_back(self) -> None:
+        """This tick's goal did not reach the servo (a bus fault): keep the goal in force, so
+        the next tick continues from it and never jumps further closed."""
+        _, sent, written = self._before
+        if written is not None:
+            self._z_goal = min(self._z_goal, self.close_dir * written)
+        self._last_sent, self._last_written = sent, written
 
     def _install(self, control: ControllerConfig) -> None:
         self.ctrl = build_controller(control, self.controller_name)
@@ -161,9 +154,14 @@ class GripperGate:
             self.consecutive_faults = 0
         else:
             self.consecutive_faults += 1
+        if self.consecutive_faults < self.max_consecutive_faults:
+            self._holding_warned = False
         if self.active:
             self._step()
             if self.consecutive_faults >= self.max_consecutive_faults:
+                if self.holding:
+                    self._warn_holding()
+                    return
                 raise GripperFaultError(
                     f"gripper position/effort unreadable for {self.consecutive_faults} "
                     f"consecutive ticks during a grasp (max_consecutive_faults="
@@ -178,6 +176,7 @@ class GripperGate:
         request is broken or the jaw has never been sensed (so a close cannot be told from an
         open). Callers then omit the gripper from the bus write.
         """
+        self._before = (self._z_goal, self._last_sent, self._last_written)
         if request is None or not _isfinite(request) or self._pos is None:
             # A broken request, or one that cannot be classified, never moves the jaw.
             return self._hold()
@@ -195,11 +194,17 @@ class GripperGate:
         if self._open_stall_ticks == stalled:
             self._open_stall_ticks = 0  # this tick's close was not refused for the open goal
         if self.controller_name == "off":
+            if self.sample_fault and self._closes_from_goal(request):
+                return self._hold()  # pass-through, but never closing on a rejected sample
             return self._send(request)  # the shadow estimator ran above; the jaw follows
         return self._hold() if goal is None else self._send(goal)
 
     def _hold(self) -> float | None:
         return self._last_written
+
+    def _closes_from_goal(self, request: float) -> bool:
+        ref = self._last_written if self._last_written is not None else self._pos
+        return self.close_dir * (request - ref) > 0.0
 
     def _opens(self, request: float) -> bool:
         """The request asks to open: below the epsilon-mode open bound, or more open than the
@@ -237,13 +242,15 @@ class GripperGate:
             return None
         return cd * self._z_goal
 
-    def _command_epsilon(self, request_pct: float) -> float:
+    def _command_epsilon(self, request_pct: float) -> float | None:
         if request_pct < self.epsilon_open_below_pct:
             if self.active:
                 self._release()
             return self.open_pos
+        if request_pct > EPSILON_MAX * 100.0:
+            return self._not_a_bound(request_pct)
         lo, hi = self.epsilon_range[0], self.epsilon_max_pct / 100.0
-        # Every value a policy can emit maps into the certified range (paper 6.6): below
+        # Every bound a policy can emit maps into the certified range (paper 6.6): below
         # the floor it is raised to the floor, above epsilon_max_pct clipped to it.
         eps = min(max(request_pct / 100.0, lo), hi)
         if not self.active:
@@ -265,23 +272,6 @@ class GripperGate:
         if self._last_sent is None:
             return False
         return self.close_dir * (self._pos - self._last_sent) > self.open_deadband
-
-    def _refuse_while_opening(self) -> None:
-        self._open_stall_ticks += 1
-        if self._open_stall_ticks > OPEN_STALL_WARN_TICKS and not self._open_stall_warned:
-            self._open_stall_warned = True
-            logger.warning(
-                "gripper close refused for %d ticks: the jaw at position %.2f has not reached "
-                "the open goal %.2f within open_deadband=%.2f (gripper units), and a grasp "
-                "only starts from a jaw at its open goal (its effort baseline must be taken "
-                "at rest). Is the jaw blocked, or open_pos beyond what it can reach? Lower "
-                "the open request/open_pos or widen open_deadband.",
-                self._open_stall_ticks,
-                self._pos,
-                self._last_sent,
-                self.open_deadband,
-            )
-        return None
 
     def _refuse_close(self) -> None:
         """A close asked for while the samples are rejected: held, and after
@@ -341,18 +331,12 @@ class GripperGate:
         goal = min(max(goal, POS_MIN), POS_MAX)
         # Requests are told apart against the goal as asked; the bus gets it on its grid.
         self._last_sent = goal
-        self._last_written = self._toward_open(goal) if self.goal_grid is not None else goal
+        self._last_written = (
+            toward_open(goal, self.goal_grid, self.close_dir)
+            if self.goal_grid is not None
+            else goal
+        )
         return self._last_written
-
-    def _toward_open(self, goal: float) -> float:
-        """The goal on the bus's raw grid, rounded toward open, nudged so that the bus's own
-        int() lands on that tick and not the one below."""
-        a, b = self.goal_grid
-        raw = a * goal + b
-        up = a * -self.close_dir > 0.0  # does opening raise the raw value?
-        tick = math.ceil(raw - 1e-9) if up else math.floor(raw + 1e-9)
-        # int() truncates toward zero: aim a hair on the far side of the tick from zero
-        return (tick + math.copysign(1e-6, tick) - b) / a if tick else (1e-6 - b) / a
 
     def note_sent(self, goal: float) -> None:
         """What the bus actually got (a follower may clip it further, max_relative_target)."""

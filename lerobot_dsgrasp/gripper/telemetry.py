@@ -23,6 +23,11 @@ FAULT_CODE = "dsgrasp.fault_code"
 BUDGET_MM = "dsgrasp.budget_mm"
 # The effort baseline I0 of the grasp in progress (effort units; 0 before the warm-up ends).
 BASELINE = "dsgrasp.baseline"
+# The robots' bus (robots/bus_guard.py): 1.0 when the joint positions in this observation are
+# the last good read, not this tick's (every joint, not only the gripper); and the bus faults
+# counted since connect (failed or implausible reads and writes).
+POSITION_STALE = "dsgrasp.position_stale"
+BUS_FAULTS = "dsgrasp.bus_faults"
 TRUE_STRAIN = "dsgrasp.true_strain"
 TRUE_FORCE = "dsgrasp.true_force"
 
@@ -41,6 +46,7 @@ CONTROLLER_KEYS = (
     BUDGET_MM,
     BASELINE,
 )
+ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
 
 
@@ -49,5 +55,6 @@ def motor_features() -> dict[str, type]:
 
 
 def telemetry_features(sim: bool = False) -> dict[str, type]:
-    keys = CONTROLLER_KEYS + (SIM_KEYS if sim else ())
+    """What a dsgrasp robot adds to its observation."""
+    keys = CONTROLLER_KEYS + ROBOT_KEYS + (SIM_KEYS if sim else ())
     return dict.fromkeys(keys, float)

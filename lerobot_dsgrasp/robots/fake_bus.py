@@ -59,7 +59,9 @@ class FakeFeetechBus:
     def connect(self, *args, **kwargs) -> None:
         self.is_connected = True
 
-    def disconnect(self, *args, **kwargs) -> None:
+    def disconnect(self, disable_torque: bool = True, *args, **kwargs) -> None:
+        if disable_torque:
+            self.disable_torque()
         self.is_connected = False
 
     def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
@@ -98,6 +100,11 @@ class FakeFeetechBus:
     def write(self, data_name, motor, value, *, normalize=True, num_retry=0) -> None:
         self.writes.append((data_name, motor, value))
 
+    def disable_torque(self, motors=None, num_retry=0) -> None:
+        names = [motors] if isinstance(motors, str) else list(motors or MOTORS)
+        for m in names:
+            self.write("Torque_Enable", m, 0)
+
     @contextmanager
     def torque_disabled(self, motors=None):
         # As FeetechMotorsBus: disabling torque also clears Lock, so EPROM writes stick.
@@ -130,6 +137,62 @@ class FakeFeetechBus:
         return g.contact_pos - g.compliance * (g.contact_pos - goal)
 
 
+PASS = object()  # a FaultInjector entry that lets one call through
+
+
+@dataclass(frozen=True)
+class BadValue:
+    """A read that returns `value` (the whole sync_read result) instead of the bus's."""
+
+    value: object
+
+
+class FaultInjector:
+    """Any bus with LeRobot's sync_read / sync_write, with faults scripted per call.
+
+    `script(op, register, *entries)` queues entries for the next calls of `op` ("read" or
+    "write") on `register`: an exception instance is raised, a BadValue is returned (reads),
+    PASS lets the call through. Every other attribute is the wrapped bus's.
+    """
+
+    def __init__(self, bus):
+        self._bus = bus
+        self._script: dict[tuple[str, str], list] = {}
+        self.injected = 0  # faults raised or returned so far
+
+    def script(self, op: str, register: str, *entries) -> None:
+        self._script.setdefault((op, register), []).extend(entries)
+
+    def pending(self) -> int:
+        return sum(1 for q in self._script.values() for e in q if e is not PASS)
+
+    def _next(self, op: str, register: str):
+        queue = self._script.get((op, register))
+        if not queue:
+            return PASS
+        entry = queue.pop(0)
+        if entry is not PASS:
+            self.injected += 1
+        return entry
+
+    def sync_read(self, data_name, motors=None, **kwargs):
+        entry = self._next("read", data_name)
+        if isinstance(entry, BaseException):
+            raise entry
+        if isinstance(entry, BadValue):
+            return entry.value
+        return self._bus.sync_read(data_name, motors, **kwargs)
+
+    def sync_write(self, data_name, values, **kwargs):
+        entry = self._next("write", data_name)
+        if isinstance(entry, BaseException):
+            raise entry
+        return self._bus.sync_write(data_name, values, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._bus, name)
+
+
 def attach(mock_bus_cls, fake: FakeFeetechBus):
     """Route a patched FeetechMotorsBus class's instance to `fake`; returns the mock instance.
 
@@ -145,7 +208,7 @@ def attach(mock_bus_cls, fake: FakeFeetechBus):
         bus.is_connected = True
 
     def _disconnect(*args, **kwargs):
-        fake.disconnect()
+        fake.disconnect(*args, **kwargs)
         bus.is_connected = False
 
     bus.connect.side_effect = _connect
@@ -154,4 +217,5 @@ def attach(mock_bus_cls, fake: FakeFeetechBus):
     bus.sync_write.side_effect = fake.sync_write
     bus.write.side_effect = fake.write
     bus.torque_disabled.side_effect = fake.torque_disabled
+    bus.disable_torque.side_effect = fake.disable_torque
     return bus

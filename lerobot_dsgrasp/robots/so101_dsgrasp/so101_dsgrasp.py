@@ -1,8 +1,13 @@
 """The real SO-101 follower with the epsilon-bounded gripper.
 
-Composes LeRobot's SOFollower (so its calibration files, bus handling, cameras and arm
-commands are LeRobot's own) and adds, per tick, one extra bus round trip: the gripper's
-signed Present_Load. The gripper goal of every action goes through the GripperGate.
+Composes LeRobot's SOFollower (so its calibration files, bus, connect/configure, cameras and
+disconnect are LeRobot's own) and adds, per tick, one extra bus round trip: the gripper's
+signed Present_Load. The gripper goal of every action goes through the GripperGate. The
+tick's reads and writes are the ones SOFollower makes (Present_Position, with
+max_relative_target again before the write, Goal_Position), made here through `BusGuard`
+(robots/bus_guard.py) so that no fault of one of them escapes, goes uncounted, or lets a
+closing gripper goal through; max_relative_target is applied here too (the inner follower
+gets None), and never clips the gripper closed.
 """
 
 from __future__ import annotations
@@ -18,13 +23,16 @@ from lerobot.robots.so_follower.so_follower import SOFollower
 from lerobot.utils.decorators import check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.gate import GripperGate
+from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 
+from ..bus_guard import PORT_ERRORS, BusGuard
+from ..loop_rate import LoopRateMonitor
 from .config_so101_dsgrasp import (
     LEROBOT_MAX_TORQUE_LIMIT,
     LEROBOT_OVERLOAD_TORQUE,
     LEROBOT_PROTECTION_CURRENT,
     MAX_ABS_LOAD,
+    MOTORS,
     SO101DsgraspConfig,
 )
 
@@ -43,6 +51,7 @@ class SO101Dsgrasp(Robot):
     def __init__(self, config: SO101DsgraspConfig):
         self.config = config
         arm_fields = {f.name: getattr(config, f.name) for f in dataclasses.fields(SOFollowerConfig)}
+        arm_fields["max_relative_target"] = None  # applied by BusGuard, gripper-aware
         self.arm = SOFollower(
             SOFollowerRobotConfig(
                 id=config.id, calibration_dir=config.calibration_dir, **arm_fields
@@ -54,7 +63,7 @@ class SO101Dsgrasp(Robot):
         self.calibration = self.arm.calibration
         self.cameras = self.arm.cameras
         self.gate = self._make_gate()
-        self._last_obs: dict | None = None
+        self.loop_rate = LoopRateMonitor(config.control.control_period_s, slow_only=False)
 
     def _make_gate(self) -> GripperGate:
         cal = self.arm.calibration.get(GRIPPER)
@@ -72,6 +81,20 @@ class SO101Dsgrasp(Robot):
             gate.goal_grid = (
                 (-a, float(cal.range_max)) if cal.drive_mode else (a, float(cal.range_min))
             )
+        cfg = self.config
+        arm_limit = 200.0 if cfg.use_degrees else 105.0  # degrees within +-180, or -100..100
+        self.guard = BusGuard(
+            self.arm.bus,
+            MOTORS,
+            gate,
+            max_consecutive_faults=cfg.max_consecutive_faults,
+            num_retry=cfg.num_read_retries,
+            max_relative_target=cfg.max_relative_target,
+            plausible=lambda m, v: (
+                POS_PLAUSIBLE[0] <= v <= POS_PLAUSIBLE[1] if m == GRIPPER else abs(v) <= arm_limit
+            ),
+            max_abs_effort=MAX_ABS_LOAD,
+        )
         return gate
 
     # -- features ----------------------------------------------------------------------------
@@ -101,7 +124,7 @@ class SO101Dsgrasp(Robot):
         # A calibration run during connect changes the encoder span the jaw mapping uses.
         self.calibration = self.arm.calibration
         self.gate = self._make_gate()
-        self._last_obs = None
+        self.loop_rate.reset()
 
     def calibrate(self) -> None:
         self.arm.calibrate()
@@ -134,69 +157,89 @@ class SO101Dsgrasp(Robot):
 
     @check_if_not_connected
     def disconnect(self) -> None:
-        self.arm.disconnect()
+        """LeRobot's disconnect, except that a gripper holding an object keeps its torque
+        (disable_torque_on_disconnect then applies to the other joints only): turning it off
+        would drop the object. Send an open request first to release it."""
+        if not (self.gate.holding and self.config.disable_torque_on_disconnect):
+            self.arm.disconnect()
+            return
+        arm = [m for m in self.arm.bus.motors if m != GRIPPER]
+        logger.warning(
+            "%s disconnects with an object in the jaw: the gripper keeps its torque and its "
+            "goal %s (the other joints go limp as disable_torque_on_disconnect asks); open it "
+            "with any lerobot command, or power the arm off, to release the object",
+            self,
+            self.gate.goal_in_force,
+        )
+        try:
+            self.arm.bus.disable_torque(arm, num_retry=5)
+        except PORT_ERRORS as e:
+            logger.warning("%s: could not turn the arm's torque off: %s", self, e)
+        self.arm.bus.disconnect(disable_torque=False)
+        for cam in self.arm.cameras.values():
+            cam.disconnect()
 
     # -- the tick ----------------------------------------------------------------------------
     @check_if_not_connected
     def get_observation(self) -> dict:
-        try:
-            obs = self.arm.get_observation()
-        except ConnectionError:
-            # Outside a grasp a dead bus is LeRobot's problem as usual; during one the jaw
-            # holds and the gate counts the fault (and raises once there are too many).
-            if not self.gate.active or self._last_obs is None:
-                raise
-            logger.warning("%s: position read failed during a grasp; holding the gripper", self)
-            obs = None
-        pos = self._plausible_pos(obs[GRIPPER_POS]) if obs is not None else None
-        effort = self._read_effort()
+        positions = self.guard.observe_positions()  # the last good ones if this read failed
+        obs = {f"{m}.pos": v for m, v in positions.items()}
+        pos = None if self.guard.positions_stale else positions[GRIPPER]
+        effort = self.guard.read_effort()
+        if effort is not None:
+            effort *= self.config.effort_sign
         gap = self.jaw.gap_m(pos) if pos is not None else None
-        self.gate.observe(pos, gap, effort)
-        if obs is None:
-            obs = dict(self._last_obs)
-        self._last_obs = obs
+        try:
+            self.gate.observe(pos, gap, effort)
+        except GripperFaultError:
+            self.guard.abandon_tick()
+            raise
+        obs.update(self._read_cameras())
         if self.config.telemetry_in_state:
-            obs = {**obs, **self.gate.telemetry()}
+            obs.update(self.telemetry)
         return obs
 
-    def _read_effort(self) -> float | None:
-        try:
-            load = self.arm.bus.sync_read(
-                "Present_Load", GRIPPER, num_retry=self.config.num_read_retries
-            )[GRIPPER]
-        except ConnectionError as e:
-            logger.warning("%s: Present_Load read failed: %s", self, e)
-            return None
-        load = float(load)
-        if not math.isfinite(load) or abs(load) > MAX_ABS_LOAD:
-            logger.warning("%s: implausible Present_Load %r rejected", self, load)
-            return None
-        return self.config.effort_sign * load
-
-    @staticmethod
-    def _plausible_pos(pos: float) -> float | None:
-        pos = float(pos)
-        lo, hi = POS_PLAUSIBLE
-        return pos if math.isfinite(pos) and lo <= pos <= hi else None
+    def _read_cameras(self) -> dict:
+        """As SOFollower.get_observation reads them (its bus read is BusGuard's here)."""
+        out = {}
+        for key, cam in self.arm.cameras.items():
+            if getattr(cam, "use_rgb", True):
+                out[key] = cam.read_latest()
+            if getattr(cam, "use_depth", False):
+                out[f"{key}_depth"] = cam.read_latest_depth()
+        return out
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict:
-        action = dict(action)
+        self.loop_rate.tick()
+        goals = {}
+        for key, value in action.items():
+            motor = key.removesuffix(".pos")
+            if motor == GRIPPER or motor not in MOTORS:
+                continue
+            v = _as_float(value)
+            if v is None or not math.isfinite(v):
+                # LeRobot's normalisation turns NaN into a joint limit: leave that joint's goal
+                logger.warning(
+                    "%s: %s=%r is not a goal; that joint keeps its goal", self, key, value
+                )
+                continue
+            goals[motor] = v
         if GRIPPER_POS in action:
-            goal = self.gate.command(_as_float(action[GRIPPER_POS]))
-            if goal is None:
-                del action[GRIPPER_POS]  # nothing safe to send yet: leave the servo's goal
-            else:
-                action[GRIPPER_POS] = goal
-        sent = self.arm.send_action(action)
-        if GRIPPER_POS in sent:
-            self.gate.note_sent(float(sent[GRIPPER_POS]))
-        return sent
+            goal = self.guard.command(_as_float(action[GRIPPER_POS]))
+            if goal is not None:  # None: nothing safe to send yet, the servo keeps its goal
+                goals[GRIPPER] = goal
+        written = self.guard.write_goals(goals)
+        return {f"{m}.pos": v for m, v in written.items()}
 
     @property
     def telemetry(self) -> dict[str, float]:
         """The controller's latest telemetry, also when telemetry_in_state is false."""
-        return self.gate.telemetry()
+        return {
+            **self.gate.telemetry(),
+            tm.POSITION_STALE: 1.0 if self.guard.positions_stale else 0.0,
+            tm.BUS_FAULTS: float(self.guard.n_faults),
+        }
 
 
 def _as_float(value) -> float | None:

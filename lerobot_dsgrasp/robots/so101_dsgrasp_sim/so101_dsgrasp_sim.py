@@ -4,6 +4,11 @@ Units are LeRobot's: arm joints in degrees (the model's joint angles; the zero o
 arm's calibration is elsewhere, so real datasets replay with an offset), gripper 0-100 over
 the model's gripper joint range (0 = the closed end). `get_observation` reads the scene;
 `send_action` sets the goals and advances the physics one 20 ms control tick.
+
+The scene is read and written through `SimBus`, which answers the registers the real arm's
+bus does (Present_Position in these units, the gripper's Present_Load as the simulated
+effort, Goal_Position), so the same `BusGuard` (robots/bus_guard.py) guards every read and
+write, and a test can inject bus faults into the simulated arm as into the real one.
 """
 
 from __future__ import annotations
@@ -18,15 +23,52 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.gate import GripperGate
+from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 
+from ..bus_guard import BusGuard
+from ..loop_rate import LoopRateMonitor
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
 
 logger = logging.getLogger(__name__)
 
 ARM = tm.MOTORS[:-1]
+GRIPPER = "gripper"
 GRIPPER_POS = "gripper.pos"
+# A simulated effort beyond these is no reading (Feetech loads top out at 1000 units; the
+# paper preset's motor current at a few amperes).
+MAX_ABS_EFFORT = {"feetech": 1000.0, "paper": 10.0}
+
+
+class SimBus:
+    """The scene behind the registers of LeRobot's bus (sync_read / sync_write), in the
+    robot's units: arm joints in degrees, the gripper 0-100 over its joint range."""
+
+    def __init__(self, robot: SO101DsgraspSim):
+        self.robot = robot
+
+    def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
+        scene = self.robot.scene
+        if data_name == "Present_Position":
+            q = scene.joint_positions
+            values = {name: math.degrees(float(q[i])) for i, name in enumerate(ARM)}
+            values[GRIPPER] = self.robot._units(float(q[-1]))
+            return values
+        if data_name == "Present_Load":
+            return {GRIPPER: float(scene.effort)}
+        raise KeyError(data_name)
+
+    def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
+        if data_name != "Goal_Position":
+            raise KeyError(data_name)
+        scene, robot = self.robot.scene, self.robot
+        goal = scene.arm_goal
+        for i, name in enumerate(ARM):
+            if name in values:
+                goal[i] = math.radians(float(values[name]))
+        scene.set_arm_goal(goal)
+        if GRIPPER in values:
+            scene.set_gripper_goal(robot._q(robot._as_the_bus_writes(float(values[GRIPPER]))))
 
 
 class SimCamera:
@@ -100,6 +142,21 @@ class SO101DsgraspSim(Robot):
         self.n_objects = 0  # cubes spawned so far
         self._releases_seen = 0
         self._next_tick_t: float | None = None
+        self.bus = SimBus(self)
+        self.guard = self._make_guard()
+        self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
+
+    def _make_guard(self) -> BusGuard:
+        cfg = self.config
+        return BusGuard(
+            self.bus,
+            tm.MOTORS,
+            self.gate,
+            max_consecutive_faults=cfg.max_consecutive_faults,
+            max_relative_target=cfg.max_relative_target,
+            plausible=lambda m, v: -5.0 <= v <= 105.0 if m == GRIPPER else abs(v) <= 200.0,
+            max_abs_effort=MAX_ABS_EFFORT[cfg.effort_preset],
+        )
 
     # -- features ----------------------------------------------------------------------------
     @cached_property
@@ -147,6 +204,8 @@ class SO101DsgraspSim(Robot):
             self.gate.goal_grid = (self._ticks_per_unit, 0.0)
         self.n_objects = 0
         self._releases_seen = self.gate.n_releases
+        self.guard = self._make_guard()
+        self.loop_rate.reset()
         self._spawn()
         try:
             for cam in self.cameras.values():
@@ -219,14 +278,21 @@ class SO101DsgraspSim(Robot):
     @check_if_not_connected
     def get_observation(self) -> dict:
         scene = self.scene
-        q = scene.joint_positions
-        obs = {f"{name}.pos": math.degrees(float(q[i])) for i, name in enumerate(ARM)}
-        obs[GRIPPER_POS] = self._units(float(q[-1]))
+        positions = self.guard.observe_positions()  # the last good ones if this read failed
+        obs = {f"{m}.pos": v for m, v in positions.items()}
+        fresh = not self.guard.positions_stale
+        effort = self.guard.read_effort()
         # The jaw is a hinge: its gap-per-unit changes with the opening, so the velocity
         # command is converted at the slope where the goal now is.
         slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
         self.gate.units_per_m = 100.0 / self._q_span / max(slope_m_per_rad, 1e-4)
-        self.gate.observe(obs[GRIPPER_POS], scene.gap_m, scene.effort)
+        try:
+            self.gate.observe(
+                positions[GRIPPER] if fresh else None, scene.gap_m if fresh else None, effort
+            )
+        except GripperFaultError:
+            self.guard.abandon_tick()
+            raise
         if self.config.telemetry_in_state:
             obs.update(self.telemetry)
         for key, cam in self.cameras.items():
@@ -235,30 +301,30 @@ class SO101DsgraspSim(Robot):
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict:
-        scene = self.scene
-        goal = scene.arm_goal
-        for i, name in enumerate(ARM):
+        self.loop_rate.tick()
+        goals = {}
+        for name in ARM:
             value = action.get(f"{name}.pos")
             if value is not None and math.isfinite(float(value)):
-                goal[i] = math.radians(float(value))
-        sent = {f"{name}.pos": math.degrees(goal[i]) for i, name in enumerate(ARM)}
+                goals[name] = float(value)
         if GRIPPER_POS in action:
             value = action[GRIPPER_POS]
-            gripper_goal = self.gate.command(None if value is None else float(value))
+            gripper_goal = self.guard.command(None if value is None else float(value))
             if self.gate.n_releases != self._releases_seen:
                 # A release ends the grasp: the next one gets a fresh cube.
                 self._releases_seen = self.gate.n_releases
                 self._spawn()
             if gripper_goal is not None:
-                gripper_goal = self._as_the_bus_writes(gripper_goal)
-                scene.set_gripper_goal(self._q(gripper_goal))
-                sent[GRIPPER_POS] = gripper_goal
-        scene.set_arm_goal(goal)
-        scene.step()
+                goals[GRIPPER] = gripper_goal
+        written = self.guard.write_goals(goals)
+        self.scene.step()
         if self._viewer is not None:
             self._viewer.sync()
         if self.config.realtime:
             self._pace()
+        sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
+        if GRIPPER in written:
+            sent[GRIPPER_POS] = self._as_the_bus_writes(written[GRIPPER])
         return sent
 
     def _pace(self) -> None:
@@ -274,6 +340,8 @@ class SO101DsgraspSim(Robot):
     def telemetry(self) -> dict[str, float]:
         """Controller telemetry plus the simulator's ground truth."""
         out = self.gate.telemetry()
+        out[tm.POSITION_STALE] = 1.0 if self.guard.positions_stale else 0.0
+        out[tm.BUS_FAULTS] = float(self.guard.n_faults)
         if self.scene is not None:
             out[tm.TRUE_STRAIN] = float(self.scene.true_strain)
             out[tm.TRUE_FORCE] = float(self.scene.force_n)
