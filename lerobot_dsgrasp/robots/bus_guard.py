@@ -14,9 +14,11 @@ a reading (None, a string, a missing motor, NaN, out of range). Then:
   holds; `dsgrasp.fault` = 1); before any good read there is nothing to repeat, so the read is
   retried up to max_consecutive_faults times, then BusFaultError;
 - a failed effort read: the gripper sample is rejected (the gate holds);
-- a failed re-read: the goals are clipped around this tick's observation instead (joints
-  without a fresh position are left out of the write), and the gripper gets no goal more
-  closed than the one in force;
+- a failed re-read, or one a whole max_relative_target step away from this tick's
+  observation (no joint moves that far in the milliseconds between them: a misread, which
+  would drag the goal toward it): the goals are clipped around this tick's observation instead
+  (joints without a fresh position are left out of the write), and the gripper gets no goal
+  more closed than the one in force;
 - a failed write: nothing is known to have reached the servos; the gate takes back this
   tick's goal (`GripperGate.hold_back`), so the next tick continues from the goal in force.
 
@@ -43,6 +45,7 @@ logger = logging.getLogger(__name__)
 # FeetechMotorsBus raises RuntimeError for a status packet that carries an error byte.
 PORT_ERRORS = (OSError, RuntimeError)
 GRIPPER = "gripper"
+_FAILED = object()  # a read that raised (already counted)
 
 
 class BusFaultError(ConnectionError):
@@ -97,11 +100,11 @@ class BusGuard:
             return self.bus.sync_read(register, motors, num_retry=self.num_retry)
         except PORT_ERRORS as e:
             self.record(f"read {register}", f"{type(e).__name__}: {e}")
-            return None
+            return _FAILED
 
     def read_positions(self, register: str = "Present_Position") -> dict[str, float] | None:
         values = self._read(register, list(self.motors))
-        if values is None:
+        if values is _FAILED:
             return None
         checked = self._positions(values)
         if isinstance(checked, str):
@@ -124,7 +127,7 @@ class BusGuard:
 
     def read_effort(self) -> float | None:
         values = self._read("Present_Load", GRIPPER)
-        if values is None:
+        if values is _FAILED:
             return None
         v = values.get(GRIPPER) if isinstance(values, dict) else None
         if not _number(v) or not math.isfinite(v) or abs(v) > self.max_abs_effort:
@@ -192,6 +195,21 @@ class BusGuard:
         """LeRobot's max_relative_target around the re-read position (or this tick's, if the
         re-read fails); a motor without a position is left out of the write."""
         present = self.read_positions()
+        if present is not None and self.fresh is not None:
+            jumped = [
+                m
+                for m in goals
+                if self._max_step(m) is not None
+                and abs(present[m] - self.fresh[m]) > self._max_step(m)
+            ]
+            if jumped:  # moved more than a whole step since the observation: a misread
+                m = jumped[0]
+                self.record(
+                    "read Present_Position",
+                    f"re-read {m}={present[m]:.4g} is {present[m] - self.fresh[m]:+.4g} from "
+                    f"this tick's {self.fresh[m]:.4g}, more than max_relative_target",
+                )
+                present = None
         reference = present if present is not None else self.fresh
         out = {}
         for m, goal in goals.items():

@@ -159,6 +159,7 @@ class FaultInjector:
         self._bus = bus
         self._script: dict[tuple[str, str], list] = {}
         self.injected = 0  # faults raised or returned so far
+        self.writes: list[tuple[str, dict]] = []  # the sync_writes that went through
 
     def script(self, op: str, register: str, *entries) -> None:
         self._script.setdefault((op, register), []).extend(entries)
@@ -187,7 +188,9 @@ class FaultInjector:
         entry = self._next("write", data_name)
         if isinstance(entry, BaseException):
             raise entry
-        return self._bus.sync_write(data_name, values, **kwargs)
+        out = self._bus.sync_write(data_name, values, **kwargs)
+        self.writes.append((data_name, dict(values)))
+        return out
 
     def __getattr__(self, name):
         return getattr(self._bus, name)
