@@ -74,7 +74,7 @@ BAD_VALUES = {
 class Rig:
     """A connected robot whose bus is wrapped by a FaultInjector; one tick = observe + act."""
 
-    def __init__(self, kind: str, mrt: float | None, tmp_path):
+    def __init__(self, kind: str, mrt: float | None, tmp_path, **cfg):
         self.kind = kind
         if kind == "real":
             fake = FakeFeetechBus(gripper=ScriptedGripper())
@@ -87,6 +87,7 @@ class Rig:
                         calibration_dir=tmp_path,
                         max_relative_target=mrt,
                         max_consecutive_faults=N,
+                        **cfg,
                     )
                 )
                 attach(bus_cls, self.injector)
@@ -94,7 +95,7 @@ class Rig:
             self.fake, self.open_request = fake, 40.0
         else:
             self.robot = SO101DsgraspSim(
-                SO101DsgraspSimConfig(max_relative_target=mrt, max_consecutive_faults=N)
+                SO101DsgraspSimConfig(max_relative_target=mrt, max_consecutive_faults=N, **cfg)
             )
             self.robot.connect()
             self.injector = FaultInjector(self.robot.guard.bus)
@@ -282,3 +283,14 @@ def test_a_nan_arm_action_leaves_that_joint_alone(tmp_path):
     sent = rig.robot.send_action({"elbow_flex.pos": math.nan, "shoulder_pan.pos": 3.0})
     assert "elbow_flex.pos" not in sent and sent["shoulder_pan.pos"] == 3.0
     assert rig.injector.writes[-1][1] == {"shoulder_pan": 3.0}
+
+
+def test_controller_off_passes_requests_but_never_a_close_on_a_faulty_tick(kind, tmp_path):
+    rig = Rig(kind, None, tmp_path, controller="off")
+    rig.reach("idle")
+    in_force = rig.goal_in_force()
+    rig.injector.script("read", "Present_Load", TimeoutError("x"))
+    _, goals = rig.tick(in_force - 5.0)  # a leader closing by 5 units on a faulty tick
+    assert goals == [in_force]
+    _, goals = rig.tick(in_force - 5.0)  # readable again: the request passes
+    assert goals == [pytest.approx(in_force - 5.0, abs=0.02)]

@@ -151,7 +151,7 @@ def test_baselines_ignore_epsilon_and_persistence(tmp_path):
         ("epsilon_pct", [25.0], "(0, 20]"),
         ("k_n_per_m", [], "non-empty"),
         ("k_n_per_m", [4000.0, 4000.0], "distinct"),
-        ("v_close_mm_s", [0.0], "speeds > 0"),
+        ("v_close_mm_s", [0.0], "speeds in (0, 50]"),
         ("v_persist_mm_s", [-1.0], "null"),
         ("n_seeds", 0, ">= 1"),
         ("seed_start", -1, ">= 0"),

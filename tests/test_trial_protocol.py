@@ -371,11 +371,13 @@ def test_end_of_input_at_a_prompt_stops_the_session():
 
 
 @pytest.mark.filterwarnings("ignore:.*below the contact-detection floor")
-def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
-    """The fault raises from get_observation on every tick; the open goal is sent anyway."""
+def test_a_gripper_fault_mid_grasp_holds_the_object_then_opens_unrecorded(tmp_path):
+    """The effort stops reading once the object is held: the gripper holds it (no error that
+    would end the session and cut the torque), the trial runs out and opens, and it is not
+    recorded (its metrics would read held values)."""
     from unittest import mock
 
-    from lerobot_dsgrasp.gripper.gate import GripperFaultError
+    from lerobot_dsgrasp.hardware.protocol import TrialFaulted
     from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
     from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
 
@@ -383,8 +385,8 @@ def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
 
     class FailingLoad(SO101Dsgrasp):
         def get_observation(self):
-            if self.gate.active and self.gate.ctrl.state.latched:
-                fake.fail_next["Present_Load"] = 1  # from here on the effort never reads
+            # while the object is held, the effort never reads
+            fake.fail_next["Present_Load"] = 1 if self.gate.holding else 0
             return super().get_observation()
 
     def make_robot(method, label, seed):
@@ -407,8 +409,10 @@ def test_a_gripper_fault_mid_grasp_still_opens_the_gripper(tmp_path):
         top_hold_ticks=5,
     )
     op = ConsoleOperator(ask=lambda p: "", say=lambda s: None)
-    with pytest.raises(GripperFaultError):
+    with pytest.raises(TrialFaulted, match="not recorded"):
         run_session(cfg, tmp_path / "t.csv", make_robot, op, say=lambda s: None)
     assert min(fake.gripper_goals) < 30.0  # it was squeezing when the fault hit
+    held = fake.gripper_goals[fake.gripper_goals.index(min(fake.gripper_goals)) :]
+    assert all(g < 30.0 for g in held[: held.index(50.0)])  # held on to the object until the open
     assert fake.gripper_goals[-1] == 50.0  # then the open goal reached the bus
     assert read_records(tmp_path / "t.csv") == []  # the failed trial is not recorded

@@ -101,6 +101,45 @@ def check_cells(cfg: TrialCLIConfig) -> list[str]:
     return lines
 
 
+def check_provenance(cfg: TrialCLIConfig, csv_path: Path, n_rows: int) -> list[str]:
+    """The trials already in the CSV must have run with this config (hardware/provenance.py):
+    refused (ValueError naming what changed) or, with on_config_change=resume, a warning.
+    Records the config for a new CSV, or for one without a record."""
+    import draccus
+
+    from lerobot_dsgrasp.hardware import provenance
+
+    config = provenance.fingerprint(draccus.encode(cfg))
+    old = provenance.read_record(csv_path)
+    if old is None:
+        if n_rows:
+            note = (
+                f"warning: {csv_path} holds {n_rows} trials but no record of their config "
+                f"({provenance.record_path(csv_path).name}); they are resumed as if it were "
+                "this one, which is recorded now"
+            )
+            provenance.write_record(csv_path, config)
+            return [note]
+        provenance.write_record(csv_path, config)
+        return []
+    changes = provenance.compare(old, config)
+    if not changes or not n_rows:
+        if changes:
+            provenance.write_record(csv_path, config)  # an empty CSV: nothing to mix
+        return []
+    listed = "; ".join(changes[:8]) + (f"; and {len(changes) - 8} more" if len(changes) > 8 else "")
+    if cfg.on_config_change == "refuse":
+        raise ValueError(
+            f"csv_path={str(csv_path)!r} holds {n_rows} trials of another config ({listed}): "
+            "expected the config they ran with; rerun with it, choose another --csv_path, or "
+            "--on_config_change=resume to add trials of this config beside them"
+        )
+    return [
+        f"warning: resuming {csv_path} ({n_rows} trials) with a changed config: {listed}; "
+        "its table mixes both"
+    ]
+
+
 def _cell_error(cfg: TrialCLIConfig, err: ValueError, cell: str) -> ValueError:
     """A robot field's refusal names it robot.<field>; the others are top-level fields."""
     field = leading_field(str(err)) or ""
@@ -122,7 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = parse_args(argv)
         for line in check_cells(cfg):
             print(line, file=sys.stderr)
-        read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
+        rows = read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
+        for line in check_provenance(cfg, Path(cfg.csv_path).expanduser(), len(rows)):
+            print(line, file=sys.stderr)
     except ValueError as err:
         print(f"dsgrasp-trial: error: {err}", file=sys.stderr)
         return 2

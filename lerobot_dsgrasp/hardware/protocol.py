@@ -45,6 +45,12 @@ class TrialAborted(Exception):
     """The operator stopped the session (the trial in progress is not recorded)."""
 
 
+class TrialFaulted(RuntimeError):
+    """The trial ran through rejected samples (bus faults): the object was held through
+    them and the gripper opened at the end, but its metrics would read held values, so it
+    is not recorded."""
+
+
 @dataclass(frozen=True)
 class Method:
     """One entry of the methods list: `strain@<epsilon %>`, `fixed_low` or `fixed_high`."""

@@ -18,6 +18,7 @@ from .protocol import (
     Method,
     Operator,
     ProtocolConfig,
+    TrialFaulted,
     damage_score_from_strain,
 )
 from .records import TrialRecord
@@ -159,6 +160,17 @@ class TrialRunner:
             for i in range(cfg.return_ticks)
         ]
 
+        faulty = sum(
+            o.get(tm.FAULT, 0.0) > 0.5 or o.get(tm.POSITION_STALE, 0.0) > 0.5
+            for o in timeline + hold + lift + top + release
+        )
+        if faulty:
+            raise TrialFaulted(
+                f"trial {method.label}/{label}/seed {seed} ran through {faulty} ticks of rejected"
+                " samples (bus faults; the object was held through them and the gripper has "
+                "opened): it is not recorded, its metrics would read held values; check the "
+                "bus, then rerun the same command to resume"
+            )
         f_hold = np.array([o[tm.FORCE_HAT] for o in hold])
         r_hold = np.array([o[tm.STRAIN_HAT] for o in hold])
         f_top = np.array([o[tm.FORCE_HAT] for o in top])

@@ -83,16 +83,19 @@ class BusGuard:
         self.fresh: dict[str, float] | None = None  # this tick's good positions
         self.positions_stale = False
         self._holding_warned = False
+        self._was_holding = False
 
     @property
     def n_faults(self) -> int:
         return sum(self.counts.values())
 
     def record(self, where: str, why: str) -> None:
+        # the first fault of a burst is a warning; the rest of it is in the counts
+        first = self.consecutive == 0 and not self.tick_faulty
         self.counts[f"{where}: {why.split(':')[0]}"] += 1
         self.tick_faulty = True
         self.last_fault = f"{where}: {why}"
-        logger.warning("bus fault (%s): %s", where, why)
+        logger.log(logging.WARNING if first else logging.DEBUG, "bus fault (%s): %s", where, why)
 
     # -- reads -----------------------------------------------------------------------------
     def _read(self, register: str, motors) -> Any:
@@ -244,6 +247,10 @@ class BusGuard:
         raise nothing more."""
         self.consecutive = self.consecutive + 1 if self.tick_faulty else 0
         self.tick_faulty = False
+        holding = self.gate.holding
+        if self._was_holding and not holding and self.consecutive:
+            self.consecutive = 1  # the object is out (an open request): count afresh
+        self._was_holding = holding
 
     def end_tick(self) -> None:
         self.abandon_tick()
