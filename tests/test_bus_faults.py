@@ -294,3 +294,17 @@ def test_controller_off_passes_requests_but_never_a_close_on_a_faulty_tick(kind,
     assert goals == [in_force]
     _, goals = rig.tick(in_force - 5.0)  # readable again: the request passes
     assert goals == [pytest.approx(in_force - 5.0, abs=0.02)]
+
+
+def test_a_per_motor_max_relative_target_clips_only_the_motors_it_names(tmp_path, caplog):
+    rig = Rig("real", {"shoulder_pan": 2.0}, tmp_path)
+    rig.tick(rig.open_request)
+    rig.robot.get_observation()
+    sent = rig.robot.send_action({"shoulder_pan.pos": 30.0, "elbow_flex.pos": 30.0})
+    assert sent == {"shoulder_pan.pos": 2.0, "elbow_flex.pos": 30.0}
+    # a burst of faults is one warning, not one per tick
+    with caplog.at_level("WARNING", logger="lerobot_dsgrasp.robots.bus_guard"):
+        for _ in range(N - 1):
+            rig.injector.script("read", "Present_Load", TimeoutError("x"))
+            rig.tick(rig.open_request)
+    assert sum("bus fault" in r.getMessage() for r in caplog.records) == 1

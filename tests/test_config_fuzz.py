@@ -330,6 +330,11 @@ def test_record_fields_of_the_robot_are_named_from_the_root():
             "n_seeds=1000000000000 is invalid",
         ),
         (
+            sweep.main,
+            ["--preset=paper", "--n_seeds=100000", "--dry_run"],
+            "a grid of at most 1,000,000 trials (this one has 4,000,000",
+        ),
+        (
             certify.main,
             ["--control.detector.n_warm=1000000000000"],
             "control.detector.n_warm=1000000000000 is invalid: expected an integer in [1, 1000]",

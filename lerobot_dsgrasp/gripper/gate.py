@@ -32,17 +32,10 @@ import math
 from lerobot_dsgrasp.control import EPSILON_MAX, ControllerConfig, FaultCode, StrainController
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.controllers import build_controller, toward_open
-from lerobot_dsgrasp.gripper.gate_notices import OPEN_STALL_WARN_TICKS, GateNotices
-
-__all__ = [
-    "ACTION_MODES",
-    "CONTROLLERS",
-    "OPEN_STALL_WARN_TICKS",
-    "GripperFaultError",
-    "GripperGate",
-    "build_controller",
-    "logger",
-]
+from lerobot_dsgrasp.gripper.gate_notices import (  # noqa: F401  (re-exported)
+    OPEN_STALL_WARN_TICKS,
+    GateNotices,
+)
 
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
 ACTION_MODES = ("position", "epsilon")
