@@ -308,3 +308,33 @@ def test_a_per_motor_max_relative_target_clips_only_the_motors_it_names(tmp_path
             rig.injector.script("read", "Present_Load", TimeoutError("x"))
             rig.tick(rig.open_request)
     assert sum("bus fault" in r.getMessage() for r in caplog.records) == 1
+
+
+@pytest.mark.parametrize("wrong", ["zero", "sign flipped", "+700 in the baseline"])
+def test_in_range_wrong_loads_never_squeeze_past_the_bound(wrong, tmp_path):
+    """Loads the bus can return that no check can tell from a reading (in range, finite): the
+    budget law's geometric cap and the median baseline keep the squeeze within the bound,
+    eps * k_min * D * alpha above the rest load (the issue measured 13 % over it, and 122.9
+    against 53.3 allowed, on the earlier code)."""
+    rig = Rig("real", None, tmp_path)
+    fake, cfg = rig.fake, rig.robot.config.control
+    allowed = cfg.epsilon_pct / 100 * cfg.k_min_n_per_m * cfg.diameter_mm * 1e-3 * cfg.alpha
+    if wrong == "+700 in the baseline":
+        rig.tick(0.0)
+        rig.injector.script("read", "Present_Load", BadValue({"gripper": fake.load() + 700.0}))
+    else:
+        rig.reach("holding")
+        for _ in range(6):
+            value = 0.0 if wrong == "zero" else -fake.load()
+            rig.injector.script("read", "Present_Load", BadValue({"gripper": value}))
+            rig.tick(0.0)
+    for _ in range(400):
+        rig.tick(0.0)
+    assert rig.robot.gate.holding
+    assert fake.load() - fake.gripper.baseline_load <= allowed + 1.0
+
+
+def test_a_calibration_dir_given_as_text_is_a_path(tmp_path):
+    with mock.patch(BUS):
+        robot = SO101Dsgrasp(SO101DsgraspConfig(port="/dev/fake", calibration_dir=str(tmp_path)))
+    assert robot.calibration_dir == tmp_path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
@@ -71,6 +72,8 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig):
 
     def __post_init__(self) -> None:
         check_types(self)
+        if isinstance(self.calibration_dir, str):  # LeRobot's Teleoperator wants a Path
+            self.calibration_dir = Path(self.calibration_dir).expanduser()
         require_int_in_range("fps", self.fps, 1, 1000)
         for phase in PHASES:
             require_in_range(f"{phase}_s", getattr(self, f"{phase}_s"), 0.0, 3600.0, "s", False)

@@ -10,6 +10,7 @@ file `lerobot-calibrate --robot.type=so101_follower --robot.id=<id>` wrote, by d
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.so_follower.config_so_follower import SOFollowerConfig
@@ -79,6 +80,8 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
 
     def __post_init__(self) -> None:
         check_types(self)  # LeRobot's fields too: a None gain would fail at connect
+        if isinstance(self.calibration_dir, str):  # LeRobot's Robot wants a Path
+            self.calibration_dir = Path(self.calibration_dir).expanduser()
         super().__post_init__()
         cal = self._resolve_sensor(
             {**sensor_fields(hardware_control_defaults()), "effort_sign": 1.0}

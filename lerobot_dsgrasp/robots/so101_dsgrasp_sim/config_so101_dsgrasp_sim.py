@@ -78,6 +78,8 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
 
     def __post_init__(self) -> None:
         check_types(self)
+        if isinstance(self.calibration_dir, str):  # LeRobot's Robot wants a Path
+            self.calibration_dir = Path(self.calibration_dir).expanduser()
         super().__post_init__()
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
         cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
