@@ -18,6 +18,7 @@ from unittest import mock
 import pytest
 import serial
 
+from lerobot_dsgrasp.control import FaultCode
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperFaultError
 from lerobot_dsgrasp.robots import (
@@ -244,7 +245,7 @@ def test_with_an_object_held_faults_hold_the_goal_and_never_raise(kind, mrt, tmp
             assert all(g >= in_force - 1e-9 for g in goals), (where, goals)
         assert rig.robot.gate.holding and rig.robot.guard.n_faults >= 3 * N
         if where == "observation":
-            assert obs[tm.FAULT_CODE] == 9.0  # REJECTED_SAMPLE: held while it lasts
+            assert obs[tm.FAULT_CODE] == float(FaultCode.REJECTED_SAMPLE)  # held while it lasts
         for _ in range(5):  # the bus comes back: still holding, no jump
             _, goals = rig.tick(request)
         assert rig.robot.gate.holding and rig.robot.guard.consecutive == 0

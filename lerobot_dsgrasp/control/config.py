@@ -12,6 +12,7 @@ reproduction presets use.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from .certificate import Certificate, latch_model, normal_isf
@@ -67,7 +68,7 @@ class ControllerConfig:
     v_release_mm_s: float = 0.0
     # Slow window: the speed from the first threshold crossing to the latch (paper 6.3);
     # None: v_close to the latch, as in the paper's main sweep.
-    v_persist_mm_s: float | None = 0.25
+    v_persist_mm_s: float | None = 0.2
     v_slow_mm_s: float = 1.0  # fixed-force baselines after the first crossing
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
@@ -187,6 +188,16 @@ class ControllerConfig:
         return self.v_close_mm_s if self.v_persist_mm_s is None else self.v_persist_mm_s
 
     @property
+    def slow_window_ticks(self) -> int:
+        """Quiet ticks after which the slow window closes (DetectorConfig.slow_window_ticks)."""
+        det = self.detector
+        if det.slow_window_ticks is not None:
+            return det.slow_window_ticks
+        rise_per_tick = self.k_min_n_per_m * self.v_window_mm_s * 1e-3 * self.control_period_s
+        sigma_n = det.noise_sigma / self.alpha
+        return int(math.ceil(6.0 * sigma_n / rise_per_tick)) + det.n_persist
+
+    @property
     def net_tolerance_m(self) -> float:
         if self.net_tolerance_mm is not None:
             return self.net_tolerance_mm * 1e-3
@@ -215,10 +226,16 @@ class ControllerConfig:
             n_warm=det.n_warm,
             n_persist=det.n_persist,
             baseline=det.baseline,
-            free_closing_offset=det.free_closing_offset,
+            free_closing_offset=self._offset_seen(),
             slope_error=self.jaw_slope_error,
+            window_ticks=self.slow_window_ticks,
         )
         return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
+
+    def _offset_seen(self) -> float:
+        """The free-closing offset the detector sees: with the baseline taken while closing
+        it is inside I0 already and cancels."""
+        return 0.0 if self.close_during_warmup else self.detector.free_closing_offset
 
     def guard(self, certificate: Certificate) -> CloseGuard:
         det = self.detector
@@ -227,9 +244,12 @@ class ControllerConfig:
             GuardConfig(
                 noise_sigma=det.noise_sigma,
                 stuck_ticks=det.resolved_stuck_ticks,
-                rest_level=det.rest_level,
+                # with the baseline taken while closing, I0 sits the offset above the rest
+                rest_level=None
+                if det.rest_level is None
+                else det.rest_level + det.free_closing_offset - self._offset_seen(),
                 rest_allowance=det.rest_allowance,
-                free_closing_offset=det.free_closing_offset,
+                free_closing_offset=self._offset_seen(),
                 baseline_at_rest=not self.close_during_warmup,
                 n_warm=det.n_warm,
                 alpha=self.alpha,
@@ -275,7 +295,7 @@ class ControllerConfig:
             close_during_warmup=self.close_during_warmup,
             reference_diameter_m=self.min_diameter_mm * 1e-3,
         )
-        detector = self.detector.build()
+        detector = self.detector.build(self.slow_window_ticks)
         if self.method == "strain":
             budget = self.hold_law == "budget"
             if budget:

@@ -49,6 +49,12 @@ class DetectorConfig:
     # Exact repeats of the effort that mean a frozen sensor; None: derived from noise_sigma
     # and effort_quantum for a false alarm below 1e-6 per tick.
     stuck_ticks: int | None = None
+    # The slow window (from the first threshold crossing to the latch) closes again after
+    # this many ticks with no crossing, so a noise crossing in the air does not crawl the rest
+    # of the approach. None: the ticks in which the slow close raises the force at k_min by
+    # 6 sigma (in contact the force keeps rising, so a window that long and quiet is not a
+    # contact); the certified floor counts a window that closes anyway as a failure.
+    slow_window_ticks: int | None = None
     # The calibrated rest level and how far from it a baseline may be (both or neither).
     rest_level: float | None = None
     rest_allowance: float | None = None
@@ -59,6 +65,9 @@ class DetectorConfig:
         require_int_in_range("detector.n_warm", self.n_warm, 1, 1000)
         require_int_in_range("detector.n_persist", self.n_persist, 1, 100)
         require_choice("detector.baseline", self.baseline, BASELINES)
+        require_optional(
+            require_int_in_range, "detector.slow_window_ticks", self.slow_window_ticks, 1, 10**6
+        )
         require_in_range("detector.noise_sigma", self.noise_sigma, 0.0, MAX_EFFORT, "effort units")
         require_in_range(
             "detector.free_closing_offset",
@@ -85,8 +94,10 @@ class DetectorConfig:
             )
         check_finite(self, DetectorConfig, "detector.")
 
-    def build(self) -> ContactDetector:
-        return ContactDetector(self.threshold, self.n_warm, self.n_persist, self.baseline)
+    def build(self, window_ticks: int = 10**6) -> ContactDetector:
+        return ContactDetector(
+            self.threshold, self.n_warm, self.n_persist, self.baseline, window_ticks
+        )
 
     @property
     def resolved_stuck_ticks(self) -> int:
