@@ -17,18 +17,26 @@ from dataclasses import dataclass, field
 
 from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
-from .detector_config import DetectorConfig, StiffnessFitConfig
+from .detector_config import (
+    MAX_DIAMETER_MM,
+    MAX_EFFORT,
+    MAX_SPEED_MM_S,
+    MAX_STIFFNESS,
+    SPEED_WHY,
+    DetectorConfig,
+    StiffnessFitConfig,
+)
 from .fixed_force import FixedForceController
 from .guard import CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
+    check_finite,
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
     require_optional,
-    require_positive,
 )
 
 METHODS = ("strain", "fixed_low", "fixed_high")
@@ -86,6 +94,7 @@ class ControllerConfig:
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
 
     def __post_init__(self) -> None:
+        check_types(self, ControllerConfig)
         require_choice("method", self.method, METHODS)
         require_in_range("epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%")
         if isinstance(self.diameter_mm, str):
@@ -100,26 +109,28 @@ class ControllerConfig:
             else:
                 self.diameter_mm = AUTO
         if self.diameter_mm != AUTO:
-            require_positive("diameter_mm", self.diameter_mm, "mm, or 'auto'")
-        require_positive("min_diameter_mm", self.min_diameter_mm, "mm")
-        require_positive("max_diameter_mm", self.max_diameter_mm, "mm")
+            require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
+        require_in_range("min_diameter_mm", self.min_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
+        require_in_range("max_diameter_mm", self.max_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         if self.max_diameter_mm < self.min_diameter_mm:
             raise ValueError(
                 f"max_diameter_mm={self.max_diameter_mm!r} is invalid: expected >= "
                 f"min_diameter_mm ({self.min_diameter_mm:g})"
             )
-        require_positive("k_min_n_per_m", self.k_min_n_per_m, "N/m")
-        require_positive("k_max_n_per_m", self.k_max_n_per_m, "N/m")
+        require_in_range("k_min_n_per_m", self.k_min_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
+        require_in_range("k_max_n_per_m", self.k_max_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
         if self.k_max_n_per_m < self.k_min_n_per_m:
             raise ValueError(
                 f"k_max_n_per_m={self.k_max_n_per_m!r} is invalid: expected >= k_min_n_per_m "
                 f"({self.k_min_n_per_m:g})"
             )
-        require_positive("alpha", self.alpha, "effort units per newton")
+        require_in_range("alpha", self.alpha, 0.0, MAX_EFFORT, "effort units per newton")
         require_choice("hold_law", self.hold_law, HOLD_LAWS)
         require_in_range("risk", self.risk, 0.0, 0.5, "per-grasp probability")
-        require_positive("v_close_mm_s", self.v_close_mm_s, "mm/s")
-        require_non_negative("v_release_mm_s", self.v_release_mm_s, "mm/s")
+        require_in_range("v_close_mm_s", self.v_close_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
+        require_in_range(
+            "v_release_mm_s", self.v_release_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY, False
+        )
         if self.v_persist_mm_s is not None:
             require_in_range(
                 "v_persist_mm_s", self.v_persist_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
@@ -129,13 +140,13 @@ class ControllerConfig:
                 "v_slow_mm_s", self.v_slow_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
             )
         else:
-            require_positive("v_slow_mm_s", self.v_slow_mm_s, "mm/s")
-        require_non_negative("f_th_effort", self.f_th_effort, "effort units")
-        require_positive("kp_mm_s_per_pct", self.kp_mm_s_per_pct, "mm/s per %")
-        require_positive("control_period_s", self.control_period_s, "s")
+            require_in_range("v_slow_mm_s", self.v_slow_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
+        require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
+        require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
+        require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
         require_in_range("commit_speed_fraction", self.commit_speed_fraction, 0.0, 1.0)
         require_int_in_range("timeout_ticks", self.timeout_ticks, 1, 10**6)
-        require_non_negative("noise_margin_sigma", self.noise_margin_sigma)
+        require_in_range("noise_margin_sigma", self.noise_margin_sigma, 0.0, 10.0, "sigma", False)
         if self.noise_margin_sigma > 0 and self.hold_law != "paper":
             raise ValueError(
                 f"noise_margin_sigma={self.noise_margin_sigma!r} is invalid with hold_law="
@@ -143,12 +154,13 @@ class ControllerConfig:
                 "strain geometrically); set hold_law: paper or noise_margin_sigma: 0"
             )
         require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
-        require_non_negative("hold_window_z", self.hold_window_z)
+        require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(
             require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
         )
+        check_finite(self, ControllerConfig)
 
     # -- conversions to the SI core ----------------------------------------------------------
     @property

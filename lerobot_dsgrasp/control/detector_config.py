@@ -1,5 +1,5 @@
-"""The detector's and the stiffness fit's configuration (draccus dataclasses, YAML-able),
-nested in ControllerConfig as `detector` and `fit`; validated in __post_init__ as config.py's."""
+"""The contact detector's and the stiffness fit's config blocks (`control.detector`,
+`control.fit`), and the bounds that refuse absurd values with their reason."""
 
 from __future__ import annotations
 
@@ -9,13 +9,24 @@ from .detector import BASELINES, ContactDetector
 from .guard import stuck_ticks_for
 from .stiffness_fit import StiffnessFit
 from .validation import (
+    check_finite,
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
     require_optional,
-    require_positive,
 )
+
+# Upper bounds that say what a value means, so an absurd one is refused with the reason:
+# the SO-101's jaw opens about 100 mm; a jaw closing faster than 100 mm/s cannot stop within a
+# 20 ms tick of contact; stiffer than 1e8 N/m compresses less than the encoder resolves; 1e9
+# effort units is far past any sensor's range (Feetech loads top out at 1000; 1e9 is what
+# dsgrasp-calibrate-noise sets as a threshold no reading reaches).
+MAX_DIAMETER_MM = 150.0
+MAX_SPEED_MM_S = 100.0
+SPEED_WHY = "mm/s; faster cannot stop within a tick of contact"
+MAX_STIFFNESS = 1e8
+MAX_EFFORT = 1e9
 
 
 @dataclass
@@ -49,31 +60,39 @@ class DetectorConfig:
     rest_allowance: float | None = None
 
     def __post_init__(self) -> None:
-        require_positive("detector.threshold", self.threshold, "effort units")
+        check_types(self, DetectorConfig, "detector.")
+        require_in_range("detector.threshold", self.threshold, 0.0, MAX_EFFORT, "effort units")
         require_int_in_range("detector.n_warm", self.n_warm, 1, 1000)
         require_int_in_range("detector.n_persist", self.n_persist, 1, 100)
         require_choice("detector.baseline", self.baseline, BASELINES)
         require_optional(
             require_int_in_range, "detector.slow_window_ticks", self.slow_window_ticks, 1, 10**6
         )
-        require_positive("detector.noise_sigma", self.noise_sigma, "effort units")
+        require_in_range("detector.noise_sigma", self.noise_sigma, 0.0, MAX_EFFORT, "effort units")
         require_in_range(
             "detector.free_closing_offset",
             self.free_closing_offset,
-            -1e6,
-            1e6,
+            -MAX_EFFORT,
+            MAX_EFFORT,
             "effort units",
         )
-        require_non_negative("detector.effort_quantum", self.effort_quantum, "effort units")
+        require_in_range(
+            "detector.effort_quantum", self.effort_quantum, 0.0, MAX_EFFORT, "effort units", False
+        )
         require_optional(require_int_in_range, "detector.stuck_ticks", self.stuck_ticks, 2, 10000)
-        require_optional(require_in_range, "detector.rest_level", self.rest_level, -1e6, 1e6)
-        require_optional(require_positive, "detector.rest_allowance", self.rest_allowance)
+        require_optional(
+            require_in_range, "detector.rest_level", self.rest_level, -MAX_EFFORT, MAX_EFFORT
+        )
+        require_optional(
+            require_in_range, "detector.rest_allowance", self.rest_allowance, 0.0, MAX_EFFORT
+        )
         if (self.rest_level is None) != (self.rest_allowance is None):
             raise ValueError(
                 f"detector.rest_level={self.rest_level!r} and detector.rest_allowance="
                 f"{self.rest_allowance!r} are invalid: give both (a calibrated rest level and "
                 "how far a baseline may be from it) or neither"
             )
+        check_finite(self, DetectorConfig, "detector.")
 
     def build(self, window_ticks: int = 10**6) -> ContactDetector:
         return ContactDetector(
@@ -97,9 +116,11 @@ class StiffnessFitConfig:
     max_rel_se: float = 0.1  # accept when the slope's standard error is <= 10 percent of it
 
     def __post_init__(self) -> None:
+        check_types(self, StiffnessFitConfig, "fit.")
         require_int_in_range("fit.min_samples", self.min_samples, 3, 100000)
-        require_positive("fit.min_travel_mm", self.min_travel_mm, "mm")
-        require_positive("fit.max_rel_se", self.max_rel_se)
+        require_in_range("fit.min_travel_mm", self.min_travel_mm, 0.0, MAX_DIAMETER_MM, "mm")
+        require_in_range("fit.max_rel_se", self.max_rel_se, 0.0, 10.0)
+        check_finite(self, StiffnessFitConfig, "fit.")
 
     def build(self) -> StiffnessFit | None:
         if not self.enabled:
