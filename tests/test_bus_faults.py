@@ -109,7 +109,7 @@ class Rig:
         arm = {f"{m}.pos": obs[f"{m}.pos"] for m in MOTORS[:-1]}  # the arm stays where it is
         self.robot.send_action({**arm, "gripper.pos": request})
         goals = [v["gripper"] for _, v in self.injector.writes[start:] if "gripper" in v]
-        return obs, goals
+        return {**obs, **self.robot.telemetry}, goals  # telemetry: the sidecar's columns
 
     def goal_in_force(self) -> float | None:
         goals = [v["gripper"] for _, v in self.injector.writes if "gripper" in v]
@@ -270,7 +270,8 @@ def test_a_position_read_fault_before_any_observation_is_retried_then_named(tmp_
     rig = Rig("real", None, tmp_path)
     rig2 = Rig("real", None, tmp_path)
     rig2.injector.script("read", "Present_Position", OSError(5, "EIO"))
-    obs = rig2.robot.get_observation()  # retried in place: the second read is good
+    rig2.robot.get_observation()  # retried in place: the second read is good
+    obs = rig2.robot.telemetry
     assert obs[tm.POSITION_STALE] == 0.0 and rig2.robot.guard.n_faults == 1
     rig.injector.script("read", "Present_Position", *[OSError(5, "EIO")] * N)
     with pytest.raises(BusFaultError, match=f"no joint position could be read in {N}"):

@@ -69,11 +69,13 @@ FREE_TEXT = {
     "effort_key",
     "repo_id",
     "root",
+    "telemetry_dir",
 }
 for _f in FREE_TEXT:
     ALLOWED[(_f, "choice")] = "free text"
 for _f in ("id", "name", "output_dir", "dataset_root", "dataset_repo_id", "repo_id", "camera_name"):
     ALLOWED[(_f, "empty")] = "an empty name means the default"
+ALLOWED[("telemetry_dir", "empty")] = "an empty path means the default root (resolve_root)"
 ALLOWED[("root", "empty")] = "dsgrasp-audit refuses an empty --root after parsing"
 
 # Classes whose checks other work owns (issue 11's calibration and audit parts): their cases
