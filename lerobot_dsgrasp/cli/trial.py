@@ -13,6 +13,7 @@ episode of a LeRobot dataset, which `dsgrasp-audit --root=...` reads back.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import warnings
 from collections.abc import Sequence
@@ -22,7 +23,16 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 import lerobot_dsgrasp.robots  # noqa: F401  (registers the robot types)
+from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
+    leading_field,
+    prefixed,
+    require_choice,
+)
 from lerobot_dsgrasp.hardware.protocol import ProtocolConfig
+
+CONFIG_CHANGE = ("refuse", "resume")
 
 
 @dataclass
@@ -38,12 +48,105 @@ class TrialCLIConfig:
     # The paper runs epsilon = 0.7 and 1.3 percent below the certified detection floor of its
     # hardware settings; true runs them with a warning, false refuses them.
     allow_below_floor: bool = True
+    # A rerun with a csv_path that holds trials of another config: "refuse" (the default)
+    # names what changed; "resume" runs the missing trials anyway, beside the old ones.
+    on_config_change: str = "refuse"
+
+    def __post_init__(self) -> None:
+        check_types(self, TrialCLIConfig)
+        require_choice("on_config_change", self.on_config_change, CONFIG_CHANGE)
+        if not self.csv_path.strip():
+            raise ValueError("csv_path='' is invalid: expected the trial CSV's path")
+        mode = getattr(self.robot, "gripper_action_mode", "position")
+        if mode != "position":
+            raise ValueError(
+                f"robot.gripper_action_mode={mode!r} is invalid for dsgrasp-trial: the protocol "
+                f"sends gripper positions (close_request={self.protocol.close_request:g}), which "
+                "an epsilon-mode robot reads as strain bounds; expected 'position' (the methods "
+                "list sets each trial's epsilon)"
+            )
+        check_finite(self, TrialCLIConfig)
 
 
 def parse_args(argv: Sequence[str] | None = None) -> TrialCLIConfig:
     from lerobot_dsgrasp.cli.parsing import parse_config
 
     return parse_config(TrialCLIConfig, argv, "dsgrasp-trial")
+
+
+def check_cells(cfg: TrialCLIConfig) -> list[str]:
+    """Build every cell's robot config (and so validate it) before the arm moves; returns the
+    warnings to print, one per method. Errors name the field as typed (robot.*)."""
+    from lerobot_dsgrasp.hardware.session import cell_robot_config
+
+    lines = []
+    for m in cfg.protocol.parsed_methods:
+        for label in cfg.protocol.objects:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    cell_robot_config(
+                        cfg.robot,
+                        m,
+                        label,
+                        cfg.protocol.seeds[0],
+                        cfg.object_overrides,
+                        cfg.allow_below_floor,
+                    )
+                except ValueError as err:
+                    raise _cell_error(cfg, err, f"method {m.label}, object {label}") from None
+            for w in caught[:1]:
+                if label == cfg.protocol.objects[0]:
+                    lines.append(f"warning ({m.label}): {w.message}")
+    return lines
+
+
+def check_provenance(cfg: TrialCLIConfig, csv_path: Path, n_rows: int) -> list[str]:
+    """The trials already in the CSV must have run with this config (hardware/provenance.py):
+    refused (ValueError naming what changed) or, with on_config_change=resume, a warning.
+    Records the config for a new CSV, or for one without a record."""
+    import draccus
+
+    from lerobot_dsgrasp.hardware import provenance
+
+    config = provenance.fingerprint(draccus.encode(cfg))
+    old = provenance.read_record(csv_path)
+    if old is None:
+        if n_rows:
+            note = (
+                f"warning: {csv_path} holds {n_rows} trials but no record of their config "
+                f"({provenance.record_path(csv_path).name}); they are resumed as if it were "
+                "this one, which is recorded now"
+            )
+            provenance.write_record(csv_path, config)
+            return [note]
+        provenance.write_record(csv_path, config)
+        return []
+    changes = provenance.compare(old, config)
+    if not changes or not n_rows:
+        if changes:
+            provenance.write_record(csv_path, config)  # an empty CSV: nothing to mix
+        return []
+    listed = "; ".join(changes[:8]) + (f"; and {len(changes) - 8} more" if len(changes) > 8 else "")
+    if cfg.on_config_change == "refuse":
+        raise ValueError(
+            f"csv_path={str(csv_path)!r} holds {n_rows} trials of another config ({listed}): "
+            "expected the config they ran with; rerun with it, choose another --csv_path, or "
+            "--on_config_change=resume to add trials of this config beside them"
+        )
+    return [
+        f"warning: resuming {csv_path} ({n_rows} trials) with a changed config: {listed}; "
+        "its table mixes both"
+    ]
+
+
+def _cell_error(cfg: TrialCLIConfig, err: ValueError, cell: str) -> ValueError:
+    """A robot field's refusal names it robot.<field>; the others are top-level fields."""
+    field = leading_field(str(err)) or ""
+    robot_fields = {f.name for f in dataclasses.fields(cfg.robot)}
+    if field.split(".")[0] in robot_fields:
+        err = prefixed(err, "robot")
+    return ValueError(f"{err} ({cell})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -56,23 +159,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         cfg = parse_args(argv)
-        # Every cell's config is built (and so validated) before the arm moves.
-        for m in cfg.protocol.parsed_methods:
-            for label in cfg.protocol.objects:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    cell_robot_config(
-                        cfg.robot,
-                        m,
-                        label,
-                        cfg.protocol.seeds[0],
-                        cfg.object_overrides,
-                        cfg.allow_below_floor,
-                    )
-                for w in caught[:1]:
-                    if label == cfg.protocol.objects[0]:
-                        print(f"warning ({m.label}): {w.message}", file=sys.stderr)
-        read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
+        for line in check_cells(cfg):
+            print(line, file=sys.stderr)
+        rows = read_records(Path(cfg.csv_path).expanduser())  # a CSV that cannot be resumed
+        for line in check_provenance(cfg, Path(cfg.csv_path).expanduser(), len(rows)):
+            print(line, file=sys.stderr)
     except ValueError as err:
         print(f"dsgrasp-trial: error: {err}", file=sys.stderr)
         return 2

@@ -31,6 +31,11 @@ FAULT_CODE = "dsgrasp.fault_code"
 BUDGET_MM = "dsgrasp.budget_mm"
 # The effort baseline I0 of the grasp in progress (effort units; 0 before the warm-up ends).
 BASELINE = "dsgrasp.baseline"
+# The robots' bus (robots/bus_guard.py): 1.0 when the joint positions in this observation are
+# the last good read, not this tick's (every joint, not only the gripper); and the bus faults
+# counted since connect (failed or implausible reads and writes).
+POSITION_STALE = "dsgrasp.position_stale"
+BUS_FAULTS = "dsgrasp.bus_faults"
 TRUE_STRAIN = "dsgrasp.true_strain"
 TRUE_FORCE = "dsgrasp.true_force"
 
@@ -49,6 +54,7 @@ CONTROLLER_KEYS = (
     BUDGET_MM,
     BASELINE,
 )
+ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
 
 
@@ -57,12 +63,14 @@ def motor_features() -> dict[str, type]:
 
 
 def state_telemetry_features() -> dict[str, type]:
-    """What `telemetry_in_state: true` adds to the observation: the controller keys only."""
-    return dict.fromkeys(CONTROLLER_KEYS, float)
+    """What `telemetry_in_state: true` adds to the observation: the controller's keys and
+    the robot's bus health."""
+    return dict.fromkeys(CONTROLLER_KEYS + ROBOT_KEYS, float)
 
 
 def telemetry_features(sim: bool = False) -> dict[str, type]:
-    """Every telemetry key a robot reports (the sidecar's columns), ground truth included
-    for the simulation. Not for observation features: see state_telemetry_features."""
-    keys = CONTROLLER_KEYS + (SIM_KEYS if sim else ())
+    """Every telemetry key a robot reports (the sidecar's columns): the controller's, the
+    robot's bus health, and ground truth for the simulation. Not for observation features:
+    see state_telemetry_features."""
+    keys = CONTROLLER_KEYS + ROBOT_KEYS + (SIM_KEYS if sim else ())
     return dict.fromkeys(keys, float)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
-from lerobot_dsgrasp.control.validation import require_in_range
+from lerobot_dsgrasp.control.validation import check_finite, check_types, require_in_range
 
 from .script import (
     ARM,
@@ -47,9 +48,13 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
     restart_mid_grasp_after_s: float = 1.0
 
     def __post_init__(self) -> None:
+        check_types(self)
+        if isinstance(self.calibration_dir, str):  # LeRobot's Teleoperator wants a Path
+            self.calibration_dir = Path(self.calibration_dir).expanduser()
         self._validate_script()
         if self.restart_after_gap_s is not None:
             require_in_range("restart_after_gap_s", self.restart_after_gap_s, 0.0, 3600.0, "s")
         require_in_range(
             "restart_mid_grasp_after_s", self.restart_mid_grasp_after_s, 0.0, 3600.0, "s"
         )
+        check_finite(self)
