@@ -20,6 +20,8 @@ the closing speeds used here, so what the controller squeezes is (nearly) the sp
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 # Friction rows have no position term: in MuJoCo a stuck contact creeps at
 # v = f_t * R_t / B, with R_t = R_normal / impratio and B the friction rows' damping. The
 # normal rows' B (from the ~1 ms damping time) leaves a squeezed 50 g cube creeping down the
@@ -56,3 +58,53 @@ def hookean_solref(
 def pad_stiffness(k_object_n_per_m: float) -> float:
     """Each of the two pads in series must be 2k for the object between them to act as k."""
     return 2.0 * k_object_n_per_m
+
+
+# -- friction settings of the pad-object contact (docs/results.md, "Friction model") -------------
+@dataclass(frozen=True)
+class ContactSettings:
+    """MuJoCo's friction-related options for the grasp scene (all runtime model options).
+
+    MuJoCo's guidance on slip ("Preventing slip" in the modeling chapter, "Softness and slip"
+    in the overview): gradual slip is a property of the soft contact model, not of too little
+    friction; reduce it with elliptic cones, a large impratio and the Newton solver at a very
+    small tolerance, and if that is not enough enable the NoSlip post-processing solver ("a
+    small number (1, 2 or 3) is usually sufficient"). The cone is elliptic in every setting.
+    """
+
+    name: str
+    impratio: float  # frictional-to-normal impedance ratio (MuJoCo default 1)
+    noslip_iterations: int  # NoSlip post-processing sweeps (MuJoCo default 0: off)
+    solver_tolerance: float  # Newton's early-termination tolerance (MuJoCo default 1e-8)
+    # Positive-solref time constant of the friction rows; None: the normal solref's (MuJoCo's
+    # default solreffriction "0 0" means "same as solref").
+    friction_timeconst_s: float | None
+
+    def friction_solref(self) -> tuple[float, float]:
+        if self.friction_timeconst_s is None:
+            return (0.0, 0.0)
+        return (self.friction_timeconst_s, 1.0)
+
+
+CONTACT_SETTINGS: dict[str, ContactSettings] = {
+    s.name: s
+    for s in (
+        # the reproduction's scene (docs/results.md, paper section): unchanged
+        ContactSettings("paper", 200.0, 0, 1e-8, FRICTION_SOLREF[0]),
+        # MuJoCo's guidance followed: elliptic, impratio 20, Newton at 1e-10, NoSlip 2 sweeps
+        ContactSettings("realistic", 20.0, 2, 1e-10, FRICTION_SOLREF[0]),
+        # the review's settings, for the sensitivity rows
+        ContactSettings("mujoco_default", 1.0, 0, 1e-8, None),
+        ContactSettings("impratio20", 20.0, 0, 1e-8, None),
+        ContactSettings("impratio200_nofriction_ref", 200.0, 0, 1e-8, None),
+    )
+}
+
+
+def get_contact_settings(name: str) -> ContactSettings:
+    try:
+        return CONTACT_SETTINGS[name]
+    except KeyError:
+        raise ValueError(
+            f"contact={name!r} is invalid; accepted: {' | '.join(CONTACT_SETTINGS)}"
+        ) from None

@@ -1,16 +1,40 @@
-"""The modelled gripper effort signal I = I_idle + alpha * F + noise (paper section 4.1).
+"""The modelled gripper effort signal (paper section 4.1, and a Feetech-like reading).
+
+    I = I_idle + alpha * F + noise                                   (paper preset, amperes)
+      + motion offset + gain * (gravity torque - its value at the grasp pose)   (feetech)
+    then rounded to the reading's resolution and clipped to its range.
 
 F is the normal force the moving pad presses into the object: the only load the gripper
 motor carries (the fixed pad's reaction closes through the gripper body, not the motor).
 Noise is Gaussian per control tick, drawn from the trial's own generator, so a seed fixes
-the whole sequence.
+the whole sequence; the deterministic terms are added after the draw, so a preset without
+them gives exactly the reading it gave before they existed.
+
+The Feetech STS3215 terms (DESIGN.md section 7):
+- integer load units (0.1 % duty), clipped at +-1000; noise sigma 4 units (the paper's
+  +-3 to 5 units of free-closing noise);
+- a friction offset while the servo is driven: about +14 units while the jaw closes and -18
+  while it opens (public SO-ARM100 logs, issue 26), relative to the reading at rest. It
+  follows the goal's motion (the servo's own trajectory), reaching its full size once the
+  goal moves faster than `motion_full_speed_m_s` (a Coulomb-like friction: full as soon as it
+  slides), and vanishes when the goal holds;
+- the gripper's bias torque: the torque the servo spends holding the moving jaw against
+  gravity and the arm's motion (MuJoCo's qfrc_bias on the gripper joint), relative to its
+  value at the grasp pose, in load units through the same calibration as the force
+  (`load_per_nm` = alpha / jaw lever), so it changes as the wrist turns during a lift or a
+  shake.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+# d gap / d q of the Menagerie jaw at the parallel opening (sim/kinematics.py): a newton at the
+# pad is this many newton-metres at the gripper joint.
+JAW_LEVER_M = 0.0738
 
 
 @dataclass(frozen=True)
@@ -22,10 +46,22 @@ class EffortPreset:
     alpha: float  # effort units per newton of moving-pad force
     sigma: float  # free-closing noise, standard deviation
     threshold: float  # contact threshold dI_th handed to the detector
-    idle: float  # I_idle, the free-closing level (removed again by the detector's baseline)
+    idle: float  # I_idle, the level at rest at the grasp pose
     f_th_effort: float  # fixed_high stop above contact
     quantum: float = 0.0  # resolution of the reading (0 = continuous)
     limit: float = float("inf")  # |reading| saturates here
+    closing_offset: float = 0.0  # added while the goal closes (friction of the drive)
+    opening_offset: float = 0.0  # added while the goal opens
+    motion_full_speed_m_s: float = 1e-4  # goal speed (of the jaw gap) at full offset
+    load_per_nm: float = 0.0  # effort units per N m of the gripper's bias torque
+
+    def motion_offset(self, closing_speed_m_s: float) -> float:
+        """The drive's friction offset at this goal speed (positive closes)."""
+        v = closing_speed_m_s
+        if v == 0.0 or (self.closing_offset == 0.0 and self.opening_offset == 0.0):
+            return 0.0
+        scale = min(1.0, abs(v) / self.motion_full_speed_m_s)
+        return scale * (self.closing_offset if v > 0 else self.opening_offset)
 
 
 PAPER = EffortPreset(
@@ -40,16 +76,20 @@ PAPER = EffortPreset(
 
 # Feetech STS3215 Present_Load (0.1 % duty, integer, about +-1000): 25 units ~ 0.75 N at the
 # jaw (paper 4.2), threshold 20 against a free-closing noise of +-3 to 5 units.
+FEETECH_ALPHA = 25.0 / 0.75
 FEETECH = EffortPreset(
     name="feetech",
     units="load units",
-    alpha=25.0 / 0.75,
+    alpha=FEETECH_ALPHA,
     sigma=4.0,
     threshold=20.0,
     idle=30.0,
     f_th_effort=25.0,
     quantum=1.0,
     limit=1000.0,
+    closing_offset=14.0,
+    opening_offset=-18.0,
+    load_per_nm=FEETECH_ALPHA / JAW_LEVER_M,
 )
 
 PRESETS: dict[str, EffortPreset] = {p.name: p for p in (PAPER, FEETECH)}
@@ -65,15 +105,27 @@ def get_preset(name: str) -> EffortPreset:
 
 
 class EffortModel:
-    """Turns the true moving-pad force into the effort reading the controller sees."""
+    """Turns the true moving-pad force (and the drive's state) into the effort reading."""
 
     def __init__(self, preset: EffortPreset, rng: np.random.Generator):
         self.preset = preset
         self.rng = rng
 
-    def sample(self, force_n: float) -> float:
+    def sample(
+        self,
+        force_n: float,
+        closing_speed_m_s: float = 0.0,
+        bias_torque_nm: float = 0.0,
+    ) -> float:
+        """One reading. `closing_speed_m_s`: the goal's jaw-gap speed this tick (positive
+        closes); `bias_torque_nm`: the gripper's gravity-and-motion torque minus its value at
+        the grasp pose (sign: positive where it loads the jaw like a squeeze)."""
         p = self.preset
         value = p.idle + p.alpha * force_n + p.sigma * self.rng.standard_normal()
+        if p.closing_offset or p.opening_offset:
+            value += p.motion_offset(closing_speed_m_s)
+        if p.load_per_nm and math.isfinite(bias_torque_nm):
+            value += p.load_per_nm * bias_torque_nm
         if p.quantum > 0.0:
             value = p.quantum * round(value / p.quantum)
         return float(min(max(value, -p.limit), p.limit))

@@ -123,3 +123,55 @@ def lift_outcome(
         and top_speed <= c.settled_speed_m_s
     )
     return LiftOutcome(cube_rise, gripper_rise, slip, top_speed, ok)
+
+
+# -- why a grasp failed, and how much friction it had to spare ---------------------------------
+GRAVITY_M_S2 = 9.81
+EPS_REF_PCT = 1.4  # the bound's reference strain for the "holdable within the bound" margin
+OUTCOMES = (
+    "held",
+    "aborted",  # a fault ended the close before the contact latch (the budget law's guard)
+    "never_latched",  # no contact latch: the close ran out of ticks without seeing contact
+    "timed_out",  # latched but never committed within timeout_ticks, and then not held
+    "slipped_lift",  # the object slipped or stayed behind during the lift
+    "dropped_shake",  # held through the lift, slipped or fell during the shake
+    "not_still",  # held, but still moving at the end of the top hold (chatter, swinging)
+)
+
+
+def friction_margin(
+    friction: float, grip_force_n: float, mass_kg: float, accel_m_s2: float
+) -> float:
+    """2 mu F / (m (g + a)): how many times the two pads' Coulomb friction covers the load.
+
+    Above 1 a rigid grasp of force F holds the object against its weight and the peak
+    acceleration a of the motion; below 1 it slips (sim/friction_probe.py checks the scene
+    against this)."""
+    return 2.0 * friction * grip_force_n / (mass_kg * (GRAVITY_M_S2 + accel_m_s2))
+
+
+def classify_outcome(
+    *,
+    success: bool,
+    aborted: bool,
+    latched: bool,
+    timed_out: bool,
+    slip_lift_m: float,
+    slip_shake_m: float,
+    rise_ok: bool,
+    slip_tolerance_m: float,
+) -> str:
+    """The first reason in OUTCOMES that explains the trial (\"held\" when it succeeded)."""
+    if success:
+        return "held"
+    if aborted:
+        return "aborted"
+    if not latched:
+        return "never_latched"
+    if timed_out:
+        return "timed_out"
+    if not rise_ok or not slip_lift_m <= slip_tolerance_m:
+        return "slipped_lift"
+    if not slip_shake_m <= slip_tolerance_m:
+        return "dropped_shake"
+    return "not_still"

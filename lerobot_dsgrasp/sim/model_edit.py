@@ -5,12 +5,14 @@ with `mujoco.MjSpec` and modified here; nothing is copied into this repository. 
 `edit_spec` adds before compiling:
 
 - the two flat box pads of `sim/pads.py`, each with a touch sensor over it;
-- a cube (free body) touching only the pads (explicit contact pairs, friction 5, elliptic
-  cone, impratio 200) and the table; the stock jaw collision geometry never touches it;
+- an object (free body, a cube or a bar) touching only the pads (explicit contact pairs,
+  friction 5, elliptic cone, the friction settings of `SceneConfig.contact`) and the table;
+  the stock jaw collision geometry never touches it;
 - a 2 ms timestep (10 substeps per 50 Hz control tick come from `SceneConfig.substeps`).
 
-Per trial, `set_object` then edits the compiled model for the cube of that trial: its size,
-mass and friction, and the pad-cube contact calibrated to F = k * delta (sim/contact.py).
+Per trial, `set_object` then edits the compiled model for the object of that trial: its
+size, mass and friction, and the pad-object contact calibrated to F = k * delta
+(sim/contact.py).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import mujoco
 
-from .contact import FRICTION_SOLREF, hookean_solimp, hookean_solref, pad_stiffness
+from .contact import hookean_solimp, hookean_solref, pad_stiffness
 from .pads import PAD_KEYS, TOUCH_SITE_MARGIN_M, Pad
 
 if TYPE_CHECKING:
@@ -50,7 +52,10 @@ def edit_spec(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
     """Options, pads with their touch sensors, the cube, the table and the pad-cube pairs."""
     spec.option.timestep = cfg.timestep_s
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.impratio = cfg.impratio
+    contact = cfg.contact_settings
+    spec.option.impratio = contact.impratio
+    spec.option.noslip_iterations = contact.noslip_iterations
+    spec.option.tolerance = contact.solver_tolerance
     spec.option.iterations = cfg.solver_iterations
     if not cfg.arm_collisions:
         for geom in spec.geoms:
@@ -122,7 +127,7 @@ def edit_spec(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
             condim=3,
             friction=[5.0, 5.0, 0.005, 0.0001, 0.0001],
             solref=[-1000.0, -1.0],  # replaced per trial by the Hookean calibration
-            solreffriction=list(FRICTION_SOLREF),
+            solreffriction=list(contact.friction_solref()),
             solimp=hookean_solimp(),
         )
 
@@ -147,14 +152,27 @@ def set_object(
     pads: dict[str, Pad],
     contact_damping_s: float,
 ) -> None:
-    """This trial's cube in the compiled model: size, mass, friction and the Hookean pairs."""
+    """This trial's object in the compiled model: size, mass, friction and the Hookean pairs."""
     diameter = obj.diameter_m
-    half = 0.5 * diameter
-    m.geom_size[cube_geom] = half
-    m.geom_rbound[cube_geom] = half * math.sqrt(3.0)
-    m.geom_aabb[cube_geom, 3:] = half
+    if obj.shape == "cube":
+        half = 0.5 * diameter
+        m.geom_size[cube_geom] = half
+        m.geom_rbound[cube_geom] = half * math.sqrt(3.0)
+        m.geom_aabb[cube_geom, 3:] = half
+        m.body_inertia[cube_body] = obj.mass_kg * diameter**2 / 6.0
+    else:
+        sx, sy, sz = obj.size_m
+        halves = (0.5 * sx, 0.5 * sy, 0.5 * sz)
+        m.geom_size[cube_geom] = halves
+        m.geom_rbound[cube_geom] = math.sqrt(sum(h * h for h in halves))
+        m.geom_aabb[cube_geom, 3:] = halves
+        # a solid box: I_x = m (y^2 + z^2) / 12, and so on
+        m.body_inertia[cube_body] = (
+            obj.mass_kg * (sy * sy + sz * sz) / 12.0,
+            obj.mass_kg * (sx * sx + sz * sz) / 12.0,
+            obj.mass_kg * (sx * sx + sy * sy) / 12.0,
+        )
     m.body_mass[cube_body] = obj.mass_kg
-    m.body_inertia[cube_body] = obj.mass_kg * diameter**2 / 6.0
     # geom-geom friction is the max of the two geoms': both carry the table's value
     m.geom_friction[cube_geom, 0] = obj.table_friction
     m.geom_friction[table_geom, 0] = obj.table_friction

@@ -166,3 +166,19 @@ def fit_pads(
         m.geom_aabb[pad.geom, 3:] = size
         m.site_pos[pad.site] = m.geom_pos[pad.geom]
         m.site_size[pad.site] = size + TOUCH_SITE_MARGIN_M
+
+
+def contact_pad_forces(
+    data: mujoco.MjData, fixed_geom: int, moving_geom: int
+) -> tuple[float, float]:
+    """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
+    fixed = moving = 0.0
+    if data.ncon:
+        con = data.contact
+        first = con.geom[:, 0]
+        adr = con.efc_address
+        # pairs list the pad first and the object second; only pads touch it that way.
+        # Elliptic cone: a contact's first constraint row is its normal force.
+        fixed = float(data.efc_force[adr[(first == fixed_geom) & (adr >= 0)]].sum())
+        moving = float(data.efc_force[adr[(first == moving_geom) & (adr >= 0)]].sum())
+    return fixed, moving

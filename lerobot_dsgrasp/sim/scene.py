@@ -1,4 +1,4 @@
-"""The MuJoCo grasp scene: Menagerie SO-101, flat parallel jaw pads, a Hookean cube, a table.
+"""The MuJoCo grasp scene: Menagerie SO-101, flat parallel jaw pads, a Hookean object, a table.
 
 `GraspScene` compiles the model once (the edits are in sim/model_edit.py, the pads in
 sim/pads.py, the parameters in sim/scene_config.py) and is reset per trial. The arm is posed
@@ -7,9 +7,11 @@ off vertical and rolled so its squeeze axis is world y, parallel to the pitch jo
 pads stay vertical through the whole lift (a straight-down gripper runs wrist_flex into its
 limit before a 90 mm lift ends).
 
-Which pad carries the force (DESIGN.md section 8, point 1). Decided: the cube rests on the
-table with its face against the fixed pad (20 um clear), and the table is frictionless by
-default (`ObjectParams.table_friction = 0`). The moving pad then squeezes the cube against a
+Which pad carries the force (DESIGN.md section 8, point 1). Decided for the paper preset: the
+cube rests on the table with its face against the fixed pad (20 um clear), and the table is
+frictionless (`ObjectParams.table_friction = 0`, `start_clearance_m = 20e-6`); the realistic
+preset places it anywhere between the jaws on a table with friction, so the moving pad pushes
+it first (docs/results.md, realistic section). The moving pad then squeezes the cube against a
 wall instead of pushing it across the table, and both pads carry the same normal force
 (median difference under 1 % from contact to the top of the lift; a few % for a tick or two at
 first contact). With table friction (say 0.3) the moving pad's arc, gripping the cube at
@@ -49,11 +51,9 @@ import numpy as np
 
 from . import model_edit, pads
 from .effort import EffortModel, get_preset
-from .kinematics import JawGapMap, solve_grasp_pose
+from .kinematics import JawGapMap
+from .motion import ArmPlanner
 from .scene_config import ARM_JOINTS, JOINTS, ObjectParams, SceneConfig
-from .trajectory import min_jerk
-
-CUBE_START_CLEARANCE_M = 20e-6
 
 
 @dataclass
@@ -93,6 +93,7 @@ class GraspScene:
         self._dadr = m.jnt_dofadr[self._joint_ids]
         self._act = np.array([model_edit.actuator_for(m, j) for j in JOINTS])
         self._gripper_qadr = int(self._qadr[-1])
+        self._gripper_dadr = int(self._dadr[-1])
         self._gripper_range = m.jnt_range[self._joint_ids[-1]].copy()
         self._cube_body = m.body("dsgrasp_cube").id
         self._cube_geom = m.geom("dsgrasp_cube").id
@@ -121,9 +122,19 @@ class GraspScene:
         self.grasp_center_local = pads.grasp_center_local(
             m, self._pads, self._gripper_qadr, self.parallel_q, self._gripper_body
         )
-        self.grasp_pose = self._solve_pose(cfg.grasp_z_m)
+        self.planner = ArmPlanner(
+            self._pristine,
+            self._gripper_body,
+            self.grasp_center_local,
+            self._joint_ids[:-1],
+            cfg.grasp_x_m,
+            cfg.grasp_z_m,
+            cfg.pitch_rad,
+        )
+        self.grasp_pose = self.planner.grasp_pose
         self._settled: dict[float, _Settled] = {}
-        self._lift_cache: dict[tuple[float, int], np.ndarray] = {}
+        self._arm_act = self._act[:-1]
+        self._arm_force_limit = m.actuator_forcerange[self._arm_act, 1].copy()
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
@@ -133,21 +144,8 @@ class GraspScene:
         self.tick = 0
         self.effort = float("nan")
         self.pad_forces = (0.0, 0.0)
-
-    def _solve_pose(self, z: float, q_init: np.ndarray | None = None) -> np.ndarray:
-        cfg = self.config
-        if q_init is None:
-            q_init = np.array([0.0, -0.6, 1.0, 0.6, math.pi / 2])
-        return solve_grasp_pose(
-            self._pristine,
-            self._gripper_body,
-            self.grasp_center_local,
-            self._joint_ids[:-1],
-            (cfg.grasp_x_m, z),
-            cfg.pitch_rad,
-            q_init,
-            fixed={0: 0.0},
-        )
+        self._closing_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
+        self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
 
     def _settle(self, q_open: float) -> _Settled:
         """The arm at the grasp pose after settling under gravity, jaws at q_open.
@@ -179,15 +177,23 @@ class GraspScene:
         effort_preset: str = "paper",
         opening_m: float = 0.002,
     ) -> None:
-        """Place a new cube between jaws opened `opening_m` wider than it; seed the effort noise.
+        """Place a new object between jaws opened `opening_m` wider than it; seed the effort
+        noise.
 
         `seed` is anything numpy.random.default_rng accepts as entropy (an int or ints).
 
-        The cube rests on the table with one face against the fixed pad (see the module
-        docstring for why). Nothing of the previous trial survives a reset.
+        The object rests on the table `obj.start_clearance_m` off the fixed pad (20 um by
+        default: against it; see the module docstring for why). Nothing of the previous trial
+        survives a reset.
         """
         if not (math.isfinite(opening_m) and 0.0 < opening_m <= 0.03):
             raise ValueError(f"opening_m={opening_m!r} is invalid; accepted: (0, 0.03] m")
+        if obj.start_clearance_m >= opening_m:
+            raise ValueError(
+                f"start_clearance_m={obj.start_clearance_m!r} is invalid for opening_m="
+                f"{opening_m!r}; accepted: a clearance below the opening (the object must fit "
+                "between the jaws)"
+            )
         m, d, cfg = self.model, self.data, self.config
         self.obj = obj
         diameter = obj.diameter_m
@@ -215,7 +221,7 @@ class GraspScene:
         d.ctrl[:] = settled.ctrl
         mujoco.mj_kinematics(m, d)
         fixed_face, normal = pads.face(m, d, self._pads["fixed"])
-        center = fixed_face + normal * (half + CUBE_START_CLEARANCE_M)
+        center = fixed_face + normal * (half + obj.start_clearance_m)
         yaw = math.atan2(normal[1], normal[0])
         d.qpos[self._cube_qadr : self._cube_qadr + 3] = center
         d.qpos[self._cube_qadr + 3 : self._cube_qadr + 7] = (
@@ -227,6 +233,8 @@ class GraspScene:
         table_half_z = m.geom_size[self._table_geom, 2]
         m.geom_pos[self._table_geom] = (center[0], center[1], center[2] - half - table_half_z)
         mujoco.mj_forward(m, d)
+        self._bias_ref = float(d.qfrc_bias[self._gripper_dadr])
+        self._closing_speed = 0.0
 
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
@@ -267,6 +275,10 @@ class GraspScene:
         m, d = self.model, self.data
         prev, goal = self._goal_prev, self._goal
         delta = goal - prev
+        # closing is decreasing q; the gap moves slope * dq
+        self._closing_speed = (
+            -float(delta[-1]) * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
+        )
         if not delta.any():
             d.ctrl[self._act] = goal
             mujoco.mj_step(m, d, self.config.substeps)
@@ -291,21 +303,24 @@ class GraspScene:
         sensordata = self.data.sensordata
         moving = float(sensordata[self._touch_moving])
         self.pad_forces = (float(sensordata[self._touch_fixed]), moving)
-        self.effort = self._effort_model.sample(moving)
+        effort_model = self._effort_model
+        if effort_model.preset.load_per_nm:
+            # the servo holds +qfrc_bias; a squeeze drives toward decreasing q (negative
+            # torque), so a bias that needs a negative torque reads like a squeeze
+            bias = -(float(self.data.qfrc_bias[self._gripper_dadr]) - self._bias_ref)
+        else:
+            bias = 0.0
+        self.effort = effort_model.sample(moving, self._closing_speed, bias)
 
     def contact_pad_forces(self) -> tuple[float, float]:
         """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
-        d = self.data
-        fixed = moving = 0.0
-        if d.ncon:
-            con = d.contact
-            first = con.geom[:, 0]
-            adr = con.efc_address
-            # pairs list the pad first and the cube second; only pads touch the cube that way.
-            # Elliptic cone: a contact's first constraint row is its normal force.
-            fixed = float(d.efc_force[adr[(first == self._pad_fixed_geom) & (adr >= 0)]].sum())
-            moving = float(d.efc_force[adr[(first == self._pad_moving_geom) & (adr >= 0)]].sum())
-        return fixed, moving
+        return pads.contact_pad_forces(self.data, self._pad_fixed_geom, self._pad_moving_geom)
+
+    @property
+    def arm_torque_fraction(self) -> float:
+        """Largest |arm actuator force| as a fraction of its force range (1 = saturated)."""
+        force = np.abs(self.data.actuator_force[self._arm_act])
+        return float(np.max(force / self._arm_force_limit))
 
     # -- readings -------------------------------------------------------------------------------
     @property
@@ -344,7 +359,7 @@ class GraspScene:
 
     @property
     def true_strain(self) -> float:
-        """r_hook = F / (k D), a fraction."""
+        """r_hook = F / (k D), a fraction (D = the object's size along the grasp axis)."""
         obj = self.obj
         return self.force_n / (obj.k_n_per_m * obj.diameter_m)
 
@@ -358,7 +373,7 @@ class GraspScene:
 
     @property
     def object_velocity(self) -> np.ndarray:
-        """Linear velocity of the cube (world frame), m/s."""
+        """Linear velocity of the object (world frame), m/s."""
         return self.data.qvel[self._cube_dadr : self._cube_dadr + 3].copy()
 
     @property
@@ -368,21 +383,5 @@ class GraspScene:
         return d.xpos[b] + d.xmat[b].reshape(3, 3) @ self.grasp_center_local
 
     def lift_path(self, height_m: float, ticks: int) -> np.ndarray:
-        """Arm goals (ticks x 5) raising the grasp centre straight up by height_m.
-
-        Minimum-jerk timing along the vertical, each waypoint solved by IK at constant pitch,
-        so the cube is accelerated smoothly and never tipped. Cached per (height, ticks).
-        """
-        key = (float(height_m), int(ticks))
-        path = self._lift_cache.get(key)
-        if path is None:
-            tau = np.arange(1, ticks + 1) / ticks
-            s = min_jerk(tau)
-            q = self.grasp_pose
-            rows = []
-            for frac in s:
-                q = self._solve_pose(self.config.grasp_z_m + frac * height_m, q)
-                rows.append(q)
-            path = np.array(rows)
-            self._lift_cache[key] = path
-        return path
+        """Arm goals (ticks x 5) raising the grasp centre straight up (sim/motion.py)."""
+        return self.planner.lift_path(height_m, ticks)

@@ -1,5 +1,5 @@
 """What a grasp scene is built from: `SceneConfig` (the scene, compiled once) and
-`ObjectParams` (the cube of one trial), both validated on construction."""
+`ObjectParams` (the object of one trial), both validated on construction."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from .contact import CONTACT_SETTINGS, ContactSettings
+from .draws import START_CLEARANCE_M
 from .pads import FIXED_PAD, MOVING_PAD, PadSpec
 
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -21,7 +23,9 @@ class SceneConfig:
     model_path: str | None = None  # None: Menagerie SO-101 from so101-nexus
     timestep_s: float = 0.002
     substeps: int = 10  # physics steps per control tick (50 Hz)
-    impratio: float = 200.0  # friction creep of a squeezed cube scales with 1 / impratio
+    # Friction settings by name (sim/contact.py CONTACT_SETTINGS): "paper" is the reproduction's
+    # (impratio 200, a stiff friction reference); "realistic" follows MuJoCo's slip guidance.
+    contact: str = "paper"
     solver_iterations: int = 50
     # Where the cube sits: grasp centre in the arm's vertical plane and the gripper's pitch.
     grasp_x_m: float = 0.24
@@ -34,7 +38,12 @@ class SceneConfig:
     settle_s: float = 0.3  # arm settles under gravity before the cube is placed
 
     def __post_init__(self) -> None:
-        for name in ("timestep_s", "impratio", "contact_damping_s", "settle_s"):
+        if self.contact not in CONTACT_SETTINGS:
+            raise ValueError(
+                f"SceneConfig.contact={self.contact!r} is invalid; accepted: "
+                + " | ".join(CONTACT_SETTINGS)
+            )
+        for name in ("timestep_s", "contact_damping_s", "settle_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"SceneConfig.{name}={value!r} is invalid; expected > 0")
@@ -52,16 +61,48 @@ class SceneConfig:
     def control_period_s(self) -> float:
         return self.timestep_s * self.substeps
 
+    @property
+    def contact_settings(self) -> ContactSettings:
+        return CONTACT_SETTINGS[self.contact]
+
+    @property
+    def key(self) -> tuple:
+        """What makes two configs compile to the same scene (a cache key)."""
+        return tuple(getattr(self, f) for f in self.__dataclass_fields__)
+
+
+OBJECT_SHAPES = ("cube", "bar")
+
 
 @dataclass
 class ObjectParams:
-    """The cube of one trial, SI units."""
+    """The object of one trial, SI units.
+
+    `diameter_m` is its size along the grasp axis (D, the size the strain is relative to).
+    A "cube" is D on every side; a "bar" is a box D x length_m x D lying on the table with its
+    long side across the jaws (horizontal, perpendicular to the squeeze): Hookean along the
+    grasp axis like the cube, and calibrated the same way (sim/contact.py).
+    `start_clearance_m` is the gap between the object and the fixed pad at the start; a gap
+    larger than the paper's 20 um means the moving pad pushes the object across the table
+    before it reaches the fixed pad.
+    """
 
     k_n_per_m: float
     diameter_m: float
     mass_kg: float = 0.05
     friction: float = 5.0
     table_friction: float = 0.0
+    shape: str = "cube"
+    length_m: float | None = None  # bar only: its long side (None: 1.6 D)
+    start_clearance_m: float = START_CLEARANCE_M
+
+    @property
+    def size_m(self) -> tuple[float, float, float]:
+        """Full extent (grasp axis, across the jaws, vertical)."""
+        d = self.diameter_m
+        if self.shape == "bar":
+            return (d, self.length_m if self.length_m is not None else 1.6 * d, d)
+        return (d, d, d)
 
     def __post_init__(self) -> None:
         checks = {
@@ -70,6 +111,7 @@ class ObjectParams:
             "mass_kg": 0.0 < self.mass_kg <= 1.0,
             "friction": self.friction > 0,
             "table_friction": self.table_friction >= 0,
+            "start_clearance_m": 0 <= self.start_clearance_m <= 0.03,
         }
         accepted = {
             "k_n_per_m": "> 0 N/m",
@@ -77,6 +119,7 @@ class ObjectParams:
             "mass_kg": "(0, 1] kg",
             "friction": "> 0",
             "table_friction": ">= 0",
+            "start_clearance_m": "[0, 0.03] m",
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -84,3 +127,15 @@ class ObjectParams:
                 raise ValueError(
                     f"ObjectParams.{name}={value!r} is invalid; accepted: {accepted[name]}"
                 )
+        if self.shape not in OBJECT_SHAPES:
+            raise ValueError(
+                f"ObjectParams.shape={self.shape!r} is invalid; accepted: "
+                + " | ".join(OBJECT_SHAPES)
+            )
+        if self.length_m is not None and not (
+            math.isfinite(self.length_m) and self.diameter_m <= self.length_m <= 0.15
+        ):
+            raise ValueError(
+                f"ObjectParams.length_m={self.length_m!r} is invalid; accepted: None or a "
+                f"length in [diameter_m={self.diameter_m!r}, 0.15] m"
+            )

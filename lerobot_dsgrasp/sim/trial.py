@@ -2,81 +2,55 @@
 
 `run_trial(TrialConfig(...)) -> TrialResult` is the unit the sweep is built from. A trial is
 deterministic: the same config gives the same result bit for bit (the seed draws the cube
-size when `diameter_mm` is None and the effort-noise sequence).
+size when `diameter_mm` is None, the effort-noise sequence, and, on the realistic preset, the
+object and the lift of sim/draws.py).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
-from typing import Any
+import math
 
 import numpy as np
 
-from lerobot_dsgrasp.control import GraspController, StrainController, detection_floor
+from lerobot_dsgrasp.control import StrainController, detection_floor
 
+from . import draws
 from .effort import get_preset
-from .metrics import SuccessCriteria, carried_strain, is_damaged, lift_outcome, strain_at_stop
+from .metrics import (
+    EPS_REF_PCT,
+    SuccessCriteria,
+    carried_strain,
+    classify_outcome,
+    friction_margin,
+    is_damaged,
+    lift_outcome,
+    strain_at_stop,
+)
+from .motion import WRIST_FLEX, lift_peak_accel_m_s2, lift_ticks_for_accel, shake_offsets
 from .scene import GraspScene
 from .scene_config import ObjectParams, SceneConfig
 from .trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller, draw_diameter_mm
+from .trial_record import CLOSING, HOLD, LIFT, SHAKE, TOP_HOLD, Recorder, TrialResult
 
+__all__ = ["CLOSING", "HOLD", "LIFT", "SHAKE", "TOP_HOLD", "TrialResult", "run_trial"]
 
-@dataclass
-class TrialResult(TrialConfig):
-    """The config's fields plus what the trial measured.
-
-    Strains are percent. Ticks are 50 Hz control ticks counted from the start of closing;
-    -1 means "never happened". Values that could not be measured (for example carried strain
-    of a trial that timed out before the lift) are NaN.
-    """
-
-    cube_diameter_mm: float = float("nan")  # the D actually used (drawn when diameter_mm=None)
-    success: bool = False
-    strain_at_stop_pct: float = float("nan")
-    carried_strain_pct: float = float("nan")
-    damage: bool = False
-    timeout: bool = False
-    grip_force_n: float = float("nan")  # true pad-cube force at the end of closing
-    closing_time_s: float = float("nan")
-    contact_tick: int = -1
-    commit_tick: int = -1
-    peak_strain_pct: float = float("nan")
-    cube_rise_mm: float = float("nan")
-    gripper_rise_mm: float = float("nan")
-    gap_change_mm: float = float("nan")
-    cube_speed_top_mm_s: float = float("nan")
-    n_faults: int = 0
-    floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
-    # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
-    # not certified
-    below_floor: bool = False
-    trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
-
-    def as_row(self) -> dict[str, Any]:
-        """All fields but the trace, as plain Python scalars (None stays None)."""
-        row: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            if f.name == "trace":
-                continue
-            value = getattr(self, f.name)
-            if isinstance(value, np.generic):
-                value = value.item()
-            row[f.name] = value
-        return row
-
-
-# Seed streams: the effort noise (here) and the cube size (sim.trial_config) draw independently.
+# Seed streams: the effort noise (here), the cube size (sim.trial_config) and the realistic
+# draws (sim.draws) are independent.
 _STREAM_NOISE = 1
-_SCENES: dict[str | None, GraspScene] = {}
+_SCENES: dict[tuple, GraspScene] = {}
+# The fixed pad "carries force" from this much on: the end of the push phase.
+FIXED_CONTACT_N = 0.02
 
 
-def get_scene(model_path: str | None = None) -> GraspScene:
-    """One compiled scene per model and process, reused by every trial (compiling is ~0.7 s)."""
-    scene = _SCENES.get(model_path)
+def get_scene(model_path: str | None = None, contact: str = "paper") -> GraspScene:
+    """One compiled scene per (model, contact settings) and process, reused by every trial
+    (compiling is ~0.7 s)."""
+    cfg = SceneConfig(model_path=model_path, contact=contact)
+    scene = _SCENES.get(cfg.key)
     if scene is None:
-        scene = GraspScene(SceneConfig(model_path=model_path))
-        _SCENES[model_path] = scene
+        scene = GraspScene(cfg)
+        _SCENES[cfg.key] = scene
     return scene
 
 
@@ -87,117 +61,88 @@ def prepare_worker(model_path: str | None = None) -> None:
     scene.lift_path(defaults.lift_height_mm * 1e-3, defaults.lift_ticks)
 
 
-class _Recorder:
-    """Per-tick samples as Python lists (cheap to append), arrays at the end."""
-
-    KEYS = (
-        "segment",
-        "phase",
-        "gap_m",
-        "effort",
-        "command_m_s",
-        "r_hat",
-        "f_hat_n",
-        "force_n",
-        "force_fixed_n",
-        "force_moving_n",
-        "r_hook",
-        "cube_z_m",
-        "gripper_z_m",
-    )
-
-    def __init__(self, full: bool):
-        self.full = full
-        self.r_hook: list[float] = []
-        self.force: list[float] = []
-        self.cols: dict[str, list[float]] = {k: [] for k in self.KEYS} if full else {}
-
-    def add(self, scene: GraspScene, ctrl: GraspController, segment: int) -> None:
-        r = scene.true_strain
-        self.r_hook.append(r)
-        self.force.append(scene.force_n)
-        if not self.full:
-            return
-        s = ctrl.state
-        c = self.cols
-        c["segment"].append(segment)
-        c["phase"].append(int(s.phase))
-        c["gap_m"].append(s.gap_m)
-        c["effort"].append(s.effort)
-        c["command_m_s"].append(s.command)
-        c["r_hat"].append(s.r_hat)
-        c["f_hat_n"].append(s.f_hat)
-        c["force_n"].append(scene.force_n)
-        c["force_fixed_n"].append(scene.pad_forces[0])
-        c["force_moving_n"].append(scene.pad_forces[1])
-        c["r_hook"].append(r)
-        c["cube_z_m"].append(float(scene.data.qpos[scene._cube_qadr + 2]))
-        c["gripper_z_m"].append(float(scene.grasp_center_pos[2]))
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: np.asarray(v) for k, v in self.cols.items()}
-        out["t_s"] = np.arange(len(self.r_hook)) * CONTROL_PERIOD_S
-        return out
-
-
-# trace["segment"] codes
-CLOSING, HOLD, LIFT, TOP_HOLD = 0, 1, 2, 3
+def _slip(cube: tuple[np.ndarray, np.ndarray], grip: tuple[np.ndarray, np.ndarray]) -> float:
+    """Change of the object's offset from the grasp centre between two instants (m)."""
+    return float(np.linalg.norm((cube[1] - grip[1]) - (cube[0] - grip[0])))
 
 
 def run_trial(cfg: TrialConfig) -> TrialResult:
     """Run one grasp-and-lift trial (paper 4.1 / 4.3) and measure it.
 
     Protocol, one control tick = 20 ms = 10 physics steps:
-      1. the jaws start `opening_mm` wider than the cube, which rests on the table against the
-         fixed pad (GraspScene's docstring says why: both pads then carry the same force, and
-         table friction never biases r_hook before lift-off);
+      1. the jaws start `opening_mm` wider than the object, which rests on the table against
+         the fixed pad (GraspScene's docstring says why: both pads then carry the same force,
+         and table friction never biases r_hook before lift-off), or, with `random_start`,
+         anywhere between the jaws, so the moving pad pushes it across the table first;
       2. closing under the chosen controller; its baseline is taken during the early free
          closing (close_during_warmup); ends at commit, or at timeout after timeout_ticks;
       3. hold_ticks of hold with the arm still; strain at stop = median r_hook of the last 10;
-      4. a minimum-jerk vertical lift of lift_height_mm over lift_ticks, with gravity;
-      5. top_hold_ticks at the top; carried strain = median r_hook there, success checked at
-         its end.
-    The controller runs unchanged on every tick of 2-5 (the law stays active after commit).
-    A timed-out close still goes through 3-5, so its damage and success are measured too.
+      4. a minimum-jerk vertical lift of lift_height_mm over lift_ticks (or at a drawn peak
+         acceleration), with gravity;
+      5. shake_cycles of wrist_flex at the top (none by default);
+      6. top_hold_ticks at the top; carried strain = median r_hook there, success checked at
+         its end, and the outcome says why a failure failed (sim/metrics.py OUTCOMES).
+    The controller runs unchanged on every tick of 2-6 (the law stays active after commit).
+    A timed-out close still goes through 3-6, so its damage and success are measured too.
     Damage looks at every tick of the trial. Ticks are counted from the first closing sample.
-    Deterministic: the seed draws D (when diameter_mm is None) and the effort noise.
 
     With record_trace, `trace` holds one entry per tick (the sample the controller saw and
-    the true state at that instant): t_s, segment (CLOSING=0, HOLD=1, LIFT=2, TOP_HOLD=3),
-    phase (controller Phase code), gap_m, effort, command_m_s, r_hat, f_hat_n, force_n,
-    force_fixed_n, force_moving_n, r_hook (fractions), cube_z_m, gripper_z_m.
+    the true state at that instant): t_s, segment (CLOSING=0, HOLD=1, LIFT=2, SHAKE=3,
+    TOP_HOLD=4), phase (controller Phase code), gap_m, effort, command_m_s, r_hat, f_hat_n,
+    force_n, force_fixed_n, force_moving_n, r_hook (fractions), cube_z_m, gripper_z_m.
     """
     preset = get_preset(cfg.effort_preset)
-    diameter_mm = draw_diameter_mm(cfg.seed) if cfg.diameter_mm is None else cfg.diameter_mm
-    diameter_m = diameter_mm * 1e-3
+    paper_d = draw_diameter_mm(cfg.seed) if cfg.diameter_mm is None else cfg.diameter_mm
     v_close = cfg.v_close_mm_s * 1e-3
+    height = cfg.lift_height_mm * 1e-3
+
+    def draw_for(n_warm: int) -> draws.TrialDraw:
+        return draws.draw(
+            cfg,
+            diameter_mm=paper_d,
+            auto_opening_m=max(0.002, (n_warm + 10) * v_close * CONTROL_PERIOD_S),
+            warmup_travel_m=(n_warm + 2) * v_close * CONTROL_PERIOD_S,
+            lift_ticks_for_accel=lambda a: lift_ticks_for_accel(height, a, CONTROL_PERIOD_S),
+        )
+
+    drawn = draw_for(10)
+    diameter_mm = drawn.diameter_mm
+    diameter_m = diameter_mm * 1e-3
     ctrl = build_controller(cfg, diameter_mm)
     ctrl.reset()
-    n_warm = ctrl.detector.n_warm
+    if ctrl.detector.n_warm != 10:
+        drawn = draw_for(ctrl.detector.n_warm)
 
-    scene = get_scene(cfg.model_path)
-    if cfg.opening_mm is None:
-        opening_m = max(0.002, (n_warm + 10) * v_close * CONTROL_PERIOD_S)
-    else:
-        opening_m = cfg.opening_mm * 1e-3
+    scene = get_scene(cfg.model_path, cfg.contact)
     scene.reset(
         ObjectParams(
             k_n_per_m=cfg.k_n_per_m,
             diameter_m=diameter_m,
-            mass_kg=cfg.cube_mass_kg,
-            friction=cfg.friction,
-            table_friction=cfg.table_friction,
+            mass_kg=drawn.mass_kg,
+            friction=drawn.friction,
+            table_friction=drawn.table_friction,
+            shape=drawn.shape,
+            length_m=drawn.length_mm * 1e-3 if drawn.shape == "bar" else None,
+            start_clearance_m=drawn.start_clearance_m,
         ),
         seed=[int(cfg.seed), _STREAM_NOISE],
         effort_preset=preset.name,
-        opening_m=opening_m,
+        opening_m=drawn.opening_m,
     )
-    rec = _Recorder(cfg.record_trace)
+    rec = Recorder(cfg.record_trace)
     state = ctrl.state
+    watch = {"fixed_tick": -1, "push_peak": 0.0, "arm_peak": 0.0}
 
     def tick(segment: int) -> None:
         v = ctrl.step(scene.gap_m, scene.effort)
         rec.add(scene, ctrl, segment)
+        fixed, moving = scene.pad_forces
+        if watch["fixed_tick"] < 0:
+            if fixed > FIXED_CONTACT_N:
+                watch["fixed_tick"] = len(rec.r_hook) - 1
+            else:
+                watch["push_peak"] = max(watch["push_peak"], moving)
+        watch["arm_peak"] = max(watch["arm_peak"], scene.arm_torque_fraction)
         scene.close_gripper(v)
         scene.step()
 
@@ -214,31 +159,48 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     for _ in range(cfg.hold_ticks):
         tick(HOLD)
     hold_strain = np.asarray(rec.r_hook[hold_start:])
+    hold_force = float(np.median(rec.force[-10:]))
     # 4. lift
-    cube_start = scene.object_pos
-    gripper_start = scene.grasp_center_pos
-    for q in scene.lift_path(cfg.lift_height_mm * 1e-3, cfg.lift_ticks):
+    cube_start, gripper_start = scene.object_pos, scene.grasp_center_pos
+    path = scene.lift_path(height, drawn.lift_ticks)
+    for q in path:
         scene.set_arm_goal(q)
         tick(LIFT)
-    # 5. top hold
+    cube_lift, gripper_lift = scene.object_pos, scene.grasp_center_pos
+    # 5. shake
+    shake_peak = 0.0
+    if cfg.shake_cycles:
+        amplitude = math.radians(cfg.shake_amplitude_deg)
+        omega = 2.0 * math.pi * cfg.shake_frequency_hz
+        shake_peak = amplitude * omega**2 * scene.planner.wrist_radius_m(path[-1])
+        for offset in shake_offsets(
+            cfg.shake_cycles, amplitude, cfg.shake_frequency_hz, CONTROL_PERIOD_S
+        ):
+            q = path[-1].copy()
+            q[WRIST_FLEX] += offset
+            scene.set_arm_goal(q)
+            tick(SHAKE)
+        scene.set_arm_goal(path[-1])
+    cube_shake, gripper_shake = scene.object_pos, scene.grasp_center_pos
+    # 6. top hold
     top_start = len(rec.r_hook)
     speeds = []
     for _ in range(cfg.top_hold_ticks):
         tick(TOP_HOLD)
         speeds.append(float(np.linalg.norm(scene.object_velocity)))
     top_strain = np.asarray(rec.r_hook[top_start:])
-    cube_end = scene.object_pos
-    gripper_end = scene.grasp_center_pos
+    cube_end, gripper_end = scene.object_pos, scene.grasp_center_pos
 
     strain = np.asarray(rec.r_hook)
+    criteria = SuccessCriteria(
+        slip_tolerance_m=cfg.slip_tolerance_mm * 1e-3,
+        settled_speed_m_s=cfg.settled_speed_mm_s * 1e-3,
+    )
     lift = lift_outcome(
         np.stack([cube_start, cube_end]),
         np.stack([gripper_start, gripper_end]),
         np.asarray(speeds),
-        SuccessCriteria(
-            slip_tolerance_m=cfg.slip_tolerance_mm * 1e-3,
-            settled_speed_m_s=cfg.settled_speed_mm_s * 1e-3,
-        ),
+        criteria,
     )
     floor_pct = float("nan")
     below_floor = False
@@ -256,6 +218,27 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         )
         below_floor = bool(cfg.epsilon_pct / 100.0 < ctrl.floor_check(cfg.epsilon_pct / 100).floor)
 
+    fault_code = int(getattr(state, "fault_code", 0) or 0)  # the budget law's FaultCode
+    latch_tick = -1 if state.latch_tick is None else int(state.latch_tick)
+    lift_accel = lift_peak_accel_m_s2(height, drawn.lift_ticks * CONTROL_PERIOD_S)
+    accel = max(lift_accel, shake_peak)
+    slip_lift = _slip((cube_start, cube_lift), (gripper_start, gripper_lift))
+    slip_shake = _slip((cube_start, cube_shake), (gripper_start, gripper_shake))
+    rise_ok = cube_lift[2] - cube_start[2] >= criteria.min_rise_fraction * (
+        gripper_lift[2] - gripper_start[2]
+    )
+    outcome = classify_outcome(
+        success=lift.success,
+        aborted=fault_code != 0 and latch_tick < 0,
+        latched=latch_tick >= 0,
+        timed_out=timed_out,
+        slip_lift_m=slip_lift,
+        slip_shake_m=slip_shake,
+        rise_ok=bool(rise_ok),
+        slip_tolerance_m=criteria.slip_tolerance_m,
+    )
+    bound_force = EPS_REF_PCT / 100.0 * cfg.k_min_n_per_m * diameter_m
+    fixed_tick = int(watch["fixed_tick"])
     fields = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(TrialConfig)}
     return TrialResult(
         **fields,
@@ -267,7 +250,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         timeout=timed_out,
         grip_force_n=float(grip_force),
         closing_time_s=(end_of_closing + 1) * CONTROL_PERIOD_S,
-        contact_tick=-1 if state.latch_tick is None else int(state.latch_tick),
+        contact_tick=latch_tick,
         commit_tick=commit_tick,
         peak_strain_pct=100.0 * float(strain.max()),
         cube_rise_mm=1e3 * lift.cube_rise_m,
@@ -277,5 +260,25 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         n_faults=int(state.n_faults),
         floor_pct=floor_pct,
         below_floor=below_floor,
+        object_family=drawn.shape,
+        object_length_mm=float(drawn.length_mm),
+        object_mass_kg=float(drawn.mass_kg),
+        pad_friction=float(drawn.friction),
+        table_friction_used=float(drawn.table_friction),
+        opening_used_mm=1e3 * drawn.opening_m,
+        push_mm=1e3 * (drawn.start_clearance_m - draws.START_CLEARANCE_M),
+        lift_peak_accel_m_s2=float(lift_accel),
+        shake_peak_accel_m_s2=float(shake_peak),
+        outcome=outcome,
+        fault_code=fault_code,
+        slip_lift_mm=1e3 * slip_lift,
+        slip_shake_mm=1e3 * slip_shake,
+        hold_force_n=hold_force,
+        grip_margin=friction_margin(drawn.friction, hold_force, drawn.mass_kg, accel),
+        bound_margin=friction_margin(drawn.friction, bound_force, drawn.mass_kg, accel),
+        fixed_contact_tick=fixed_tick,
+        push_force_peak_n=float(watch["push_peak"]),
+        latched_during_push=bool(latch_tick >= 0 and (fixed_tick < 0 or latch_tick < fixed_tick)),
+        arm_torque_peak_frac=float(watch["arm_peak"]),
         trace=rec.arrays() if cfg.record_trace else None,
     )

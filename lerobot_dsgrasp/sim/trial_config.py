@@ -15,6 +15,8 @@ import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, GraspController
 
+from .contact import CONTACT_SETTINGS
+from .draws import OBJECT_FAMILIES, RANGE_BOUNDS, check_range
 from .effort import get_preset
 
 CONTROL_PERIOD_S = 0.02
@@ -79,6 +81,25 @@ class TrialConfig:
     damage_ticks: int = 5
     slip_tolerance_mm: float = 5.0
     settled_speed_mm_s: float = 5.0
+
+    # Realism (docs/results.md, realistic section): every default keeps the paper preset's
+    # scene; configs/sweep/realistic.yaml turns them on. Ranges are [low, high], drawn
+    # uniformly per seed (sim/draws.py), the same object and lift for every controller.
+    contact: str = "paper"  # friction settings by name, sim/contact.py CONTACT_SETTINGS
+    object_shape: str = "cube"  # cube | bar (a D x 1.6 D x D box across the jaws) | mixed
+    bar_aspect_range: list[float] | None = None  # a bar's length / D (None: 1.6)
+    diameter_range_mm: list[float] | None = None  # None: diameter_mm (or the paper's three)
+    density_range_kg_m3: list[float] | None = None  # mass = density x volume (None: cube_mass_kg)
+    friction_range: list[float] | None = None  # pad-object friction (None: friction)
+    table_friction_range: list[float] | None = None  # None: table_friction
+    opening_range_mm: list[float] | None = None  # jaws this much wider than D (None: opening_mm)
+    # The object anywhere between the jaws (leaving the warm-up's free closing), so the moving
+    # pad pushes it across the table first; False: 20 um off the fixed pad (the paper preset).
+    random_start: bool = False
+    lift_accel_range_m_s2: list[float] | None = None  # lift's peak acceleration (None: lift_ticks)
+    shake_cycles: int = 0  # cycles of wrist_flex at the top, before the top hold (0: none)
+    shake_amplitude_deg: float = 8.0
+    shake_frequency_hz: float = 2.0
 
     def __post_init__(self) -> None:
         _require(self.method in METHODS, "method", self.method, " | ".join(METHODS))
@@ -199,15 +220,52 @@ class TrialConfig:
             self.damage_ticks,
             "an integer >= 1",
         )
+        _check_realism(self)
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
         # sweep fails before its first trial instead of in every one of them.
+        if self.diameter_range_mm is not None:
+            strictest = float(self.diameter_range_mm[0])
+        else:
+            strictest = min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
         try:
-            build_controller(
-                self, min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
-            )
+            build_controller(self, strictest)
         except ValueError as err:
             raise ValueError(f"TrialConfig.{err}") from None
+
+
+def _check_realism(self: TrialConfig) -> None:
+    """The realism fields' checks (the paper preset leaves them at their defaults)."""
+    _require(
+        self.contact in CONTACT_SETTINGS, "contact", self.contact, " | ".join(CONTACT_SETTINGS)
+    )
+    _require(
+        self.object_shape in OBJECT_FAMILIES,
+        "object_shape",
+        self.object_shape,
+        " | ".join(OBJECT_FAMILIES),
+    )
+    for name in RANGE_BOUNDS:
+        check_range(name, getattr(self, name))
+    _require(isinstance(self.random_start, bool), "random_start", self.random_start, "a bool")
+    _require(
+        isinstance(self.shake_cycles, int) and 0 <= self.shake_cycles <= 20,
+        "shake_cycles",
+        self.shake_cycles,
+        "an integer in [0, 20]",
+    )
+    _require(
+        np.isfinite(self.shake_amplitude_deg) and 0 < self.shake_amplitude_deg <= 45,
+        "shake_amplitude_deg",
+        self.shake_amplitude_deg,
+        "an angle in (0, 45] degrees",
+    )
+    _require(
+        np.isfinite(self.shake_frequency_hz) and 0 < self.shake_frequency_hz <= 10,
+        "shake_frequency_hz",
+        self.shake_frequency_hz,
+        "a frequency in (0, 10] Hz",
+    )
 
 
 def draw_diameter_mm(seed: int) -> float:

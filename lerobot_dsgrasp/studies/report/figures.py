@@ -181,7 +181,7 @@ def _as_pct(trace: dict[str, np.ndarray], names: Sequence[str]) -> tuple[str, np
     return None
 
 
-SEGMENT_NAMES = ("closing", "hold", "lift", "top hold")  # the trial's trace["segment"] codes
+SEGMENT_NAMES = ("closing", "hold", "lift", "shake", "top hold")  # trace["segment"] codes
 
 
 def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> Path:

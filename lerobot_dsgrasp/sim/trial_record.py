@@ -1,0 +1,144 @@
+"""What a trial records: `TrialResult` (the config plus what was measured) and the per-tick
+recorder behind its trace."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .trial_config import CONTROL_PERIOD_S, TrialConfig
+
+if TYPE_CHECKING:
+    from lerobot_dsgrasp.control import GraspController
+
+    from .scene import GraspScene
+
+# trace["segment"] codes, in the order a trial runs them
+CLOSING, HOLD, LIFT, SHAKE, TOP_HOLD = 0, 1, 2, 3, 4
+
+
+@dataclass
+class TrialResult(TrialConfig):
+    """The config's fields plus what the trial measured.
+
+    Strains are percent. Ticks are 50 Hz control ticks counted from the start of closing;
+    -1 means "never happened". Values that could not be measured (for example carried strain
+    of a trial that timed out before the lift) are NaN.
+    """
+
+    cube_diameter_mm: float = float("nan")  # the D actually used (drawn when diameter_mm=None)
+    success: bool = False
+    strain_at_stop_pct: float = float("nan")
+    carried_strain_pct: float = float("nan")
+    damage: bool = False
+    timeout: bool = False
+    grip_force_n: float = float("nan")  # true pad-cube force at the end of closing
+    closing_time_s: float = float("nan")
+    contact_tick: int = -1
+    commit_tick: int = -1
+    peak_strain_pct: float = float("nan")
+    cube_rise_mm: float = float("nan")
+    gripper_rise_mm: float = float("nan")
+    gap_change_mm: float = float("nan")
+    cube_speed_top_mm_s: float = float("nan")
+    n_faults: int = 0
+    floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
+    # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
+    # not certified
+    below_floor: bool = False
+    # -- the drawn object and motion (sim/draws.py; the fixed values on the paper preset) --
+    object_family: str = "cube"
+    object_length_mm: float = float("nan")  # across the jaws
+    object_mass_kg: float = float("nan")
+    pad_friction: float = float("nan")
+    table_friction_used: float = float("nan")
+    opening_used_mm: float = float("nan")
+    push_mm: float = float("nan")  # how far the moving pad pushes it before the fixed pad
+    lift_peak_accel_m_s2: float = float("nan")
+    shake_peak_accel_m_s2: float = 0.0  # at the grasp centre
+    # -- outcome (sim/metrics.py OUTCOMES) and margins --
+    outcome: str = ""
+    fault_code: int = 0  # the controller's FaultCode at the end of the trial (0 = none)
+    slip_lift_mm: float = float("nan")  # object-gripper offset change at the end of the lift
+    slip_shake_mm: float = float("nan")  # ... at the end of the shake (= lift without one)
+    hold_force_n: float = float("nan")  # median true squeeze force over the hold's last 10
+    # 2 mu F / (m (g + a)) at hold_force_n, a = the larger of the lift's and shake's peaks
+    grip_margin: float = float("nan")
+    # the same at the bound's force eps_ref k_min D (eps_ref = 1.4 %): "holdable within the
+    # bound", independent of the trial's epsilon
+    bound_margin: float = float("nan")
+    # push phase: the tick the fixed pad first carries force, the moving pad's peak force
+    # before it, and whether the contact latch fired before it (a latch during the push)
+    fixed_contact_tick: int = -1
+    push_force_peak_n: float = float("nan")
+    latched_during_push: bool = False
+    arm_torque_peak_frac: float = float("nan")  # largest arm actuator force / its range
+    trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
+
+    def as_row(self) -> dict[str, Any]:
+        """All fields but the trace, as plain Python scalars (None stays None)."""
+        row: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            if f.name == "trace":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, np.generic):
+                value = value.item()
+            row[f.name] = value
+        return row
+
+
+class Recorder:
+    """Per-tick samples as Python lists (cheap to append), arrays at the end."""
+
+    KEYS = (
+        "segment",
+        "phase",
+        "gap_m",
+        "effort",
+        "command_m_s",
+        "r_hat",
+        "f_hat_n",
+        "force_n",
+        "force_fixed_n",
+        "force_moving_n",
+        "r_hook",
+        "cube_z_m",
+        "gripper_z_m",
+    )
+
+    def __init__(self, full: bool):
+        self.full = full
+        self.r_hook: list[float] = []
+        self.force: list[float] = []
+        self.cols: dict[str, list[float]] = {k: [] for k in self.KEYS} if full else {}
+
+    def add(self, scene: GraspScene, ctrl: GraspController, segment: int) -> None:
+        r = scene.true_strain
+        self.r_hook.append(r)
+        self.force.append(scene.force_n)
+        if not self.full:
+            return
+        s = ctrl.state
+        c = self.cols
+        c["segment"].append(segment)
+        c["phase"].append(int(s.phase))
+        c["gap_m"].append(s.gap_m)
+        c["effort"].append(s.effort)
+        c["command_m_s"].append(s.command)
+        c["r_hat"].append(s.r_hat)
+        c["f_hat_n"].append(s.f_hat)
+        c["force_n"].append(scene.force_n)
+        c["force_fixed_n"].append(scene.pad_forces[0])
+        c["force_moving_n"].append(scene.pad_forces[1])
+        c["r_hook"].append(r)
+        c["cube_z_m"].append(float(scene.object_pos[2]))
+        c["gripper_z_m"].append(float(scene.grasp_center_pos[2]))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {k: np.asarray(v) for k, v in self.cols.items()}
+        out["t_s"] = np.arange(len(self.r_hook)) * CONTROL_PERIOD_S
+        return out
