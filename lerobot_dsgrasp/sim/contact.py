@@ -91,12 +91,16 @@ CONTACT_SETTINGS: dict[str, ContactSettings] = {
     for s in (
         # the reproduction's scene (docs/results.md, paper section): unchanged
         ContactSettings("paper", 200.0, 0, 1e-8, FRICTION_SOLREF[0]),
-        # MuJoCo's guidance followed: elliptic, impratio 20, Newton at 1e-10, NoSlip 2 sweeps
-        ContactSettings("realistic", 20.0, 2, 1e-10, FRICTION_SOLREF[0]),
-        # the review's settings, for the sensitivity rows
+        # MuJoCo's guidance followed (docs/results.md, "Friction model"): elliptic cones, a
+        # large impratio (50: creep 0.02 mm/s; 200 chatters at pad friction <= 0.6, where the
+        # regularised cone's mu / sqrt(impratio) falls below ~0.05), Newton at 1e-10, the
+        # stiff friction reference; NoSlip left off (it left 0.7-2.4 mm/s of residual motion)
+        ContactSettings("realistic", 50.0, 0, 1e-10, FRICTION_SOLREF[0]),
+        # the settings of the sensitivity rows (docs/results.md)
         ContactSettings("mujoco_default", 1.0, 0, 1e-8, None),
         ContactSettings("impratio20", 20.0, 0, 1e-8, None),
-        ContactSettings("impratio200_nofriction_ref", 200.0, 0, 1e-8, None),
+        ContactSettings("impratio200_solref", 200.0, 0, 1e-8, None),
+        ContactSettings("noslip", 50.0, 2, 1e-10, FRICTION_SOLREF[0]),
     )
 }
 

@@ -133,6 +133,7 @@ OUTCOMES = (
     "aborted",  # a fault ended the close before the contact latch (the budget law's guard)
     "never_latched",  # no contact latch: the close ran out of ticks without seeing contact
     "timed_out",  # latched but never committed within timeout_ticks, and then not held
+    "not_gripped",  # the object never reached the fixed pad: stopped or jammed in the push
     "slipped_lift",  # the object slipped or stayed behind during the lift
     "dropped_shake",  # held through the lift, slipped or fell during the shake
     "not_still",  # held, but still moving at the end of the top hold (chatter, swinging)
@@ -156,6 +157,7 @@ def classify_outcome(
     aborted: bool,
     latched: bool,
     timed_out: bool,
+    gripped: bool,
     slip_lift_m: float,
     slip_shake_m: float,
     rise_ok: bool,
@@ -170,6 +172,8 @@ def classify_outcome(
         return "never_latched"
     if timed_out:
         return "timed_out"
+    if not gripped:
+        return "not_gripped"
     if not rise_ok or not slip_lift_m <= slip_tolerance_m:
         return "slipped_lift"
     if not slip_shake_m <= slip_tolerance_m:

@@ -364,6 +364,11 @@ class GraspScene:
         return self.force_n / (obj.k_n_per_m * obj.diameter_m)
 
     @property
+    def cube_body(self) -> int:
+        """Body id of the object (cube or bar)."""
+        return self._cube_body
+
+    @property
     def object_pos(self) -> np.ndarray:
         return self.data.qpos[self._cube_qadr : self._cube_qadr + 3].copy()
 

@@ -160,6 +160,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         tick(HOLD)
     hold_strain = np.asarray(rec.r_hook[hold_start:])
     hold_force = float(np.median(rec.force[-10:]))
+    gripped = scene.pad_forces[0] > FIXED_CONTACT_N
     # 4. lift
     cube_start, gripper_start = scene.object_pos, scene.grasp_center_pos
     path = scene.lift_path(height, drawn.lift_ticks)
@@ -232,6 +233,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         aborted=fault_code != 0 and latch_tick < 0,
         latched=latch_tick >= 0,
         timed_out=timed_out,
+        gripped=bool(gripped),
         slip_lift_m=slip_lift,
         slip_shake_m=slip_shake,
         rise_ok=bool(rise_ok),
@@ -280,5 +282,6 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         push_force_peak_n=float(watch["push_peak"]),
         latched_during_push=bool(latch_tick >= 0 and (fixed_tick < 0 or latch_tick < fixed_tick)),
         arm_torque_peak_frac=float(watch["arm_peak"]),
+        sim_time_s=len(rec.r_hook) * CONTROL_PERIOD_S,
         trace=rec.arrays() if cfg.record_trace else None,
     )

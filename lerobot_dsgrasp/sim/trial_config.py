@@ -98,7 +98,7 @@ class TrialConfig:
     random_start: bool = False
     lift_accel_range_m_s2: list[float] | None = None  # lift's peak acceleration (None: lift_ticks)
     shake_cycles: int = 0  # cycles of wrist_flex at the top, before the top hold (0: none)
-    shake_amplitude_deg: float = 8.0
+    shake_amplitude_deg: float = 6.0
     shake_frequency_hz: float = 2.0
 
     def __post_init__(self) -> None:

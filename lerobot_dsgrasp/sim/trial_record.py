@@ -76,6 +76,7 @@ class TrialResult(TrialConfig):
     push_force_peak_n: float = float("nan")
     latched_during_push: bool = False
     arm_torque_peak_frac: float = float("nan")  # largest arm actuator force / its range
+    sim_time_s: float = float("nan")  # simulated time of the whole trial (for cost figures)
     trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
     def as_row(self) -> dict[str, Any]:
