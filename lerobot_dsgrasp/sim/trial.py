@@ -222,7 +222,6 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     fault_code = int(getattr(state, "fault_code", 0) or 0)  # the budget law's FaultCode
     latch_tick = -1 if state.latch_tick is None else int(state.latch_tick)
     lift_accel = lift_peak_accel_m_s2(height, drawn.lift_ticks * CONTROL_PERIOD_S)
-    accel = max(lift_accel, shake_peak)
     slip_lift = _slip((cube_start, cube_lift), (gripper_start, gripper_lift))
     slip_shake = _slip((cube_start, cube_shake), (gripper_start, gripper_shake))
     rise_ok = cube_lift[2] - cube_start[2] >= criteria.min_rise_fraction * (
@@ -276,8 +275,8 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         slip_lift_mm=1e3 * slip_lift,
         slip_shake_mm=1e3 * slip_shake,
         hold_force_n=hold_force,
-        grip_margin=friction_margin(drawn.friction, hold_force, drawn.mass_kg, accel),
-        bound_margin=friction_margin(drawn.friction, bound_force, drawn.mass_kg, accel),
+        grip_margin=friction_margin(drawn.friction, hold_force, drawn.mass_kg, lift_accel),
+        bound_margin=friction_margin(drawn.friction, bound_force, drawn.mass_kg, lift_accel),
         fixed_contact_tick=fixed_tick,
         push_force_peak_n=float(watch["push_peak"]),
         latched_during_push=bool(latch_tick >= 0 and (fixed_tick < 0 or latch_tick < fixed_tick)),

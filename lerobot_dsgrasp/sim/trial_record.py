@@ -65,7 +65,8 @@ class TrialResult(TrialConfig):
     slip_lift_mm: float = float("nan")  # object-gripper offset change at the end of the lift
     slip_shake_mm: float = float("nan")  # ... at the end of the shake (= lift without one)
     hold_force_n: float = float("nan")  # median true squeeze force over the hold's last 10
-    # 2 mu F / (m (g + a)) at hold_force_n, a = the larger of the lift's and shake's peaks
+    # 2 mu F / (m (g + a)) at hold_force_n, a = the lift's peak acceleration (the shake's is
+    # mostly across gravity, in the plane of the pads, and is reported on its own)
     grip_margin: float = float("nan")
     # the same at the bound's force eps_ref k_min D (eps_ref = 1.4 %): "holdable within the
     # bound", independent of the trial's epsilon
