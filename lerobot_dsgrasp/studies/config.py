@@ -22,7 +22,9 @@ import numpy as np
 from lerobot_dsgrasp.control import EPSILON_MAX
 from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
 
-REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
+REPORTS = (
+    "table1", "table2", "heatmap", "floor", "bound", "traces", "comparison", "realistic"
+)  # fmt: skip
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 
 
@@ -57,6 +59,10 @@ class SweepConfig:
     # Stiffness of the paper's Table 1 headline rows.
     headline_k_n_per_m: float = 4000.0
     show_progress: bool = True
+    # Other results folders whose trials join this sweep's "realistic" report (the same
+    # trials under another law, e.g. outputs/sweep/realistic_paper_law); missing ones are
+    # skipped with a note in the report.
+    join_dirs: list[str] = field(default_factory=list)
     trial: TrialConfig = field(default_factory=TrialConfig)
 
     def resolved_output_dir(self) -> Path:
@@ -109,6 +115,10 @@ def validate_sweep(cfg: SweepConfig) -> None:
         raise _bad("reports", cfg.reports, "a list drawn from " + " | ".join(REPORTS))
     if not _finite_positive(cfg.headline_k_n_per_m):
         raise _bad("headline_k_n_per_m", cfg.headline_k_n_per_m, "a finite stiffness > 0 N/m")
+    if not isinstance(cfg.join_dirs, list | tuple) or not all(
+        isinstance(d, str) and d for d in cfg.join_dirs
+    ):
+        raise _bad("join_dirs", cfg.join_dirs, "a list of results folder paths")
     if not isinstance(cfg.trial, TrialConfig):
         raise _bad("trial", cfg.trial, "a TrialConfig")
     _check_output_dir(cfg.resolved_output_dir())

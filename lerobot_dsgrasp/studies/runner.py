@@ -42,6 +42,7 @@ class SweepOutcome:
     interrupted: bool = False
     report_files: list[Path] = field(default_factory=list)
     n_stale: int = 0  # resumed trials computed by other simulation/controller code
+    notes: list[str] = field(default_factory=list)  # what a report prints (e.g. targets)
 
 
 def _worker_init(model_path: str | None) -> None:
@@ -171,6 +172,11 @@ def run_sweep(
     report.write_csv(rows, out_dir / TRIALS_CSV)
     if write_reports:
         outcome.report_files = report.write_reports(cfg, rows, out_dir, store.trace_dir)
+        if "realistic" in cfg.reports and rows:
+            from .report.realistic import target_lines
+            from .report.writer import joined_rows
+
+            outcome.notes = target_lines([*rows, *joined_rows(cfg)[0]])
     return outcome
 
 
@@ -237,6 +243,7 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
             "controller code than this one; rerun with --resume=false to recompute them"
         )
     lines.extend(report.digest_lines(outcome.rows))
+    lines.extend(outcome.notes)
     lines.append(f"results: {outcome.out_dir}")
     for p in outcome.report_files:
         lines.append(f"  {p.relative_to(outcome.out_dir)}")

@@ -14,6 +14,8 @@ from lerobot_dsgrasp.studies import paper_reference as ref
 from .comparison import comparison_markdown
 from .figures import bound_png, floor_png, heatmap_png, trace_png
 from .floor import bound_markdown, floor_fit_markdown, floor_fits
+from .realistic import realistic_markdown
+from .realistic_figures import grasp_damage_png, pareto_png
 from .tables import details_markdown, table1_markdown, table2_markdown
 
 if TYPE_CHECKING:
@@ -57,6 +59,13 @@ def write_reports(
                 comparison_markdown(rows, cfg.headline_k_n_per_m),
             )
         )
+    if "realistic" in wanted:
+        joined, missing = joined_rows(cfg)
+        everything = [*rows, *joined]
+        note = "".join(f"\n_Not joined (no trials.jsonl): {d}_\n" for d in missing)
+        files.append(_write(out_dir / "realistic.md", realistic_markdown(everything) + note))
+        files.append(grasp_damage_png(everything, out_dir / "grasp_vs_damage.png"))
+        files.append(pareto_png(everything, out_dir / "pareto_eps.png"))
     files.append(_write(out_dir / "details.md", details_markdown(rows)))
     if "traces" in wanted and trace_dir.exists():
         by_key = {r["key"]: r for r in rows}
@@ -67,6 +76,19 @@ def write_reports(
                     trace = {k: z[k] for k in z.files}
                 files.append(trace_png(trace, by_key[key], out_dir / f"trace_{key}.png"))
     return files
+
+
+def joined_rows(cfg: SweepConfig) -> tuple[list[dict[str, Any]], list[str]]:
+    from lerobot_dsgrasp.studies.store import TRIALS_JSONL, iter_rows
+
+    rows: list[dict[str, Any]] = []
+    missing = []
+    for d in cfg.join_dirs:
+        if (Path(d) / TRIALS_JSONL).is_file():
+            rows.extend(iter_rows(Path(d)))
+        else:
+            missing.append(d)
+    return rows, missing
 
 
 def _write(path: Path, text: str) -> Path:
