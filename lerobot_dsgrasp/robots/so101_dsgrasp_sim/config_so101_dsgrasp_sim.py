@@ -23,6 +23,9 @@ from lerobot_dsgrasp.control.validation import (
 )
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import build_controller
+from lerobot_dsgrasp.sim.contact import CONTACT_SETTINGS
+
+OBJECT_SHAPES = ("cube", "bar")
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -42,6 +45,15 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     object_mass_kg: float = 0.05
     object_friction: float = 5.0
     table_friction: float = 0.0  # the scene's default: see lerobot_dsgrasp.sim.scene
+    # "cube", or "bar": a D x object_length_mm x D box across the jaws (None: 1.6 D)
+    object_shape: str = "cube"
+    object_length_mm: float | None = None
+    # The respawned object starts this far from the fixed pad (plus 20 um), so the moving pad
+    # pushes it that far across the table first; must stay below respawn_opening_mm.
+    object_push_mm: float = 0.0
+    # Friction settings of the scene by name (lerobot_dsgrasp.sim.contact): "paper" (the
+    # reproduction's) or "realistic" (MuJoCo's slip guidance; docs/results.md).
+    contact: str = "paper"
     # Seed of the first grasp; grasp i uses the pair (seed, i): effort noise and drawn size.
     seed: int = 0
     # Effort model: "paper" (amperes, sigma 0.003 A) matches the default `control`;
@@ -77,6 +89,16 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         require_non_negative("table_friction", self.table_friction)
         require_int_at_least("seed", self.seed, 0)
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
+        require_choice("object_shape", self.object_shape, OBJECT_SHAPES)
+        if self.object_length_mm is not None:
+            require_in_range("object_length_mm", self.object_length_mm, 30.0, 150.0, "mm", False)
+        require_in_range("object_push_mm", self.object_push_mm, 0.0, 30.0, "mm", False)
+        if self.object_push_mm >= self.respawn_opening_mm:
+            raise ValueError(
+                f"object_push_mm={self.object_push_mm!r} is invalid: expected below "
+                f"respawn_opening_mm ({self.respawn_opening_mm:g} mm), so the object fits"
+            )
+        require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         require_int_at_least("camera_width", self.camera_width, 8)
         require_int_at_least("camera_height", self.camera_height, 8)

@@ -135,7 +135,7 @@ class SO101DsgraspSim(Robot):
         from lerobot_dsgrasp.sim.scene_config import SceneConfig
 
         cfg = self.config
-        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path))
+        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path, contact=cfg.contact))
         m = scene.model
         lo, hi = m.jnt_range[m.joint("gripper").id]
         self._q_lo, self._q_span = float(lo), float(hi - lo)
@@ -166,7 +166,8 @@ class SO101DsgraspSim(Robot):
 
     # -- objects -----------------------------------------------------------------------------
     def _spawn(self) -> None:
-        """A fresh cube between the open jaws, arm at the grasp pose (scene.reset)."""
+        """A fresh object between the open jaws, arm at the grasp pose (scene.reset)."""
+        from lerobot_dsgrasp.sim.draws import START_CLEARANCE_M
         from lerobot_dsgrasp.sim.scene_config import ObjectParams
 
         cfg = self.config
@@ -179,6 +180,9 @@ class SO101DsgraspSim(Robot):
             mass_kg=cfg.object_mass_kg,
             friction=cfg.object_friction,
             table_friction=cfg.table_friction,
+            shape=cfg.object_shape,
+            length_m=None if cfg.object_length_mm is None else cfg.object_length_mm * 1e-3,
+            start_clearance_m=START_CLEARANCE_M + cfg.object_push_mm * 1e-3,
         )
         self.scene.reset(
             obj,
