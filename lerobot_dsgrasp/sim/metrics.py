@@ -130,10 +130,12 @@ GRAVITY_M_S2 = 9.81
 EPS_REF_PCT = 1.4  # the bound's reference strain for the "holdable within the bound" margin
 OUTCOMES = (
     "held",
-    "aborted",  # a fault ended the close before the contact latch (the budget law's guard)
+    "aborted",  # a fault ended the close (the budget law's guard; e.g. a latch during the push)
     "never_latched",  # no contact latch: the close ran out of ticks without seeing contact
     "timed_out",  # latched but never committed within timeout_ticks, and then not held
-    "not_gripped",  # the object never reached the fixed pad: stopped or jammed in the push
+    # the fixed pad carried no force at the lift: the push stopped or jammed short of it, or
+    # the squeeze went into the table's friction instead of the fixed pad
+    "not_gripped",
     "slipped_lift",  # the object slipped or stayed behind during the lift
     "dropped_shake",  # held through the lift, slipped or fell during the shake
     "not_still",  # held, but still moving at the end of the top hold (chatter, swinging)

@@ -39,6 +39,10 @@ __all__ = ["CLOSING", "HOLD", "LIFT", "SHAKE", "TOP_HOLD", "TrialResult", "run_t
 # draws (sim.draws) are independent.
 _STREAM_NOISE = 1
 _SCENES: dict[tuple, GraspScene] = {}
+try:  # the certificate issue's fault codes (control/faults.py); none before it lands
+    from lerobot_dsgrasp.control.faults import ABORTS as _ABORTS
+except ImportError:  # pragma: no cover - the paper's controllers raise no faults
+    _ABORTS = frozenset()
 # The fixed pad "carries force" from this much on: the end of the push phase.
 FIXED_CONTACT_N = 0.02
 
@@ -229,7 +233,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     )
     outcome = classify_outcome(
         success=lift.success,
-        aborted=fault_code != 0 and latch_tick < 0,
+        aborted=fault_code in _ABORTS,
         latched=latch_tick >= 0,
         timed_out=timed_out,
         gripped=bool(gripped),

@@ -224,6 +224,46 @@ def pareto_markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(out) + "\n"
 
 
+SUBSETS: tuple[tuple[str, Any], ...] = (
+    ("push <= 0.5 mm", lambda r: float(r.get("push_mm") or 0.0) <= 0.5),
+    ("push 0.5-2 mm", lambda r: 0.5 < float(r.get("push_mm") or 0.0) <= 2.0),
+    ("push > 2 mm", lambda r: float(r.get("push_mm") or 0.0) > 2.0),
+    ("pad μ < 0.85", lambda r: float(r.get("pad_friction") or 0.0) < 0.85),
+    ("pad μ >= 0.85", lambda r: float(r.get("pad_friction") or 0.0) >= 0.85),
+    ("mass < 50 g", lambda r: float(r.get("object_mass_kg") or 0.0) < 0.05),
+    ("mass >= 50 g", lambda r: float(r.get("object_mass_kg") or 0.0) >= 0.05),
+    ("cube", lambda r: r.get("object_family") == "cube"),
+    ("bar", lambda r: r.get("object_family") == "bar"),
+)
+
+
+def where_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """At k_min, holdable objects: grasp / damage per law and epsilon, split by what was
+    drawn (push distance, pad friction, mass, family): where the target is reached."""
+    k_min = min(float(r["k_n_per_m"]) for r in rows)
+    groups = cells(rows)
+    keys = sorted(
+        {(law, e) for law, k, e in groups if k == k_min},
+        key=lambda x: (_law_key(x[0]), x[1] or 0.0),
+    )
+    names = [n for n, _ in SUBSETS]
+    out = [
+        f"Where it holds: k = {k_min:g} N/m, holdable objects, grasp / damage (%) (n) by what "
+        "the seed drew:",
+        "",
+        "| Law | ε | " + " | ".join(names) + " |",
+        "|---|---|" + "---|" * len(names),
+    ]
+    for law, e in keys:
+        rs = _holdable_only(groups[(law, k_min, e)])
+        texts = []
+        for _, pick in SUBSETS:
+            rate = Rate.of([r for r in rs if pick(r)])
+            texts.append(f"{rate.text()} ({rate.n})" if rate.n else "–")
+        out.append(f"| {law_label(law)} | {_fmt_eps(e)} | " + " | ".join(texts) + " |")
+    return "\n".join(out) + "\n"
+
+
 def target_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
     """The issue's targets, measured: the k_min grasp target per law, the stillness check, and
     the objects no law can hold within the bound."""
@@ -279,6 +319,7 @@ def realistic_markdown(rows: Sequence[dict[str, Any]]) -> str:
         "",
         grid_markdown(rows),
         pareto_markdown(rows),
+        where_markdown(rows),
         outcome_markdown(rows),
         push_markdown(rows),
     ]
