@@ -86,3 +86,4 @@ def test_friction_study_quick_form_writes_both_tables(tmp_path):
     text = path.read_text()
     assert "Slip threshold against 2 mu F" in text and "| realistic |" in text
     assert text.count("| realistic | paper scene") == 4
+    assert text.count("| realistic | realistic preset") == 2

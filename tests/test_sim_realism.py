@@ -19,20 +19,14 @@ from lerobot_dsgrasp.sim.motion import lift_peak_accel_m_s2, lift_ticks_for_acce
 from lerobot_dsgrasp.sim.scene_config import ObjectParams
 from lerobot_dsgrasp.sim.trial import get_scene, run_trial
 from lerobot_dsgrasp.sim.trial_config import TrialConfig
+from lerobot_dsgrasp.studies.config import repo_preset_trial
 
 # configs/sweep/realistic.yaml's trial block, without the shake (kept short)
-REALISTIC = dict(
-    contact="realistic",
-    effort_preset="feetech",
-    object_shape="mixed",
-    diameter_range_mm=[35.0, 45.0],
-    density_range_kg_m3=[300.0, 1100.0],
-    friction_range=[0.5, 1.2],
-    table_friction_range=[0.3, 0.8],
-    opening_range_mm=[3.0, 10.0],
-    random_start=True,
-    lift_accel_range_m_s2=[0.5, 3.0],
-)
+BASE = dataclasses.replace(repo_preset_trial("realistic"), shake_cycles=0)
+
+
+def realistic(**kw) -> TrialConfig:
+    return dataclasses.replace(BASE, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -65,12 +59,12 @@ def test_a_held_object_is_still_at_the_top_when_its_margin_is_three(method, fric
     """No chatter: under 1 mm/s at the end of the top hold, shake included."""
     for seed in range(2):
         r = run_trial(
-            TrialConfig(
+            realistic(
                 method=method,
                 epsilon_pct=1.4,
                 k_n_per_m=4000.0,
                 seed=seed,
-                **{**REALISTIC, "friction_range": [friction, friction]},
+                friction_range=[friction, friction],
                 shake_cycles=2,
             )
         )
@@ -80,7 +74,7 @@ def test_a_held_object_is_still_at_the_top_when_its_margin_is_three(method, fric
 
 def test_draws_are_the_same_object_and_lift_for_every_controller():
     rows = [
-        run_trial(TrialConfig(method=m, epsilon_pct=e, k_n_per_m=k, seed=5, **REALISTIC))
+        run_trial(realistic(method=m, epsilon_pct=e, k_n_per_m=k, seed=5))
         for m, e, k in (
             ("strain", 1.4, 2000.0),
             ("fixed_low", 1.4, 8000.0),
@@ -98,7 +92,7 @@ def test_draws_are_the_same_object_and_lift_for_every_controller():
 
 
 def test_draws_respect_their_ranges_and_mass_follows_size_and_density():
-    cfg = TrialConfig(**REALISTIC)
+    cfg = BASE
     families = set()
     for seed in range(40):
         d = draws.draw(
@@ -136,10 +130,7 @@ def test_the_paper_preset_draws_what_it_always_drew():
 
 
 def test_margins_follow_their_formula_and_the_bound_margin_ignores_epsilon():
-    a, b = (
-        run_trial(TrialConfig(method="strain", epsilon_pct=e, seed=2, **REALISTIC))
-        for e in (1.4, 2.5)
-    )
+    a, b = (run_trial(realistic(method="strain", epsilon_pct=e, seed=2)) for e in (1.4, 2.5))
     for r in (a, b):
         expected = friction_margin(
             r.pad_friction, r.hold_force_n, r.object_mass_kg, r.lift_peak_accel_m_s2
@@ -199,7 +190,7 @@ def test_outcome_reasons_come_in_their_order():
 
 
 def test_the_push_is_measured():
-    rows = [run_trial(TrialConfig(method="fixed_low", seed=s, **REALISTIC)) for s in range(4)]
+    rows = [run_trial(realistic(method="fixed_low", seed=s)) for s in range(4)]
     for r in rows:
         assert r.push_mm >= 0.0 and r.push_force_peak_n >= 0.0
         if r.fixed_contact_tick >= 0 and r.contact_tick >= 0:

@@ -171,6 +171,20 @@ def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
     return trials
 
 
+REPO_PRESETS = Path(__file__).resolve().parents[2] / "configs" / "sweep"
+
+
+def repo_preset_trial(name: str) -> TrialConfig:
+    """The `trial` block of the repository's preset configs/sweep/<name>.yaml (the studies
+    and tests that run that preset's scene without its grid)."""
+    import draccus
+
+    path = REPO_PRESETS / f"{name}.yaml"
+    if not path.is_file():
+        raise ValueError(f"preset={name!r} is invalid; accepted: a YAML in {REPO_PRESETS}")
+    return draccus.parse(SweepConfig, config_path=path, args=[]).trial
+
+
 def trace_indices(n_trials: int, n_traces: int) -> set[int]:
     """Grid positions whose traces are recorded: spread evenly so several methods show up."""
     if n_traces <= 0 or n_trials == 0:

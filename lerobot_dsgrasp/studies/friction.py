@@ -4,9 +4,10 @@
    (sim/friction_probe.py), for each pad friction and grip force, on each contact setting.
 2. Sensitivity rows: the same trials under every named contact setting (sim/contact.py):
    the review's cells on the paper preset's scene (pad friction 5, a 50 g cube, the gentle
-   lift: k = 2000 and 4000 N/m x epsilon = 0.3 and 1.4 %), and cells at realistic pad friction
+   lift: k = 2000 and 4000 N/m x epsilon = 0.3 and 1.4 %), cells at realistic pad friction
    (0.5 and 1.2, k = 4000, the strain law at 1.4 % and fixed_high) where the object must also
-   be still at the top (cube speed under 1 mm/s).
+   be still at the top (cube speed under 1 mm/s), and the realistic preset's own trials
+   (configs/sweep/realistic.yaml: push, drawn objects, fast lift, shake) at k = 4000.
 
 Every trial is deterministic, so the tables are reproducible to the digit; `quick` runs one
 seed and one grip per cell (the tests' form).
@@ -24,6 +25,8 @@ from lerobot_dsgrasp.sim.contact import CONTACT_SETTINGS
 from lerobot_dsgrasp.sim.friction_probe import SlipThreshold, slip_threshold
 from lerobot_dsgrasp.sim.trial import get_scene, run_trial
 from lerobot_dsgrasp.sim.trial_config import TrialConfig
+
+from .config import repo_preset_trial
 
 SENSITIVITY_SETTINGS = (
     "mujoco_default",
@@ -87,13 +90,23 @@ def _realistic_cells() -> list[tuple[str, dict]]:
     return cells
 
 
+def _preset_cells() -> list[tuple[str, dict]]:
+    base = dataclasses.asdict(repo_preset_trial("realistic"))
+    return [
+        (f"realistic preset, k = 4000, {m}", {**base, "method": m, "k_n_per_m": 4000.0})
+        for m in ("strain", "fixed_high")
+    ]
+
+
 def sensitivity_rows(cfg: FrictionStudyConfig) -> list[dict]:
     """One row per (contact setting, cell): grasp %, slip and top speed (median, max)."""
     n = 1 if cfg.quick else cfg.n_seeds
     rows = []
     for contact in cfg.contacts:
-        for label, kw in _paper_cells() + _realistic_cells():
-            results = [run_trial(TrialConfig(seed=s, contact=contact, **kw)) for s in range(n)]
+        for label, kw in _paper_cells() + _realistic_cells() + _preset_cells():
+            results = [
+                run_trial(TrialConfig(**{**kw, "seed": s, "contact": contact})) for s in range(n)
+            ]
             speed = np.array([r.cube_speed_top_mm_s for r in results])
             slip = np.array([r.gap_change_mm for r in results])
             rows.append(
