@@ -12,13 +12,7 @@ BIN = Path(sys.executable).parent
 
 @pytest.mark.parametrize(
     "script",
-    [
-        "dsgrasp-sweep",
-        "dsgrasp-audit",
-        "dsgrasp-calibrate-noise",
-        "dsgrasp-trial",
-        "dsgrasp-friction",
-    ],
+    ["dsgrasp-sweep", "dsgrasp-audit", "dsgrasp-calibrate-noise", "dsgrasp-trial", "dsgrasp-friction"],
 )
 def test_console_script_help(script):
     out = subprocess.run([BIN / script, "--help"], capture_output=True, text=True, timeout=120)
@@ -29,9 +23,7 @@ def test_console_script_help(script):
 def test_lerobot_record_help_with_our_robot():
     out = subprocess.run(
         [BIN / "lerobot-record", "--robot.type=so101_dsgrasp", "--help"],
-        capture_output=True,
-        text=True,
-        timeout=120,
+        capture_output=True, text=True, timeout=120,
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "epsilon_pct" in out.stdout

@@ -52,24 +52,13 @@ def test_detection_floor_terms():
     # threshold term: (0.0099 / 0.025) / (10000 * 0.04) = 0.396 / 400 = 0.099 %
     # persistence term: 3 * 0.005 * 0.02 / 0.04 = 0.75 %
     floor = detection_floor(
-        threshold=0.0099,
-        alpha=0.025,
-        k=1e4,
-        diameter_m=0.04,
-        v_close=0.005,
-        control_period_s=0.02,
-        n_persist=3,
+        threshold=0.0099, alpha=0.025, k=1e4, diameter_m=0.04, v_close=0.005,
+        control_period_s=0.02, n_persist=3,
     )
     assert floor == pytest.approx(0.00099 + 0.0075)
     slowed = detection_floor(
-        threshold=0.0099,
-        alpha=0.025,
-        k=1e4,
-        diameter_m=0.04,
-        v_close=0.005,
-        control_period_s=0.02,
-        n_persist=3,
-        v_persist=0.001,
+        threshold=0.0099, alpha=0.025, k=1e4, diameter_m=0.04, v_close=0.005,
+        control_period_s=0.02, n_persist=3, v_persist=0.001,
     )
     # (5 + 2 * 1) mm/s * 20 ms / 40 mm = 0.35 %
     assert slowed == pytest.approx(0.00099 + 0.0035)
@@ -77,30 +66,16 @@ def test_detection_floor_terms():
 
 def test_floor_over_range_binds_at_k_min_and_solves_for_speed():
     check = check_floor(
-        epsilon=0.012,
-        threshold=0.0099,
-        alpha=0.025,
-        k_min=2000.0,
-        k_max=1e4,
-        diameter_m=0.04,
-        v_close=0.005,
-        control_period_s=0.02,
-        n_persist=3,
+        epsilon=0.012, threshold=0.0099, alpha=0.025, k_min=2000.0, k_max=1e4,
+        diameter_m=0.04, v_close=0.005, control_period_s=0.02, n_persist=3,
     )
     assert check.floor == pytest.approx(0.396 / 80 + 0.0075)
     assert check.floor_at_k_max == pytest.approx(0.00099 + 0.0075)
     # eps * D - dI/(alpha k_min) = 0.00048 - 0.000198 = 0.000282 m over 3 ticks of 20 ms
     assert check.v_close_needed == pytest.approx(0.000282 / 0.06)
     hopeless = check_floor(
-        epsilon=0.003,
-        threshold=0.0099,
-        alpha=0.025,
-        k_min=2000.0,
-        k_max=1e4,
-        diameter_m=0.04,
-        v_close=0.005,
-        control_period_s=0.02,
-        n_persist=3,
+        epsilon=0.003, threshold=0.0099, alpha=0.025, k_min=2000.0, k_max=1e4,
+        diameter_m=0.04, v_close=0.005, control_period_s=0.02, n_persist=3,
     )
     assert hopeless.v_close_needed is None
 
