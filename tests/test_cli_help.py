@@ -12,7 +12,8 @@ BIN = Path(sys.executable).parent
 
 @pytest.mark.parametrize(
     "script",
-    ["dsgrasp-sweep", "dsgrasp-audit", "dsgrasp-calibrate-noise", "dsgrasp-trial", "dsgrasp-friction"],
+    ["dsgrasp-sweep", "dsgrasp-audit", "dsgrasp-calibrate-noise", "dsgrasp-trial",
+     "dsgrasp-friction"],  # fmt: skip
 )
 def test_console_script_help(script):
     out = subprocess.run([BIN / script, "--help"], capture_output=True, text=True, timeout=120)
