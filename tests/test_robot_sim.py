@@ -11,7 +11,7 @@ import pytest
 from lerobot.robots import make_robot_from_config
 from lerobot.teleoperators import make_teleoperator_from_config
 
-from lerobot_dsgrasp.control import ControllerConfig, detection_floor
+from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, detection_floor
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
 from lerobot_dsgrasp.teleop import ScriptedGraspTeleopConfig
@@ -222,3 +222,51 @@ def test_rendered_camera_feature():
     img = robot.get_observation()["front"]
     assert img.shape == (96, 64, 3) and img.dtype.name == "uint8"
     robot.disconnect()
+
+
+def test_the_realistic_scene_options_reach_the_simulated_robot():
+    """contact, object shape and push distance as robot config fields; the Feetech-like
+    effort reads integers with the drive's closing offset."""
+    cfg = SO101DsgraspSimConfig(
+        id="r",
+        effort_preset="feetech",
+        contact="realistic",
+        object_shape="bar",
+        object_push_mm=1.0,
+        respawn_opening_mm=4.0,
+        control=ControllerConfig(
+            epsilon_pct=2.0, diameter_mm=40.0, alpha=33.333333, f_th_effort=25.0,
+            detector=DetectorConfig(threshold=20.0),
+        ),
+    )  # fmt: skip
+    robot = make_robot_from_config(cfg)
+    robot.connect()
+    try:
+        scene = robot.scene
+        assert scene.config.contact == "realistic" and scene.model.opt.impratio == 50.0
+        size = scene.model.geom_size[scene.model.geom("dsgrasp_cube").id]
+        assert size[1] == pytest.approx(0.032)  # a 40 mm bar is 64 mm long
+        off_centre = scene.object_pos - scene.grasp_center_pos
+        assert abs(off_centre[1]) > 0.0009  # 1 mm from the fixed pad, not against it
+        efforts = []
+        for _ in range(15):
+            obs = robot.get_observation()
+            efforts.append(obs["gripper.effort"])
+            action = {k: float(obs[k]) for k in robot.action_features}
+            action["gripper.pos"] = 0.0
+            robot.send_action(action)
+        assert all(e == round(e) for e in efforts)
+        # closing free (the pad is still millimetres from the bar): the drive's +14 units on
+        # the rest level of 30
+        assert 39.0 < sum(efforts[5:]) / len(efforts[5:]) < 49.0
+    finally:
+        robot.disconnect()
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("contact", "soft"), ("object_shape", "ball"), ("object_push_mm", 5.0)],
+)
+def test_realistic_robot_fields_name_themselves(field, value):
+    with pytest.raises(ValueError, match=field):
+        SO101DsgraspSimConfig(id="x", **{field: value})
