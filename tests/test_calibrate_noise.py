@@ -51,7 +51,9 @@ def test_recovers_the_configured_sigma_within_20_percent(preset):
     for s in result.speeds:
         assert s.sigma == pytest.approx(preset.sigma, rel=0.20)
         assert s.baseline == pytest.approx(preset.idle, abs=preset.sigma)
-        assert abs(s.offset) < preset.sigma  # the modelled signal has no motion term
+        # the drive's friction while closing: none on the paper's signal, +14 load units on
+        # the Feetech-like one (sim/effort.py)
+        assert abs(s.offset - preset.closing_offset) < preset.sigma
         assert s.n_samples > 100
     assert result.threshold == pytest.approx(3.3 * result.sigma)
 
