@@ -15,9 +15,10 @@ The Feetech STS3215 terms (DESIGN.md section 7):
   +-3 to 5 units of free-closing noise);
 - a friction offset while the servo is driven: about +14 units while the jaw closes and -18
   while it opens (public SO-ARM100 logs, issue 26), relative to the reading at rest. It
-  follows the goal's motion (the servo's own trajectory), reaching its full size once the
-  goal moves faster than `motion_full_speed_m_s` (a Coulomb-like friction: full as soon as it
-  slides), and vanishes when the goal holds;
+  follows the jaw's own motion (the servo tracks its goal smoothly even when the goal moves in
+  raw-tick steps), reaching its full size once the jaw moves faster than
+  `motion_full_speed_m_s` (a Coulomb-like friction: full as soon as it slides), and vanishes
+  when the jaw stops;
 - the gripper's bias torque: the torque the servo spends holding the moving jaw against
   gravity and the arm's motion (MuJoCo's qfrc_bias on the gripper joint), relative to its
   value at the grasp pose, in load units through the same calibration as the force
@@ -52,11 +53,11 @@ class EffortPreset:
     limit: float = float("inf")  # |reading| saturates here
     closing_offset: float = 0.0  # added while the goal closes (friction of the drive)
     opening_offset: float = 0.0  # added while the goal opens
-    motion_full_speed_m_s: float = 1e-4  # goal speed (of the jaw gap) at full offset
+    motion_full_speed_m_s: float = 1e-4  # jaw-gap speed at which the offset is full
     load_per_nm: float = 0.0  # effort units per N m of the gripper's bias torque
 
     def motion_offset(self, closing_speed_m_s: float) -> float:
-        """The drive's friction offset at this goal speed (positive closes)."""
+        """The drive's friction offset at this jaw speed (positive closes)."""
         v = closing_speed_m_s
         if v == 0.0 or (self.closing_offset == 0.0 and self.opening_offset == 0.0):
             return 0.0
@@ -117,8 +118,8 @@ class EffortModel:
         closing_speed_m_s: float = 0.0,
         bias_torque_nm: float = 0.0,
     ) -> float:
-        """One reading. `closing_speed_m_s`: the goal's jaw-gap speed this tick (positive
-        closes); `bias_torque_nm`: the gripper's gravity-and-motion torque minus its value at
+        """One reading. `closing_speed_m_s`: the jaw gap's closing speed (positive closes);
+        `bias_torque_nm`: the gripper's gravity-and-motion torque minus its value at
         the grasp pose (sign: positive where it loads the jaw like a squeeze)."""
         p = self.preset
         value = p.idle + p.alpha * force_n + p.sigma * self.rng.standard_normal()

@@ -144,7 +144,6 @@ class GraspScene:
         self.tick = 0
         self.effort = float("nan")
         self.pad_forces = (0.0, 0.0)
-        self._closing_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
 
     def _settle(self, q_open: float) -> _Settled:
@@ -234,7 +233,6 @@ class GraspScene:
         m.geom_pos[self._table_geom] = (center[0], center[1], center[2] - half - table_half_z)
         mujoco.mj_forward(m, d)
         self._bias_ref = float(d.qfrc_bias[self._gripper_dadr])
-        self._closing_speed = 0.0
 
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
@@ -275,10 +273,6 @@ class GraspScene:
         m, d = self.model, self.data
         prev, goal = self._goal_prev, self._goal
         delta = goal - prev
-        # closing is decreasing q; the gap moves slope * dq
-        self._closing_speed = (
-            -float(delta[-1]) * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
-        )
         if not delta.any():
             d.ctrl[self._act] = goal
             mujoco.mj_step(m, d, self.config.substeps)
@@ -304,13 +298,18 @@ class GraspScene:
         moving = float(sensordata[self._touch_moving])
         self.pad_forces = (float(sensordata[self._touch_fixed]), moving)
         effort_model = self._effort_model
-        if effort_model.preset.load_per_nm:
+        preset = effort_model.preset
+        bias = speed = 0.0
+        if preset.load_per_nm:
             # the servo holds +qfrc_bias; a squeeze drives toward decreasing q (negative
             # torque), so a bias that needs a negative torque reads like a squeeze
             bias = -(float(self.data.qfrc_bias[self._gripper_dadr]) - self._bias_ref)
-        else:
-            bias = 0.0
-        self.effort = effort_model.sample(moving, self._closing_speed, bias)
+        if preset.closing_offset or preset.opening_offset:
+            # the drive's friction follows the jaw's own motion (closing: decreasing q), which
+            # the servo keeps smooth between goal steps
+            q = float(self.data.qpos[self._gripper_qadr])
+            speed = -float(self.data.qvel[self._gripper_dadr]) * self.jaw.slope(q)
+        self.effort = effort_model.sample(moving, speed, bias)
 
     def contact_pad_forces(self) -> tuple[float, float]:
         """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
