@@ -14,11 +14,11 @@ The Feetech STS3215 terms (DESIGN.md section 7):
 - integer load units (0.1 % duty), clipped at +-1000; noise sigma 4 units (the paper's
   +-3 to 5 units of free-closing noise);
 - a friction offset while the servo is driven: about +14 units while the jaw closes and -18
-  while it opens (public SO-ARM100 logs, issue 26), relative to the reading at rest. It
-  follows the jaw's own motion (the servo tracks its goal smoothly even when the goal moves in
-  raw-tick steps), reaching its full size once the jaw moves faster than
-  `motion_full_speed_m_s` (a Coulomb-like friction: full as soon as it slides), and vanishes
-  when the jaw stops;
+  while it opens (public SO-ARM100 logs, issue 26), relative to the reading at rest: full as
+  soon as the drive moves (Coulomb friction), in the direction the goal last moved, for as long
+  as the goal moved within the last `motion_hold_s` (40 ms: the drive keeps turning between
+  the raw-tick steps a truncating bus moves the goal in, and the logs' +14 is such a stepped
+  close); gone once the goal has held that long;
 - the gripper's bias torque: the torque the servo spends holding the moving jaw against
   gravity and the arm's motion (MuJoCo's qfrc_bias on the gripper joint), relative to its
   value at the grasp pose, in load units through the same calibration as the force
@@ -51,18 +51,10 @@ class EffortPreset:
     f_th_effort: float  # fixed_high stop above contact
     quantum: float = 0.0  # resolution of the reading (0 = continuous)
     limit: float = float("inf")  # |reading| saturates here
-    closing_offset: float = 0.0  # added while the goal closes (friction of the drive)
-    opening_offset: float = 0.0  # added while the goal opens
-    motion_full_speed_m_s: float = 1e-4  # jaw-gap speed at which the offset is full
+    closing_offset: float = 0.0  # added while the drive closes (its friction)
+    opening_offset: float = 0.0  # added while the drive opens
+    motion_hold_s: float = 0.04  # the drive counts as moving this long after the goal moved
     load_per_nm: float = 0.0  # effort units per N m of the gripper's bias torque
-
-    def motion_offset(self, closing_speed_m_s: float) -> float:
-        """The drive's friction offset at this jaw speed (positive closes)."""
-        v = closing_speed_m_s
-        if v == 0.0 or (self.closing_offset == 0.0 and self.opening_offset == 0.0):
-            return 0.0
-        scale = min(1.0, abs(v) / self.motion_full_speed_m_s)
-        return scale * (self.closing_offset if v > 0 else self.opening_offset)
 
 
 PAPER = EffortPreset(
@@ -106,11 +98,18 @@ def get_preset(name: str) -> EffortPreset:
 
 
 class EffortModel:
-    """Turns the true moving-pad force (and the drive's state) into the effort reading."""
+    """Turns the true moving-pad force (and the drive's state) into the effort reading.
 
-    def __init__(self, preset: EffortPreset, rng: np.random.Generator):
+    One per trial (it remembers how recently the goal moved)."""
+
+    def __init__(
+        self, preset: EffortPreset, rng: np.random.Generator, control_period_s: float = 0.02
+    ):
         self.preset = preset
         self.rng = rng
+        self._hold_ticks = max(1, round(preset.motion_hold_s / control_period_s))
+        self._still_ticks = self._hold_ticks  # ticks since the goal last moved
+        self._closing = True  # the direction it last moved
 
     def sample(
         self,
@@ -118,15 +117,26 @@ class EffortModel:
         closing_speed_m_s: float = 0.0,
         bias_torque_nm: float = 0.0,
     ) -> float:
-        """One reading. `closing_speed_m_s`: the jaw gap's closing speed (positive closes);
-        `bias_torque_nm`: the gripper's gravity-and-motion torque minus its value at
-        the grasp pose (sign: positive where it loads the jaw like a squeeze)."""
+        """One reading. `closing_speed_m_s`: the goal's jaw-gap speed over the last tick
+        (positive closes); `bias_torque_nm`: the gripper's gravity-and-motion torque minus its
+        value at the grasp pose (positive where it loads the jaw like a squeeze)."""
         p = self.preset
         value = p.idle + p.alpha * force_n + p.sigma * self.rng.standard_normal()
         if p.closing_offset or p.opening_offset:
-            value += p.motion_offset(closing_speed_m_s)
+            value += self._motion_offset(closing_speed_m_s)
         if p.load_per_nm and math.isfinite(bias_torque_nm):
             value += p.load_per_nm * bias_torque_nm
         if p.quantum > 0.0:
             value = p.quantum * round(value / p.quantum)
         return float(min(max(value, -p.limit), p.limit))
+
+    def _motion_offset(self, closing_speed_m_s: float) -> float:
+        if closing_speed_m_s != 0.0:
+            self._still_ticks = 0
+            self._closing = closing_speed_m_s > 0.0
+        else:
+            self._still_ticks += 1
+        if self._still_ticks >= self._hold_ticks:
+            return 0.0
+        p = self.preset
+        return p.closing_offset if self._closing else p.opening_offset

@@ -7,18 +7,12 @@ off vertical and rolled so its squeeze axis is world y, parallel to the pitch jo
 pads stay vertical through the whole lift (a straight-down gripper runs wrist_flex into its
 limit before a 90 mm lift ends).
 
-Which pad carries the force (DESIGN.md section 8, point 1). Decided for the paper preset: the
-cube rests on the table with its face against the fixed pad (20 um clear), and the table is
-frictionless (`ObjectParams.table_friction = 0`, `start_clearance_m = 20e-6`); the realistic
-preset places it anywhere between the jaws on a table with friction, so the moving pad pushes
-it first (docs/results.md, realistic section). The moving pad then squeezes the cube against a
-wall instead of pushing it across the table, and both pads carry the same normal force
-(median difference under 1 % from contact to the top of the lift; a few % for a tick or two at
-first contact). With table friction (say 0.3) the moving pad's arc, gripping the cube at
-friction 5, drags it against the table and the pads' forces part by tens of percent at
-k = 2000 N/m, and the cube stays locked in that state into the lift. Since the effort sees
-only the moving pad, r_hat would then read low against the true strain for a reason the paper
-does not describe, so that is opt-in.
+Which pad carries the force (DESIGN.md section 8, point 1). The paper preset: the cube rests on
+a frictionless table 20 um off the fixed pad, so the moving pad squeezes it against a wall and
+both pads carry the same normal force (median difference under 1 % from contact to the top of
+the lift). The realistic preset places the object anywhere between the jaws on a table with
+friction: the moving pad pushes it across first, and the pads' forces part while it rests on
+the table (docs/results.md, realistic section).
 The "true force" F is the squeeze through the object, the mean of the two pads' normal
 forces, so r_hook = F / (k D) is exactly the geometric strain delta / D (total compression
 delta = F_fixed / 2k + F_moving / 2k). The effort signal sees the moving pad's force, the
@@ -145,6 +139,7 @@ class GraspScene:
         self.effort = float("nan")
         self.pad_forces = (0.0, 0.0)
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
+        self._goal_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
 
     def _settle(self, q_open: float) -> _Settled:
         """The arm at the grasp pose after settling under gravity, jaws at q_open.
@@ -233,10 +228,13 @@ class GraspScene:
         m.geom_pos[self._table_geom] = (center[0], center[1], center[2] - half - table_half_z)
         mujoco.mj_forward(m, d)
         self._bias_ref = float(d.qfrc_bias[self._gripper_dadr])
+        self._goal_speed = 0.0
 
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
-        self._effort_model = EffortModel(get_preset(effort_preset), np.random.default_rng(seed))
+        self._effort_model = EffortModel(
+            get_preset(effort_preset), np.random.default_rng(seed), cfg.control_period_s
+        )
         self.tick = 0
         self._read_sensors()
 
@@ -273,6 +271,10 @@ class GraspScene:
         m, d = self.model, self.data
         prev, goal = self._goal_prev, self._goal
         delta = goal - prev
+        # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
+        self._goal_speed = (
+            -float(delta[-1]) * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
+        )
         if not delta.any():
             d.ctrl[self._act] = goal
             mujoco.mj_step(m, d, self.config.substeps)
@@ -305,10 +307,7 @@ class GraspScene:
             # torque), so a bias that needs a negative torque reads like a squeeze
             bias = -(float(self.data.qfrc_bias[self._gripper_dadr]) - self._bias_ref)
         if preset.closing_offset or preset.opening_offset:
-            # the drive's friction follows the jaw's own motion (closing: decreasing q), which
-            # the servo keeps smooth between goal steps
-            q = float(self.data.qpos[self._gripper_qadr])
-            speed = -float(self.data.qvel[self._gripper_dadr]) * self.jaw.slope(q)
+            speed = self._goal_speed
         self.effort = effort_model.sample(moving, speed, bias)
 
     def contact_pad_forces(self) -> tuple[float, float]:
