@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from lerobot_dsgrasp.control import StrainController, detection_floor
+from lerobot_dsgrasp.control.faults import ABORTS
 
 from . import draws
 from .effort import get_preset
@@ -39,10 +40,6 @@ __all__ = ["CLOSING", "HOLD", "LIFT", "SHAKE", "TOP_HOLD", "TrialResult", "run_t
 # draws (sim.draws) are independent.
 _STREAM_NOISE = 1
 _SCENES: dict[tuple, GraspScene] = {}
-try:  # the certificate issue's fault codes (control/faults.py); none before it lands
-    from lerobot_dsgrasp.control.faults import ABORTS as _ABORTS
-except ImportError:  # pragma: no cover - the paper's controllers raise no faults
-    _ABORTS = frozenset()
 # The fixed pad "carries force" from this much on: the end of the push phase.
 FIXED_CONTACT_N = 0.02
 
@@ -151,7 +148,10 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         scene.step()
 
     # 2. closing (the cap only guards against a controller that stopped counting ticks)
-    while not (state.committed or state.timed_out) and len(rec.r_hook) < 2 * cfg.timeout_ticks:
+    while (
+        not (state.committed or state.timed_out or state.aborted)
+        and len(rec.r_hook) < 2 * cfg.timeout_ticks
+    ):
         tick(CLOSING)
     end_of_closing = len(rec.r_hook) - 1
     grip_force = rec.force[end_of_closing]
@@ -207,7 +207,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         np.asarray(speeds),
         criteria,
     )
-    floor_pct = float("nan")
+    floor_pct, certified_floor_pct = float("nan"), None
     below_floor = False
     if isinstance(ctrl, StrainController):
         det = ctrl.detector
@@ -221,9 +221,12 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
             n_persist=det.n_persist,
             v_persist=ctrl.v_persist,
         )
-        below_floor = bool(cfg.epsilon_pct / 100.0 < ctrl.floor_check(cfg.epsilon_pct / 100).floor)
+        below_floor = bool(cfg.epsilon_pct / 100.0 < ctrl.floor)
+        parts = ctrl.floor_parts()
+        if parts is not None:
+            certified_floor_pct = 100.0 * parts.total
 
-    fault_code = int(getattr(state, "fault_code", 0) or 0)  # the budget law's FaultCode
+    fault_code = int(state.fault_code)  # the budget law's FaultCode (control/faults.py)
     latch_tick = -1 if state.latch_tick is None else int(state.latch_tick)
     lift_accel = lift_peak_accel_m_s2(height, drawn.lift_ticks * CONTROL_PERIOD_S)
     slip_lift = _slip((cube_start, cube_lift), (gripper_start, gripper_lift))
@@ -233,7 +236,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     )
     outcome = classify_outcome(
         success=lift.success,
-        aborted=fault_code in _ABORTS,
+        aborted=bool(state.aborted) or fault_code in ABORTS,
         latched=latch_tick >= 0,
         timed_out=timed_out,
         gripped=bool(gripped),
@@ -263,6 +266,8 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         gap_change_mm=1e3 * lift.slip_m,
         cube_speed_top_mm_s=1e3 * lift.top_speed_m_s,
         n_faults=int(state.n_faults),
+        aborted=bool(state.aborted),
+        certified_floor_pct=certified_floor_pct,
         floor_pct=floor_pct,
         below_floor=below_floor,
         object_family=drawn.shape,

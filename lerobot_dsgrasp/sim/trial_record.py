@@ -45,6 +45,8 @@ class TrialResult(TrialConfig):
     gap_change_mm: float = float("nan")
     cube_speed_top_mm_s: float = float("nan")
     n_faults: int = 0
+    aborted: bool = False  # the budget law aborted the close before a latch
+    certified_floor_pct: float | None = None  # the budget law's certified floor at this D
     floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
     # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
     # not certified
@@ -61,7 +63,7 @@ class TrialResult(TrialConfig):
     shake_peak_accel_m_s2: float = 0.0  # at the grasp centre
     # -- outcome (sim/metrics.py OUTCOMES) and margins --
     outcome: str = ""
-    fault_code: int = 0  # the controller's FaultCode at the end of the trial (0 = none)
+    fault_code: int = 0  # control.FaultCode at the end of the trial (budget law; 0 = none)
     slip_lift_mm: float = float("nan")  # object-gripper offset change at the end of the lift
     slip_shake_mm: float = float("nan")  # ... at the end of the shake (= lift without one)
     hold_force_n: float = float("nan")  # median true squeeze force over the hold's last 10
