@@ -36,7 +36,11 @@ def feetech_base() -> SO101DsgraspSimConfig:
         alpha=25.0 / 0.75,
         f_th_effort=25.0,
         detector=dataclasses.replace(
-            ControllerConfig().detector, threshold=20.0, noise_sigma=4.0, effort_quantum=1.0
+            ControllerConfig().detector,
+            threshold=28.0,  # the drive's +14 free-closing offset + 3.3 sigma (sim.yaml)
+            free_closing_offset=14.0,
+            noise_sigma=4.0,
+            effort_quantum=1.0,
         ),
         close_during_warmup=False,
     )

@@ -1,5 +1,6 @@
 # The paper's hardware protocol (section 4.2) on the simulated SO-101, in Feetech load units
-# so every number reads as on the real arm: threshold 20, alpha 25 units per 0.75 N,
+# so every number reads as on the real arm: alpha 25 units per 0.75 N, threshold 28 (the
+# calibrated free-closing offset + 3.3 sigma; the paper's 20 predates that offset),
 # fixed_high 25 units above contact, slip floor 10 units, baseline at rest.
 #   dsgrasp-trial --config_path=configs/trial/sim.yaml
 # The damage score comes from the simulated ground truth (score >= 1: r_hook > 1.5 % for
@@ -13,7 +14,11 @@ robot:
     epsilon_pct: 2.0  # the base config must pass the floor check; methods set their own
     alpha: 33.333333
     detector:
-      threshold: 20.0
+      # dsgrasp-calibrate-noise on this arm (configs/trial/noise_sim.yaml): the drive reads
+      # 13.8 units above rest while closing, so a baseline at rest needs offset + 3.3 sigma
+      # (27.6) instead of the paper's 20 (docs/hardware.md, step 2)
+      threshold: 28.0
+      free_closing_offset: 14.0
       noise_sigma: 4.0          # the preset's +-3..5 units of free-closing noise
       effort_quantum: 1.0       # whole load units
     f_th_effort: 25.0
