@@ -3,14 +3,17 @@
 # table with friction 0.3-0.8 before the squeeze; pad friction 0.5-1.2 (printed jaws on
 # produce-like surfaces); a cube or a bar (D x 1.4-2.0 D x D), D in [35, 45] mm, density
 # 300-1100 kg/m^3; a lift at 0.5-3 m/s^2 peak and a 3-cycle wrist shake at the top; the
-# friction settings of MuJoCo's slip guidance (contact: realistic); the Feetech-like effort.
-# Every seed is the same object and lift for every law. The strain law runs the control
-# core's default close and hold law; configs/sweep/realistic_paper_law.yaml runs the paper's
-# law on the same trials and joins this report. 60 seeds: 7 eps x 5 k x 60 = 2100 strain
-# trials + 2 x 5 x 60 = 600 baseline trials. Run: dsgrasp-sweep --preset=realistic --workers=2
+# friction settings of MuJoCo's slip guidance (contact: realistic); the paper's effort model
+# (the certified floor of the default close at D = 35 mm is 1.39 % with it; the Feetech-like
+# signal is a sensitivity row, docs/results.md). Every seed is the same object and lift for
+# every law. The strain law runs the control core's default close and hold law (budget);
+# configs/sweep/realistic_paper_law.yaml runs the paper's law on the same trials and joins
+# this report (run it first). 60 seeds: 7 eps x 5 k x 60 = 2100 strain trials + 2 x 5 x 60 =
+# 600 baseline trials. Run: dsgrasp-sweep --preset=realistic --workers=2
 name: realistic
 methods: [strain, fixed_low, fixed_high]
-epsilon_pct: [0.9, 1.1, 1.4, 1.7, 2.0, 2.5, 3.0]
+hold_law: [budget]
+epsilon_pct: [1.2, 1.3, 1.4, 1.6, 2.0, 2.5, 3.0]
 k_n_per_m: [2000, 4000, 6000, 8000, 10000]
 v_close_mm_s: [4.0]
 v_persist_mm_s: [0.25]
@@ -20,7 +23,7 @@ reports: [realistic, table2, heatmap, traces]
 join_dirs: [outputs/sweep/realistic_paper_law]
 trial:
   contact: realistic
-  effort_preset: feetech
+  effort_preset: paper
   object_shape: mixed
   bar_aspect_range: [1.4, 2.0]
   diameter_mm: null
@@ -34,4 +37,4 @@ trial:
   shake_cycles: 3
   shake_amplitude_deg: 6.0
   shake_frequency_hz: 2.0
-  allow_below_floor: true
+  allow_below_floor: true  # eps below a trial's certified floor runs uncertified, flagged
