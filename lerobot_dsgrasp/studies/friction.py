@@ -108,6 +108,7 @@ def sensitivity_rows(cfg: FrictionStudyConfig) -> list[dict]:
                 run_trial(TrialConfig(**{**kw, "seed": s, "contact": contact})) for s in range(n)
             ]
             speed = np.array([r.cube_speed_top_mm_s for r in results])
+            held = np.array([r.success for r in results])
             slip = np.array([r.gap_change_mm for r in results])
             rows.append(
                 dict(
@@ -115,13 +116,20 @@ def sensitivity_rows(cfg: FrictionStudyConfig) -> list[dict]:
                     cell=label,
                     n=n,
                     grasp_pct=100.0 * float(np.mean([r.success for r in results])),
-                    still_pct=100.0 * float(np.mean(speed < STILL_MM_S)),
+                    # of the held objects (a dropped one lies still on the table)
+                    still_pct=100.0 * float(np.mean(speed[held] < STILL_MM_S))
+                    if held.any()
+                    else float("nan"),
                     slip_median_mm=float(np.median(slip)),
                     speed_median_mm_s=float(np.median(speed)),
                     speed_max_mm_s=float(speed.max()),
                 )
             )
     return rows
+
+
+def _pct(x: float) -> str:
+    return "–" if x != x else f"{x:.0f} %"
 
 
 def markdown(coulomb: dict[str, list[SlipThreshold]], sensitivity: list[dict]) -> str:
@@ -151,7 +159,7 @@ def markdown(coulomb: dict[str, list[SlipThreshold]], sensitivity: list[dict]) -
     for r in sensitivity:
         lines.append(
             f"| {r['contact']} | {r['cell']} | {r['n']} | {r['grasp_pct']:.0f} % | "
-            f"{r['still_pct']:.0f} % | {r['slip_median_mm']:.2f} | "
+            f"{_pct(r['still_pct'])} | {r['slip_median_mm']:.2f} | "
             f"{r['speed_median_mm_s']:.2f} | {r['speed_max_mm_s']:.2f} |"
         )
     return "\n".join(lines) + "\n"
