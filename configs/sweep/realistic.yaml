@@ -6,7 +6,8 @@
 # friction settings of MuJoCo's slip guidance (contact: realistic); the paper's effort model
 # (the certified floor of the default close at D = 35 mm is 1.39 % with it; the Feetech-like
 # signal is a sensitivity row, docs/results.md). Every seed is the same object and lift for
-# every law. The strain law runs the control core's default close and hold law (budget);
+# every law. The strain law runs the control core's default close and hold law (budget, with
+# the default v_close 4 mm/s and slow window 0.2 mm/s);
 # configs/sweep/realistic_paper_law.yaml runs the paper's law on the same trials and joins
 # this report (run it first). 60 seeds: 7 eps x 5 k x 60 = 2100 strain trials + 2 x 5 x 60 =
 # 600 baseline trials. Run: dsgrasp-sweep --preset=realistic --workers=2
@@ -16,7 +17,7 @@ hold_law: [budget]
 epsilon_pct: [1.2, 1.3, 1.4, 1.6, 2.0, 2.5, 3.0]
 k_n_per_m: [2000, 4000, 6000, 8000, 10000]
 v_close_mm_s: [4.0]
-v_persist_mm_s: [0.25]
+# v_persist_mm_s: the sweep's default, the control core's default slow window (0.2 mm/s)
 n_seeds: 60
 n_traces: 4
 reports: [realistic, table2, heatmap, traces]

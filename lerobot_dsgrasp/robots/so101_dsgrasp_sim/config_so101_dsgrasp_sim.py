@@ -10,6 +10,7 @@ multi-episode recording is a series of independent grasps. Run it at 50 Hz
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from lerobot.robots.config import RobotConfig
@@ -84,7 +85,9 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
-        cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
+        cal = self._resolve_sensor(
+            _preset_sensor(self.effort_preset, not self.control.close_during_warmup)
+        )
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)  # maybe calibrated
         preset = get_preset(self.effort_preset)
         if cal is not None:
@@ -153,13 +156,23 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         return self.control.control_period_s
 
 
-def _preset_sensor(name: str) -> dict[str, float]:
-    """The simulated sensor's own numbers, for the controller fields left at a default."""
+def _preset_sensor(name: str, baseline_at_rest: bool = False) -> dict[str, float]:
+    """The simulated sensor's own numbers, for the controller fields left at a default.
+
+    With the baseline taken at rest (close_during_warmup false, as on hardware) the reading
+    while closing free sits the drive's closing offset above it: the detector is told that
+    offset and its threshold clears it by 3.3 sigma, as dsgrasp-calibrate-noise would write
+    (28 units for the feetech preset's +14 and sigma 4)."""
     p = get_preset(name)
+    offset = p.closing_offset if baseline_at_rest else 0.0
+    threshold = p.threshold
+    if offset > 0.0:
+        threshold = max(threshold, float(math.ceil(offset + 3.3 * p.sigma)))
     return {
+        "control.detector.free_closing_offset": offset,
         "control.alpha": p.alpha,
         "control.f_th_effort": p.f_th_effort,
-        "control.detector.threshold": p.threshold,
+        "control.detector.threshold": threshold,
         "control.detector.noise_sigma": p.sigma,
         "control.detector.effort_quantum": p.quantum,
         # the feetech preset truncates the goal to a raw tick as LeRobot's bus does:
