@@ -31,12 +31,15 @@ K_CUBE = 2000.0  # N/m, the simulated reference
 # The rehearsal's stated margin: with a reference known to +-5 % and an exact jaw map, the
 # bound sits within 10 % below the preset's alpha (measured: 6.3 %, docs/hardware.md).
 MARGIN = 0.10
-PROC = dict(n_closings=8, speed_mm_s=0.5, open_request=35.5, pace=False)
+# configs/trial/alpha_sim.yaml's procedure: max_force_n 8 averages the Feetech-like drive's
+# friction pulse at each raw-tick goal step over 4 mm of squeeze
+PROC = dict(n_closings=8, speed_mm_s=0.5, max_force_n=8.0, open_request=35.5, pace=False)
 
 
 def eps_2() -> ControllerConfig:
-    # The feetech sim writes the goal on the bus's raw-tick grid: one tick (0.29 %) more floor
-    return ControllerConfig(epsilon_pct=2.0)
+    # The feetech sim writes the goal on the bus's raw-tick grid: one tick (0.29 %) more floor.
+    # The baseline at rest, as the calibration file's threshold (offset + 3.3 sigma) assumes.
+    return ControllerConfig(epsilon_pct=2.0, close_during_warmup=False)
 
 
 def sim_robot(speed_mm_s: float = PROC["speed_mm_s"], **kw):

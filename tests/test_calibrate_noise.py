@@ -56,11 +56,13 @@ def test_recovers_the_configured_sigma_within_20_percent(preset):
         # the Feetech-like one (sim/effort.py)
         assert abs(s.offset - preset.closing_offset) < preset.sigma
         assert s.n_samples > 100
-    # 3.3 sigma above the free-closing level (here within noise of rest), rounded up
+    # 3.3 sigma above the free-closing level, rounded up
     top = max(max(s.offset for s in result.speeds), 0.0)
     assert result.threshold == pytest.approx(top + 3.3 * result.sigma, rel=1e-3)
     assert result.threshold >= top + 3.3 * result.sigma
-    assert result.sign_observed == 0  # no motion term: the offset sets no sign
+    # the Feetech-like drive's +14 closing offset is well clear of the noise: it shows the
+    # squeeze's sign; the paper's signal has no motion term, so its offset sets none
+    assert result.sign_observed == (1 if preset.closing_offset > 0 else 0)
     assert result.quantum == (1.0 if preset is FEETECH else 0.0)
     assert result.rest_level == pytest.approx(preset.idle, abs=preset.sigma)
     assert result.units == preset.units
@@ -101,7 +103,7 @@ def test_calibration_file_loads_into_robot_configs(tmp_path):
     assert cal.measured["effort_units"] == "load units"
     assert cal.measured["by"] == "dsgrasp-calibrate-noise"
     v = cal.values
-    assert v["effort_sign"] == 1  # no motion term in the model: the sign stays
+    assert v["effort_sign"] == 1  # the +14 closing offset reads positive: the sign stays
     assert v["control.detector.noise_sigma"] == pytest.approx(result.sigma, rel=1e-3)
     assert v["control.detector.noise_sigma"] >= result.sigma  # rounded up
     assert (
@@ -117,10 +119,11 @@ def test_calibration_file_loads_into_robot_configs(tmp_path):
     meta = json.loads(path.with_suffix(".noise.json").read_text())
     assert meta["sigma"] == pytest.approx(result.sigma)
 
+    # the file's threshold clears the free-closing offset for a baseline at rest, as measured
     sim = SO101DsgraspSimConfig(
         effort_preset="feetech",
         effort_calibration=str(path),
-        control=ControllerConfig(epsilon_pct=2.0),
+        control=ControllerConfig(epsilon_pct=2.0, close_during_warmup=False),
     )
     hw = SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path))
     for cfg in (sim, hw):
