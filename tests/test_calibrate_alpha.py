@@ -31,9 +31,7 @@ K_CUBE = 2000.0  # N/m, the simulated reference
 # The rehearsal's stated margin: with a reference known to +-5 % and an exact jaw map, the
 # bound sits within 10 % below the preset's alpha (measured: 6.3 %, docs/hardware.md).
 MARGIN = 0.10
-# configs/trial/alpha_sim.yaml's procedure: max_force_n 8 averages the Feetech-like drive's
-# friction pulse at each raw-tick goal step over 4 mm of squeeze
-PROC = dict(n_closings=8, speed_mm_s=0.5, max_force_n=8.0, open_request=35.5, pace=False)
+PROC = dict(n_closings=8, speed_mm_s=0.5, open_request=35.5, pace=False)
 
 
 def eps_2() -> ControllerConfig:

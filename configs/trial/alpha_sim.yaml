@@ -21,12 +21,6 @@ reference:
 procedure:
   n_closings: 8
   speed_mm_s: 0.5
-  # 8 N: 4 mm of squeeze on the 2000 N/m cube. The feetech preset's drive reads its +14-unit
-  # closing friction for 40 ms after each raw-tick goal step (sim/effort.py), so a 0.5 mm/s
-  # squeeze carries a 2-tick pulse every 0.115 mm; over the default 4 N (about 1 mm) those
-  # pulses and the noise scatter the halves' slopes past max_nonlinearity (median 0.10, up to
-  # 0.29 in 24 closings), over 4 mm they average out (at most 0.04 in 12)
-  max_force_n: 8.0
   open_request: 35.5            # about 43 mm: 3 mm of free closing before the cube
   pace: false
 output: outputs/calibration/so101_dsgrasp_sim_feetech.yaml

@@ -1,5 +1,6 @@
 # dsgrasp-calibrate-noise on the simulated SO-101 in Feetech load units (the model's noise:
-# sigma = 4 units, integer readings, rest level 30), to rehearse the hardware procedure:
+# sigma = 4 units, integer readings, rest level 30, +14 units while the drive closes), to
+# rehearse the hardware procedure:
 #   dsgrasp-calibrate-noise --config_path=configs/trial/noise_sim.yaml
 # The simulated arm always holds a cube: the closings stop at 45 mm, above it. The sensor
 # fields (alpha, threshold, noise_sigma, effort_quantum) are the feetech preset's.

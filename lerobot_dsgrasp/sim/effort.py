@@ -16,9 +16,13 @@ The Feetech STS3215 terms (DESIGN.md section 7):
 - a friction offset while the servo is driven: about +14 units while the jaw closes and -18
   while it opens (public SO-ARM100 logs, issue 26), relative to the reading at rest: full as
   soon as the drive moves (Coulomb friction), in the direction the goal last moved, for as long
-  as the goal moved within the last `motion_hold_s` (40 ms: the drive keeps turning between
-  the raw-tick steps a truncating bus moves the goal in, and the logs' +14 is such a stepped
-  close); gone once the goal has held that long;
+  as the goal moved within the last `motion_hold_s` (40 ms); gone once the goal has held that
+  long. On the simulated robot the goal that counts is the one the controller requested, before
+  the bus truncated it to a raw tick: the drive is read as driven for as long as the close is
+  commanded, at every speed (the logs' +14 is a stepped close). Whether a real STS3215 instead
+  reads its friction only on the ticks where a slow, truncated goal steps (0.2 mm/s: one step
+  in 29 ticks) is not known from the logs; dsgrasp-calibrate-noise at the slow window's speed
+  would show it as a smaller offset and more noise, which the certificate then uses;
 - the gripper's bias torque: the torque the servo spends holding the moving jaw against
   gravity and the arm's motion (MuJoCo's qfrc_bias on the gripper joint), relative to its
   value at the grasp pose, in load units through the same calibration as the force

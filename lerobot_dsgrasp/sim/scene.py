@@ -140,6 +140,10 @@ class GraspScene:
         self.pad_forces = (0.0, 0.0)
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
         self._goal_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
+        # The gripper goal as requested, before a bus truncated it to its raw-tick grid (None:
+        # as written); the drive's friction offset follows the request's motion.
+        self._request_q: float | None = None
+        self._request_prev_q: float | None = None
 
     def _settle(self, q_open: float) -> _Settled:
         """The arm at the grasp pose after settling under gravity, jaws at q_open.
@@ -232,6 +236,7 @@ class GraspScene:
 
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
+        self._request_q = self._request_prev_q = None
         self._effort_model = EffortModel(
             get_preset(effort_preset), np.random.default_rng(seed), cfg.control_period_s
         )
@@ -248,12 +253,19 @@ class GraspScene:
             )
         self._goal[:-1] = q_arm
 
-    def set_gripper_goal(self, q: float) -> None:
-        """Gripper joint goal (rad), clipped to the joint range."""
+    def set_gripper_goal(self, q: float, requested_q: float | None = None) -> None:
+        """Gripper joint goal (rad), clipped to the joint range. `requested_q`: the goal the
+        controller asked for when a bus wrote `q` truncated to its raw-tick grid; the drive
+        reads its friction offset while the request moves (sim/effort.py), not only on the
+        ticks where a truncated goal steps."""
         if not math.isfinite(q):
             raise ValueError(f"gripper goal q={q!r} is invalid; accepted: a finite angle in rad")
         lo, hi = self._gripper_range
         self._goal[-1] = min(max(q, lo), hi)
+        if requested_q is not None and math.isfinite(requested_q):
+            self._request_q = min(max(requested_q, lo), hi)
+            if self._request_prev_q is None:
+                self._request_prev_q = float(self._goal_prev[-1])
 
     def close_gripper(self, v_m_s: float) -> None:
         """Move the gripper goal by v * control period of jaw gap (v > 0 closes).
@@ -272,9 +284,11 @@ class GraspScene:
         prev, goal = self._goal_prev, self._goal
         delta = goal - prev
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
-        self._goal_speed = (
-            -float(delta[-1]) * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
-        )
+        moved = float(delta[-1])
+        if self._request_q is not None and self._request_prev_q is not None:
+            moved = self._request_q - self._request_prev_q
+            self._request_prev_q = self._request_q
+        self._goal_speed = -moved * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
         if not delta.any():
             d.ctrl[self._act] = goal
             mujoco.mj_step(m, d, self.config.substeps)

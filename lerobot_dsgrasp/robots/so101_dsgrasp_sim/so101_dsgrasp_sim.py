@@ -254,8 +254,10 @@ class SO101DsgraspSim(Robot):
                 self._releases_seen = self.gate.n_releases
                 self._spawn()
             if gripper_goal is not None:
+                # the goal as the controller asked, before the gate's and the bus's raw grid
+                requested = self.gate._last_sent if self.gate.goal_grid else gripper_goal
                 gripper_goal = self._as_the_bus_writes(gripper_goal)
-                scene.set_gripper_goal(self._q(gripper_goal))
+                scene.set_gripper_goal(self._q(gripper_goal), requested_q=self._q(requested))
                 sent[GRIPPER_POS] = gripper_goal
         scene.set_arm_goal(goal)
         scene.step()
