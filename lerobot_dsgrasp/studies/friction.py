@@ -3,11 +3,12 @@
 1. Coulomb check: where a grip of force F slips under a growing load, against 2 mu F
    (sim/friction_probe.py), for each pad friction and grip force, on each contact setting.
 2. Sensitivity rows: the same trials under every named contact setting (sim/contact.py):
-   the review's cells on the paper preset's scene (pad friction 5, a 50 g cube, the gentle
-   lift: k = 2000 and 4000 N/m x epsilon = 0.3 and 1.4 %), cells at realistic pad friction
-   (0.5 and 1.2, k = 4000, the strain law at 1.4 % and fixed_high) where the object must also
-   be still at the top (cube speed under 1 mm/s), and the realistic preset's own trials
-   (configs/sweep/realistic.yaml: push, drawn objects, fast lift, shake) at k = 4000.
+   the review's cells on the paper preset's scene and law (pad friction 5, a 50 g cube, the
+   gentle lift, the paper's law and close: k = 2000 and 4000 N/m x epsilon = 0.3 and 1.4 %),
+   cells on that scene at realistic pad friction (0.5 and 1.2, k = 4000, the paper's law at
+   1.4 % and fixed_high) where the object must also be still at the top (cube speed under
+   1 mm/s), and the realistic preset's own trials (configs/sweep/realistic.yaml: push, drawn
+   objects, fast lift, shake, the default close and hold law) at k = 4000.
 
 Every trial is deterministic, so the tables are reproducible to the digit; `quick` runs one
 seed and one grip per cell (the tests' form).
@@ -71,9 +72,15 @@ def coulomb_rows(contact: str, quick: bool) -> list[SlipThreshold]:
     ]
 
 
+def _paper_law() -> dict:
+    """The paper preset's law and close (configs/sweep/paper.yaml), as the review ran its cells."""
+    keep = ("hold_law", "baseline", "v_close_mm_s", "v_persist_mm_s", "allow_below_floor")
+    return {k: v for k, v in dataclasses.asdict(repo_preset_trial("paper")).items() if k in keep}
+
+
 def _paper_cells() -> list[tuple[str, dict]]:
     return [
-        (f"paper scene, k = {k:g}, ε = {e:g} %", dict(k_n_per_m=k, epsilon_pct=e))
+        (f"paper scene, k = {k:g}, ε = {e:g} %", dict(k_n_per_m=k, epsilon_pct=e, **_paper_law()))
         for k in (2000.0, 4000.0)
         for e in (0.3, 1.4)
     ]
@@ -85,7 +92,13 @@ def _realistic_cells() -> list[tuple[str, dict]]:
         for method in ("strain", "fixed_high"):
             label = f"μ = {mu:g}, k = 4000, {method}" + (" 1.4 %" if method == "strain" else "")
             cells.append(
-                (label, dict(method=method, friction=mu, k_n_per_m=4000.0, epsilon_pct=1.4))
+                (
+                    label,
+                    dict(
+                        method=method, friction=mu, k_n_per_m=4000.0, epsilon_pct=1.4,
+                        **_paper_law(),
+                    ),
+                )  # fmt: skip
             )
     return cells
 
