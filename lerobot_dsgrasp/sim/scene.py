@@ -140,10 +140,8 @@ class GraspScene:
         self.pad_forces = (0.0, 0.0)
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
         self._goal_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
-        # The gripper goal as requested, before a bus truncated it to its raw-tick grid (None:
-        # as written); the drive's friction offset follows the request's motion.
-        self._request_q: float | None = None
-        self._request_prev_q: float | None = None
+        # the gripper goal as requested before a bus's raw-tick grid (None: as written)
+        self._request_q = self._request_prev_q = None
 
     def _settle(self, q_open: float) -> _Settled:
         """The arm at the grasp pose after settling under gravity, jaws at q_open.
@@ -254,10 +252,9 @@ class GraspScene:
         self._goal[:-1] = q_arm
 
     def set_gripper_goal(self, q: float, requested_q: float | None = None) -> None:
-        """Gripper joint goal (rad), clipped to the joint range. `requested_q`: the goal the
-        controller asked for when a bus wrote `q` truncated to its raw-tick grid; the drive
-        reads its friction offset while the request moves (sim/effort.py), not only on the
-        ticks where a truncated goal steps."""
+        """Gripper joint goal (rad), clipped to the joint range. `requested_q`: the goal asked
+        for when a bus wrote `q` truncated to its raw-tick grid; the drive reads its friction
+        offset while the request moves (sim/effort.py), not only when `q` steps."""
         if not math.isfinite(q):
             raise ValueError(f"gripper goal q={q!r} is invalid; accepted: a finite angle in rad")
         lo, hi = self._gripper_range
@@ -286,8 +283,7 @@ class GraspScene:
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
         moved = float(delta[-1])
         if self._request_q is not None and self._request_prev_q is not None:
-            moved = self._request_q - self._request_prev_q
-            self._request_prev_q = self._request_q
+            moved, self._request_prev_q = self._request_q - self._request_prev_q, self._request_q
         self._goal_speed = -moved * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
         if not delta.any():
             d.ctrl[self._act] = goal

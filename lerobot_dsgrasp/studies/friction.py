@@ -87,18 +87,12 @@ def _paper_cells() -> list[tuple[str, dict]]:
 
 
 def _realistic_cells() -> list[tuple[str, dict]]:
-    cells = []
+    cells, law = [], _paper_law()
     for mu in (0.5, 1.2):
         for method in ("strain", "fixed_high"):
             label = f"μ = {mu:g}, k = 4000, {method}" + (" 1.4 %" if method == "strain" else "")
             cells.append(
-                (
-                    label,
-                    dict(
-                        method=method, friction=mu, k_n_per_m=4000.0, epsilon_pct=1.4,
-                        **_paper_law(),
-                    ),
-                )  # fmt: skip
+                (label, dict(method=method, friction=mu, k_n_per_m=4000.0, epsilon_pct=1.4, **law))
             )
     return cells
 
