@@ -35,8 +35,9 @@ PROC = dict(n_closings=8, speed_mm_s=0.5, open_request=35.5, pace=False)
 
 
 def eps_2() -> ControllerConfig:
-    # The feetech sim writes the goal on the bus's raw-tick grid: one tick (0.29 %) more floor
-    return ControllerConfig(epsilon_pct=2.0)
+    # The feetech sim writes the goal on the bus's raw-tick grid: one tick (0.29 %) more floor.
+    # The baseline at rest, as the calibration file's threshold (offset + 3.3 sigma) assumes.
+    return ControllerConfig(epsilon_pct=2.0, close_during_warmup=False)
 
 
 def sim_robot(speed_mm_s: float = PROC["speed_mm_s"], **kw):

@@ -19,6 +19,7 @@ BIN = Path(sys.executable).parent
         "dsgrasp-calibrate-alpha",
         "dsgrasp-trial",
         "dsgrasp-attach",
+        "dsgrasp-friction",
     ],
 )
 def test_console_script_help(script):

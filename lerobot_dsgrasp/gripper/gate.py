@@ -112,6 +112,11 @@ class GripperGate(GateNotices):
         """The goal last written before this tick's command (None: none yet)."""
         return self._before[2]
 
+    @property
+    def goal_as_asked(self) -> float | None:
+        """The goal last sent as the controller asked it, before `goal_grid` rounded it."""
+        return self._last_sent
+
     def hold_back(self) -> None:
         """This tick's goal did not reach the servo (a bus fault): keep the goal in force, so
         the next tick continues from it and never jumps further closed."""

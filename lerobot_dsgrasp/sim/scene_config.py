@@ -1,5 +1,5 @@
 """What a grasp scene is built from: `SceneConfig` (the scene, compiled once) and
-`ObjectParams` (the cube of one trial), both validated on construction."""
+`ObjectParams` (the object of one trial), both validated on construction."""
 
 from __future__ import annotations
 
@@ -10,10 +10,13 @@ from pathlib import Path
 from lerobot_dsgrasp.control.validation import (
     check_finite,
     check_types,
+    require_choice,
     require_in_range,
     require_int_in_range,
 )
 
+from .contact import CONTACT_SETTINGS, ContactSettings
+from .draws import START_CLEARANCE_M
 from .pads import FIXED_PAD, MOVING_PAD, PadSpec
 
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -28,7 +31,9 @@ class SceneConfig:
     model_path: str | None = None  # None: Menagerie SO-101 from so101-nexus
     timestep_s: float = 0.002
     substeps: int = 10  # physics steps per control tick (50 Hz)
-    impratio: float = 200.0  # friction creep of a squeezed cube scales with 1 / impratio
+    # Friction settings by name (sim/contact.py CONTACT_SETTINGS): "paper" is the reproduction's
+    # (impratio 200, a stiff friction reference); "realistic" follows MuJoCo's slip guidance.
+    contact: str = "paper"
     solver_iterations: int = 50
     # Where the cube sits: grasp centre in the arm's vertical plane and the gripper's pitch.
     grasp_x_m: float = 0.24
@@ -42,6 +47,7 @@ class SceneConfig:
 
     def __post_init__(self) -> None:
         check_types(self, SceneConfig)
+        require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
         require_in_range("timestep_s", self.timestep_s, 0.0, 0.1, "s")
         require_in_range("impratio", self.impratio, 0.0, 1e4)
         require_in_range("contact_damping_s", self.contact_damping_s, 0.0, 1.0, "s")
@@ -63,16 +69,48 @@ class SceneConfig:
     def control_period_s(self) -> float:
         return self.timestep_s * self.substeps
 
+    @property
+    def contact_settings(self) -> ContactSettings:
+        return CONTACT_SETTINGS[self.contact]
+
+    @property
+    def key(self) -> tuple:
+        """What makes two configs compile to the same scene (a cache key)."""
+        return tuple(getattr(self, f) for f in self.__dataclass_fields__)
+
+
+OBJECT_SHAPES = ("cube", "bar")
+
 
 @dataclass
 class ObjectParams:
-    """The cube of one trial, SI units."""
+    """The object of one trial, SI units.
+
+    `diameter_m` is its size along the grasp axis (D, the size the strain is relative to).
+    A "cube" is D on every side; a "bar" is a box D x length_m x D lying on the table with its
+    long side across the jaws (horizontal, perpendicular to the squeeze): Hookean along the
+    grasp axis like the cube, and calibrated the same way (sim/contact.py).
+    `start_clearance_m` is the gap between the object and the fixed pad at the start; a gap
+    larger than the paper's 20 um means the moving pad pushes the object across the table
+    before it reaches the fixed pad.
+    """
 
     k_n_per_m: float
     diameter_m: float
     mass_kg: float = 0.05
     friction: float = 5.0
     table_friction: float = 0.0
+    shape: str = "cube"
+    length_m: float | None = None  # bar only: its long side (None: 1.6 D)
+    start_clearance_m: float = START_CLEARANCE_M
+
+    @property
+    def size_m(self) -> tuple[float, float, float]:
+        """Full extent (grasp axis, across the jaws, vertical)."""
+        d = self.diameter_m
+        if self.shape == "bar":
+            return (d, self.length_m if self.length_m is not None else 1.6 * d, d)
+        return (d, d, d)
 
     def __post_init__(self) -> None:
         check_types(self, ObjectParams)
@@ -81,3 +119,15 @@ class ObjectParams:
         require_in_range("mass_kg", self.mass_kg, 0.0, 1.0, "kg")
         require_in_range("friction", self.friction, 0.0, 100.0)
         require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)
+        require_in_range("start_clearance_m", self.start_clearance_m, 0.0, 0.03, "m", False)
+        if self.shape not in OBJECT_SHAPES:
+            raise ValueError(
+                f"shape={self.shape!r} is invalid: expected one of " + ", ".join(OBJECT_SHAPES)
+            )
+        if self.length_m is not None and not (
+            math.isfinite(self.length_m) and self.diameter_m <= self.length_m <= 0.15
+        ):
+            raise ValueError(
+                f"length_m={self.length_m!r} is invalid: expected null or a length in "
+                f"[diameter_m={self.diameter_m!r}, 0.15] m"
+            )

@@ -23,7 +23,9 @@ from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
 from lerobot_dsgrasp.control.validation import check_finite, check_types, leading_field, rooted
 from lerobot_dsgrasp.sim.trial_config import MAX_K, METHODS, TrialConfig
 
-REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
+REPORTS = (
+    "table1", "table2", "heatmap", "floor", "bound", "traces", "comparison", "realistic"
+)  # fmt: skip
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 # expand_trials holds one TrialConfig per trial in memory, and a trial is about a second of
 # one core: a million is days of compute already.
@@ -77,6 +79,10 @@ class SweepConfig:
     # Stiffness of the paper's Table 1 headline rows.
     headline_k_n_per_m: float = 4000.0
     show_progress: bool = True
+    # Other results folders whose trials join this sweep's "realistic" report (the same
+    # trials under another law, e.g. outputs/sweep/realistic_paper_law); missing ones are
+    # skipped with a note in the report.
+    join_dirs: list[str] = field(default_factory=list)
     trial: TrialConfig = field(default_factory=TrialConfig)
 
     def __post_init__(self) -> None:
@@ -166,6 +172,10 @@ def validate_sweep(cfg: SweepConfig, check_output_dir: bool = True) -> None:
         raise _bad(
             "headline_k_n_per_m", cfg.headline_k_n_per_m, f"a stiffness in (0, {MAX_K:g}] N/m"
         )
+    if not isinstance(cfg.join_dirs, list | tuple) or not all(
+        isinstance(d, str) and d for d in cfg.join_dirs
+    ):
+        raise _bad("join_dirs", cfg.join_dirs, "a list of results folder paths")
     if not isinstance(cfg.trial, TrialConfig):
         raise _bad("trial", cfg.trial, "a TrialConfig")
     n = cfg.n_trials()
@@ -241,6 +251,20 @@ def _grid_error(cfg: SweepConfig, overrides: dict, err: ValueError) -> ValueErro
         message = rooted(message, ["trial"])
     point = ", ".join(f"{k}={v!r}" for k, v in overrides.items())
     return ValueError(f"{message} (sweep '{cfg.name}' grid point {point})")
+
+
+REPO_PRESETS = Path(__file__).resolve().parents[2] / "configs" / "sweep"
+
+
+def repo_preset_trial(name: str) -> TrialConfig:
+    """The `trial` block of the repository's preset configs/sweep/<name>.yaml (the studies
+    and tests that run that preset's scene without its grid)."""
+    import draccus
+
+    path = REPO_PRESETS / f"{name}.yaml"
+    if not path.is_file():
+        raise ValueError(f"preset={name!r} is invalid; accepted: a YAML in {REPO_PRESETS}")
+    return draccus.parse(SweepConfig, config_path=path, args=[]).trial
 
 
 def trace_indices(n_trials: int, n_traces: int) -> set[int]:

@@ -10,6 +10,7 @@ multi-episode recording is a series of independent grasps. Run it at 50 Hz
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,9 +27,12 @@ from lerobot_dsgrasp.control.validation import (
 from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import build_controller
+from lerobot_dsgrasp.sim.contact import CONTACT_SETTINGS
 from lerobot_dsgrasp.sim.effort import get_preset
 
 from ..so101_dsgrasp.config_so101_dsgrasp import check_max_relative_target
+
+OBJECT_SHAPES = ("cube", "bar")
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -49,6 +53,15 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     object_mass_kg: float = 0.05
     object_friction: float = 5.0
     table_friction: float = 0.0  # the scene's default: see lerobot_dsgrasp.sim.scene
+    # "cube", or "bar": a D x object_length_mm x D box across the jaws (None: 1.6 D)
+    object_shape: str = "cube"
+    object_length_mm: float | None = None
+    # The respawned object starts this far from the fixed pad (plus 20 um), so the moving pad
+    # pushes it that far across the table first; must stay below respawn_opening_mm.
+    object_push_mm: float = 0.0
+    # Friction settings of the scene by name (lerobot_dsgrasp.sim.contact): "paper" (the
+    # reproduction's) or "realistic" (MuJoCo's slip guidance; docs/results.md).
+    contact: str = "paper"
     # Seed of the first grasp; grasp i uses the pair (seed, i): effort noise and drawn size.
     seed: int = 0
     # Effort model: "paper" (amperes, sigma 0.003 A) matches the default `control`;
@@ -89,7 +102,9 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
             self.calibration_dir = Path(self.calibration_dir).expanduser()
         super().__post_init__()
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
-        cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
+        cal = self._resolve_sensor(
+            _preset_sensor(self.effort_preset, not self.control.close_during_warmup)
+        )
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)  # maybe calibrated
         preset = get_preset(self.effort_preset)
         if cal is not None:
@@ -104,6 +119,16 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         require_in_range("object_friction", self.object_friction, 0.0, 100.0)
         require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)
         require_int_at_least("seed", self.seed, 0)
+        require_choice("object_shape", self.object_shape, OBJECT_SHAPES)
+        if self.object_length_mm is not None:
+            require_in_range("object_length_mm", self.object_length_mm, 30.0, 150.0, "mm", False)
+        require_in_range("object_push_mm", self.object_push_mm, 0.0, 30.0, "mm", False)
+        if self.object_push_mm >= self.respawn_opening_mm:
+            raise ValueError(
+                f"object_push_mm={self.object_push_mm!r} is invalid: expected below "
+                f"respawn_opening_mm ({self.respawn_opening_mm:g} mm), so the object fits"
+            )
+        require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         # the renderer's offscreen buffer is MuJoCo's default 640 x 480
         require_int_in_range("camera_width", self.camera_width, 8, 640)
@@ -160,13 +185,23 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         return self.control.control_period_s
 
 
-def _preset_sensor(name: str) -> dict[str, float]:
-    """The simulated sensor's own numbers, for the controller fields left at a default."""
+def _preset_sensor(name: str, baseline_at_rest: bool = False) -> dict[str, float]:
+    """The simulated sensor's own numbers, for the controller fields left at a default.
+
+    With the baseline taken at rest (close_during_warmup false, as on hardware) the reading
+    while closing free sits the drive's closing offset above it: the detector is told that
+    offset and its threshold clears it by 3.3 sigma, as dsgrasp-calibrate-noise would write
+    (28 units for the feetech preset's +14 and sigma 4)."""
     p = get_preset(name)
+    offset = p.closing_offset if baseline_at_rest else 0.0
+    threshold = p.threshold
+    if offset > 0.0:
+        threshold = max(threshold, float(math.ceil(offset + 3.3 * p.sigma)))
     return {
+        "control.detector.free_closing_offset": offset,
         "control.alpha": p.alpha,
         "control.f_th_effort": p.f_th_effort,
-        "control.detector.threshold": p.threshold,
+        "control.detector.threshold": threshold,
         "control.detector.noise_sigma": p.sigma,
         "control.detector.effort_quantum": p.quantum,
         # the feetech preset truncates the goal to a raw tick as LeRobot's bus does:
