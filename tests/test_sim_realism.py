@@ -4,6 +4,7 @@ effort signal. Behaviour only; the figures are in docs/results.md."""
 
 from __future__ import annotations
 
+import re
 import dataclasses
 import math
 
@@ -263,5 +264,5 @@ def test_the_paper_effort_model_ignores_the_drive():
     ],
 )
 def test_realism_fields_are_checked_by_name(field, value):
-    with pytest.raises(ValueError, match=f"TrialConfig.{field}="):
+    with pytest.raises(ValueError, match="^" + re.escape(f"{field}={value!r} is invalid")):
         TrialConfig(**{field: value})

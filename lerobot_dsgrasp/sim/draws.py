@@ -67,7 +67,7 @@ def check_range(name: str, value: Any) -> None:
     )
     if not ok:
         raise ValueError(
-            f"TrialConfig.{name}={value!r} is invalid; accepted: None or [low, high] with "
+            f"{name}={value!r} is invalid: expected null or [low, high] with "
             f"{lo_ok:g} <= low <= high <= {hi_ok:g}"
         )
 

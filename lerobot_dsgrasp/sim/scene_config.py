@@ -49,7 +49,6 @@ class SceneConfig:
         check_types(self, SceneConfig)
         require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
         require_in_range("timestep_s", self.timestep_s, 0.0, 0.1, "s")
-        require_in_range("impratio", self.impratio, 0.0, 1e4)
         require_in_range("contact_damping_s", self.contact_damping_s, 0.0, 1.0, "s")
         require_in_range("settle_s", self.settle_s, 0.0, 60.0, "s")
         require_int_in_range("substeps", self.substeps, 1, 1000)

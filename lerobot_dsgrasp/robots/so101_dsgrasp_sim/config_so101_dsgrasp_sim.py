@@ -122,6 +122,7 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         require_choice("object_shape", self.object_shape, OBJECT_SHAPES)
         if self.object_length_mm is not None:
             require_in_range("object_length_mm", self.object_length_mm, 30.0, 150.0, "mm", False)
+        require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         require_in_range("object_push_mm", self.object_push_mm, 0.0, 30.0, "mm", False)
         if self.object_push_mm >= self.respawn_opening_mm:
             raise ValueError(
@@ -129,7 +130,6 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                 f"respawn_opening_mm ({self.respawn_opening_mm:g} mm), so the object fits"
             )
         require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
-        require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
         # the renderer's offscreen buffer is MuJoCo's default 640 x 480
         require_int_in_range("camera_width", self.camera_width, 8, 640)
         require_int_in_range("camera_height", self.camera_height, 8, 480)
