@@ -4,9 +4,9 @@ effort signal. Behaviour only; the figures are in docs/results.md."""
 
 from __future__ import annotations
 
-import re
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
