@@ -1,5 +1,5 @@
 # make demo / make test bootstrap .venv on a fresh machine (Python 3.12, editable install
-# with the dev extra), reinstalling only when pyproject.toml changed.
+# with the dev and cluster extras), reinstalling only when pyproject.toml changed.
 SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -27,7 +27,7 @@ $(PY):
 
 $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -e '.[dev,cluster]'
 	@touch $(STAMP)
 
 test: $(STAMP)

@@ -22,6 +22,8 @@ import numpy as np
 from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
 from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
 
+from .executor import check_executor
+
 REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 
@@ -50,8 +52,16 @@ class SweepConfig:
     v_persist_mm_s: list[float | None] = field(default_factory=lambda: [0.25])
     n_seeds: int = 2
     seed_start: int = 0
-    # 0 = one worker per core; 1 = run in this process (no pool).
+    # 0 = one worker per core (local) or every CPU of the cluster (ray); 1 = local: run in this
+    # process (no pool).
     workers: int = 0
+    # Where the trials run: "local" (a process pool here) or "ray" (a Ray cluster: pip install
+    # -e '.[cluster]'); ray_address: "" starts a local cluster on demand (torn down after),
+    # "auto" or host:port joins a running one. Neither changes a trial's numbers.
+    executor: str = "local"
+    ray_address: str = ""
+    # Trials per task handed to a worker; 0 = a few, chosen from the trials and workers.
+    chunk_trials: int = 0
     # False: ignore trials already on disk and start the folder afresh.
     resume: bool = True
     # Number of trials (spread evenly over the grid) whose per-tick trace is saved and plotted.
@@ -106,7 +116,14 @@ def validate_sweep(cfg: SweepConfig) -> None:
         lambda v: v is None or _finite_positive(v),
         "null (refinement off) or finite speeds > 0 mm/s",
     )
-    for name, low in (("n_seeds", 1), ("seed_start", 0), ("workers", 0), ("n_traces", 0)):
+    check_executor("SweepConfig.", cfg.executor, cfg.ray_address)
+    for name, low in (
+        ("n_seeds", 1),
+        ("seed_start", 0),
+        ("workers", 0),
+        ("n_traces", 0),
+        ("chunk_trials", 0),
+    ):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise _bad(name, value, f"an integer >= {low}")

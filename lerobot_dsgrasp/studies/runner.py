@@ -1,18 +1,17 @@
 """The paper's simulation sweep (sections 4.1, 5.1, 6.3): many `run_trial` calls over a grid.
 
 `run_sweep(SweepConfig)` expands the grid (`studies.config`), runs the trials missing from
-its results folder in a process pool and appends each result to `trials.jsonl` the moment it
-arrives (`studies.store`), so an interrupted sweep resumes where it stopped; then it writes
-the reports the sweep asks for (`studies.report`).
+its results folder on the executor the sweep names (`studies.executor`: a local process pool,
+or a Ray cluster) in chunks of a few trials, and appends each result to `trials.jsonl` the
+moment it arrives back at this process, the only writer (`studies.store`), so an interrupted
+sweep resumes where it stopped; then it writes the reports the sweep asks for
+(`studies.report`).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
-import multiprocessing as mp
 import os
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from lerobot_dsgrasp.sim.trial_config import TrialConfig
 
 from . import report
 from .config import SweepConfig, expand_trials, trace_indices
+from .executor import Done, Executor, chunk_size, chunked, make_executor, run_chunk
 from .store import CONFIG_YAML, TRIALS_CSV, ResultStore, code_fingerprint, trial_key
 
 TrialFn = Callable[[TrialConfig], TrialResult]
@@ -42,24 +42,15 @@ class SweepOutcome:
     interrupted: bool = False
     report_files: list[Path] = field(default_factory=list)
     n_stale: int = 0  # resumed trials computed by other simulation/controller code
+    notes: list[str] = field(default_factory=list)  # what the executor has to say (retries)
 
 
-def _worker_init(model_path: str | None) -> None:
-    # Ctrl-C goes to the whole process group; only the parent handles it, so a worker never
-    # dies half-way through writing nothing useful.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _prepare_worker(model_path: str | None) -> None:
     from lerobot_dsgrasp.sim import trial as trial_module
 
     prepare = getattr(trial_module, "prepare_worker", None)
     if callable(prepare):
         prepare(model_path)  # compile the scene once per worker, before the first trial
-
-
-def _run_one(trial_fn: TrialFn, key: str, tc: TrialConfig) -> tuple[str, dict, dict | None, float]:
-    t0 = time.perf_counter()
-    result = trial_fn(tc)
-    dt = time.perf_counter() - t0
-    return key, result.as_row(), result.trace, dt
 
 
 def _row_for(
@@ -74,6 +65,26 @@ def _row_for(
 def resolve_workers(requested: int, n_jobs: int) -> int:
     n = requested if requested > 0 else (os.cpu_count() or 1)
     return max(1, min(n, n_jobs))
+
+
+def sweep_executor(cfg: SweepConfig, n_todo: int) -> Executor:
+    """The executor the sweep asked for, sized for the trials it has left to run."""
+    setup = (_prepare_worker, (cfg.trial.model_path,))
+    if cfg.executor == "local":
+        return make_executor(
+            "local",
+            resolve_workers(cfg.workers, n_todo),
+            setup=setup,
+            # the pool's server imports these once and forks every worker from itself
+            preload=["lerobot_dsgrasp.sim.trial", "lerobot_dsgrasp.studies.runner"],
+        )
+    return make_executor(
+        cfg.executor,
+        cfg.workers,
+        ray_address=cfg.ray_address,
+        setup=setup,
+        state_dir=str(cfg.resolved_output_dir()),
+    )
 
 
 def run_sweep(
@@ -106,51 +117,46 @@ def run_sweep(
         1 for k in keys if k in done and k not in todo_keys and done[k].get("code") != fingerprint
     )
 
-    workers = resolve_workers(cfg.workers, len(todo)) if todo else 0
     failures: list[tuple[str, str]] = []
-    n_new = 0
+    notes: list[str] = []
+    n_new = workers = 0
     t0 = time.perf_counter()
     interrupted = False
-    # Workers start before tqdm starts its monitor thread.
-    pool, futures = (
-        _start_pool(trial_fn, todo, workers, cfg.trial.model_path) if workers > 1 else (None, {})
-    )
-    progress = _progress(cfg, total=len(trials), initial=n_resumed)
+    executor = sweep_executor(cfg, len(todo)) if todo else None
+    progress = None
 
-    def accept(index: int, key: str, row: dict, trace: dict | None, dt: float) -> None:
+    def accept(d: Done) -> None:
         nonlocal n_new
-        full = _row_for(key, index, row, dt, fingerprint)
-        if trace is not None:
-            store.save_trace(key, trace)
+        if d.error is not None:
+            failures.append((d.key, d.error))
+            return
+        full = _row_for(d.key, d.index, d.row, d.seconds, fingerprint)
+        if d.trace is not None:
+            store.save_trace(d.key, d.trace)
         store.append(full)
-        done[key] = full
+        done[d.key] = full
         n_new += 1
         progress.update(1)
 
     try:
-        if pool is None:
-            for i, key, tc in todo:
-                try:
-                    result = _run_one(trial_fn, key, tc)
-                except Exception as err:  # noqa: BLE001 - one broken trial must not end a sweep
-                    failures.append((key, f"{type(err).__name__}: {err}"))
-                    continue
-                accept(i, *result)
+        if executor is None:
+            progress = _progress(cfg, total=len(trials), initial=n_resumed)
         else:
-            for fut in cf.as_completed(futures):
-                i, key = futures[fut]
-                try:
-                    result = fut.result()
-                except Exception as err:  # noqa: BLE001
-                    failures.append((key, f"{type(err).__name__}: {err}"))
-                    continue
-                accept(i, *result)
+            with executor:  # workers start before tqdm starts its monitor thread
+                workers = executor.workers
+                progress = _progress(cfg, total=len(trials), initial=n_resumed)
+                size = chunk_size(len(todo), workers, cfg.chunk_trials)
+                calls = [(trial_fn, c) for c in chunked(todo, size)]
+                with store.appending():
+                    for _, chunk in executor.imap_unordered(run_chunk, calls):
+                        for d in chunk:
+                            accept(d)
+                notes = executor.notes()
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        progress.close()
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        if progress is not None:
+            progress.close()
     wall = time.perf_counter() - t0
 
     rows = [done[k] for k in keys if k in done]
@@ -165,6 +171,7 @@ def run_sweep(
         workers=workers,
         interrupted=interrupted,
         n_stale=n_stale,
+        notes=notes,
     )
     if interrupted:
         return outcome
@@ -172,25 +179,6 @@ def run_sweep(
     if write_reports:
         outcome.report_files = report.write_reports(cfg, rows, out_dir, store.trace_dir)
     return outcome
-
-
-def _start_pool(
-    trial_fn: TrialFn,
-    todo: list[tuple[int, str, TrialConfig]],
-    workers: int,
-    model_path: str | None,
-) -> tuple[cf.ProcessPoolExecutor, dict[cf.Future, tuple[int, str]]]:
-    # forkserver, not fork: a caller may already run threads (torch/OpenMP pools, a notebook's
-    # kernel), and forking a threaded process can deadlock the child. Each worker imports the
-    # trial module and compiles its scene once (prepare_worker), then keeps it for the sweep.
-    ctx = mp.get_context("forkserver")
-    # The server imports these once and forks every worker from itself (a no-op if it runs).
-    ctx.set_forkserver_preload(["lerobot_dsgrasp.sim.trial", "lerobot_dsgrasp.studies.runner"])
-    pool = cf.ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(model_path,)
-    )
-    futures = {pool.submit(_run_one, trial_fn, key, tc): (i, key) for i, key, tc in todo}
-    return pool, futures
 
 
 class _NullProgress:
@@ -236,6 +224,7 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
             f"warning: {outcome.n_stale} resumed trial(s) were computed by other simulation or "
             "controller code than this one; rerun with --resume=false to recompute them"
         )
+    lines.extend(outcome.notes)
     lines.extend(report.digest_lines(outcome.rows))
     lines.append(f"results: {outcome.out_dir}")
     for p in outcome.report_files:

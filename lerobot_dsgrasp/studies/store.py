@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,7 @@ class ResultStore:
         self.path = out_dir / TRIALS_JSONL
         self.trace_dir = out_dir / TRACE_DIR
         self._torn_tail = False
+        self._file = None
 
     def load(self) -> dict[str, dict[str, Any]]:
         rows: dict[str, dict[str, Any]] = {}
@@ -66,9 +68,23 @@ class ResultStore:
         # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
         # trial here, which a 2000-trial sweep would feel.
         lead = "\n" if self._torn_tail else ""
-        with self.path.open("a") as f:
-            f.write(lead + json.dumps(row) + "\n")
+        if self._file is not None:
+            self._file.write(lead + json.dumps(row) + "\n")
+            self._file.flush()
+        else:
+            with self.path.open("a") as f:
+                f.write(lead + json.dumps(row) + "\n")
         self._torn_tail = False
+
+    @contextmanager
+    def appending(self) -> Iterator[None]:
+        """Keep the JSONL open while a sweep runs (each row still reaches the OS at once)."""
+        self._file = self.path.open("a")
+        try:
+            yield
+        finally:
+            self._file.close()
+            self._file = None
 
     def trace_path(self, key: str) -> Path:
         return self.trace_dir / f"{key}.npz"

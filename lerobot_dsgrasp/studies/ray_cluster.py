@@ -1,0 +1,207 @@
+"""A local Ray cluster started on demand (`--executor=ray --ray_address=`), and its watchdog.
+
+A cluster the driver starts must not outlive it, however the driver ends: normally, on Ctrl-C,
+or killed with SIGKILL, when no handler of its own runs. So the cluster is not started inside
+the driver: the driver starts a small watchdog process
+
+    python -m lerobot_dsgrasp.studies.ray_cluster --num_cpus=2 --temp_dir=...
+
+in a session of its own (so a Ctrl-C at the terminal, which goes to the driver's process
+group, does not reach it), holding the write end of the watchdog's stdin. The watchdog runs
+`ray start --head --block` (loopback only, its own temp dir, no dashboard) as its child, prints
+the address, and blocks reading stdin. When the driver exits for any reason the kernel closes
+that pipe; the watchdog reads end-of-file and tears the cluster down: SIGTERM to the head,
+then SIGKILL to every process still in its session (Ray's workers and agents call setpgid, so
+a process group would miss them, but none leaves the session). `ray stop` is not used: it
+stops every Ray cluster on the machine, other users' included.
+
+Only a SIGKILL of the watchdog itself leaves the cluster behind (`kill -- -<sid>` of the session
+the state file names ends it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+STATE_FILE = "ray_cluster.json"
+START_TIMEOUT_S = 180.0
+STOP_GRACE_S = 10.0
+_ADDRESS = re.compile(r"ray start --address='([^']+)'")
+
+
+@dataclass
+class LocalCluster:
+    """The driver's handle: the watchdog process and the address it reported."""
+
+    watchdog: subprocess.Popen
+    address: str
+    temp_dir: str
+    state_file: Path | None = None
+
+    @property
+    def session(self) -> int:
+        return self.watchdog.pid  # the watchdog leads its own session
+
+    def stop(self, timeout: float = 60.0) -> None:
+        """Close the watchdog's stdin (what a dying driver does too) and wait for the teardown."""
+        if self.watchdog.stdin is not None and not self.watchdog.stdin.closed:
+            self.watchdog.stdin.close()
+        try:
+            self.watchdog.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.session, signal.SIGKILL)
+            self.watchdog.wait()
+        if self.state_file is not None:
+            self.state_file.unlink(missing_ok=True)
+
+
+def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalCluster:
+    """Start a head with `num_cpus` CPUs behind a watchdog; returns once it accepts drivers."""
+    temp_dir = tempfile.mkdtemp(prefix="dsgrasp-ray-")
+    cmd = [
+        sys.executable,
+        "-m",
+        __name__,
+        f"--num_cpus={num_cpus}",
+        f"--temp_dir={temp_dir}",
+    ]
+    watchdog = subprocess.Popen(
+        cmd,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        line = watchdog.stdout.readline().strip()
+    except BaseException:  # a Ctrl-C while the head starts: the watchdog stops it at EOF
+        watchdog.stdin.close()
+        watchdog.wait()
+        shutil.rmtree(temp_dir, ignore_errors=True)
+        raise
+    if not line.startswith("address="):
+        watchdog.stdin.close()
+        watchdog.wait()
+        raise RuntimeError(f"the local Ray cluster did not start: {line or 'no output'}")
+    cluster = LocalCluster(watchdog, line.split("=", 1)[1], temp_dir)
+    if state_dir is not None:
+        Path(state_dir).mkdir(parents=True, exist_ok=True)
+        cluster.state_file = Path(state_dir) / STATE_FILE
+        cluster.state_file.write_text(
+            json.dumps(
+                {"address": cluster.address, "session": cluster.session, "temp_dir": temp_dir}
+            )
+            + "\n"
+        )
+    return cluster
+
+
+# -- the watchdog process ---------------------------------------------------------------------
+def _session_members(sid: int) -> list[int]:
+    """Pids of every process in session `sid` but the caller (Linux /proc)."""
+    me = os.getpid()
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == me:
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        # fields after the parenthesised command name: state ppid pgrp session ...
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[3]) == sid:
+            pids.append(int(entry))
+    return pids
+
+
+def _teardown(head: subprocess.Popen, temp_dir: str) -> None:
+    if head.poll() is None:
+        head.send_signal(signal.SIGTERM)  # `ray start --block` stops its children
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            head.wait(STOP_GRACE_S)
+    for _ in range(3):
+        members = _session_members(os.getsid(0))
+        if not members:
+            break
+        for pid in members:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.2)
+    if head.poll() is None:
+        head.wait()
+    shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def _wait_for_address(head: subprocess.Popen, log: Path) -> str:
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while time.monotonic() < deadline:
+        text = log.read_text(errors="replace") if log.exists() else ""
+        found = _ADDRESS.search(text)
+        if found and "Ray runtime started" in text:
+            return found.group(1)
+        if head.poll() is not None:
+            tail = " | ".join(text.strip().splitlines()[-3:])
+            raise RuntimeError(f"ray start exited with {head.returncode}: {tail}")
+        time.sleep(0.2)
+    raise RuntimeError(f"ray start gave no address within {START_TIMEOUT_S:g} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="start a local Ray head; stop it at stdin EOF")
+    ap.add_argument("--num_cpus", type=int, required=True)
+    ap.add_argument("--temp_dir", required=True)
+    args = ap.parse_args(argv)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides; EOF ends us
+    log = Path(args.temp_dir) / "head.log"
+    with log.open("w") as out:
+        head = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                "import sys; from ray.scripts.scripts import main; sys.exit(main())",
+                "start",
+                "--head",
+                "--block",
+                "--port=0",
+                "--node-ip-address=127.0.0.1",
+                f"--num-cpus={args.num_cpus}",
+                "--num-gpus=0",
+                "--include-dashboard=false",
+                "--disable-usage-stats",
+                f"--temp-dir={args.temp_dir}",
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+        )
+    signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args.temp_dir) or sys.exit(0))
+    try:
+        address = _wait_for_address(head, log)
+    except RuntimeError as err:
+        print(f"error: {err}", flush=True)
+        _teardown(head, args.temp_dir)
+        return 1
+    try:
+        print(f"address={address}", flush=True)
+        sys.stdin.read()  # until the driver closes it or dies
+    finally:
+        _teardown(head, args.temp_dir)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
