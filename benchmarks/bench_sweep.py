@@ -1,8 +1,16 @@
-"""Sweep throughput against raw MuJoCo physics, in one run (issue 3 targets).
+"""Sweep throughput against raw MuJoCo physics, in one run (issue 3 and issue 13 targets).
 
     .venv/bin/python benchmarks/bench_sweep.py                 # paper preset, 4 seeds (160 trials)
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50    # the full paper preset (2000)
     .venv/bin/python benchmarks/bench_sweep.py --workers=1 --n_seeds=1
+    .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=ray     # on a 2-CPU head
+    .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=both    # local, then ray
+
+`--executor=ray` without `--ray_address` starts a local head with `--workers` CPUs first
+(studies.ray_cluster, the same as `dsgrasp-sweep --executor=ray`) and times the sweep alone on
+it (connecting, its workers' start and scene compile included; the head's own start is
+printed apart). `both` runs the local pool and then Ray on the same grid and prints Ray's
+throughput per core over the local pool's (target >= 0.9x).
 
 One sweep, as users run it (process pool, results written, progress off), with
 `mujoco.mj_step` wrapped by a timer inside every worker, so the same run gives
@@ -10,8 +18,9 @@ One sweep, as users run it (process pool, results written, progress off), with
   (target < 3 min on 2 cores);
 - the time spent inside mj_step alone for exactly the steps the sweep made, under the same
   load: "physics alone" on the sweep's cores is that time / workers (target: sweep wall time
-  within 1.5x of it), split into the trial's own Python work around mj_step (controller,
-  scene I/O, metrics) and the sweep's (pool, pickling, JSONL).
+  within 1.2x of it), split into the trial's own Python work around mj_step (controller,
+  scene I/O, metrics) and the executor's overhead (workers' start, pool, pickling, JSONL:
+  wall x workers / the sum of trial times, target <= 1.05x).
 The timer costs two perf_counter calls per mj_step (~0.1 us against ~25 us). Nothing is
 asserted: numbers depend on the machine and on what else runs on it, so the load average is
 printed too.
@@ -82,21 +91,15 @@ def timed_trial(cfg):
     return _Timed(result, TIMER.seconds - s0, TIMER.calls - c0)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", default="paper")
-    ap.add_argument("--n_seeds", type=int, default=4)
-    ap.add_argument("--workers", type=int, default=2)
-    args = ap.parse_args()
-
-    print(f"machine: {describe()}, mujoco {mujoco.__version__}, numpy {np.__version__}")
-    print(f"load average before: {load()}")
+def run(args, executor: str, address: str) -> tuple:
     with tempfile.TemporaryDirectory() as tmp:
         cfg, _ = parse_args(
             [
                 f"--preset={args.preset}",
                 f"--n_seeds={args.n_seeds}",
                 f"--workers={args.workers}",
+                f"--executor={executor}",
+                f"--ray_address={address}",
                 f"--output_dir={tmp}/out",
                 "--resume=false",
                 "--show_progress=false",
@@ -107,13 +110,16 @@ def main() -> None:
         outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
     if outcome.failures:
         print(f"warning: {len(outcome.failures)} trials raised: {outcome.failures[0][1]}")
+    return outcome
+
+
+def report(args, executor: str, outcome) -> float:
     rows = outcome.rows
     n, w, wall = len(rows), outcome.workers, outcome.wall_s
     per_trial = [r["trial_wall_s"] for r in rows]
     in_workers = sum(per_trial)
-
     print(
-        f"1. sweep: preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
+        f"1. sweep ({executor}): preset {args.preset}, {n} trials, {w} workers, wall {wall:.2f} s "
         f"(includes starting the workers and each compiling its scene once)"
     )
     print(
@@ -125,7 +131,10 @@ def main() -> None:
         f"   projected full paper preset ({PAPER_TRIALS} trials) on {w} workers: "
         f"{PAPER_TRIALS / (n / wall):.0f} s (target < 180 s)"
     )
-
+    print(
+        f"   executor overhead: wall x workers / sum of trial times = "
+        f"{wall * w / in_workers:.3f}x (target <= 1.05x)"
+    )
     phys = sum(r["physics_s"] for r in rows)
     calls = sum(r["physics_calls"] for r in rows)
     alone = phys / w
@@ -135,14 +144,52 @@ def main() -> None:
     )
     print(
         f"   physics alone over {w} cores: {alone:.2f} s; "
-        f"sweep wall / physics alone = {wall / alone:.2f}x (target <= 1.5x)"
+        f"sweep wall / physics alone = {wall / alone:.3f}x (target <= 1.2x)"
     )
     print(
-        f"   = trial Python around mj_step {in_workers / phys:.2f}x (time inside the "
-        f"workers / its mj_step time) x sweep machinery {wall * w / in_workers:.2f}x "
-        f"(sweep wall x workers / time inside the workers)"
+        f"   = trial Python around mj_step {in_workers / phys:.3f}x (time inside the "
+        f"workers / its mj_step time) x executor overhead {wall * w / in_workers:.3f}x"
     )
-    print(f"load average after: {load()}")
+    print(f"   load average after: {load()}")
+    return n / wall / w
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="paper")
+    ap.add_argument("--n_seeds", type=int, default=4)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--executor", choices=("local", "ray", "both"), default="local")
+    ap.add_argument("--ray_address", default="", help="a running cluster; '' starts a head")
+    args = ap.parse_args()
+
+    print(f"machine: {describe()}, mujoco {mujoco.__version__}, numpy {np.__version__}")
+    print(f"load average before: {load()}")
+    per_core = {}
+    if args.executor in ("local", "both"):
+        per_core["local"] = report(args, "local", run(args, "local", ""))
+    if args.executor in ("ray", "both"):
+        from lerobot_dsgrasp.studies.ray_cluster import start_local_cluster
+
+        cluster, address = None, args.ray_address
+        if not address:
+            t0 = time.perf_counter()
+            cluster = start_local_cluster(args.workers)
+            address = cluster.address
+            print(
+                f"ray: a local head with {args.workers} CPUs started in "
+                f"{time.perf_counter() - t0:.1f} s at {address} (not in the sweep's wall)"
+            )
+        try:
+            per_core["ray"] = report(args, "ray", run(args, "ray", address))
+        finally:
+            if cluster is not None:
+                cluster.stop()
+    if len(per_core) == 2:
+        print(
+            f"3. ray / local throughput per core = {per_core['ray'] / per_core['local']:.3f}x "
+            "(target >= 0.9x)"
+        )
 
 
 if __name__ == "__main__":

@@ -25,9 +25,9 @@ import argparse
 import contextlib
 import json
 import os
-import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -38,7 +38,10 @@ from pathlib import Path
 STATE_FILE = "ray_cluster.json"
 START_TIMEOUT_S = 180.0
 STOP_GRACE_S = 10.0
-_ADDRESS = re.compile(r"ray start --address='([^']+)'")
+# A single-node cluster on loopback: Ray otherwise resolves 127.0.0.1 to the node's network
+# address. Ray's switch for that is named for Windows and macOS, where it is the default; the
+# driver sets it too before connecting, so both sides agree on the node's address.
+LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 
 
 @dataclass
@@ -109,12 +112,11 @@ def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalClu
 
 
 # -- the watchdog process ---------------------------------------------------------------------
-def _session_members(sid: int) -> list[int]:
-    """Pids of every process in session `sid` but the caller (Linux /proc)."""
-    me = os.getpid()
-    pids = []
+def _processes() -> dict[int, tuple[int, int]]:
+    """pid -> (parent pid, session id) of every process (Linux /proc)."""
+    out = {}
     for entry in os.listdir("/proc"):
-        if not entry.isdigit() or int(entry) == me:
+        if not entry.isdigit():
             continue
         try:
             stat = Path(f"/proc/{entry}/stat").read_text()
@@ -122,18 +124,33 @@ def _session_members(sid: int) -> list[int]:
             continue
         # fields after the parenthesised command name: state ppid pgrp session ...
         fields = stat.rsplit(")", 1)[1].split()
-        if int(fields[3]) == sid:
-            pids.append(int(entry))
-    return pids
+        out[int(entry)] = (int(fields[1]), int(fields[3]))
+    return out
 
 
-def _teardown(head: subprocess.Popen, temp_dir: str) -> None:
+def _cluster_processes(head_pid: int, own_session: bool) -> list[int]:
+    """What the teardown ends: every other process of the watchdog's own session, or (when
+    it could not lead one) the head's descendants still attached to it."""
+    me = os.getpid()
+    procs = _processes()
+    if own_session:
+        return [pid for pid, (_, sid) in procs.items() if sid == me and pid != me]
+    found, frontier = [], [head_pid]
+    while frontier:
+        parent = frontier.pop()
+        children = [pid for pid, (ppid, _) in procs.items() if ppid == parent]
+        found += children
+        frontier += children
+    return found
+
+
+def _teardown(head: subprocess.Popen, temp_dir: str, own_session: bool) -> None:
     if head.poll() is None:
         head.send_signal(signal.SIGTERM)  # `ray start --block` stops its children
         with contextlib.suppress(subprocess.TimeoutExpired):
             head.wait(STOP_GRACE_S)
     for _ in range(3):
-        members = _session_members(os.getsid(0))
+        members = _cluster_processes(head.pid, own_session)
         if not members:
             break
         for pid in members:
@@ -145,18 +162,23 @@ def _teardown(head: subprocess.Popen, temp_dir: str) -> None:
     shutil.rmtree(temp_dir, ignore_errors=True)
 
 
-def _wait_for_address(head: subprocess.Popen, log: Path) -> str:
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _wait_until_started(head: subprocess.Popen, log: Path) -> None:
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
         text = log.read_text(errors="replace") if log.exists() else ""
-        found = _ADDRESS.search(text)
-        if found and "Ray runtime started" in text:
-            return found.group(1)
+        if "Ray runtime started" in text:
+            return
         if head.poll() is not None:
             tail = " | ".join(text.strip().splitlines()[-3:])
             raise RuntimeError(f"ray start exited with {head.returncode}: {tail}")
         time.sleep(0.2)
-    raise RuntimeError(f"ray start gave no address within {START_TIMEOUT_S:g} s")
+    raise RuntimeError(f"ray start did not finish starting within {START_TIMEOUT_S:g} s")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,7 +187,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--temp_dir", required=True)
     args = ap.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides; EOF ends us
+    if os.getsid(0) != os.getpid():  # run by hand: lead a session, or sweep nothing but ours
+        with contextlib.suppress(OSError):
+            os.setsid()
+    own = os.getsid(0) == os.getpid()
     log = Path(args.temp_dir) / "head.log"
+    port = _free_port()
     with log.open("w") as out:
         head = subprocess.Popen(
             [
@@ -175,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
                 "start",
                 "--head",
                 "--block",
-                "--port=0",
+                f"--port={port}",
                 "--node-ip-address=127.0.0.1",
                 f"--num-cpus={args.num_cpus}",
                 "--num-gpus=0",
@@ -186,20 +213,21 @@ def main(argv: list[str] | None = None) -> int:
             stdin=subprocess.DEVNULL,
             stdout=out,
             stderr=subprocess.STDOUT,
-            env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+            env={**os.environ, **LOOPBACK_ENV, "RAY_USAGE_STATS_ENABLED": "0"},
         )
-    signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args.temp_dir) or sys.exit(0))
+    signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args.temp_dir, own) or sys.exit(0))
+    address = f"127.0.0.1:{port}"
     try:
-        address = _wait_for_address(head, log)
+        _wait_until_started(head, log)
     except RuntimeError as err:
         print(f"error: {err}", flush=True)
-        _teardown(head, args.temp_dir)
+        _teardown(head, args.temp_dir, own)
         return 1
     try:
         print(f"address={address}", flush=True)
         sys.stdin.read()  # until the driver closes it or dies
     finally:
-        _teardown(head, args.temp_dir)
+        _teardown(head, args.temp_dir, own)
     return 0
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -30,7 +31,7 @@ import ray
 from ray import exceptions as rex
 
 from .executor import Setup
-from .ray_cluster import LocalCluster, start_local_cluster
+from .ray_cluster import LOOPBACK_ENV, LocalCluster, start_local_cluster
 from .store import code_fingerprint
 
 # A lost worker or node: the task's work is lost but the call itself did not fail.
@@ -59,6 +60,29 @@ def _worker_call(setup: Setup | None, fn: Callable[..., Any], args: tuple) -> tu
     return os.getpid(), _FINGERPRINT[0], fn(*args)
 
 
+def _loopback_mode(address: str) -> Callable[[], None]:
+    """For a cluster on this machine's loopback (the one `ray_cluster` starts), have Ray take
+    127.0.0.1 as this node's address as the head does (LOOPBACK_ENV); Ray reads that switch
+    at import, so it is set on its constants module here. Returns what undoes it."""
+    host = address.rsplit(":", 1)[0]
+    constants = sys.modules.get("ray._private.ray_constants")
+    if host not in ("127.0.0.1", "localhost") or not hasattr(constants, "ENABLE_RAY_CLUSTER"):
+        return lambda: None
+    before = constants.ENABLE_RAY_CLUSTER, {k: os.environ.get(k) for k in LOOPBACK_ENV}
+    constants.ENABLE_RAY_CLUSTER = False
+    os.environ.update(LOOPBACK_ENV)
+
+    def restore() -> None:
+        constants.ENABLE_RAY_CLUSTER = before[0]
+        for name, value in before[1].items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+    return restore
+
+
 class RayExecutor:
     name = "ray"
 
@@ -82,6 +106,7 @@ class RayExecutor:
         self.worker_pids: set[int] = set()
         self._inflight: list[Any] = []
         self._remote = None
+        self._restore: Callable[[], None] = lambda: None
 
     # -- connect / leave --------------------------------------------------------------------------
     def __enter__(self) -> RayExecutor:
@@ -91,6 +116,7 @@ class RayExecutor:
                 self.requested or (os.cpu_count() or 1), state_dir=self.state_dir
             )
             address = self.cluster.address
+        self._restore = _loopback_mode(address)
         try:
             ray.init(
                 address=address,
@@ -126,6 +152,7 @@ class RayExecutor:
         if self.cluster is not None:
             self.cluster.stop()
             self.cluster = None
+        self._restore()
 
     # -- the work ---------------------------------------------------------------------------------
     def imap_unordered(
