@@ -39,6 +39,7 @@ slip millimetres during a lift. See sim/kinematics.py for the gripper joint -> g
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -178,10 +179,12 @@ class GraspScene:
         seed: int | Sequence[int],
         effort_preset: str = "paper",
         opening_m: float = 0.002,
+        noise_scale: float = 1.0,
     ) -> None:
         """Place a new cube between jaws opened `opening_m` wider than it; seed the effort noise.
 
-        `seed` is anything numpy.random.default_rng accepts as entropy (an int or ints).
+        `seed` is anything numpy.random.default_rng accepts as entropy (an int or ints);
+        `noise_scale` scales the preset's noise sigma.
 
         The cube rests on the table with one face against the fixed pad (see the module
         docstring for why). Nothing of the previous trial survives a reset.
@@ -230,7 +233,10 @@ class GraspScene:
 
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
-        self._effort_model = EffortModel(get_preset(effort_preset), np.random.default_rng(seed))
+        preset = get_preset(effort_preset)
+        if noise_scale != 1.0:
+            preset = dataclasses.replace(preset, sigma=preset.sigma * noise_scale)
+        self._effort_model = EffortModel(preset, np.random.default_rng(seed))
         self.tick = 0
         self._read_sensors()
 
@@ -238,7 +244,7 @@ class GraspScene:
     def set_arm_goal(self, q_arm: np.ndarray) -> None:
         """Arm joint goals (rad, ARM_JOINTS order), reached linearly across the next tick."""
         q_arm = np.asarray(q_arm, dtype=float)
-        if q_arm.shape != (len(ARM_JOINTS),) or not np.all(np.isfinite(q_arm)):
+        if q_arm.shape != (len(ARM_JOINTS),) or not np.isfinite(q_arm).all():
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )

@@ -56,6 +56,9 @@ class TrialResult(TrialConfig):
     below_floor: bool = False
     trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
+    def __post_init__(self) -> None:
+        pass  # a result: its config was checked when the trial was built
+
     def as_row(self) -> dict[str, Any]:
         """All fields but the trace, as plain Python scalars (None stays None)."""
         row: dict[str, Any] = {}
@@ -194,6 +197,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         seed=[int(cfg.seed), _STREAM_NOISE],
         effort_preset=preset.name,
         opening_m=opening_m,
+        noise_scale=cfg.noise_scale,
     )
     rec = _Recorder(cfg.record_trace)
     state = ctrl.state

@@ -7,6 +7,7 @@ Nothing here imports MuJoCo: `sim.trial.run_trial` runs a config on the scene.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -94,6 +95,17 @@ class TrialConfig:
     damage_ticks: int = 5
     slip_tolerance_mm: float = 5.0
     settled_speed_mm_s: float = 5.0
+
+    # The sensor against what the controller is told (1.0 each: told the truth, the preset's).
+    # The sensor's true noise is the preset's sigma x noise_scale, its contact threshold at
+    # the same multiple of sigma (as a calibration sets it). The controller is told a noise
+    # of the true sigma x told_sigma_factor (< 1: the sensor is noisier than it thinks, so its
+    # floor and hold net are too small) and divides by alpha x told_alpha_factor while the
+    # plant keeps the preset's alpha (> 1: forces read low; the certificate allows up to
+    # k / k_min, paper 3.4).
+    noise_scale: float = 1.0
+    told_sigma_factor: float = 1.0
+    told_alpha_factor: float = 1.0
 
     def __post_init__(self) -> None:
         _require(self.method in METHODS, "method", self.method, " | ".join(METHODS))
@@ -222,6 +234,11 @@ class TrialConfig:
             self.damage_ticks,
             "an integer >= 1",
         )
+        for name in ("noise_scale", "told_sigma_factor", "told_alpha_factor"):
+            value = getattr(self, name)
+            _require(
+                _is_number(value) and 0.1 <= value <= 10.0, name, value, "a factor in [0.1, 10]"
+            )
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
         # sweep fails before its first trial instead of in every one of them.
@@ -233,6 +250,7 @@ class TrialConfig:
             raise ValueError(f"TrialConfig.{err}") from None
 
 
+@functools.lru_cache(maxsize=4096)  # a generator costs ~0.3 ms; a sweep asks per trial
 def draw_diameter_mm(seed: int) -> float:
     """The cube side a seed draws from PAPER_DIAMETERS_MM (same for every k, eps and method)."""
     rng = np.random.default_rng([int(seed), _STREAM_DIAMETER])
@@ -251,19 +269,26 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         overrides["kp_mm_s_per_pct"] = cfg.kp_mm_s_per_pct
     if cfg.v_slow_mm_s is not None:
         overrides["v_slow_mm_s"] = cfg.v_slow_mm_s
+    alpha, threshold, sigma = preset.alpha, preset.threshold, preset.sigma
+    if cfg.told_alpha_factor != 1.0:
+        alpha = alpha * cfg.told_alpha_factor
+    if cfg.noise_scale != 1.0:
+        threshold, sigma = threshold * cfg.noise_scale, sigma * cfg.noise_scale
+    if cfg.told_sigma_factor != 1.0:
+        sigma = sigma * cfg.told_sigma_factor
     ccfg = ControllerConfig(
         method=cfg.method,
         epsilon_pct=cfg.epsilon_pct,
         diameter_mm=diameter_mm,
         k_min_n_per_m=cfg.k_min_n_per_m,
         k_max_n_per_m=cfg.k_max_n_per_m,
-        alpha=preset.alpha,
+        alpha=alpha,
         detector=DetectorConfig(
-            threshold=preset.threshold,
+            threshold=threshold,
             n_warm=10,
             n_persist=3,
             baseline=cfg.baseline,
-            noise_sigma=preset.sigma,
+            noise_sigma=sigma,
             effort_quantum=preset.quantum,
         ),
         hold_law=cfg.hold_law,

@@ -73,12 +73,14 @@ class LocalCluster:
 def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalCluster:
     """Start a head with `num_cpus` CPUs behind a watchdog; returns once it accepts drivers."""
     temp_dir = tempfile.mkdtemp(prefix="dsgrasp-ray-")
+    state_file = None if state_dir is None else Path(state_dir) / STATE_FILE
     cmd = [
         sys.executable,
         "-m",
         __name__,
         f"--num_cpus={num_cpus}",
         f"--temp_dir={temp_dir}",
+        f"--state_file={state_file or ''}",
     ]
     watchdog = subprocess.Popen(
         cmd,
@@ -98,11 +100,10 @@ def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalClu
         watchdog.stdin.close()
         watchdog.wait()
         raise RuntimeError(f"the local Ray cluster did not start: {line or 'no output'}")
-    cluster = LocalCluster(watchdog, line.split("=", 1)[1], temp_dir)
-    if state_dir is not None:
-        Path(state_dir).mkdir(parents=True, exist_ok=True)
-        cluster.state_file = Path(state_dir) / STATE_FILE
-        cluster.state_file.write_text(
+    cluster = LocalCluster(watchdog, line.split("=", 1)[1], temp_dir, state_file)
+    if state_file is not None:
+        state_file.parent.mkdir(parents=True, exist_ok=True)
+        state_file.write_text(
             json.dumps(
                 {"address": cluster.address, "session": cluster.session, "temp_dir": temp_dir}
             )
@@ -144,7 +145,7 @@ def _cluster_processes(head_pid: int, own_session: bool) -> list[int]:
     return found
 
 
-def _teardown(head: subprocess.Popen, temp_dir: str, own_session: bool) -> None:
+def _teardown(head: subprocess.Popen, args: argparse.Namespace, own_session: bool) -> None:
     if head.poll() is None:
         head.send_signal(signal.SIGTERM)  # `ray start --block` stops its children
         with contextlib.suppress(subprocess.TimeoutExpired):
@@ -159,7 +160,9 @@ def _teardown(head: subprocess.Popen, temp_dir: str, own_session: bool) -> None:
         time.sleep(0.2)
     if head.poll() is None:
         head.wait()
-    shutil.rmtree(temp_dir, ignore_errors=True)
+    shutil.rmtree(args.temp_dir, ignore_errors=True)
+    if args.state_file:
+        Path(args.state_file).unlink(missing_ok=True)
 
 
 def _free_port() -> int:
@@ -185,6 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="start a local Ray head; stop it at stdin EOF")
     ap.add_argument("--num_cpus", type=int, required=True)
     ap.add_argument("--temp_dir", required=True)
+    ap.add_argument("--state_file", default="", help="removed at teardown")
     args = ap.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides; EOF ends us
     if os.getsid(0) != os.getpid():  # run by hand: lead a session, or sweep nothing but ours
@@ -215,19 +219,19 @@ def main(argv: list[str] | None = None) -> int:
             stderr=subprocess.STDOUT,
             env={**os.environ, **LOOPBACK_ENV, "RAY_USAGE_STATS_ENABLED": "0"},
         )
-    signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args.temp_dir, own) or sys.exit(0))
+    signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args, own) or sys.exit(0))
     address = f"127.0.0.1:{port}"
     try:
         _wait_until_started(head, log)
     except RuntimeError as err:
         print(f"error: {err}", flush=True)
-        _teardown(head, args.temp_dir, own)
+        _teardown(head, args, own)
         return 1
     try:
         print(f"address={address}", flush=True)
         sys.stdin.read()  # until the driver closes it or dies
     finally:
-        _teardown(head, args.temp_dir, own)
+        _teardown(head, args, own)
     return 0
 
 

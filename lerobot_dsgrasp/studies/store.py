@@ -27,10 +27,69 @@ TRACE_DIR = "traces"
 CONFIG_YAML = "sweep_config.yaml"
 
 
+# The TrialConfig fields every trial key hashes: those it had when results folders started to
+# be kept. A field added since is hashed only when a trial sets it off its default, so a new
+# field whose default keeps today's trial (miscalibration, realism, ...) changes no existing
+# key, and every results folder on disk still resumes.
+KEYED_FIELDS = frozenset(
+    [
+        "method",
+        "epsilon_pct",
+        "k_n_per_m",
+        "diameter_mm",
+        "seed",
+        "effort_preset",
+        "v_close_mm_s",
+        "v_persist_mm_s",
+        "hold_law",
+        "baseline",
+        "risk",
+        "model_path",
+        "k_min_n_per_m",
+        "k_max_n_per_m",
+        "f_th_effort",
+        "allow_below_floor",
+        "kp_mm_s_per_pct",
+        "v_slow_mm_s",
+        "noise_margin_sigma",
+        "cube_mass_kg",
+        "friction",
+        "table_friction",
+        "opening_mm",
+        "timeout_ticks",
+        "hold_ticks",
+        "lift_height_mm",
+        "lift_ticks",
+        "top_hold_ticks",
+        "damage_strain_pct",
+        "damage_ticks",
+        "slip_tolerance_mm",
+        "settled_speed_mm_s",
+    ]
+)
+
+
+def _defaults() -> dict[str, Any]:
+    out = {}
+    for f in dataclasses.fields(TrialConfig):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+_DEFAULTS = _defaults()
+
+
 def trial_key(tc: TrialConfig) -> str:
-    """A stable id of a trial's configuration (record_trace excluded: it changes no number)."""
+    """A stable id of a trial's configuration (record_trace excluded: it changes no number;
+    fields newer than KEYED_FIELDS only when set off their default)."""
     d = dataclasses.asdict(tc)
     d.pop("record_trace", None)
+    for name in [n for n in d if n not in KEYED_FIELDS]:
+        if name in _DEFAULTS and d[name] == _DEFAULTS[name]:
+            del d[name]
     blob = json.dumps(d, sort_keys=True, default=repr)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
