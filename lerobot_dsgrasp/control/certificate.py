@@ -170,7 +170,7 @@ def baseline_only_latch_m(m: LatchModel, risk: float) -> float:
     )
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=4096)  # a design's settings (studies/design.py)
 def latch_quantile_m(m: LatchModel, risk: float) -> float:
     """The (1 - risk) quantile of the compression at the latch sample, worst phase (metres)."""
     if m.sigma_n <= 0.0:

@@ -22,9 +22,19 @@ import numpy as np
 from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
 from lerobot_dsgrasp.sim.trial_config import METHODS, TrialConfig
 
+from .design import DesignConfig, draw_trials, validate_design
 from .executor import check_executor
 
-REPORTS = ("table1", "table2", "heatmap", "floor", "bound", "traces", "comparison")
+REPORTS = (
+    "table1",
+    "table2",
+    "heatmap",
+    "floor",
+    "bound",
+    "traces",
+    "comparison",
+    "robustness",
+)
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 
 
@@ -71,6 +81,9 @@ class SweepConfig:
     headline_k_n_per_m: float = 4000.0
     show_progress: bool = True
     trial: TrialConfig = field(default_factory=TrialConfig)
+    # Trials drawn from continuous ranges instead of the grid above (studies.design; the
+    # robustness preset): the grid's lists are then not used, methods must be [strain].
+    design: DesignConfig | None = None
 
     def resolved_output_dir(self) -> Path:
         return Path(self.output_dir) if self.output_dir else Path("outputs") / "sweep" / self.name
@@ -133,6 +146,10 @@ def validate_sweep(cfg: SweepConfig) -> None:
         raise _bad("headline_k_n_per_m", cfg.headline_k_n_per_m, "a finite stiffness > 0 N/m")
     if not isinstance(cfg.trial, TrialConfig):
         raise _bad("trial", cfg.trial, "a TrialConfig")
+    if cfg.design is not None:
+        if list(cfg.methods) != ["strain"]:
+            raise _bad("methods", cfg.methods, "[strain] with a design (it draws strain trials)")
+        validate_design(cfg.design, cfg.trial)
     _check_output_dir(cfg.resolved_output_dir())
 
 
@@ -156,6 +173,11 @@ def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
     fails here, before any trial starts, with the grid field that produced it.
     """
     validate_sweep(cfg)
+    if cfg.design is not None:
+        try:
+            return draw_trials(cfg.design, cfg.trial)
+        except ValueError as err:
+            raise ValueError(f"sweep '{cfg.name}' {err}") from err
     seeds = range(cfg.seed_start, cfg.seed_start + cfg.n_seeds)
     trials: list[TrialConfig] = []
     for method in cfg.methods:

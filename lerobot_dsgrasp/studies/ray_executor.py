@@ -14,14 +14,14 @@ Every worker reports the code fingerprint of its control/ and sim/ (`store.code_
 a cluster node running other code than the driver would stamp rows with numbers this code did
 not compute, so the first mismatch stops the study with a message saying so.
 
-On leaving (normally, on Ctrl-C or on an error) the executor cancels its own tasks still in
-flight and disconnects; a cluster it started itself (`ray_cluster.LocalCluster`) is then torn
-down, and its watchdog tears it down too if the driver is killed outright.
+On leaving (normally, on Ctrl-C or on an error) the executor disconnects, which ends its job:
+the cluster stops the workers still running its tasks and stays up. A cluster it started
+itself (`ray_cluster.LocalCluster`) is then torn down, and its watchdog tears it down too if
+the driver is killed outright.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -142,10 +142,10 @@ class RayExecutor:
         self._leave()
 
     def _leave(self) -> None:
-        for ref in self._inflight:
-            # already finished, or the cluster is gone: nothing to cancel
-            with contextlib.suppress(Exception):
-                ray.cancel(ref, force=True)
+        # Our tasks still in flight end with this driver's job: disconnecting finishes the job
+        # and the cluster stops the workers it leased to it, whatever they run. (ray.cancel of
+        # each task first raced tasks finishing at the same moment, and Ray's own check of its
+        # task table then aborted the driver.)
         self._inflight = []
         if ray.is_initialized():
             ray.shutdown()

@@ -43,6 +43,7 @@ class SweepOutcome:
     report_files: list[Path] = field(default_factory=list)
     n_stale: int = 0  # resumed trials computed by other simulation/controller code
     notes: list[str] = field(default_factory=list)  # what the executor has to say (retries)
+    design: bool = False  # trials drawn by a design: a per-stratum digest, not per cell
 
 
 def _prepare_worker(model_path: str | None) -> None:
@@ -172,6 +173,7 @@ def run_sweep(
         interrupted=interrupted,
         n_stale=n_stale,
         notes=notes,
+        design=cfg.design is not None,
     )
     if interrupted:
         return outcome
@@ -225,7 +227,12 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
             "controller code than this one; rerun with --resume=false to recompute them"
         )
     lines.extend(outcome.notes)
-    lines.extend(report.digest_lines(outcome.rows))
+    if outcome.design:
+        from .report.robustness import digest_lines
+
+        lines.extend(digest_lines(outcome.rows))
+    else:
+        lines.extend(report.digest_lines(outcome.rows))
     lines.append(f"results: {outcome.out_dir}")
     for p in outcome.report_files:
         lines.append(f"  {p.relative_to(outcome.out_dir)}")

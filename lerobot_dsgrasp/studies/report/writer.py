@@ -14,6 +14,7 @@ from lerobot_dsgrasp.studies import paper_reference as ref
 from .comparison import comparison_markdown
 from .figures import bound_png, floor_png, heatmap_png, trace_png
 from .floor import bound_markdown, floor_fit_markdown, floor_fits
+from .robustness import robustness_markdown, robustness_png
 from .tables import details_markdown, table1_markdown, table2_markdown
 
 if TYPE_CHECKING:
@@ -57,6 +58,9 @@ def write_reports(
                 comparison_markdown(rows, cfg.headline_k_n_per_m),
             )
         )
+    if "robustness" in wanted:
+        files.append(_write(out_dir / "robustness.md", robustness_markdown(rows, cfg.trial.risk)))
+        files.append(robustness_png(rows, out_dir / "robustness.png"))
     files.append(_write(out_dir / "details.md", details_markdown(rows)))
     if "traces" in wanted and trace_dir.exists():
         by_key = {r["key"]: r for r in rows}
