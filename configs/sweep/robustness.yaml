@@ -37,5 +37,5 @@ trial:
   k_min_n_per_m: 2000
   k_max_n_per_m: 10000
   v_persist_mm_s: 0.25
-  allow_below_floor: false        # every trial's epsilon is at or above its certified floor
+  # the design sets every trial's epsilon at or above its certified floor (and refuses below)
   damage_strain_pct: 3.5          # damage above the largest epsilon drawn: exceedance is the test

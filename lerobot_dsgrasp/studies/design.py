@@ -90,7 +90,11 @@ def validate_design(d: DesignConfig, trial: TrialConfig) -> None:
         if not isinstance(value, int | float) or not 0 <= value <= 1:
             raise _bad(name, value, "a share in [0, 1]")
     if d.corner_share + d.miscalibration_share > 1:
-        raise _bad("miscalibration_share", d.miscalibration_share, "corner + it <= 1")
+        raise _bad(
+            "corner_share",
+            d.corner_share,
+            f"a share in [0, 1 - miscalibration_share] = [0, {1 - d.miscalibration_share:g}]",
+        )
     for name in ("corner_k_span", "miscalibration_k_span"):
         value = getattr(d, name)
         if not isinstance(value, int | float) or not 0 <= value <= 4:
@@ -218,6 +222,7 @@ def draw_trials(d: DesignConfig, trial: TrialConfig) -> list[TrialConfig]:
                 told["told_sigma_factor"] = _on_lattice(p[5], ranges["ts"], ts)
                 told["told_alpha_factor"] = _on_lattice(p[6], ranges["ta"], ta)
             over = dict(
+                allow_below_floor=False,  # each drawn epsilon is at or above its floor
                 k_n_per_m=k,
                 diameter_mm=d_mm,
                 v_close_mm_s=v,

@@ -11,6 +11,7 @@ then writes them as a robot config YAML (`robot.control` of so101_dsgrasp).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -102,34 +103,62 @@ class Plan:
 
 
 def recommend(region: list[dict[str, Any]], floor_pct) -> dict[str, Any] | None:
-    """The fastest closing speed with a safe cell, and its gentlest safe epsilon bin: the bin's
-    middle, raised to the certified floor at the smallest D for that speed (floor_pct(v))."""
-    safe = [c for c in region if c["safe"]]
-    if not safe:
-        return None
-    v = max(c["v_close_mm_s"] for c in safe)
-    cell = min((c for c in safe if c["v_close_mm_s"] == v), key=lambda c: c["epsilon_pct"][0])
-    e0, e1 = cell["epsilon_pct"]
-    eps = max(0.5 * (e0 + e1), math.ceil(floor_pct(v) * 1000.0) / 1000.0)
-    return {**cell, "epsilon_pct_recommended": round(eps, 3)}
+    """The fastest closing speed with a safe cell above the certified floor at the smallest D
+    for that speed (floor_pct(v)), and its gentlest such cell: the cell's middle epsilon, or
+    the floor where that lies inside the cell."""
+    floors: dict[float, float] = {}
+    for v in sorted({c["v_close_mm_s"] for c in region}, reverse=True):
+        floors[v] = floor = math.ceil(floor_pct(v) * 1000.0) / 1000.0
+        cells = [c for c in region if c["v_close_mm_s"] == v and c["safe"]]
+        cells = [c for c in cells if c["epsilon_pct"][1] > floor]
+        if cells:
+            cell = min(cells, key=lambda c: c["epsilon_pct"][0])
+            e0, e1 = cell["epsilon_pct"]
+            eps = max(0.5 * (e0 + e1), floor)
+            return {**cell, "epsilon_pct_recommended": round(eps, 3), "floor_pct": floor}
+    return None
 
 
-def floor_at_smallest_d(cfg, d_mm: float):
-    """v -> the certified floor (%) of the design's controller at the smallest D."""
+def floor_at_smallest_d(cfg, p: PlanConfig):
+    """v -> the certified floor (%) at the smallest D: the larger of the simulated
+    controller's and, for the real robot, that of its hardware defaults (its jaw map's slope
+    error and goal grid add to it) with the user's sigma and priors."""
     import dataclasses
 
+    from lerobot_dsgrasp.gripper.config import hardware_control_defaults
     from lerobot_dsgrasp.sim.trial_config import build_controller
 
+    d_mm = p.diameter_mm[0]
+
     def floor(v: float) -> float:
+        vp = min(v, cfg.trial.v_persist_mm_s or v)
         t = dataclasses.replace(
             cfg.trial,
             diameter_mm=d_mm,
             v_close_mm_s=v,
-            v_persist_mm_s=min(v, cfg.trial.v_persist_mm_s or v),
+            v_persist_mm_s=vp,
             noise_scale=cfg.design.noise_scale[1],
             allow_below_floor=True,
         )
-        return 100.0 * build_controller(t, d_mm).floor
+        sim = build_controller(t, d_mm).floor
+        if p.robot_type != "so101_dsgrasp":
+            return 100.0 * sim
+        hw = hardware_control_defaults()
+        hw = dataclasses.replace(
+            hw,
+            diameter_mm=d_mm,
+            k_min_n_per_m=p.k_min_n_per_m,
+            k_max_n_per_m=p.k_max_n_per_m,
+            v_close_mm_s=v,
+            v_persist_mm_s=vp,
+            allow_below_floor=True,
+            detector=dataclasses.replace(
+                hw.detector, noise_sigma=p.sigma or hw.detector.noise_sigma
+            ),
+        )
+        with warnings.catch_warnings():  # its default epsilon may lie below: no matter here
+            warnings.simplefilter("ignore")
+            return 100.0 * max(sim, hw.build().floor)
 
     return floor
 
@@ -142,7 +171,7 @@ def plan(p: PlanConfig, parse_sweep_args) -> Plan:
     cfg.show_progress = True
     outcome = run_sweep(cfg)
     region = safe_region(outcome.rows, p.min_success) if not outcome.interrupted else []
-    rec = recommend(region, floor_at_smallest_d(cfg, p.diameter_mm[0]))
+    rec = recommend(region, floor_at_smallest_d(cfg, p))
     path = None
     if rec is not None:
         path = p.resolved_output_dir() / f"{p.robot_type}_plan.yaml"
@@ -170,7 +199,7 @@ def robot_yaml(p: PlanConfig, rec: dict[str, Any], outcome: SweepOutcome) -> str
         "robot:",
         f"  type: {p.robot_type}",
         "  control:",
-        f"    epsilon_pct: {rec['epsilon_pct_recommended']}",
+        f"    epsilon_pct: {rec['epsilon_pct_recommended']}  # floor {rec['floor_pct']} %",
         "    diameter_mm: auto",
         f"    min_diameter_mm: {p.diameter_mm[0]}",
         f"    max_diameter_mm: {p.diameter_mm[1]}",
