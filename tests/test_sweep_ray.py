@@ -182,3 +182,27 @@ def test_a_cluster_started_on_demand_is_torn_down_when_the_driver_ends(tmp_path,
     gone = wait_until(lambda: not session_pids(info["session"]) and not state.exists(), 60)
     assert gone, "the cluster outlived its driver"
     assert not Path(info["temp_dir"]).exists()
+
+
+def test_certify_on_ray_matches_local(tmp_path, head):
+    from lerobot_dsgrasp.cli import certify
+
+    def studies(out: Path, *extra: str) -> dict:
+        small = [
+            "--study.corner_runs=40",
+            "--study.broad_runs=20",
+            "--study.paper_runs=10",
+            "--study.fault_seeds=1",
+            "--study.hold_s=1",
+            "--study.workers=2",
+            f"--study.output_dir={out}",
+        ]
+        assert certify.main([*small, *extra]) == 0
+        return json.loads((out / "results.json").read_text())["studies"]
+
+    local = studies(tmp_path / "local")
+    on_ray = studies(
+        tmp_path / "ray", "--study.executor=ray", f"--study.ray_address={head.address}"
+    )
+    assert on_ray == local
+    assert certify.main(["--study.executor=spark"]) == 2

@@ -32,13 +32,20 @@ class StudyConfig:
     fault_seeds: int = 2  # runs per fault stream and stiffness
     hold_s: float = 10.0  # hold after the commit, seconds
     paper_runs: int = 200  # the paper's law on the first corner runs, for comparison
-    workers: int = 0  # 0: one per core
+    workers: int = 0  # 0: one per core (local) or every CPU of the cluster (ray)
+    # where the runs go: "local" (a process pool here) or "ray" (docs/scaling.md); ray_address
+    # "" starts a local cluster on demand, "auto" or host:port joins one
+    executor: str = "local"
+    ray_address: str = ""
     output_dir: str = "outputs/certificate"
 
     def __post_init__(self) -> None:
         for name in ("corner_runs", "broad_runs", "fault_seeds", "paper_runs", "workers"):
             require_int_in_range(f"study.{name}", getattr(self, name), 0, 10**7)
         require_positive("study.hold_s", self.hold_s, "s")
+        from lerobot_dsgrasp.studies.executor import check_executor
+
+        check_executor("study.", self.executor, self.ray_address)
 
 
 @dataclass
@@ -74,10 +81,11 @@ def run(cfg: CertifyConfig) -> int:
     from tqdm import tqdm
 
     from lerobot_dsgrasp.studies import certificate as cs
+    from lerobot_dsgrasp.studies.executor import make_executor
 
     base = cfg.control
     st = cfg.study
-    workers = st.workers or os.cpu_count() or 1
+    workers = st.workers or (os.cpu_count() or 1 if st.executor == "local" else 0)
     d_min = base.min_diameter_mm
     floor_cfg = dataclasses.replace(base, diameter_mm=d_min, allow_below_floor=True)
     parts = floor_cfg.build().floor_parts()
@@ -104,9 +112,11 @@ def run(cfg: CertifyConfig) -> int:
     results: dict[str, dict] = {}
     outcomes: dict[str, list] = {}
     started = time.monotonic()
-    with tqdm(total=total, unit="run", desc="certify", disable=total == 0) as bar:
+    executor = make_executor(st.executor, workers, ray_address=st.ray_address)
+    with executor, tqdm(total=total, unit="run", desc="certify", disable=total == 0) as bar:
+        workers = executor.workers
         for name, runs in designs.items():
-            outcomes[name] = cs.run_all(base, runs, workers, bar.update)
+            outcomes[name] = cs.run_all(base, runs, workers, bar.update, executor)
     bound = {"faults": cs.fault_bound(base)}
     lines = []
     for name, runs in designs.items():

@@ -23,7 +23,6 @@ import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +30,8 @@ import numpy as np
 from lerobot_dsgrasp.control import ControllerConfig, FaultCode
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
+
+from .executor import Executor, make_executor
 
 DT = 0.02
 IDLE = 0.12
@@ -203,23 +204,21 @@ def run_all(
     runs: list[Run],
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    executor: Executor | None = None,
 ) -> list[Outcome]:
-    """Every run's outcome, in order; on `workers` processes when > 1."""
-    if workers <= 1:
-        out = []
-        for r in runs:
-            out.append(simulate(base, r))
-            if progress:
-                progress(1)
-        return out
-    chunks = list(_chunks(runs, max(1, len(runs) // (workers * 20))))
-    out: list[Outcome] = []
-    with ProcessPoolExecutor(workers) as pool:
-        for res in pool.map(_simulate_chunk, [base] * len(chunks), chunks):
-            out.extend(res)
-            if progress:
-                progress(len(res))
-    return out
+    """Every run's outcome, in order: on `executor` (studies.executor: a local pool or a Ray
+    cluster, entered by the caller), else on `workers` local processes when > 1."""
+    if executor is None:
+        with make_executor("local", max(1, workers)) as ex:
+            return run_all(base, runs, ex.workers, progress, ex)
+    size = max(1, len(runs) // (max(1, executor.workers) * 20))
+    chunks = list(_chunks(runs, size))
+    done: list[list[Outcome] | None] = [None] * len(chunks)
+    for i, res in executor.imap_unordered(_simulate_chunk, [(base, c) for c in chunks]):
+        done[i] = res
+        if progress:
+            progress(len(res))
+    return [o for chunk in done for o in chunk]
 
 
 def _simulate_chunk(base: ControllerConfig, runs: list[Run]) -> list[Outcome]:
