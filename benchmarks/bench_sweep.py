@@ -5,6 +5,7 @@
     .venv/bin/python benchmarks/bench_sweep.py --workers=1 --n_seeds=1
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=ray     # on a 2-CPU head
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=both    # local, then ray
+    .venv/bin/python benchmarks/bench_sweep.py --preset=robustness --design_trials=200
 
 `--executor=ray` without `--ray_address` starts a local head with `--workers` CPUs first
 (studies.ray_cluster, the same as `dsgrasp-sweep --executor=ray`) and times the sweep alone on
@@ -105,6 +106,7 @@ def run(args, executor: str, address: str) -> tuple:
                 "--show_progress=false",
                 "--n_traces=0",
                 "--reports=[]",
+                *([f"--design.n_trials={args.design_trials}"] if args.design_trials else []),
             ]
         )
         outcome = run_sweep(cfg, trial_fn=timed_trial, write_reports=False)
@@ -161,6 +163,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--executor", choices=("local", "ray", "both"), default="local")
     ap.add_argument("--ray_address", default="", help="a running cluster; '' starts a head")
+    ap.add_argument(
+        "--design_trials", type=int, default=0, help="a design preset's n_trials (robustness)"
+    )
     args = ap.parse_args()
 
     print(f"machine: {describe()}, mujoco {mujoco.__version__}, numpy {np.__version__}")

@@ -195,6 +195,8 @@ def test_processor_step_builds_declares_features_and_steps_deterministically(nam
 def test_sweep_preset_expands_and_runs_one_short_trial(preset, tmp_path):
     cfg, dry_run = cli_sweep.parse_args([f"--preset={preset}", f"--output_dir={tmp_path}"])
     assert isinstance(cfg, SweepConfig) and not dry_run
+    if cfg.design is not None:  # a drawn design: its first trials (a prefix of the full form)
+        cfg.design.n_trials = min(cfg.design.n_trials, 10)
     trials = expand_trials(cfg)
     assert trials and {t.method for t in trials} == set(cfg.methods)
     short = dataclasses.replace(trials[0], hold_ticks=10, lift_ticks=5, top_hold_ticks=5)

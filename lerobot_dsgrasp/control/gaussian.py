@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -46,6 +47,7 @@ def normal_sf(x: np.ndarray | float) -> np.ndarray:
     return np.where(x >= 0.0, 0.5 * erfc, 1.0 - 0.5 * erfc)
 
 
+@lru_cache(maxsize=1024)  # a pure function of p; every controller build asks for a few
 def normal_isf(p: float) -> float:
     """z with P(N(0,1) > z) = p, by bisection on normal_sf (called once per config)."""
     if not 0.0 < p < 1.0:

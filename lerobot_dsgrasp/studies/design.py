@@ -159,13 +159,14 @@ def _ceil_pct(x_pct: float) -> float:
 # The settings the certified floor's latch model depends on (docs/method.md: closing speed,
 # the noise and alpha the controller is told) are drawn on these lattices, not continuously:
 # each new setting costs the control core 0.1-0.3 s of latch-quantile computation, in the
-# driver and again in every worker that meets it (the full form has about 860 settings).
+# driver and again in every worker that meets it (the full form has about 440 settings).
 # k, D, epsilon, friction and the contact phase, which it does not depend on, are continuous.
 LATTICE = {
     "v_close_mm_s": 1.0,
     "noise_scale": 0.25,
-    "told_sigma_factor": 0.125,
-    "told_alpha_factor": 0.25,
+    "told_sigma_factor": 0.25,
+    "told_alpha_factor": 0.4,
+    "alpha_slack": 0.5,  # broad: told alpha from 1 to k / k_min in these steps
 }
 
 
@@ -216,7 +217,7 @@ def draw_trials(d: DesignConfig, trial: TrialConfig) -> list[TrialConfig]:
             told = {"noise_scale": _on_lattice(p[3], ranges["noise"], LATTICE["noise_scale"])}
             if name == "broad":  # alpha told too large by up to the slack k / k_min allows
                 slack = (1.0, k / k_min)
-                told["told_alpha_factor"] = _on_lattice(p[5], slack, LATTICE["told_alpha_factor"])
+                told["told_alpha_factor"] = _on_lattice(p[5], slack, LATTICE["alpha_slack"])
             elif name == "miscalibration":
                 ts, ta = LATTICE["told_sigma_factor"], LATTICE["told_alpha_factor"]
                 told["told_sigma_factor"] = _on_lattice(p[5], ranges["ts"], ts)

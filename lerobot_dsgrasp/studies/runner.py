@@ -110,7 +110,9 @@ def run_sweep(
         want_trace = i in traced
         if key in done and not (want_trace and not store.trace_path(key).exists()):
             continue
-        todo.append((i, key, dataclasses.replace(tc, record_trace=want_trace)))
+        if want_trace != tc.record_trace:  # (a replace checks the whole config again)
+            tc = dataclasses.replace(tc, record_trace=want_trace)
+        todo.append((i, key, tc))
     n_resumed = len(trials) - len(todo)
     fingerprint = code_fingerprint()
     todo_keys = {key for _, key, _ in todo}
