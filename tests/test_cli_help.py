@@ -11,7 +11,15 @@ BIN = Path(sys.executable).parent
 
 
 @pytest.mark.parametrize(
-    "script", ["dsgrasp-sweep", "dsgrasp-audit", "dsgrasp-calibrate-noise", "dsgrasp-trial"]
+    "script",
+    [
+        "dsgrasp-sweep",
+        "dsgrasp-audit",
+        "dsgrasp-calibrate-noise",
+        "dsgrasp-trial",
+        "dsgrasp-certify",
+        "dsgrasp-plan",
+    ],
 )
 def test_console_script_help(script):
     out = subprocess.run([BIN / script, "--help"], capture_output=True, text=True, timeout=120)

@@ -211,28 +211,15 @@ def robustness_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
 
     def scatter(ax, pts, x, y, title, xlabel, ylabel):
-        ok = [r for r in pts if not exceeded(r) and not r["damage"]]
-        dmg = [r for r in pts if r["damage"] and not exceeded(r)]
-        exc = [r for r in pts if exceeded(r)]
-        ax.scatter(
-            [x(r) for r in ok], [y(r) for r in ok], s=8, c="tab:blue", label=f"held ({len(ok)})"
+        kinds = (
+            ("held", "tab:blue", "o", 8, lambda r: not exceeded(r) and not r["damage"]),
+            ("damage", "tab:orange", "s", 18, lambda r: r["damage"] and not exceeded(r)),
+            ("exceeded", "tab:red", "x", 30, exceeded),
         )
-        ax.scatter(
-            [x(r) for r in dmg],
-            [y(r) for r in dmg],
-            s=18,
-            c="tab:orange",
-            marker="s",
-            label=f"damage ({len(dmg)})",
-        )
-        ax.scatter(
-            [x(r) for r in exc],
-            [y(r) for r in exc],
-            s=30,
-            c="tab:red",
-            marker="x",
-            label=f"exceeded ({len(exc)})",
-        )
+        for label, color, marker, size, keep in kinds:
+            sel = [r for r in pts if keep(r)]
+            xs, ys = [x(r) for r in sel], [y(r) for r in sel]
+            ax.scatter(xs, ys, s=size, c=color, marker=marker, label=f"{label} ({len(sel)})")
         ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
         ax.legend(fontsize=8)
 
