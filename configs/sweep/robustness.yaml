@@ -36,6 +36,6 @@ trial:
   hold_law: budget                # the certified law
   k_min_n_per_m: 2000
   k_max_n_per_m: 10000
-  v_persist_mm_s: 0.25
+  v_persist_mm_s: 0.2             # the certified close's slow window (the default)
   # the design sets every trial's epsilon at or above its certified floor (and refuses below)
   damage_strain_pct: 3.5          # damage above the largest epsilon drawn: exceedance is the test
