@@ -253,10 +253,26 @@ def test_torn_last_line_is_rerun_not_fatal(tmp_path):
     CALLS.clear()
     out = run_sweep(cfg, trial_fn=counting_trial)
     assert len(CALLS) == 1 and len(out.rows) == 3
-    # the rerun trial went onto a line of its own, not onto the torn fragment
+    # the fragment is gone and the rerun trial went onto a line of its own
+    text = path.read_text()
+    assert text.endswith("\n") and lines[-1][:20] not in text
+    assert sorted(json.loads(line)["key"] for line in text.splitlines()) == sorted(
+        json.loads(line)["key"] for line in lines
+    )
     CALLS.clear()
     again = run_sweep(cfg, trial_fn=counting_trial)
     assert CALLS == [] and again.n_resumed == 3
+
+
+def test_a_whole_last_row_without_its_newline_is_kept(tmp_path):
+    cfg = small(tmp_path, methods=["strain"], epsilon_pct=[1.4], k_n_per_m=[4000.0])
+    run_sweep(cfg, trial_fn=fake_trial)
+    path = tmp_path / "out" / "trials.jsonl"
+    before = path.read_text()
+    path.write_text(before.rstrip("\n"))  # killed between the row and its newline
+    CALLS.clear()
+    assert run_sweep(cfg, trial_fn=counting_trial).n_resumed == 3
+    assert CALLS == [] and path.read_text() == before
 
 
 def test_changed_grid_runs_only_new_points_and_reports_only_the_grid(tmp_path):

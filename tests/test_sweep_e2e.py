@@ -93,6 +93,8 @@ def test_ctrl_c_mid_sweep_keeps_finished_trials_and_resume_skips_them(tmp_path, 
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a shell's background job may start it with SIGINT ignored; this child must take it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     jsonl = out / "trials.jsonl"
     deadline = time.monotonic() + 120

@@ -15,8 +15,20 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
+INTERRUPTED = "dsgrasp-plan: interrupted; rerun the same command to resume"
+
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit 0 (a safe cell found), 1 (none), 2 (a bad config), 130 (interrupted, at any point,
+    with the resume hint and no traceback)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(INTERRUPTED, file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     from lerobot_dsgrasp.cli.parsing import parse_config
     from lerobot_dsgrasp.cli.sweep import parse_args as parse_sweep
     from lerobot_dsgrasp.studies.config import expand_trials
@@ -41,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     result = plan(cfg, lambda a: parse_sweep(a)[0])
     if result.outcome.interrupted:
-        print("dsgrasp-plan: interrupted; rerun the same command to resume", file=sys.stderr)
+        print(INTERRUPTED, file=sys.stderr)
         return 130
     print("\n".join(summary_lines(result)))
     return 0 if result.recommended is not None else 1

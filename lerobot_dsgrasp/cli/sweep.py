@@ -100,7 +100,20 @@ def parse_args(argv: Sequence[str] | None = None):
     return cfg, dry_run
 
 
+RESUME_HINT = "rerun the same command to resume; finished trials are not redone"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """The entry point: exit 0, 1 (a trial raised), 2 (a bad config) or 130 (interrupted, at
+    any point: imports, the trials, the reports; always with the resume hint, no traceback)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(f"dsgrasp-sweep: interrupted; {RESUME_HINT}", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if "-h" in args or "--help" in args:
         print(__doc__.strip() + "\n\npresets: " + ", ".join(available_presets()) + "\n")

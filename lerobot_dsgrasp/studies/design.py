@@ -158,8 +158,9 @@ def _ceil_pct(x_pct: float) -> float:
 
 # The settings the certified floor's latch model depends on (docs/method.md: closing speed,
 # the noise and alpha the controller is told) are drawn on these lattices, not continuously:
-# each new setting costs the control core 0.1-0.3 s of latch-quantile computation, in the
-# driver and again in every worker that meets it (the full form has about 440 settings).
+# each new setting costs the control core 0.13-0.23 s of CPU of latch-quantile computation
+# (2 to 6 mm/s), in the driver and again in every worker that meets it (the full form has
+# about 440 settings, the quick form 109).
 # k, D, epsilon, friction and the contact phase, which it does not depend on, are continuous.
 LATTICE = {
     "v_close_mm_s": 1.0,

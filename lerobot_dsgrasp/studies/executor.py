@@ -24,7 +24,9 @@ import concurrent.futures as cf
 import importlib.util
 import multiprocessing as mp
 import os
+import select
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -95,12 +97,49 @@ def check_executor(prefix: str, name: object, ray_address: object) -> None:
         )
 
 
-def _ignore_sigint(setup: Setup | None) -> None:
+def _init_worker(driver_pid: int, setup: Setup | None) -> None:
     # Ctrl-C goes to the whole process group; only the driver handles it, so a worker never
     # dies half-way through a call and the driver decides what is kept.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    end_with(driver_pid)
     if setup is not None:
         setup[0](*setup[1])
+
+
+def end_with(pid: int) -> None:
+    """End this process the moment process `pid` (the driver) has ended, however it ended.
+
+    A pool worker waits on the call queue, whose write end every worker holds as well, so a
+    SIGKILLed driver never gives it end-of-file: without this the workers live on, holding the
+    forkserver's alive pipe and the resource tracker's (both then stay too, about 0.9 GB). A
+    daemon thread waits on a pidfd of the driver (or polls where there is none) and exits.
+    """
+    try:
+        fd = os.pidfd_open(pid)
+    except ProcessLookupError:
+        os._exit(1)
+    except (AttributeError, OSError):  # no pidfd (not Linux >= 5.3): poll
+        fd = None
+
+    def watch() -> None:
+        if fd is not None:
+            select.select([fd], [], [])
+        else:
+            while _alive(pid):
+                time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="dsgrasp-driver-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class LocalExecutor:
@@ -126,8 +165,8 @@ class LocalExecutor:
             self._pool = cf.ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=ctx,
-                initializer=_ignore_sigint,
-                initargs=(self.setup,),
+                initializer=_init_worker,
+                initargs=(os.getpid(), self.setup),
             )
         return self
 

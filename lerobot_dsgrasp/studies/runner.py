@@ -103,6 +103,7 @@ def run_sweep(
         store.reset()
     _write_config(cfg, out_dir)
 
+    store.drop_torn_tail()  # a kill's half line: cut off, so the file is whole rows again
     done = store.load()
     traced = trace_indices(len(trials), cfg.n_traces)
     todo: list[tuple[int, str, TrialConfig]] = []
@@ -179,9 +180,13 @@ def run_sweep(
     )
     if interrupted:
         return outcome
-    report.write_csv(rows, out_dir / TRIALS_CSV)
-    if write_reports:
-        outcome.report_files = report.write_reports(cfg, rows, out_dir, store.trace_dir)
+    try:
+        report.write_csv(rows, out_dir / TRIALS_CSV)
+        if write_reports:
+            outcome.report_files = report.write_reports(cfg, rows, out_dir, store.trace_dir)
+    except KeyboardInterrupt:  # the trials are on disk; a rerun runs none and writes these
+        outcome.interrupted = True
+        outcome.notes.append("interrupted while writing the reports; no trial was lost")
     return outcome
 
 

@@ -122,6 +122,30 @@ class ResultStore:
             rows[row["key"]] = row
         return rows
 
+    def drop_torn_tail(self) -> bool:
+        """Mend a last line a kill cut short (no final newline): a whole row gets its newline,
+        a fragment is cut off, so the file holds whole rows only (that trial runs again).
+        True if the file was changed. A sweep calls it before resuming; load() alone reads."""
+        if not self.path.exists():
+            return False
+        data = self.path.read_bytes()
+        if not data or data.endswith(b"\n"):
+            return False
+        cut = data.rfind(b"\n") + 1
+        try:
+            row = json.loads(data[cut:])
+            whole = isinstance(row, dict) and "key" in row
+        except ValueError:
+            whole = False
+        with self.path.open("r+b") as f:
+            if whole:
+                f.seek(0, 2)
+                f.write(b"\n")
+            else:
+                f.truncate(cut)
+        self._torn_tail = False
+        return True
+
     def append(self, row: dict[str, Any]) -> None:
         # One line per trial, handed to the OS at once: a killed or interrupted sweep keeps
         # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
@@ -151,8 +175,12 @@ class ResultStore:
     def save_trace(self, key: str, trace: dict[str, np.ndarray]) -> None:
         self.trace_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.trace_dir / f"{key}.tmp.npz"
-        np.savez_compressed(tmp, **{k: np.asarray(v) for k, v in trace.items()})
-        tmp.replace(self.trace_path(key))
+        try:
+            np.savez_compressed(tmp, **{k: np.asarray(v) for k, v in trace.items()})
+            tmp.replace(self.trace_path(key))
+        except BaseException:  # Ctrl-C mid-write included: no half file left behind
+            tmp.unlink(missing_ok=True)
+            raise
 
     def reset(self) -> None:
         self.path.unlink(missing_ok=True)

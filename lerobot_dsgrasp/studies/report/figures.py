@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .cells import aggregate, fmt_eps, report_label, to_float
+from .files import save_figure
 from .floor import analytic_floor_fit, bound_table, floor_fits
 
 
@@ -61,9 +62,7 @@ def heatmap_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
                     )
         fig.colorbar(im, ax=ax, fraction=0.046)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def floor_png(
@@ -127,9 +126,7 @@ def floor_png(
     ax.legend(fontsize=8)
     ax.set_title("detection floor vs closing speed")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def bound_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
@@ -163,9 +160,7 @@ def bound_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     ax.legend(fontsize=8)
     ax.set_title("certified bound: measured vs predicted (dotted: ε)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 # Trace keys in the order we try them; the trial module documents its own names.
@@ -241,6 +236,4 @@ def trace_png(trace: dict[str, np.ndarray], row: dict[str, Any], path: Path) -> 
         fontsize=10,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)

@@ -22,6 +22,8 @@ import numpy as np
 from lerobot_dsgrasp.studies.certificate import clopper_pearson_upper
 from lerobot_dsgrasp.studies.design import stratum_of
 
+from .files import save_figure
+
 EPS_BIN_PCT = 0.25  # width of the safe region's epsilon bins
 CERTIFIED = ("corner", "broad")
 
@@ -253,9 +255,7 @@ def robustness_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     )
     axes[2].axvline(1.0, color="k", ls="--", lw=0.8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 __all__ = [

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from .cells import Cell, Setting, aggregate, nanmean, setting_of
+from .files import replacing
 
 
 def _pct(x: float) -> str:
@@ -123,7 +124,7 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
         for k in r:
             if k not in fieldnames:
                 fieldnames.append(k)
-    with path.open("w", newline="") as f:
+    with replacing(path) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fieldnames)
         w.writeheader()
         for r in rows:

@@ -13,6 +13,7 @@ from lerobot_dsgrasp.studies import paper_reference as ref
 
 from .comparison import comparison_markdown
 from .figures import bound_png, floor_png, heatmap_png, trace_png
+from .files import write_text
 from .floor import bound_markdown, floor_fit_markdown, floor_fits
 from .robustness import robustness_markdown, robustness_png
 from .tables import details_markdown, table1_markdown, table2_markdown
@@ -74,5 +75,4 @@ def write_reports(
 
 
 def _write(path: Path, text: str) -> Path:
-    path.write_text(text)
-    return path
+    return write_text(path, text)
