@@ -20,6 +20,8 @@ BIN = Path(sys.executable).parent
         "dsgrasp-trial",
         "dsgrasp-certify",
         "dsgrasp-plan",
+        "dsgrasp-attach",
+        "dsgrasp-friction",
     ],
 )
 def test_console_script_help(script):

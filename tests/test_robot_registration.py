@@ -58,7 +58,8 @@ def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
     assert isinstance(robot, SO101Dsgrasp)
     assert robot.name == "so101_dsgrasp"
     assert not robot.is_connected
-    assert "dsgrasp.strain_hat" in robot.observation_features
+    # the default state is so101_follower's: the six joint positions, as a policy expects
+    assert set(robot.observation_features) == set(robot.action_features)
     assert set(robot.action_features) == {
         f"{m}.pos"
         for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -68,7 +69,7 @@ def test_make_robot_from_config_builds_the_hardware_robot(tmp_path):
 def test_make_robot_from_config_builds_the_sim_robot():
     robot = make_robot_from_config(SO101DsgraspSimConfig(id="s"))
     assert isinstance(robot, SO101DsgraspSim) and robot.name == "so101_dsgrasp_sim"
-    assert "dsgrasp.true_strain" in robot.observation_features
+    assert "dsgrasp.true_strain" not in robot.observation_features
 
 
 @dataclass
@@ -101,5 +102,7 @@ def test_yaml_with_an_invalid_field_is_refused(tmp_path):
     path.write_text("robot:\n  type: so101_dsgrasp\n  port: /dev/x\n  controller: gentle\n")
     with pytest.raises(Exception) as info:
         draccus.parse(_Holder, config_path=str(path), args=[])
-    # draccus wraps our ValueError; the traceback a user sees shows it as the cause.
-    assert "controller='gentle' is invalid" in str(info.value.__cause__)
+    # our error, named from the root of the config (robots/config_errors.py): a DecodingError,
+    # which LeRobot's parser prints as its one `error:` line
+    assert str(info.value).startswith("robot.controller='gentle' is invalid: expected one of")
+    assert isinstance(info.value, draccus.utils.DecodingError)

@@ -62,7 +62,9 @@ def test_miscalibration_changes_what_the_controller_is_told_only():
 @pytest.mark.parametrize("name", ["noise_scale", "told_sigma_factor", "told_alpha_factor"])
 @pytest.mark.parametrize("value", [0.0, 20.0, float("nan")])
 def test_miscalibration_fields_are_checked(name, value):
-    with pytest.raises(ValueError, match=rf"TrialConfig\.{name}=.* accepted: a factor in"):
+    with pytest.raises(
+        ValueError, match=rf"^{name}=.* is invalid: expected a number in \[0.1, 10\]"
+    ):
         dataclasses.replace(BASE, **{name: value})
 
 

@@ -1,9 +1,11 @@
 """Read a local LeRobot dataset back, offline and read-only, as per-episode named columns.
 
 LeRobot stores every float observation of a robot in `observation.state`, with the names of
-its components in the feature's `names`; the dsgrasp telemetry lives there (`gripper.effort`,
-`dsgrasp.*`). Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of
-its parquet table, so video files are never decoded and nothing is written into `root`.
+its components in the feature's `names`. The dsgrasp telemetry (`gripper.effort`, `dsgrasp.*`)
+lives there in datasets recorded with `telemetry_in_state: true` (and older ones); by default
+it is in the robot's telemetry sidecar, which `audit/telemetry.py` aligns to these episodes.
+Reading goes through `LeRobotDataset(repo_id, root=...)` and the numpy view of its parquet
+table, so video files are never decoded and nothing is written into `root`.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ import numpy as np
 
 STATE = "observation.state"
 ACTION = "action"
+# The telemetry dsgrasp-attach writes into a copy of a dataset: its own feature, outside what
+# policies read (LeRobot makes policy inputs of observation.* features only).
+TELEMETRY = "dsgrasp.telemetry"
 
 
 class DatasetError(ValueError):
@@ -31,6 +36,9 @@ class EpisodeTrace:
     fps: float
     state: dict[str, np.ndarray]
     action: dict[str, np.ndarray] = field(default_factory=dict)
+    # -1 when closing lowers gripper.pos, +1 when it raises it: the robot's jaw mapping when a
+    # telemetry sidecar gave it (audit/telemetry.py), else None (read off the data).
+    close_dir: float | None = None
 
     def __len__(self) -> int:
         return len(next(iter(self.state.values()))) if self.state else 0
@@ -48,6 +56,8 @@ class DatasetInfo:
     total_episodes: int
     state_names: list[str]
     action_names: list[str]
+    # Names of the dsgrasp.telemetry feature (a dsgrasp-attach copy), merged into the traces.
+    telemetry_names: list[str] = field(default_factory=list)
 
 
 def _names(feature: dict, key: str, root: Path) -> list[str]:
@@ -103,6 +113,7 @@ def load_dataset(
         )
     state_names = _names(features[STATE], STATE, root)
     action_names = _names(features[ACTION], ACTION, root) if ACTION in features else []
+    telemetry_names = _names(features[TELEMETRY], TELEMETRY, root) if TELEMETRY in features else []
     data_dir = root / "data"
     if not data_dir.is_dir() or not any(data_dir.rglob("*.parquet")):
         raise DatasetError(f"{root}: no episode data (data/**/*.parquet is missing)")
@@ -136,6 +147,7 @@ def load_dataset(
         ds = LeRobotDataset(repo_id, root=root, episodes=episodes, video_backend="pyav")
         table = ds.hf_dataset.with_format("numpy")
         columns = [STATE, "episode_index"] + ([ACTION] if action_names else [])
+        columns += [TELEMETRY] if telemetry_names else []
         data = table.select_columns(columns)[:]
     except DatasetError:
         raise
@@ -150,15 +162,21 @@ def load_dataset(
     action = None
     if action_names:
         action = np.asarray(data[ACTION], dtype=np.float64).reshape(-1, len(action_names))
+    telemetry = None
+    if telemetry_names:
+        telemetry = np.asarray(data[TELEMETRY], dtype=np.float64).reshape(-1, len(telemetry_names))
     ep_index = np.asarray(data["episode_index"])
     traces = []
     for ep in np.unique(ep_index):
         rows = ep_index == ep
+        attached = {}
+        if telemetry is not None:
+            attached = {n: telemetry[rows, i] for i, n in enumerate(telemetry_names)}
         traces.append(
             EpisodeTrace(
                 episode_index=int(ep),
                 fps=float(info["fps"]),
-                state={n: state[rows, i] for i, n in enumerate(state_names)},
+                state={**attached, **{n: state[rows, i] for i, n in enumerate(state_names)}},
                 action={}
                 if action is None
                 else {n: action[rows, i] for i, n in enumerate(action_names)},
@@ -172,5 +190,6 @@ def load_dataset(
         total_episodes=int(info.get("total_episodes", len(traces))),
         state_names=state_names,
         action_names=action_names,
+        telemetry_names=telemetry_names,
     )
     return meta, traces

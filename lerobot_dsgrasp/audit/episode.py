@@ -132,12 +132,12 @@ def require_telemetry(state_names: list[str], root: object = "") -> None:
     if not missing:
         return
     hint = (
-        "it was recorded without the effort channel (plain so101_follower, or "
-        "telemetry_in_state=false); use the replay audit (dsgrasp-audit --replay.enabled=true) "
-        "to replay its gripper commands onto so101_dsgrasp_sim"
+        "the telemetry of a dsgrasp robot's recording is in its telemetry sidecar "
+        "(lerobot_dsgrasp.audit.telemetry.attach_telemetry aligns it); a plain so101_follower "
+        "recording has none: use the replay audit (dsgrasp-audit --replay.enabled=true) to "
+        "replay its gripper commands onto so101_dsgrasp_sim"
         if tm.EFFORT in missing
-        else "record with --robot.type=so101_dsgrasp or so101_dsgrasp_sim and "
-        "telemetry_in_state=true"
+        else "record with --robot.type=so101_dsgrasp or so101_dsgrasp_sim"
     )
     raise DatasetError(
         f"{root}: observation.state lacks {', '.join(missing)}; {hint}. "
@@ -148,9 +148,11 @@ def require_telemetry(state_names: list[str], root: object = "") -> None:
 def close_direction(trace: EpisodeTrace) -> float:
     """-1 when closing lowers gripper.pos (stock SO-101), +1 when it raises it.
 
-    Read off the data: the jaw gap shrinks while closing, so the sign of d(pos) * d(gap)
-    tells which way is closed.
+    The robot's jaw mapping when the sidecar gave it; else read off the data: the jaw gap
+    shrinks while closing, so the sign of d(pos) * d(gap) tells which way is closed.
     """
+    if trace.close_dir is not None:
+        return trace.close_dir
     if not trace.has(POS, tm.GAP_MM):
         return -1.0
     dp = np.diff(trace.state[POS])
@@ -174,7 +176,7 @@ def grasp_segments(trace: EpisodeTrace) -> list[tuple[int, int, int]]:
     first = np.flatnonzero(active & ~np.concatenate([[False], active[:-1]]))
     ends = np.flatnonzero(active & ~np.concatenate([active[1:], [False]])) + 1
     starts = np.maximum(first - 1, 0)
-    spans = list(starts[1:]) + [n]
+    spans = list(starts[1:]) + [n] if len(starts) else []  # no active frame: no grasp
     return [(int(s), int(e), int(sp)) for s, e, sp in zip(starts, ends, spans, strict=True)]
 
 

@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
 )
 from lerobot_dsgrasp.gripper.calibration import (
     EffortCalibration,
@@ -84,9 +85,18 @@ class DsgraspGripperConfig:
     # percent (below epsilon_open_below_pct opens to open_pos), so a policy picks how gently
     # to grasp and every value it can emit is certified (paper 6.6). Needs controller=strain.
     gripper_action_mode: str = "position"
-    # Put the controller telemetry (gripper.effort, dsgrasp.*) into the observation; false
-    # leaves only <motor>.pos (and cameras) for policies that do not expect it.
-    telemetry_in_state: bool = True
+    # Put the controller telemetry (gripper.effort, dsgrasp.*) into the observation, hence into
+    # a dataset's observation.state. Default false: the state is the six <motor>.pos (as
+    # so101_follower records them), what a policy may see and lerobot-rollout passes on; the
+    # telemetry goes to the sidecar below. The simulation's ground truth never enters the state.
+    telemetry_in_state: bool = False
+    # The telemetry sidecar (lerobot_dsgrasp.gripper.sidecar): one folder per session (connect
+    # to disconnect) with a manifest and every tick's state, action and telemetry, which
+    # dsgrasp-audit aligns to a dataset's episodes. telemetry_dir None: the default root,
+    # $HF_LEROBOT_HOME/dsgrasp_telemetry (~/.cache/huggingface/lerobot/dsgrasp_telemetry),
+    # which dsgrasp-audit also searches by itself.
+    telemetry_sidecar: bool = True
+    telemetry_dir: str | None = None
     # The grasp controller itself; `controller` above sets its method.
     control: ControllerConfig = field(default_factory=ControllerConfig)
     # Dead-band around the jaw position (LeRobot 0-100 units): a request must be this much
@@ -115,6 +125,7 @@ class DsgraspGripperConfig:
         return cal
 
     def _validate_gripper(self) -> None:
+        check_types(self, DsgraspGripperConfig)
         require_choice("controller", self.controller, CONTROLLERS)
         require_choice("gripper_action_mode", self.gripper_action_mode, ACTION_MODES)
         if self.gripper_action_mode == "epsilon" and self.controller != "strain":
@@ -130,11 +141,12 @@ class DsgraspGripperConfig:
             )
         if self.controller != "off":
             self.control.method = self.controller
-        require_non_negative("open_deadband", self.open_deadband, "gripper units")
+        require_in_range("open_deadband", self.open_deadband, 0.0, 100.0, "gripper units", False)
         require_in_range("epsilon_open_below_pct", self.epsilon_open_below_pct, 0.0, 20.0, "%")
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
+        check_finite(self, DsgraspGripperConfig)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:
         """The gate this config describes; errors from the controller name their field."""

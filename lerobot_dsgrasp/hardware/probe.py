@@ -115,6 +115,14 @@ def robot_flags(config) -> str:
     return " ".join(flags)
 
 
+def observe(robot) -> dict:
+    """The observation with the controller telemetry of the same tick: in the observation
+    with telemetry_in_state (as the probe connects), else from robot.telemetry (the dsgrasp
+    robots report it there whatever the state holds)."""
+    obs = robot.get_observation()
+    return {**getattr(robot, "telemetry", {}), **obs}
+
+
 class Ticker:
     """One control tick: observe, send the gripper request (the arm held), pace if asked."""
 
@@ -123,7 +131,7 @@ class Ticker:
         self.pace = pace
         self.period = float(robot.config.control.control_period_s)
         self._next: float | None = None
-        obs = robot.get_observation()
+        obs = observe(robot)
         self.arm = {j: float(obs[f"{j}.pos"]) for j in ARM}
         self.obs = obs
 
@@ -133,7 +141,7 @@ class Ticker:
             if self._next is not None and now < self._next:
                 time.sleep(self._next - now)
             self._next = max(now, self._next or now) + self.period
-        obs = self.robot.get_observation()
+        obs = observe(self.robot)
         arm = self.arm if arm is None else arm
         self.robot.send_action({**{f"{j}.pos": v for j, v in arm.items()}, GRIPPER_POS: gripper})
         self.obs = obs

@@ -18,6 +18,7 @@ from .protocol import (
     Method,
     Operator,
     ProtocolConfig,
+    TrialFaulted,
     damage_score_from_strain,
 )
 from .records import TrialRecord
@@ -52,7 +53,8 @@ class TrialRunner:
             if cfg.open_request is not None
             else float(getattr(rcfg, "open_pos", 50.0))
         )
-        self.simulated = tm.TRUE_STRAIN in robot.observation_features
+        # The simulation reports its ground truth in robot.telemetry (never as an observation).
+        self.simulated = tm.TRUE_STRAIN in getattr(robot, "telemetry", {})
         self._next_t: float | None = None
         self.obs: dict = {}
 
@@ -64,7 +66,10 @@ class TrialRunner:
         """
         if self.cfg.pace and not self.simulated:
             self._pace()
-        obs = self.obs = self.robot.get_observation()
+        obs = self.robot.get_observation()
+        if self.simulated:  # the ground truth the simulation's damage score reads
+            obs = {**obs, **{k: v for k, v in self.robot.telemetry.items() if k not in obs}}
+        self.obs = obs
         if arm is None:
             arm = self._pose()
         action = {**{f"{j}.pos": float(v) for j, v in arm.items()}, GRIPPER_POS: float(gripper)}
@@ -168,6 +173,17 @@ class TrialRunner:
             for i in range(cfg.return_ticks)
         ]
 
+        faulty = sum(
+            o.get(tm.FAULT, 0.0) > 0.5 or o.get(tm.POSITION_STALE, 0.0) > 0.5
+            for o in timeline + hold + lift + top + release
+        )
+        if faulty:
+            raise TrialFaulted(
+                f"trial {method.label}/{label}/seed {seed} ran through {faulty} ticks of rejected"
+                " samples (bus faults; the object was held through them and the gripper has "
+                "opened): it is not recorded, its metrics would read held values; check the "
+                "bus, then rerun the same command to resume"
+            )
         f_hold = np.array([o[tm.FORCE_HAT] for o in hold])
         r_hold = np.array([o[tm.STRAIN_HAT] for o in hold])
         f_top = np.array([o[tm.FORCE_HAT] for o in top])

@@ -42,7 +42,8 @@ class SweepOutcome:
     interrupted: bool = False
     report_files: list[Path] = field(default_factory=list)
     n_stale: int = 0  # resumed trials computed by other simulation/controller code
-    notes: list[str] = field(default_factory=list)  # what the executor has to say (retries)
+    # what the executor has to say (retries), then what a report prints (e.g. targets)
+    notes: list[str] = field(default_factory=list)
     design: bool = False  # trials drawn by a design: a per-stratum digest, not per cell
 
 
@@ -184,6 +185,11 @@ def run_sweep(
         report.write_csv(rows, out_dir / TRIALS_CSV)
         if write_reports:
             outcome.report_files = report.write_reports(cfg, rows, out_dir, store.trace_dir)
+            if "realistic" in cfg.reports and rows:
+                from .report.realistic import target_lines
+                from .report.writer import joined_rows
+
+                outcome.notes.extend(target_lines([*rows, *joined_rows(cfg)[0]]))
     except KeyboardInterrupt:  # the trials are on disk; a rerun runs none and writes these
         outcome.interrupted = True
         outcome.notes.append("interrupted while writing the reports; no trial was lost")
@@ -233,13 +239,13 @@ def summary_lines(outcome: SweepOutcome) -> list[str]:
             f"warning: {outcome.n_stale} resumed trial(s) were computed by other simulation or "
             "controller code than this one; rerun with --resume=false to recompute them"
         )
-    lines.extend(outcome.notes)
     if outcome.design:
         from .report.robustness import digest_lines
 
         lines.extend(digest_lines(outcome.rows))
     else:
         lines.extend(report.digest_lines(outcome.rows))
+    lines.extend(outcome.notes)
     lines.append(f"results: {outcome.out_dir}")
     for p in outcome.report_files:
         lines.append(f"  {p.relative_to(outcome.out_dir)}")

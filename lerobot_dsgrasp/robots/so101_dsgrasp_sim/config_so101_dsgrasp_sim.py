@@ -10,21 +10,29 @@ multi-episode recording is a series of independent grasps. Run it at 50 Hz
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from lerobot.robots.config import RobotConfig
 
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
     require_choice,
     require_in_range,
     require_int_at_least,
-    require_non_negative,
-    require_positive,
+    require_int_in_range,
 )
 from lerobot_dsgrasp.gripper.calibration import check_units
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import build_controller
+from lerobot_dsgrasp.sim.contact import CONTACT_SETTINGS
 from lerobot_dsgrasp.sim.effort import get_preset
+
+from ..so101_dsgrasp.config_so101_dsgrasp import check_max_relative_target
+
+OBJECT_SHAPES = ("cube", "bar")
 
 EFFORT_PRESETS = ("paper", "feetech")
 # Drawn per grasp when object_diameter_mm is None (paper 4.1).
@@ -45,6 +53,15 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     object_mass_kg: float = 0.05
     object_friction: float = 5.0
     table_friction: float = 0.0  # the scene's default: see lerobot_dsgrasp.sim.scene
+    # "cube", or "bar": a D x object_length_mm x D box across the jaws (None: 1.6 D)
+    object_shape: str = "cube"
+    object_length_mm: float | None = None
+    # The respawned object starts this far from the fixed pad (plus 20 um), so the moving pad
+    # pushes it that far across the table first; must stay below respawn_opening_mm.
+    object_push_mm: float = 0.0
+    # Friction settings of the scene by name (lerobot_dsgrasp.sim.contact): "paper" (the
+    # reproduction's) or "realistic" (MuJoCo's slip guidance; docs/results.md).
+    contact: str = "paper"
     # Seed of the first grasp; grasp i uses the pair (seed, i): effort noise and drawn size.
     seed: int = 0
     # Effort model: "paper" (amperes, sigma 0.003 A) matches the default `control`;
@@ -62,33 +79,70 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     realtime: bool = False
     # Open MuJoCo's passive viewer (needs a display).
     viewer: bool = False
-    # Add a rendered RGB image to the observation (needs an OpenGL backend, e.g. MUJOCO_GL=egl).
+    # Add a rendered RGB image to the observation. Rendering is offscreen: MUJOCO_GL=egl is
+    # chosen by itself where Mesa's EGL is installed (else osmesa); set MUJOCO_GL to override.
     camera: bool = False
     camera_key: str = "front"
     camera_width: int = 128
     camera_height: int = 96
     camera_name: str | None = None  # a camera of the model; None: a free camera on the grasp
+    # What the camera draws. Shadows and multisampling (MSAA samples) cost render time; the
+    # arm's visual meshes (348 k triangles) cost tens of ms a frame without a GPU, so by default
+    # its collision primitives stand in for them (see benchmarks/bench_robot.py).
+    camera_shadows: bool = False
+    camera_meshes: bool = False
+    camera_samples: int = 0
+    # As the so101_follower field: clip each goal to this step around the present position
+    # (degrees for the arm, 0-100 units for the gripper); the gripper is never clipped closed.
+    max_relative_target: float | dict[str, float] | None = None
 
     def __post_init__(self) -> None:
+        check_types(self)
+        if isinstance(self.calibration_dir, str):  # LeRobot's Robot wants a Path
+            self.calibration_dir = Path(self.calibration_dir).expanduser()
         super().__post_init__()
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)
-        cal = self._resolve_sensor(_preset_sensor(self.effort_preset))
+        cal = self._resolve_sensor(
+            _preset_sensor(self.effort_preset, not self.control.close_during_warmup)
+        )
         require_choice("effort_preset", self.effort_preset, EFFORT_PRESETS)  # maybe calibrated
         preset = get_preset(self.effort_preset)
         if cal is not None:
             check_units(cal, preset.units, "effort_preset", self.effort_preset)
         self._validate_gripper()
         self._check_sensor_matches(preset)
-        require_positive("object_k_n_per_m", self.object_k_n_per_m, "N/m")
+        # MuJoCo's soft contact is stable to about 1e6 N/m at the scene's 2 ms step
+        require_in_range("object_k_n_per_m", self.object_k_n_per_m, 0.0, 1e6, "N/m")
         if self.object_diameter_mm is not None:
             require_in_range("object_diameter_mm", self.object_diameter_mm, 30.0, 50.0, "mm", False)
         require_in_range("object_mass_kg", self.object_mass_kg, 0.0, 1.0, "kg")
-        require_positive("object_friction", self.object_friction)
-        require_non_negative("table_friction", self.table_friction)
+        require_in_range("object_friction", self.object_friction, 0.0, 100.0)
+        require_in_range("table_friction", self.table_friction, 0.0, 100.0, "", False)
         require_int_at_least("seed", self.seed, 0)
+        require_choice("object_shape", self.object_shape, OBJECT_SHAPES)
+        if self.object_length_mm is not None:
+            require_in_range("object_length_mm", self.object_length_mm, 30.0, 150.0, "mm", False)
+        require_in_range("object_push_mm", self.object_push_mm, 0.0, 30.0, "mm", False)
+        if self.object_push_mm >= self.respawn_opening_mm:
+            raise ValueError(
+                f"object_push_mm={self.object_push_mm!r} is invalid: expected below "
+                f"respawn_opening_mm ({self.respawn_opening_mm:g} mm), so the object fits"
+            )
+        require_choice("contact", self.contact, tuple(CONTACT_SETTINGS))
         require_in_range("respawn_opening_mm", self.respawn_opening_mm, 0.0, 30.0, "mm")
-        require_int_at_least("camera_width", self.camera_width, 8)
-        require_int_at_least("camera_height", self.camera_height, 8)
+        # the renderer's offscreen buffer is MuJoCo's default 640 x 480
+        require_int_in_range("camera_width", self.camera_width, 8, 640)
+        require_int_in_range("camera_height", self.camera_height, 8, 480)
+        require_int_in_range("camera_samples", self.camera_samples, 0, 16)
+        if not self.camera_key.strip():
+            raise ValueError("camera_key='' is invalid: expected a name for the image feature")
+        check_max_relative_target(self.max_relative_target)
+        if self.model_path is not None and not Path(self.model_path).expanduser().is_file():
+            raise ValueError(
+                f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
+                "or null for the Menagerie model of so101-nexus"
+            )
+        check_finite(self)
         if self.control.control_period_s != 0.02:
             raise ValueError(
                 f"control.control_period_s={self.control.control_period_s!r} is invalid for "
@@ -131,13 +185,23 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         return self.control.control_period_s
 
 
-def _preset_sensor(name: str) -> dict[str, float]:
-    """The simulated sensor's own numbers, for the controller fields left at a default."""
+def _preset_sensor(name: str, baseline_at_rest: bool = False) -> dict[str, float]:
+    """The simulated sensor's own numbers, for the controller fields left at a default.
+
+    With the baseline taken at rest (close_during_warmup false, as on hardware) the reading
+    while closing free sits the drive's closing offset above it: the detector is told that
+    offset and its threshold clears it by 3.3 sigma, as dsgrasp-calibrate-noise would write
+    (28 units for the feetech preset's +14 and sigma 4)."""
     p = get_preset(name)
+    offset = p.closing_offset if baseline_at_rest else 0.0
+    threshold = p.threshold
+    if offset > 0.0:
+        threshold = max(threshold, float(math.ceil(offset + 3.3 * p.sigma)))
     return {
+        "control.detector.free_closing_offset": offset,
         "control.alpha": p.alpha,
         "control.f_th_effort": p.f_th_effort,
-        "control.detector.threshold": p.threshold,
+        "control.detector.threshold": threshold,
         "control.detector.noise_sigma": p.sigma,
         "control.detector.effort_quantum": p.quantum,
         # the feetech preset truncates the goal to a raw tick as LeRobot's bus does:

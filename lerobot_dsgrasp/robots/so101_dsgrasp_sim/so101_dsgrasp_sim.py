@@ -4,6 +4,11 @@ Units are LeRobot's: arm joints in degrees (the model's joint angles; the zero o
 arm's calibration is elsewhere, so real datasets replay with an offset), gripper 0-100 over
 the model's gripper joint range (0 = the closed end). `get_observation` reads the scene;
 `send_action` sets the goals and advances the physics one 20 ms control tick.
+
+The scene is read and written through `SimBus`, which answers the registers the real arm's
+bus does (Present_Position in these units, the gripper's Present_Load as the simulated
+effort, Goal_Position), so the same `BusGuard` (robots/bus_guard.py) guards every read and
+write, and a test can inject bus faults into the simulated arm as into the real one.
 """
 
 from __future__ import annotations
@@ -18,64 +23,63 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.gate import GripperGate
+from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 
+from ..bus_guard import BusGuard
+from ..loop_rate import LoopRateMonitor
+from ..sidecar_session import open_sidecar
+from .camera import SimCamera, choose_gl_backend
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
+
+choose_gl_backend()  # before anything imports mujoco: EGL offscreen where available
 
 logger = logging.getLogger(__name__)
 
 ARM = tm.MOTORS[:-1]
+GRIPPER = "gripper"
 GRIPPER_POS = "gripper.pos"
+# A simulated effort beyond these is no reading (Feetech loads top out at 1000 units; the
+# paper preset's motor current at a few amperes).
+MAX_ABS_EFFORT = {"feetech": 1000.0, "paper": 10.0}
 
 
-class SimCamera:
-    """A rendered view of the scene.
+class SimBus:
+    """The scene behind the registers of LeRobot's bus (sync_read / sync_write), in the
+    robot's units: arm joints in degrees, the gripper 0-100 over its joint range."""
 
-    It exists from the robot's construction, because lerobot-record sizes its image writer
-    threads from `len(robot.cameras)` before it connects the robot; the renderer (and mujoco)
-    only comes with `connect(scene)`.
-    """
+    def __init__(self, robot: SO101DsgraspSim):
+        self.robot = robot
 
-    def __init__(self, width: int, height: int, camera_name: str | None):
-        self.width, self.height = width, height
-        self.camera_name = camera_name
-        self._renderer = None
-        self._scene = None
-        self._camera = None
+    def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
+        scene = self.robot.scene
+        if data_name == "Present_Position":
+            q = scene.joint_positions
+            values = {name: math.degrees(float(q[i])) for i, name in enumerate(ARM)}
+            values[GRIPPER] = self.robot._units(float(q[-1]))
+            return values
+        if data_name == "Present_Load":
+            return {GRIPPER: float(scene.effort)}
+        raise KeyError(data_name)
 
-    @property
-    def is_connected(self) -> bool:
-        return self._renderer is not None
-
-    def connect(self, scene) -> None:
-        import mujoco
-
-        try:
-            renderer = mujoco.Renderer(scene.model, self.height, self.width)
-        except Exception as e:  # mujoco raises several types when no GL context exists
-            raise RuntimeError(
-                "so101_dsgrasp_sim camera=true needs an OpenGL backend for MuJoCo rendering "
-                f"(set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or camera=false): {e}"
-            ) from e
-        if self.camera_name is not None:
-            self._camera = self.camera_name
-        else:
-            cam = mujoco.MjvCamera()
-            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            cam.lookat[:] = scene.grasp_center_pos
-            cam.distance, cam.azimuth, cam.elevation = 0.35, 135.0, -25.0
-            self._camera = cam
-        self._scene, self._renderer = scene, renderer
-
-    def read_latest(self) -> np.ndarray:
-        self._renderer.update_scene(self._scene.data, camera=self._camera)
-        return self._renderer.render().copy()
-
-    def disconnect(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-        self._renderer = self._scene = self._camera = None
+    def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
+        if data_name != "Goal_Position":
+            raise KeyError(data_name)
+        scene, robot = self.robot.scene, self.robot
+        goal = scene.arm_goal
+        for i, name in enumerate(ARM):
+            if name in values:
+                goal[i] = math.radians(float(values[name]))
+        scene.set_arm_goal(goal)
+        if GRIPPER in values:
+            written = float(values[GRIPPER])
+            # the goal as the controller asked it, before the gate's and the bus's raw grid:
+            # the drive's friction offset follows the request (sim/effort.py)
+            asked = robot.gate.goal_as_asked if robot.gate.goal_grid else None
+            requested = written if asked is None else asked
+            scene.set_gripper_goal(
+                robot._q(robot._as_the_bus_writes(written)), requested_q=robot._q(requested)
+            )
 
 
 class SO101DsgraspSim(Robot):
@@ -89,7 +93,12 @@ class SO101DsgraspSim(Robot):
         self.cameras: dict[str, SimCamera] = {}
         if config.camera:
             self.cameras[config.camera_key] = SimCamera(
-                config.camera_width, config.camera_height, config.camera_name
+                config.camera_width,
+                config.camera_height,
+                config.camera_name,
+                shadows=config.camera_shadows,
+                meshes=config.camera_meshes,
+                samples=config.camera_samples,
             )
         self._viewer = None
         # Placeholder slope until connect() reads the model's jaw; recomputed every tick.
@@ -100,13 +109,29 @@ class SO101DsgraspSim(Robot):
         self.n_objects = 0  # cubes spawned so far
         self._releases_seen = 0
         self._next_tick_t: float | None = None
+        self._sidecar = None
+        self.bus = SimBus(self)
+        self.guard = self._make_guard()
+        self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
+
+    def _make_guard(self) -> BusGuard:
+        cfg = self.config
+        return BusGuard(
+            self.bus,
+            tm.MOTORS,
+            self.gate,
+            max_consecutive_faults=cfg.max_consecutive_faults,
+            max_relative_target=cfg.max_relative_target,
+            plausible=lambda m, v: -5.0 <= v <= 105.0 if m == GRIPPER else abs(v) <= 200.0,
+            max_abs_effort=MAX_ABS_EFFORT[cfg.effort_preset],
+        )
 
     # -- features ----------------------------------------------------------------------------
     @cached_property
     def observation_features(self) -> dict[str, type | tuple]:
         features: dict[str, type | tuple] = dict(tm.motor_features())
         if self.config.telemetry_in_state:
-            features.update(tm.telemetry_features(sim=True))
+            features.update(tm.state_telemetry_features())  # never the ground truth
         if self.config.camera:
             cfg = self.config
             features[cfg.camera_key] = (cfg.camera_height, cfg.camera_width, 3)
@@ -137,7 +162,7 @@ class SO101DsgraspSim(Robot):
         from lerobot_dsgrasp.sim.scene_config import SceneConfig
 
         cfg = self.config
-        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path))
+        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path, contact=cfg.contact))
         m = scene.model
         lo, hi = m.jnt_range[m.joint("gripper").id]
         self._q_lo, self._q_span = float(lo), float(hi - lo)
@@ -147,6 +172,8 @@ class SO101DsgraspSim(Robot):
             self.gate.goal_grid = (self._ticks_per_unit, 0.0)
         self.n_objects = 0
         self._releases_seen = self.gate.n_releases
+        self.guard = self._make_guard()
+        self.loop_rate.reset()
         self._spawn()
         try:
             for cam in self.cameras.values():
@@ -159,10 +186,23 @@ class SO101DsgraspSim(Robot):
 
             self._viewer = mujoco.viewer.launch_passive(m, scene.data)
         self._next_tick_t = None
+        self._sidecar = open_sidecar(
+            self,
+            jaw={
+                "close_dir": -1.0,
+                "closed_pos": 0.0,
+                "units_per_m": self.gate.units_per_m,
+                "note": "a hinge: units_per_m is recomputed every tick at the goal's opening",
+            },
+            extra={"scene": str(scene.model_path)},
+        )
         logger.info("%s connected (MuJoCo scene %s)", self, scene.model_path)
 
     @check_if_not_connected
     def disconnect(self) -> None:
+        if self._sidecar is not None:
+            self._sidecar.close()
+            self._sidecar = None
         for cam in self.cameras.values():
             cam.disconnect()
         if self._viewer is not None:
@@ -172,7 +212,8 @@ class SO101DsgraspSim(Robot):
 
     # -- objects -----------------------------------------------------------------------------
     def _spawn(self) -> None:
-        """A fresh cube between the open jaws, arm at the grasp pose (scene.reset)."""
+        """A fresh object between the open jaws, arm at the grasp pose (scene.reset)."""
+        from lerobot_dsgrasp.sim.draws import START_CLEARANCE_M
         from lerobot_dsgrasp.sim.scene_config import ObjectParams
 
         cfg = self.config
@@ -185,6 +226,9 @@ class SO101DsgraspSim(Robot):
             mass_kg=cfg.object_mass_kg,
             friction=cfg.object_friction,
             table_friction=cfg.table_friction,
+            shape=cfg.object_shape,
+            length_m=None if cfg.object_length_mm is None else cfg.object_length_mm * 1e-3,
+            start_clearance_m=START_CLEARANCE_M + cfg.object_push_mm * 1e-3,
         )
         self.scene.reset(
             obj,
@@ -219,46 +263,59 @@ class SO101DsgraspSim(Robot):
     @check_if_not_connected
     def get_observation(self) -> dict:
         scene = self.scene
-        q = scene.joint_positions
-        obs = {f"{name}.pos": math.degrees(float(q[i])) for i, name in enumerate(ARM)}
-        obs[GRIPPER_POS] = self._units(float(q[-1]))
+        positions = self.guard.observe_positions()  # the last good ones if this read failed
+        obs = {f"{m}.pos": v for m, v in positions.items()}
+        fresh = not self.guard.positions_stale
+        effort = self.guard.read_effort()
         # The jaw is a hinge: its gap-per-unit changes with the opening, so the velocity
         # command is converted at the slope where the goal now is.
         slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
         self.gate.units_per_m = 100.0 / self._q_span / max(slope_m_per_rad, 1e-4)
-        self.gate.observe(obs[GRIPPER_POS], scene.gap_m, scene.effort)
+        try:
+            self.gate.observe(
+                positions[GRIPPER] if fresh else None, scene.gap_m if fresh else None, effort
+            )
+        except GripperFaultError:
+            self.guard.abandon_tick()
+            raise
+        telemetry = self.telemetry
         if self.config.telemetry_in_state:
-            obs.update(self.telemetry)
+            for key in tm.state_telemetry_features():
+                obs[key] = telemetry[key]
+        if self._sidecar is not None:
+            self._sidecar.observe(obs, telemetry)
         for key, cam in self.cameras.items():
             obs[key] = cam.read_latest()
         return obs
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict:
-        scene = self.scene
-        goal = scene.arm_goal
-        for i, name in enumerate(ARM):
+        if self._sidecar is not None:
+            self._sidecar.act(action)
+        self.loop_rate.tick()
+        goals = {}
+        for name in ARM:
             value = action.get(f"{name}.pos")
             if value is not None and math.isfinite(float(value)):
-                goal[i] = math.radians(float(value))
-        sent = {f"{name}.pos": math.degrees(goal[i]) for i, name in enumerate(ARM)}
+                goals[name] = float(value)
         if GRIPPER_POS in action:
             value = action[GRIPPER_POS]
-            gripper_goal = self.gate.command(None if value is None else float(value))
+            gripper_goal = self.guard.command(None if value is None else float(value))
             if self.gate.n_releases != self._releases_seen:
                 # A release ends the grasp: the next one gets a fresh cube.
                 self._releases_seen = self.gate.n_releases
                 self._spawn()
             if gripper_goal is not None:
-                gripper_goal = self._as_the_bus_writes(gripper_goal)
-                scene.set_gripper_goal(self._q(gripper_goal))
-                sent[GRIPPER_POS] = gripper_goal
-        scene.set_arm_goal(goal)
-        scene.step()
+                goals[GRIPPER] = gripper_goal
+        written = self.guard.write_goals(goals)
+        self.scene.step()
         if self._viewer is not None:
             self._viewer.sync()
         if self.config.realtime:
             self._pace()
+        sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
+        if GRIPPER in written:
+            sent[GRIPPER_POS] = self._as_the_bus_writes(written[GRIPPER])
         return sent
 
     def _pace(self) -> None:
@@ -270,10 +327,26 @@ class SO101DsgraspSim(Robot):
             time.sleep(max(0.0, self._next_tick_t - now))
         self._next_tick_t += period
 
+    def new_episode(self, seed: int | None = None) -> None:
+        """Start afresh without reconnecting (the scene stays compiled): forget the grasp in
+        progress, open the jaw and spawn a fresh cube at the arm's grasp pose; with a seed,
+        cube i from now on uses the pair (seed, i), as after a connect with that seed."""
+        if seed is not None:
+            self.config.seed = int(seed)
+            self.n_objects = 0
+        self.gate.reset()
+        self._releases_seen = self.gate.n_releases
+        self._spawn()
+        # The goal now in force is the respawn opening, as after a connect.
+        self.gate.note_sent(self._units(self.scene.gripper_goal_q))
+
     @property
     def telemetry(self) -> dict[str, float]:
-        """Controller telemetry plus the simulator's ground truth."""
+        """Controller telemetry plus the simulator's ground truth (the sidecar's columns; the
+        ground truth never goes into the observation)."""
         out = self.gate.telemetry()
+        out[tm.POSITION_STALE] = 1.0 if self.guard.positions_stale else 0.0
+        out[tm.BUS_FAULTS] = float(self.guard.n_faults)
         if self.scene is not None:
             out[tm.TRUE_STRAIN] = float(self.scene.true_strain)
             out[tm.TRUE_FORCE] = float(self.scene.force_n)
