@@ -18,6 +18,8 @@ BIN = Path(sys.executable).parent
         "dsgrasp-calibrate-noise",
         "dsgrasp-calibrate-alpha",
         "dsgrasp-trial",
+        "dsgrasp-certify",
+        "dsgrasp-plan",
         "dsgrasp-attach",
         "dsgrasp-friction",
     ],

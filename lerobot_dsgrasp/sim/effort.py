@@ -32,6 +32,7 @@ The Feetech STS3215 terms (DESIGN.md section 7):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -92,13 +93,21 @@ FEETECH = EffortPreset(
 PRESETS: dict[str, EffortPreset] = {p.name: p for p in (PAPER, FEETECH)}
 
 
-def get_preset(name: str) -> EffortPreset:
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise ValueError(
-            f"effort_preset={name!r} is invalid; accepted: {' | '.join(PRESETS)}"
-        ) from None
+def get_preset(name: str | EffortPreset, noise_scale: float = 1.0) -> EffortPreset:
+    """The preset called `name` (a preset given is taken as is), its noise sigma times
+    `noise_scale` (a noisier sensor than the preset's, as the robustness design draws)."""
+    if isinstance(name, EffortPreset):
+        preset = name
+    else:
+        try:
+            preset = PRESETS[name]
+        except KeyError:
+            raise ValueError(
+                f"effort_preset={name!r} is invalid; accepted: {' | '.join(PRESETS)}"
+            ) from None
+    if noise_scale != 1.0:
+        preset = dataclasses.replace(preset, sigma=preset.sigma * noise_scale)
+    return preset
 
 
 class EffortModel:

@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 
 from . import model_edit, pads
-from .effort import EffortModel, get_preset
+from .effort import EffortModel, EffortPreset, get_preset
 from .kinematics import JawGapMap
 from .motion import ArmPlanner
 from .scene_config import ARM_JOINTS, JOINTS, ObjectParams, SceneConfig
@@ -170,7 +170,7 @@ class GraspScene:
         obj: ObjectParams,
         *,
         seed: int | Sequence[int],
-        effort_preset: str = "paper",
+        effort_preset: str | EffortPreset = "paper",
         opening_m: float = 0.002,
     ) -> None:
         """Place a new object between jaws opened `opening_m` wider than it; seed the effort

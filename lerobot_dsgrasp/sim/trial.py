@@ -127,7 +127,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
             start_clearance_m=drawn.start_clearance_m,
         ),
         seed=[int(cfg.seed), _STREAM_NOISE],
-        effort_preset=preset.name,
+        effort_preset=get_preset(preset, cfg.noise_scale),  # the sensor's true noise
         opening_m=drawn.opening_m,
     )
     rec = Recorder(cfg.record_trace)

@@ -82,6 +82,9 @@ class TrialResult(TrialConfig):
     sim_time_s: float = float("nan")  # simulated time of the whole trial (for cost figures)
     trace: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
+    def __post_init__(self) -> None:
+        pass  # a result: its config was checked when the trial was built (a controller build)
+
     def as_row(self) -> dict[str, Any]:
         """All fields but the trace, as plain Python scalars (None stays None)."""
         row: dict[str, Any] = {}

@@ -23,8 +23,12 @@ from lerobot_dsgrasp.control import EPSILON_MAX, HOLD_LAWS
 from lerobot_dsgrasp.control.validation import check_finite, check_types, leading_field, rooted
 from lerobot_dsgrasp.sim.trial_config import MAX_K, METHODS, TrialConfig
 
+from .design import DesignConfig, draw_trials, validate_design
+from .executor import check_executor
+
 REPORTS = (
-    "table1", "table2", "heatmap", "floor", "bound", "traces", "comparison", "realistic"
+    "table1", "table2", "heatmap", "floor", "bound", "traces", "comparison", "realistic",
+    "robustness"
 )  # fmt: skip
 EPSILON_MAX_PCT = 100.0 * EPSILON_MAX  # the control core refuses larger bounds
 # expand_trials holds one TrialConfig per trial in memory, and a trial is about a second of
@@ -69,8 +73,16 @@ class SweepConfig:
     v_persist_mm_s: list[float | None] = field(default_factory=lambda: [0.2])
     n_seeds: int = 2
     seed_start: int = 0
-    # 0 = one worker per core; 1 = run in this process (no pool).
+    # 0 = one worker per core (local) or every CPU of the cluster (ray); 1 = local: run in this
+    # process (no pool).
     workers: int = 0
+    # Where the trials run: "local" (a process pool here) or "ray" (a Ray cluster: pip install
+    # -e '.[cluster]'); ray_address: "" starts a local cluster on demand (torn down after),
+    # "auto" or host:port joins a running one. Neither changes a trial's numbers.
+    executor: str = "local"
+    ray_address: str = ""
+    # Trials per task handed to a worker; 0 = a few, chosen from the trials and workers.
+    chunk_trials: int = 0
     # False: ignore trials already on disk and start the folder afresh.
     resume: bool = True
     # Number of trials (spread evenly over the grid) whose per-tick trace is saved and plotted.
@@ -84,6 +96,9 @@ class SweepConfig:
     # skipped with a note in the report.
     join_dirs: list[str] = field(default_factory=list)
     trial: TrialConfig = field(default_factory=TrialConfig)
+    # Trials drawn from continuous ranges instead of the grid above (studies.design; the
+    # robustness preset): the grid's lists are then not used, methods must be [strain].
+    design: DesignConfig | None = None
 
     def __post_init__(self) -> None:
         check_types(self, SweepConfig)
@@ -94,7 +109,9 @@ class SweepConfig:
         return Path(self.output_dir) if self.output_dir else Path("outputs") / "sweep" / self.name
 
     def n_trials(self) -> int:
-        """The size of the grid (expand_trials' length)."""
+        """The size of the grid, or of the design (expand_trials' length)."""
+        if self.design is not None:
+            return self.design.n_trials
         seeds = self.n_seeds
         n = 0
         for method in self.methods:
@@ -155,11 +172,13 @@ def validate_sweep(cfg: SweepConfig, check_output_dir: bool = True) -> None:
         lambda v: v is None or (_finite_positive(v) and v <= MAX_V_CLOSE),
         f"null (refinement off) or speeds in (0, {MAX_V_CLOSE:g}] mm/s",
     )
+    check_executor("SweepConfig.", cfg.executor, cfg.ray_address)
     for name, low, high in (
         ("n_seeds", 1, MAX_SEEDS),
         ("seed_start", 0, None),
         ("workers", 0, MAX_WORKERS),
         ("n_traces", 0, MAX_SEEDS),
+        ("chunk_trials", 0, MAX_SEEDS),
     ):
         value = getattr(cfg, name)
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
@@ -178,11 +197,15 @@ def validate_sweep(cfg: SweepConfig, check_output_dir: bool = True) -> None:
         raise _bad("join_dirs", cfg.join_dirs, "a list of results folder paths")
     if not isinstance(cfg.trial, TrialConfig):
         raise _bad("trial", cfg.trial, "a TrialConfig")
+    if cfg.design is not None:
+        if list(cfg.methods) != ["strain"]:
+            raise _bad("methods", cfg.methods, "[strain] with a design (it draws strain trials)")
+        validate_design(cfg.design, cfg.trial)
     n = cfg.n_trials()
     if n > MAX_TRIALS:
         raise _bad(
-            "n_seeds",
-            cfg.n_seeds,
+            "n_seeds" if cfg.design is None else "design.n_trials",
+            cfg.n_seeds if cfg.design is None else n,
             f"a grid of at most {MAX_TRIALS:,} trials (this one has {n:,}: each is about a "
             "second of one core, and expand_trials holds them all in memory)",
         )
@@ -210,6 +233,11 @@ def expand_trials(cfg: SweepConfig) -> list[TrialConfig]:
     fails here, before any trial starts, with the grid field that produced it.
     """
     validate_sweep(cfg)
+    if cfg.design is not None:
+        try:
+            return draw_trials(cfg.design, cfg.trial)
+        except ValueError as err:
+            raise ValueError(f"sweep '{cfg.name}' {err}") from err
     seeds = range(cfg.seed_start, cfg.seed_start + cfg.n_seeds)
     trials: list[TrialConfig] = []
     for method in cfg.methods:

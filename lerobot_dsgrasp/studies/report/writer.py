@@ -13,9 +13,11 @@ from lerobot_dsgrasp.studies import paper_reference as ref
 
 from .comparison import comparison_markdown
 from .figures import bound_png, floor_png, heatmap_png, trace_png
+from .files import write_text
 from .floor import bound_markdown, floor_fit_markdown, floor_fits
 from .realistic import realistic_markdown
 from .realistic_figures import grasp_damage_png, pareto_png
+from .robustness import robustness_markdown, robustness_png
 from .tables import details_markdown, table1_markdown, table2_markdown
 
 if TYPE_CHECKING:
@@ -59,6 +61,9 @@ def write_reports(
                 comparison_markdown(rows, cfg.headline_k_n_per_m),
             )
         )
+    if "robustness" in wanted:
+        files.append(_write(out_dir / "robustness.md", robustness_markdown(rows, cfg.trial.risk)))
+        files.append(robustness_png(rows, out_dir / "robustness.png"))
     if "realistic" in wanted:
         joined, missing = joined_rows(cfg)
         everything = [*rows, *joined]
@@ -92,5 +97,4 @@ def joined_rows(cfg: SweepConfig) -> tuple[list[dict[str, Any]], list[str]]:
 
 
 def _write(path: Path, text: str) -> Path:
-    path.write_text(text)
-    return path
+    return write_text(path, text)
