@@ -102,19 +102,31 @@ def test_audit_matches_the_trials_own_record(audited):
         assert a.grip_effort == pytest.approx(0.025 * a.grip_force_n, rel=1e-3, abs=1e-5)
 
 
-def test_bound_check_tells_the_strain_law_from_fixed_force(audited):
+def _check(a, name):
+    return next(c for c in a.checks if c["name"] == name)
+
+
+def test_verdict_in_simulation_is_the_ground_truth_and_hardware_checks_agree(audited):
     _, _, audits, rows = audited
     for ep, (a,) in audits.items():
-        method = rows[ep]["method"]
+        method, obj = rows[ep]["method"], rows[ep]["object"]
+        # one definition: in simulation broken iff the true strain stayed above epsilon
+        assert a.verdict == ("broken" if a.true_above_epsilon else "held"), (method, obj)
+        assert a.violation == (a.verdict == "broken") and a.bound_held == (not a.violation)
         if method.startswith("strain"):
-            assert a.bound_held, f"{method}/{rows[ep]['object']}: {a.notes}"
-    # fixed_high keeps closing at v_slow with r_hat past epsilon on the stiff cube
-    stiff_fixed = [
-        a
-        for ep, (a,) in audits.items()
-        if rows[ep]["method"] == "fixed_high" and rows[ep]["object"] == "stiff"
-    ]
-    assert not stiff_fixed[0].bound_held and stiff_fixed[0].violation
+            # the certified controller: held, and every hardware check agrees with the truth
+            assert a.verdict == "held", f"{method}/{obj}: {a.notes}"
+            assert a.law == "budget" and a.close_dir_source.startswith("the robot's recorded")
+            for name in ("travel", "net", "r_hat rose"):
+                assert _check(a, name)["passed"] is True, (method, obj, _check(a, name))
+            assert _check(a, "command")["decisive"] is False  # not the budget law's rule
+    # fixed_high keeps closing at v_slow with r_hat past epsilon: the hardware (command) check
+    # fails on both cubes; the soft one is damaged past epsilon in truth too
+    for ep, (a,) in audits.items():
+        if rows[ep]["method"] == "fixed_high":
+            assert a.law == "fixed" and _check(a, "command")["passed"] is False
+            if rows[ep]["object"] == "soft":
+                assert a.verdict == "broken" and a.violation and a.true_above_epsilon
 
 
 def _trace(**cols) -> EpisodeTrace:
@@ -230,12 +242,12 @@ def test_cli_report_plots_exit_code_and_dataset_untouched(session, tmp_path, cap
             f"--output_dir={out}",
             "--fail_on_violation=true",
             f"--episodes={strain_eps[:2]}",
-            "--what_if.epsilon_pct=1.0",
+            "--what_if.epsilon_pct=1.3",
         ]
     )
     text = capsys.readouterr().out
     assert code == 0, text
-    assert "what if (epsilon_pct=1)" in text and "open loop" in text
+    assert "what if (epsilon_pct=1.3)" in text and "open loop" in text
     report = json.loads((out / "audit.json").read_text())
     assert report["summary"]["grasps"] == 2 and report["summary"]["violations"] == 0
     assert {g["episode"] for g in report["grasps"]} == set(strain_eps[:2])

@@ -2,7 +2,9 @@
 
 - `dataset`: read a local LeRobot dataset back, offline, as per-episode named columns;
 - `telemetry`: align each episode to the robot's telemetry sidecar (or read it from the state);
-- `episode`: the per-grasp audit from the controller's own telemetry (`GraspAudit`);
+- `recorded`: what the recording says about its robot (jaw mapping, controller, object);
+- `episode`: the per-grasp audit from the controller's own telemetry (`GraspAudit`), and
+  `checks`: the checks behind each grasp's verdict (held / broken / no grasp), one rule;
 - `whatif`: re-estimate a recorded grasp under other controller settings (open loop);
 - `replay`: replay any SO-101 dataset onto the simulated arm, controller off and on;
 - `report`: tables, JSON and plots of the audits.
@@ -12,10 +14,14 @@ The names below are `episode`'s, importable from here as from the module
 """
 
 from .episode import (
+    BROKEN,
+    HELD,
+    NO_GRASP,
     POS,
     REQUIRED_KEYS,
     AuditSettings,
     GraspAudit,
+    audit_dataset,
     audit_episode,
     audit_grasp,
     close_direction,
@@ -27,10 +33,14 @@ from .episode import (
 )
 
 __all__ = [
+    "BROKEN",
+    "HELD",
+    "NO_GRASP",
     "POS",
     "REQUIRED_KEYS",
     "AuditSettings",
     "GraspAudit",
+    "audit_dataset",
     "audit_episode",
     "audit_grasp",
     "close_direction",

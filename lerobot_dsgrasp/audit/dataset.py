@@ -22,6 +22,8 @@ ACTION = "action"
 # The telemetry dsgrasp-attach writes into a copy of a dataset: its own feature, outside what
 # policies read (LeRobot makes policy inputs of observation.* features only).
 TELEMETRY = "dsgrasp.telemetry"
+# Beside a dsgrasp-attach copy's metadata: the recording robots' sidecar manifests per episode.
+MANIFESTS = "meta/dsgrasp_manifests.json"
 
 
 class DatasetError(ValueError):
@@ -37,8 +39,11 @@ class EpisodeTrace:
     state: dict[str, np.ndarray]
     action: dict[str, np.ndarray] = field(default_factory=dict)
     # -1 when closing lowers gripper.pos, +1 when it raises it: the robot's jaw mapping when a
-    # telemetry sidecar gave it (audit/telemetry.py), else None (read off the data).
+    # telemetry sidecar gave it (audit/telemetry.py), else None (audit/recorded.py resolves it).
     close_dir: float | None = None
+    # The sidecar session manifest of the robot that recorded this episode (its config, jaw
+    # mapping, command line), where one was matched or a dsgrasp-attach copy carries it.
+    manifest: dict | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(next(iter(self.state.values()))) if self.state else 0
@@ -182,6 +187,7 @@ def load_dataset(
                 else {n: action[rows, i] for i, n in enumerate(action_names)},
             )
         )
+    _attach_manifests(root, traces)
     meta = DatasetInfo(
         root=root,
         repo_id=repo_id,
@@ -193,3 +199,21 @@ def load_dataset(
         telemetry_names=telemetry_names,
     )
     return meta, traces
+
+
+def _attach_manifests(root: Path, traces: list[EpisodeTrace]) -> None:
+    """A dsgrasp-attach copy's manifests (MANIFESTS): each episode's robot and jaw mapping."""
+    path = root / MANIFESTS
+    if not path.is_file():
+        return
+    try:
+        saved = json.loads(path.read_text())
+        sessions, episodes = saved["sessions"], saved["episodes"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise DatasetError(f"{path} is corrupt: {e}") from None
+    for t in traces:
+        manifest = sessions.get(episodes.get(str(t.episode_index)))
+        if isinstance(manifest, dict):
+            t.manifest = manifest
+            close_dir = (manifest.get("jaw") or {}).get("close_dir")
+            t.close_dir = float(close_dir) if close_dir is not None else None

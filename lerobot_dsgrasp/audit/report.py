@@ -10,8 +10,9 @@ import numpy as np
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 
+from .checks import BROKEN, HELD, NO_GRASP, VERDICT_LEGEND
 from .dataset import DatasetInfo, EpisodeTrace
-from .episode import GraspAudit
+from .grasp import GraspAudit
 from .whatif import OPEN_LOOP_NOTE, WhatIf, WhatIfTrace
 
 
@@ -27,37 +28,48 @@ def _i(v) -> str:
     return "-" if v is None else str(v)
 
 
-def audit_table(audits: list[GraspAudit]) -> str:
+def verdict_cell(a: GraspAudit) -> str:
+    """How a verdict reads in the table and the PNG titles (audit/checks.py)."""
+    return BROKEN.upper() if a.verdict == BROKEN else a.verdict
+
+
+def episode_title(episode: int, audits: list[GraspAudit]) -> str:
+    """The PNG title: each grasp's verdict, as the table shows it."""
+    grasps = [a for a in audits if a.grasp >= 0]
+    if not grasps:
+        return f"episode {episode}: {NO_GRASP}"
+    return f"episode {episode}: " + ", ".join(f"grasp {a.grasp} {verdict_cell(a)}" for a in grasps)
+
+
+TICKS_NOTE = (
+    "contact, commit: controller ticks from the grasp's start frame (its frame = start + tick; "
+    "the PNGs mark them on the episode's frames)"
+)
+
+
+def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
     truth = any(a.true_peak_pct is not None for a in audits)
-    head = [
-        "ep",
-        "grasp",
-        "eps%",
-        "contact",
-        "commit",
-        "timeout",
-        "peak r^%",
-        "settled r^%",
-        "F^ N",
-        "grip eff",
-        "bound",
-    ]
+    head = ["ep", "grasp", "start", "eps%", "contact", "commit", "timeout", "peak r^%"]
+    head += ["settled r^%", "F^ N", "grip eff", "faults"]
     if truth:
         head += ["true pk%", "true set%", "true>eps", "damage"]
+    head.append("verdict")
     rows = []
     for a in audits:
+        grasp = a.grasp >= 0
         row = [
             str(a.episode),
-            _i(a.grasp if a.grasp >= 0 else None),
+            _i(a.grasp if grasp else None),
+            _i(a.start_frame if grasp else None),
             _f(a.epsilon_pct),
             _i(a.contact_tick),
             _i(a.commit_tick),
-            _f(a.timeout),
+            _f(a.timeout) if grasp else "-",
             _f(a.peak_r_hat_pct),
             _f(a.settled_r_hat_pct),
             _f(a.grip_force_n),
             _f(a.grip_effort, ".3g"),
-            "held" if a.bound_held else f"BROKEN({a.closed_past_epsilon_ticks})",
+            ",".join(a.faults) or "-",
         ]
         if truth:
             row += [
@@ -66,14 +78,28 @@ def audit_table(audits: list[GraspAudit]) -> str:
                 _f(a.true_above_epsilon),
                 _f(a.damage),
             ]
+        row.append(verdict_cell(a))
         rows.append(row)
     legend = (
-        "ticks from the grasp start; settled = median of the last 10 of 20 hold ticks; "
-        "bound held = no closing command with r_hat >= epsilon"
+        f"{TICKS_NOTE}; settled = median of the last 10 of 20 hold ticks; "
+        + VERDICT_LEGEND.format(ticks=damage_ticks)
     )
     if truth:
-        legend += "; true>eps and damage need >= 5 consecutive ticks above the line"
+        legend += f"; true>eps and damage need >= {damage_ticks} consecutive ticks above the line"
     return _format(head, rows) + "\n" + legend
+
+
+def findings(audits: list[GraspAudit]) -> list[str]:
+    """One line per grasp with something to say: why it broke, its faults and notes."""
+    lines = []
+    for a in audits:
+        where = f"episode {a.episode}" + (f" grasp {a.grasp}" if a.grasp >= 0 else "")
+        said = a.reasons + [n for n in a.notes if n not in a.reasons]
+        if a.verdict == BROKEN:
+            lines.append(f"{where} BROKEN: " + "; ".join(said))
+        elif said:
+            lines.append(f"{where}: " + "; ".join(said))
+    return lines
 
 
 def whatif_table(results: list[WhatIf]) -> str:
@@ -120,18 +146,43 @@ def _format(head: list[str], rows: list[list[str]]) -> str:
 
 
 def summary(audits: list[GraspAudit]) -> dict:
+    """Counts of the verdicts (violations = broken grasps), timeouts, aborts and faults."""
     grasps = [a for a in audits if a.grasp >= 0]
+    faults: dict[str, int] = {}
+    for a in grasps:
+        for name in a.faults:
+            faults[name] = faults.get(name, 0) + 1
+    broken = sum(a.verdict == BROKEN for a in grasps)
     out = {
         "episodes": len({a.episode for a in audits}),
         "grasps": len(grasps),
-        "bound_broken": sum(not a.bound_held for a in grasps),
+        "held": sum(a.verdict == HELD for a in grasps),
+        "broken": broken,
+        "bound_broken": broken,
+        "violations": sum(a.violation for a in audits),
+        "no_grasp_episodes": sum(a.verdict == NO_GRASP for a in audits),
         "timeouts": sum(a.timeout for a in grasps),
-        "violations": sum(a.violation for a in grasps),
+        "aborted": sum(a.aborted for a in grasps),
+        "faults": faults,
     }
     if any(a.damage is not None for a in grasps):
         out["damaged"] = sum(bool(a.damage) for a in grasps)
         out["true_above_epsilon"] = sum(bool(a.true_above_epsilon) for a in grasps)
     return out
+
+
+def summary_line(s: dict) -> str:
+    """The summary in words, as the CLI and the demo print it."""
+    text = f"{s['grasps']} grasp(s) in {s['episodes']} episode(s): {s['held']} held, "
+    text += f"{s['broken']} broken"
+    if s["no_grasp_episodes"]:
+        text += f", {s['no_grasp_episodes']} episode(s) with no grasp"
+    text += f"; {s['timeouts']} timeout(s), {s['aborted']} aborted"
+    if s["faults"]:
+        text += " (faults: " + ", ".join(f"{k} x{v}" for k, v in s["faults"].items()) + ")"
+    if "damaged" in s:
+        text += f"; {s['damaged']} damaged, true strain above epsilon in {s['true_above_epsilon']}"
+    return text
 
 
 def write_json(
@@ -153,6 +204,10 @@ def write_json(
         "settings": settings,
         "summary": summary(audits),
         "grasps": [a.as_dict() for a in audits],
+        "episodes": [
+            {"episode": ep, "title": episode_title(ep, [a for a in audits if a.episode == ep])}
+            for ep in sorted({a.episode for a in audits})
+        ],
     }
     if whatifs is not None:
         report["what_if"] = {
@@ -178,8 +233,9 @@ def plot_episode(
     audits: list[GraspAudit],
     whatif_traces: dict[int, WhatIfTrace] | None = None,
     whatif_eps_pct: float | None = None,
-) -> None:
-    """Effort, r_hat against epsilon (and true strain, what-if r_hat), jaw gap; latches marked."""
+) -> str:
+    """Effort, r_hat against epsilon (and true strain, what-if r_hat), jaw gap; latches marked
+    with their controller tick. Returns the title (each grasp's verdict, as in the table)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,7 +273,7 @@ def plot_episode(
                     a.start_frame + a.contact_tick,
                     color="tab:green",
                     lw=1,
-                    label="contact latch" if ax is ax_e and a.grasp == 0 else None,
+                    label="contact latch (tick)" if ax is ax_e and a.grasp == 0 else None,
                 )
             if a.commit_tick is not None:
                 ax.axvline(
@@ -225,20 +281,32 @@ def plot_episode(
                     color="tab:orange",
                     lw=1,
                     ls="--",
-                    label="commit" if ax is ax_e and a.grasp == 0 else None,
+                    label="commit (tick)" if ax is ax_e and a.grasp == 0 else None,
+                )
+        for tick, what in ((a.contact_tick, "contact"), (a.commit_tick, "commit")):
+            if tick is not None:
+                ax_g.annotate(
+                    f"{what} tick {tick}",
+                    (a.start_frame + tick, 1.0),
+                    xycoords=("data", "axes fraction"),
+                    fontsize=6,
+                    rotation=90,
+                    va="top",
+                    ha="right",
                 )
     if whatif_traces and whatif_eps_pct is not None:
         ax_r.axhline(whatif_eps_pct, color="tab:purple", ls="--", lw=0.8, label="what-if epsilon")
     ax_r.set_ylabel("strain (%)")
     ax_g.plot(t, st[tm.GAP_MM], lw=1.2, label="jaw gap")
     ax_g.set_ylabel("jaw gap (mm)")
-    ax_g.set_xlabel(f"frame ({trace.fps:g} Hz)")
+    ax_g.set_xlabel(f"episode frame ({trace.fps:g} Hz); a grasp's ticks count from its start frame")
     for ax in axes:
         ax.legend(loc="best", fontsize=7)
         ax.grid(alpha=0.3)
-    broken = [a for a in audits if a.violation]
-    fig.suptitle(f"episode {trace.episode_index}" + (" - BOUND BROKEN" if broken else ""))
+    title = episode_title(trace.episode_index, audits)
+    fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return title

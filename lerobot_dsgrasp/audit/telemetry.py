@@ -36,7 +36,7 @@ from lerobot_dsgrasp.gripper.sidecar import (
     resolve_root,
 )
 
-from .dataset import DatasetError, DatasetInfo, EpisodeTrace
+from .dataset import MANIFESTS, DatasetError, DatasetInfo, EpisodeTrace
 from .episode import REQUIRED_KEYS
 
 
@@ -200,6 +200,7 @@ def attach_telemetry(
                 trace,
                 state={**trace.state, **added},
                 close_dir=float(close_dir) if close_dir is not None else trace.close_dir,
+                manifest={**s.manifest, "session": s.path.name},
             )
         )
         span = float(s.t[rows[-1]] - s.t[rows[0]])
@@ -357,4 +358,21 @@ def attach_to_copy(
         output_dir=out,
         repo_id=f"{info.repo_id}_telemetry",
     )
+    write_manifests(out, traces)
     return out, keys, source
+
+
+def write_manifests(root: Path, traces: list[EpisodeTrace]) -> None:
+    """The recording robots' session manifests (jaw mapping, config) beside a copy's
+    metadata, so the copy is audited with the robot's jaw mapping and settings too."""
+    import json
+
+    sessions, episodes = {}, {}
+    for t in traces:
+        if t.manifest:
+            name = t.manifest.get("session") or f"episode_{t.episode_index}"
+            sessions[name] = t.manifest
+            episodes[str(t.episode_index)] = name
+    if sessions:
+        path = Path(root) / MANIFESTS
+        path.write_text(json.dumps({"sessions": sessions, "episodes": episodes}, indent=1))

@@ -17,6 +17,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control.spec import EPSILON_MAX
+from lerobot_dsgrasp.control.validation import (
+    require_in_range,
+    require_int_in_range,
+    require_optional,
+)
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 from .dataset import EpisodeTrace
@@ -27,6 +33,101 @@ OPEN_LOOP_NOTE = (
     "stop is where the new controller would have stopped on that trajectory, and its samples "
     "after a stop the original did not make are not what it would have seen"
 )
+
+
+@dataclass
+class WhatIfConfig:
+    """Overrides of the recorded controller settings; unset (None) keeps the recorded value.
+
+    The what-if controller is checked against its certified floor as the robot checks its own
+    config: below it the audit refuses with the robot's message, unless allow_below_floor
+    (then it warns and replays anyway, as the robot would run).
+    """
+
+    epsilon_pct: float | None = None
+    k_min_n_per_m: float | None = None
+    alpha: float | None = None
+    threshold: float | None = None  # detector.threshold, effort units
+    n_persist: int | None = None
+    kp_mm_s_per_pct: float | None = None
+    allow_below_floor: bool = False
+
+    def __post_init__(self) -> None:
+        # the ranges ControllerConfig accepts, named as the flags a user typed
+        require_optional(
+            require_in_range, "what_if.epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%"
+        )
+        for name, high, unit in (
+            ("k_min_n_per_m", 1e7, "N/m"),
+            ("alpha", 1e6, "effort units per newton"),
+            ("threshold", 1e6, "effort units"),
+            ("kp_mm_s_per_pct", 1e4, "mm/s per %"),
+        ):
+            require_optional(
+                require_in_range, f"what_if.{name}", getattr(self, name), 0.0, high, unit
+            )
+        require_optional(require_int_in_range, "what_if.n_persist", self.n_persist, 1, 100)
+        if not isinstance(self.allow_below_floor, bool):
+            raise ValueError(
+                f"what_if.allow_below_floor={self.allow_below_floor!r} is invalid: expected "
+                "true or false"
+            )
+
+    @property
+    def enabled(self) -> bool:
+        return any(
+            getattr(self, f.name) is not None
+            for f in dataclasses.fields(self)
+            if f.name != "allow_below_floor"
+        )
+
+    def describe(self) -> str:
+        return ", ".join(
+            f"{f.name}={getattr(self, f.name):g}"
+            for f in dataclasses.fields(self)
+            if f.name != "allow_below_floor" and getattr(self, f.name) is not None
+        )
+
+    def apply(self, base: ControllerConfig) -> ControllerConfig:
+        changes = {
+            k: getattr(self, k)
+            for k in ("epsilon_pct", "k_min_n_per_m", "alpha", "kp_mm_s_per_pct")
+            if getattr(self, k) is not None
+        }
+        det = {}
+        if self.threshold is not None:
+            det["threshold"] = self.threshold
+        if self.n_persist is not None:
+            det["n_persist"] = self.n_persist
+        if det:
+            changes["detector"] = dataclasses.replace(base.detector, **det)
+        if self.k_min_n_per_m is not None and self.k_min_n_per_m > base.k_max_n_per_m:
+            changes["k_max_n_per_m"] = self.k_min_n_per_m
+        try:
+            return dataclasses.replace(base, **changes)
+        except ValueError as e:  # a combination the controller config refuses
+            raise ValueError(f"what_if: {e}") from None
+
+
+def check_floor(cfg: ControllerConfig, allow_below_floor: bool) -> str | None:
+    """Build the what-if controller as the robot builds its own (gripper/gate.py): below the
+    certified floor that raises the robot's FloorError (a ValueError, its message naming the
+    floor and the speeds that would reach it), unless allow_below_floor; then the robot's
+    warning is returned instead. None: at or above the floor."""
+    from lerobot_dsgrasp.gripper.gate import build_controller
+
+    checked = dataclasses.replace(cfg, allow_below_floor=allow_below_floor)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            build_controller(checked, checked.method)
+        except ValueError as e:
+            raise ValueError(
+                f"what_if: {e} (the robot would refuse this controller; "
+                "--what_if.allow_below_floor=true replays it anyway)"
+            ) from None
+    floor = [str(w.message) for w in caught if "floor" in str(w.message)]
+    return floor[0] if floor else None
 
 
 @dataclass
@@ -190,7 +291,7 @@ def infer_recorded_settings(
         lo, hi = (v / recorded.k_min_n_per_m * 1e3 for v in (min(kd), max(kd)))
         notes.append(
             f"D differs between grasps ({lo:.3g}-{hi:.3g} mm given k_min="
-            f"{recorded.k_min_n_per_m:g}); each grasp is replayed with its own"
+            f"{recorded.k_min_n_per_m:g}); each grasp is replayed with its own D"
         )
     for name, value in changes.items():
         given = getattr(recorded, name)
