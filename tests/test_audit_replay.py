@@ -95,9 +95,12 @@ def test_cli_side_by_side(dataset, tmp_path, capsys):
     assert code == 0, text
     assert "off damage" in text and "on damage" in text
     assert "damage in 1/2 episodes with the requests unbounded, 0/2 with the controller on" in text
+    assert "the bound broken in 0/2 with the controller on" in text
     report = json.loads((out / "replay.json").read_text())
-    assert report["summary"] == {"damaged_off": 1, "damaged_on": 0, "episodes": 2}
+    assert report["summary"] == {"damaged_off": 1, "damaged_on": 0, "broken_on": 0, "episodes": 2}
     assert (out / "replay_episode_0000.png").is_file()
+    # the legend says what each run is (the dataset was not recorded with a controller)
+    assert "controller on: bound held" in report["titles"]["0"]
     # a controller that cannot save the cube fails the pipeline
     assert (
         main(

@@ -13,6 +13,12 @@ pose unless `replay_arm` is set, because a real arm's calibrated joint zeros are
 model's (its joint goals would move the simulated gripper elsewhere). Recorded gripper units
 map to the simulated ones as `gripper_offset + gripper_scale * recorded`; the default
 identity assumes the recording's 0-100 spans the same jaw travel as the model's.
+
+The defaults are the case the certificate is stated for: the softest object it covers
+(k = k_min = 2000 N/m) and a certified epsilon below the damage onset (1.4 %: above the
+default controller's certified floor at every paper size, 1.39 % at 35 mm, and below the
+1.5 % damage line). The "on" run breaks the bound, the audit's simulation rule, when its true
+strain stays above epsilon for damage_ticks ticks; that is what --fail_on_violation fails on.
 """
 
 from __future__ import annotations
@@ -26,27 +32,39 @@ import numpy as np
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import (
     require_choice,
-    require_int_at_least,
-    require_positive,
+    require_in_range,
+    require_int_in_range,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, is_damaged
+from lerobot_dsgrasp.sim.metrics import DAMAGE_STRAIN, DAMAGE_TICKS, is_damaged, longest_run_above
 
 from .dataset import DatasetError, EpisodeTrace
 
 GRIPPER_POS = "gripper.pos"
 SIM_FPS = 50.0
+# Certified at every paper size with the default controller (floor 1.39 % at 35 mm) and below
+# the 1.5 % damage line: the replay's default bound.
+REPLAY_EPSILON_PCT = 1.4
+# The object sizes so101_dsgrasp_sim accepts (object_diameter_mm).
+SIM_DIAMETERS_MM = (30.0, 50.0)
+
+
+def _replay_control() -> ControllerConfig:
+    return ControllerConfig(epsilon_pct=REPLAY_EPSILON_PCT)
 
 
 @dataclass
 class ReplayConfig:
     enabled: bool = False
-    k_n_per_m: float = 2000.0  # the object's stiffness (a ripe tomato is soft)
+    # The object's stiffness: by default k_min, the softest object the guarantee covers (a
+    # ripe tomato is soft).
+    k_n_per_m: float = 2000.0
     diameter_mm: float = 40.0
     controller: str = "strain"  # the "on" run (strain | fixed_low | fixed_high)
     # The "on" run's controller settings (the simulation preset, amperes); k_min should be
-    # the softest object the task grasps.
-    control: ControllerConfig = field(default_factory=ControllerConfig)
+    # the softest object the task grasps. Default: the default controller at a certified
+    # epsilon below the damage line (REPLAY_EPSILON_PCT).
+    control: ControllerConfig = field(default_factory=_replay_control)
     effort_preset: str = "paper"
     seed: int = 0
     replay_arm: bool = False
@@ -56,14 +74,53 @@ class ReplayConfig:
     damage_ticks: int = DAMAGE_TICKS
 
     def __post_init__(self) -> None:
-        require_positive("replay.k_n_per_m", self.k_n_per_m, "N/m")
-        require_positive("replay.diameter_mm", self.diameter_mm, "mm")
+        for name in ("enabled", "replay_arm"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"replay.{name}={getattr(self, name)!r} is invalid: expected true or false"
+                )
+        require_in_range("replay.k_n_per_m", self.k_n_per_m, 0.0, 1e6, "N/m")
+        lo, hi = SIM_DIAMETERS_MM
+        require_in_range("replay.diameter_mm", self.diameter_mm, lo, hi, "mm", False)
         require_choice("replay.controller", self.controller, ("strain", "fixed_low", "fixed_high"))
         require_choice("replay.effort_preset", self.effort_preset, ("paper", "feetech"))
-        require_int_at_least("replay.seed", self.seed, 0)
-        require_positive("replay.gripper_scale", self.gripper_scale)
-        require_positive("replay.damage_strain_pct", self.damage_strain_pct, "%")
-        require_int_at_least("replay.damage_ticks", self.damage_ticks, 1)
+        require_int_in_range("replay.seed", self.seed, 0, 2**31 - 1)
+        require_in_range("replay.gripper_scale", self.gripper_scale, 0.0, 100.0)
+        require_in_range(
+            "replay.gripper_offset", self.gripper_offset, -100.0, 100.0, "gripper units", False
+        )
+        require_in_range("replay.damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
+        require_int_in_range("replay.damage_ticks", self.damage_ticks, 1, 10_000)
+        self._check_floor()
+
+    def _check_floor(self) -> None:
+        """The "on" controller at the replayed D, checked as the robot checks its own: an
+        epsilon below the certified floor is refused now, not at the first episode."""
+        from lerobot_dsgrasp.gripper.gate import build_controller
+
+        control = dataclasses.replace(self.control, diameter_mm=self.diameter_mm)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # allow_below_floor: the robot warns, we run
+            try:
+                build_controller(control, self.controller)
+            except ValueError as e:
+                raise ValueError(f"replay.control.{e}") from None
+
+    def guarantee_warnings(self) -> list[str]:
+        """What the replay's setup means for the guarantee (printed before the table)."""
+        out = []
+        k, k_min = self.k_n_per_m, self.control.k_min_n_per_m
+        if k < k_min:
+            out.append(
+                f"replay.k_n_per_m={k:g} is below replay.control.k_min_n_per_m={k_min:g}: the "
+                "guarantee (true strain <= epsilon for k >= k_min) does not cover this object"
+            )
+        if self.control.epsilon_pct >= self.damage_strain_pct:
+            out.append(
+                f"replay.control.epsilon_pct={self.control.epsilon_pct:g} is at or above the "
+                f"damage line ({self.damage_strain_pct:g} %): a bound held there can still damage"
+            )
+        return out
 
     def robot_config(self, controller: str, episode: int):
         from lerobot_dsgrasp.robots import SO101DsgraspSimConfig
@@ -88,6 +145,8 @@ class RunOutcome:
     sustained_pct: float  # the largest strain held for >= damage_ticks consecutive ticks
     damage: bool
     ticks_above_damage_line: int
+    above_epsilon_ticks: int  # the longest run of ticks above the "on" run's epsilon
+    bound_broken: bool  # above epsilon for >= damage_ticks ticks (the audit's sim rule)
     n_grasps: int  # grasps the gripper gate started (each gets a fresh cube)
     true_strain: np.ndarray = field(repr=False)
 
@@ -160,11 +219,14 @@ def replay_episode(trace: EpisodeTrace, cfg: ReplayConfig, controller: str) -> R
     finally:
         robot.disconnect()
     line = cfg.damage_strain_pct / 100
+    above = longest_run_above(true, cfg.control.epsilon)
     return RunOutcome(
         peak_pct=float(true.max()) * 100,
         sustained_pct=sustained(true, cfg.damage_ticks) * 100,
         damage=is_damaged(true, line, cfg.damage_ticks),
         ticks_above_damage_line=int(np.count_nonzero(true > line)),
+        above_epsilon_ticks=int(above),
+        bound_broken=above >= cfg.damage_ticks,
         n_grasps=int(n_grasps),
         true_strain=true,
     )
@@ -182,14 +244,19 @@ def replay_dataset(traces: list[EpisodeTrace], cfg: ReplayConfig, progress=None)
 
 
 def replay_table(results: list[ReplayResult]) -> str:
+    """Per episode: the recorded frames, the 50 Hz simulation ticks they became, and per run
+    the peak strain, the strain held for damage_ticks ticks, the bound and damage verdicts
+    (ticks count simulation ticks, as the PNG's x axis does)."""
     head = (
         "ep",
         "frames",
+        "ticks",
         "off peak%",
         "off held%",
         "off damage",
         "on peak%",
         "on held%",
+        "on >eps",
         "on damage",
         "grasps",
     )
@@ -197,11 +264,13 @@ def replay_table(results: list[ReplayResult]) -> str:
         (
             str(r.episode),
             str(r.n_frames),
+            str(r.n_ticks),
             f"{r.off.peak_pct:.2f}",
             f"{r.off.sustained_pct:.2f}",
             "yes" if r.off.damage else "no",
             f"{r.on.peak_pct:.2f}",
             f"{r.on.sustained_pct:.2f}",
+            "BROKEN" if r.on.bound_broken else "held",
             "yes" if r.on.damage else "no",
             str(r.on.n_grasps),
         )
@@ -218,27 +287,47 @@ def replay_table(results: list[ReplayResult]) -> str:
     return "\n".join(lines)
 
 
-def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> None:
+def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> str:
+    """The true strain of both runs over the simulation's ticks, split in two panels: the
+    whole range (the unbounded squeeze reaches tens of %) and a zoom on the damage line, so
+    the bounded run, epsilon and the line do not sit on top of each other. Returns the title.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = np.arange(result.n_ticks) / SIM_FPS
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(t, result.off.true_strain * 100, label="controller off (requests unbounded)")
-    ax.plot(t, result.on.true_strain * 100, label=f"controller on ({cfg.controller})")
-    ax.axhline(cfg.damage_strain_pct, color="tab:red", ls="--", lw=1, label="damage line")
-    ax.axhline(cfg.control.epsilon_pct, color="k", ls=":", lw=1, label="epsilon")
-    ax.set_xlabel("time (s, simulation)")
-    ax.set_ylabel("true strain (%)")
-    ax.set_title(f"episode {result.episode}: k={cfg.k_n_per_m:g} N/m, D={cfg.diameter_mm:g} mm")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    t = np.arange(result.n_ticks)
+    off, on = result.off.true_strain * 100, result.on.true_strain * 100
+    eps, line = cfg.control.epsilon_pct, cfg.damage_strain_pct
+    fig, (ax_all, ax_zoom) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    labels = {
+        "off": "controller off (requests unbounded)",
+        "on": f"controller on ({cfg.controller}, epsilon {eps:g} %)",
+    }
+    for ax in (ax_all, ax_zoom):
+        ax.plot(t, off, color="tab:blue", label=labels["off"])
+        ax.plot(t, on, color="tab:green", label=labels["on"])
+        ax.axhline(line, color="tab:red", ls="--", lw=1, label=f"damage line {line:g} %")
+        ax.axhline(eps, color="k", ls=":", lw=1, label=f"epsilon {eps:g} %")
+        ax.grid(alpha=0.3)
+    top = max(2.0 * line, 1.2 * float(np.nanmax(on, initial=0.0)), 1.2 * eps)
+    ax_zoom.set_ylim(0.0, top)
+    ax_all.set_ylabel("true strain (%)")
+    ax_zoom.set_ylabel(f"true strain (%), 0-{top:.2g}")
+    ax_zoom.set_xlabel(f"simulation tick ({SIM_FPS:g} Hz; {result.n_frames} recorded frames)")
+    ax_all.legend(fontsize=7, loc="upper right")
+    verdict = "BROKEN" if result.on.bound_broken else "held"
+    title = (
+        f"episode {result.episode}: k={cfg.k_n_per_m:g} N/m, D={cfg.diameter_mm:g} mm; "
+        f"controller on: bound {verdict}, damage {'yes' if result.on.damage else 'no'}"
+    )
+    ax_all.set_title(title, fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return title
 
 
 def run_replay_audit(cfg) -> int:
@@ -261,6 +350,8 @@ def run_replay_audit(cfg) -> int:
     if out.resolve().is_relative_to(info.root):
         raise DatasetError(f"output_dir={str(out)!r} is inside the dataset; choose another")
     rc = cfg.replay
+    for warning in rc.guarantee_warnings():
+        print(f"warning: {warning}")
     with tqdm(total=len(traces), desc="replay", unit="ep") as bar:
         results = replay_dataset(traces, rc, progress=lambda: bar.update(1))
     print(
@@ -276,8 +367,10 @@ def run_replay_audit(cfg) -> int:
             "(dsgrasp-audit without --replay audits that, from the robot's telemetry sidecar)"
         )
     print(
-        "held% = the largest strain held for >= "
-        f"{rc.damage_ticks} ticks (damage when above {rc.damage_strain_pct:g} %)"
+        f"frames = recorded frames, ticks = the {SIM_FPS:g} Hz simulation ticks replayed from "
+        f"them; held% = the largest strain held for >= {rc.damage_ticks} ticks (damage when "
+        f"above {rc.damage_strain_pct:g} %); on >eps = BROKEN when the controller-on run's "
+        f"true strain stayed above epsilon for >= {rc.damage_ticks} ticks (the audit's rule)"
     )
     out.mkdir(parents=True, exist_ok=True)
     report = {
@@ -287,22 +380,27 @@ def run_replay_audit(cfg) -> int:
         "summary": {
             "damaged_off": sum(r.off.damage for r in results),
             "damaged_on": sum(r.on.damage for r in results),
+            "broken_on": sum(r.on.bound_broken for r in results),
             "episodes": len(results),
         },
     }
     (out / "replay.json").write_text(json.dumps(report, indent=2) + "\n")
     if cfg.plots:
+        titles = {}
         for r in results:
-            plot_replay(out / f"replay_episode_{r.episode:04d}.png", r, rc)
+            titles[r.episode] = plot_replay(out / f"replay_episode_{r.episode:04d}.png", r, rc)
+        report["titles"] = titles
+        (out / "replay.json").write_text(json.dumps(report, indent=2) + "\n")
     s = report["summary"]
     print(
         f"\ndamage in {s['damaged_off']}/{s['episodes']} episodes with the requests unbounded, "
-        f"{s['damaged_on']}/{s['episodes']} with the controller on; report in "
-        f"{out}/replay.json"
+        f"{s['damaged_on']}/{s['episodes']} with the controller on; the bound broken in "
+        f"{s['broken_on']}/{s['episodes']} with the controller on; report in {out}/replay.json"
     )
-    if cfg.fail_on_violation and s["damaged_on"]:
+    if cfg.fail_on_violation and s["broken_on"]:
         print(
-            f"dsgrasp-audit: {s['damaged_on']} episode(s) damaged even with the controller on",
+            f"dsgrasp-audit: {s['broken_on']} episode(s) broke the bound even with the "
+            "controller on (violations)",
             file=sys.stderr,
         )
         return 1

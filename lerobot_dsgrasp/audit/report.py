@@ -283,6 +283,18 @@ def plot_episode(
                     ls="--",
                     label="commit (tick)" if ax is ax_e and a.grasp == 0 else None,
                 )
+        if a.law == "budget" and a.contact_tick is not None and tm.BUDGET_MM in st:
+            c = a.start_frame + a.contact_tick
+            end = a.start_frame + a.n_ticks
+            anchor = float(np.nanmax(st[tm.GAP_MM][max(0, c - 1) : c + 1]))
+            ax_g.plot(
+                np.arange(c, end),
+                anchor - st[tm.BUDGET_MM][c:end],
+                color="tab:purple",
+                ls="--",
+                lw=0.9,
+                label="strain budget's limit" if a.grasp == 0 else None,
+            )
         for tick, what in ((a.contact_tick, "contact"), (a.commit_tick, "commit")):
             if tick is not None:
                 ax_g.annotate(

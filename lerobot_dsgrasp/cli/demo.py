@@ -19,6 +19,7 @@ import re
 import shlex
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -78,20 +79,24 @@ def run_recording(cmd: list[str], bar: tqdm, log_path: Path) -> None:
     bar.update(1)
 
 
-def summarize(root: Path, name: str, telemetry_dir: Path) -> list[list[str]]:
+def summarize(root: Path, name: str, telemetry_dir: Path) -> tuple[list[list[str]], list]:
+    """The demo's rows for one dataset, and its audits: the same audit_dataset and the same
+    verdicts (held / broken / no grasp) dsgrasp-audit prints, tabulates and plots."""
     from lerobot_dsgrasp.audit.dataset import load_dataset
-    from lerobot_dsgrasp.audit.episode import audit_episode
+    from lerobot_dsgrasp.audit.episode import audit_dataset
+    from lerobot_dsgrasp.audit.report import verdict_cell
     from lerobot_dsgrasp.audit.telemetry import attach_telemetry
     from lerobot_dsgrasp.gripper import telemetry as tm
 
     info, traces = load_dataset(root)
     traces, _ = attach_telemetry(info, traces, telemetry_dir)
-    rows = []
+    by_episode = audit_dataset(traces, robot_type=info.robot_type)
+    rows, audits = [], []
     for trace in traces:
-        for a in audit_episode(trace):
+        for a in by_episode[trace.episode_index]:
+            audits.append(a)
             contact = a.contact_tick
             gap = trace.state[tm.GAP_MM][a.start_frame + contact] if contact is not None else None
-            held = a.bound_held and not a.true_above_epsilon
             rows.append(
                 [
                     name,
@@ -102,15 +107,15 @@ def summarize(root: Path, name: str, telemetry_dir: Path) -> list[list[str]]:
                     _pct(a.true_settled_pct),
                     _pct(a.true_peak_pct),
                     f"{a.epsilon_pct:.2f}",
-                    "yes" if held else "NO",
-                    "yes" if a.damage else "no",
+                    verdict_cell(a),
+                    "-" if a.damage is None else ("yes" if a.damage else "no"),
                 ]
             )
-    return rows
+    return rows, audits
 
 
 def _pct(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
+    return "-" if value is None or value != value else f"{value:.2f}"
 
 
 def print_table(rows: list[list[str]]) -> None:
@@ -123,13 +128,26 @@ def print_table(rows: list[list[str]]) -> None:
         "true strain at stop %",
         "true peak %",
         "eps %",
-        "bound held",
+        "verdict",
         "damage",
     ]
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
     print("  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)))
     for r in rows:
         print("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))
+
+
+def audit_runs(out: Path, names: list[str]) -> tuple[list[list[str]], list[str], dict]:
+    """The demo's table rows, one summary line per run and the audits per run, for the
+    datasets out/<name> and their sidecars out/telemetry."""
+    from lerobot_dsgrasp.audit.report import summary, summary_line
+
+    rows, lines, audits = [], [], {}
+    for name in names:
+        r, audits[name] = summarize(out / name, name, out / "telemetry")
+        rows += r
+        lines.append(f"{name}: {summary_line(summary(audits[name]))}")
+    return rows, lines, audits
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -146,19 +164,21 @@ def main(argv: list[str] | None = None) -> None:
             cmd = record_command(out / name, controller, episodes, args.seed, out / "telemetry")
             commands.append(cmd)
             run_recording(cmd, bar, out / f"{name}_record.log")
-    rows = []
-    for name, *_ in RUNS:
-        rows += summarize(out / name, name, out / "telemetry")
+    from lerobot_dsgrasp.audit.checks import VERDICT_LEGEND
+
+    rows, lines, _ = audit_runs(out, [name for name, *_ in RUNS])
     print()
     print("Simulated SO-101, one grasp-and-lift of a fresh k = 4000 N/m cube per episode")
     print("(D drawn from 35/40/45 mm; 'at stop' = median over the settle window after the")
     print("close commits, paper 4.3):")
     print_table(rows)
     print()
-    print("bound held = the controller never closed past epsilon and the true strain stayed at")
-    print("or under epsilon; the fixed-force baseline does not read epsilon at all. r^ may sit")
-    print("above epsilon at stop when detecting the contact already cost more (the detection")
-    print("floor, paper 6.3); the controller then holds and closes no further.")
+    for line in lines:
+        print(line)
+    print(textwrap.fill(VERDICT_LEGEND.format(ticks=5) + " (dsgrasp-audit's verdict).", 92))
+    print("The fixed-force baseline does not read epsilon at all. r^ may sit above epsilon at")
+    print("stop when detecting the contact already cost more (the detection floor, paper 6.3);")
+    print("the controller then holds within the strain budget it granted at the latch.")
     print(f"datasets under {out}/ ({time.perf_counter() - t0:.0f} s); recorded with:")
     for cmd in commands:
         print("  " + shlex.join(cmd))

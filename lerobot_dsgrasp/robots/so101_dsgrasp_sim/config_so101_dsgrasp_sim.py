@@ -10,6 +10,7 @@ multi-episode recording is a series of independent grasps. Run it at 50 Hz
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 
 from lerobot.robots.config import RobotConfig
@@ -87,6 +88,8 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         self._validate_gripper()
         self._check_sensor_matches(preset)
         require_positive("object_k_n_per_m", self.object_k_n_per_m, "N/m")
+        if self.guarantee_warning():
+            warnings.warn(self.guarantee_warning(), stacklevel=2)
         if self.object_diameter_mm is not None:
             require_in_range("object_diameter_mm", self.object_diameter_mm, 30.0, 50.0, "mm", False)
         require_in_range("object_mass_kg", self.object_mass_kg, 0.0, 1.0, "kg")
@@ -129,6 +132,20 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                 "sensor fields (noise_sigma, threshold, alpha) for this sensor, or name an "
                 "effort_calibration measured on it"
             )
+
+    def guarantee_warning(self) -> str | None:
+        """Why the controller's guarantee does not cover the simulated object, or None: it
+        holds for objects at least k_min stiff (a softer one compresses further for the same
+        force estimate). The audit warns about the same recording (audit/recorded.py)."""
+        k, k_min = self.object_k_n_per_m, self.control.k_min_n_per_m
+        if self.controller == "off" or k >= k_min:
+            return None
+        return (
+            f"object_k_n_per_m={k:g} is below control.k_min_n_per_m={k_min:g}: the guarantee "
+            f"(true strain <= epsilon for every object with k >= k_min) does not cover this "
+            f"object; set control.k_min_n_per_m <= {k:g} (the certified floor rises with it) "
+            "to cover it"
+        )
 
     @property
     def object_diameters_mm(self) -> tuple[float, ...]:

@@ -131,6 +131,8 @@ class SO101DsgraspSim(Robot):
             extra={"scene": str(scene.model_path)},
         )
         logger.info("%s connected (MuJoCo scene %s)", self, scene.model_path)
+        if cfg.guarantee_warning():
+            logger.warning("%s: %s", self, cfg.guarantee_warning())
 
     @check_if_not_connected
     def disconnect(self) -> None:
