@@ -175,10 +175,9 @@ def test_dsgrasp_audit_reads_a_default_recording_from_its_sidecar(recorded, tmp_
     )
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     assert "telemetry from the sidecar: 2 episode(s) aligned" in out.stdout
-    # the ground truth, from the sidecar only: both grasps stayed under epsilon. (The
-    # "bound broken" verdict is the paper's-law rule, which the budget law's regrants during a
-    # lift can trip without any true overshoot; the audit's verdicts are not this test's.)
-    assert "2 grasps:" in out.stdout
+    # the ground truth, from the sidecar only: both grasps stayed under epsilon, so both held
+    # (in simulation the verdict is the ground truth: tests/test_audit_verdicts.py)
+    assert "2 grasp(s) in 2 episode(s): 2 held, 0 broken" in out.stdout
     assert "0 damaged, true strain above epsilon in 0" in out.stdout
 
 

@@ -21,9 +21,10 @@ disagree. The rule:
     apply there;
   - `baseline`: the grasp's I0 is inside the calibrated rest level +- allowance (or, without a
     calibration, within `baseline_outlier_sigma` noise sigmas of the dataset's median I0);
-  - `r_hat rose`: once the jaw had closed, r_hat was not stuck at 0 over the close's last
-    `settle_ticks` ticks with the effort below the baseline (a wrong `effort_sign`) or frozen;
-    not decisive for a close a fault aborted (the abort reopened the jaw).
+  - `r_hat rose`: once the jaw had closed, over the close's last `settle_ticks` ticks r_hat
+    was not stuck at 0 with the effort below the baseline (a wrong `effort_sign`), and the
+    effort did not repeat one value exactly (a frozen reading); not decisive for a close a
+    fault aborted (the abort reopened the jaw).
 
 Fault codes (`dsgrasp.fault_code`) are reported by name and reason; an abort is a safe
 outcome, not a violation.
@@ -240,17 +241,17 @@ def r_hat_check(
     stuck = bool(np.all(r_hat[w] <= 1e-12))
     below = bool(np.all(effort[w] < baseline))
     frozen = bool(np.ptp(effort[w]) == 0.0)
-    if stuck and (below or frozen):
+    if (stuck and below) or frozen:
         why = (
-            "the effort fell below the baseline while squeezing: a wrong effort_sign?"
-            if below
-            else "the effort repeated one value: a frozen reading?"
+            "the effort repeated one value exactly: a frozen reading, r_hat could not respond"
+            if frozen
+            else "r_hat stayed at 0 and the effort fell below the baseline: a wrong effort_sign?"
         )
         return Check(
             R_HAT_ROSE,
             False,
-            f"r_hat stayed at 0 over the close's last {close_end - lo} ticks while the jaw "
-            f"closed {closed:.2f} mm; {why}",
+            f"over the close's last {close_end - lo} ticks, while the jaw closed "
+            f"{closed:.2f} mm, {why}",
             decisive=not was_aborted,
         )
     return Check(R_HAT_ROSE, True, f"r_hat rose to {peak:.3g} %", decisive=not was_aborted)

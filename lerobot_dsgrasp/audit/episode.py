@@ -170,7 +170,12 @@ def audit_grasp(
         if ok.any():
             k_min_d = float(np.median(f_hat[contact_tick:][ok] / r_hat[contact_tick:][ok]))
 
-    codes = ck.fault_codes(ck.telemetry_or(col, tm.FAULT_CODE, n, 0.0))
+    # An abort ends the grasp: its code shows in the first frame after it (the telemetry is
+    # taken before the tick's command), so that frame counts too.
+    after_end = min(end + 1, len(trace))
+    codes = ck.fault_codes(
+        trace.state[tm.FAULT_CODE][start:after_end] if tm.FAULT_CODE in trace.state else np.zeros(0)
+    )
     was_aborted = ck.aborted(codes, phase)
     for c in codes:
         name = getattr(c, "name", str(c))

@@ -192,7 +192,10 @@ def write_json(
     settings: dict,
     whatifs: list[WhatIf] | None = None,
     whatif_config: dict | None = None,
+    plots: dict[str, str] | None = None,
 ) -> None:
+    """audit.json: the dataset, the settings, the summary, every grasp (verdict, checks,
+    metrics), each episode's title and, for the PNGs drawn, the title each one carries."""
     report = {
         "dataset": {
             "root": str(info.root),
@@ -208,6 +211,7 @@ def write_json(
             {"episode": ep, "title": episode_title(ep, [a for a in audits if a.episode == ep])}
             for ep in sorted({a.episode for a in audits})
         ],
+        "plots": plots or {},
     }
     if whatifs is not None:
         report["what_if"] = {

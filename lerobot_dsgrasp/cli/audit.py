@@ -73,7 +73,9 @@ class AuditConfig:
     replay: ReplayConfig = field(default_factory=ReplayConfig)
 
     def __post_init__(self) -> None:
-        if self.close_dir is not None and self.close_dir not in (-1, 1):
+        if self.close_dir is not None and (
+            isinstance(self.close_dir, bool) or self.close_dir not in (-1, 1)
+        ):
             raise ValueError(
                 f"close_dir={self.close_dir!r} is invalid: expected -1 (closing lowers "
                 "gripper.pos, a stock SO-101) or 1 (closing raises it)"
@@ -206,7 +208,7 @@ def run_audit(cfg: AuditConfig) -> int:
     if cfg.plots:
         for trace in tqdm(traces, desc="plots", unit="ep", disable=len(traces) < 5):
             ep = trace.episode_index
-            titles[ep] = plot_episode(
+            titles[f"episode_{ep:04d}.png"] = plot_episode(
                 out / f"episode_{ep:04d}.png",
                 trace,
                 by_episode[ep],
@@ -220,6 +222,7 @@ def run_audit(cfg: AuditConfig) -> int:
         dataclasses.asdict(cfg.settings),
         whatifs,
         dataclasses.asdict(wcfg) if wcfg is not None else None,
+        titles,
     )
     s = summary(audits)
     print(f"\n{summary_line(s)}; report in {out}/audit.json")
