@@ -131,7 +131,8 @@ def test_verdict_in_simulation_is_the_ground_truth_and_hardware_checks_agree(aud
 
 def _trace(**cols) -> EpisodeTrace:
     n = len(next(iter(cols.values())))
-    base = {k: np.zeros(n) for k in (tm.EFFORT, tm.FORCE_HAT, tm.FAULT)}
+    base = {k: np.zeros(n) for k in (tm.FORCE_HAT, tm.FAULT)}
+    base[tm.EFFORT] = np.random.default_rng(0).normal(0.05, 0.003, n)  # a live sensor
     base[tm.GAP_MM] = np.linspace(42, 38, n)
     base["gripper.pos"] = base[tm.GAP_MM] / 1.2
     base[tm.EPSILON] = np.full(n, 0.01)

@@ -288,46 +288,10 @@ def replay_table(results: list[ReplayResult]) -> str:
 
 
 def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> str:
-    """The true strain of both runs over the simulation's ticks, split in two panels: the
-    whole range (the unbounded squeeze reaches tens of %) and a zoom on the damage line, so
-    the bounded run, epsilon and the line do not sit on top of each other. Returns the title.
-    """
-    import matplotlib
+    """One episode's PNG, both runs' true strain (drawn by report.plot_replay); its title."""
+    from .report import plot_replay as draw
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = np.arange(result.n_ticks)
-    off, on = result.off.true_strain * 100, result.on.true_strain * 100
-    eps, line = cfg.control.epsilon_pct, cfg.damage_strain_pct
-    fig, (ax_all, ax_zoom) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    labels = {
-        "off": "controller off (requests unbounded)",
-        "on": f"controller on ({cfg.controller}, epsilon {eps:g} %)",
-    }
-    for ax in (ax_all, ax_zoom):
-        ax.plot(t, off, color="tab:blue", label=labels["off"])
-        ax.plot(t, on, color="tab:green", label=labels["on"])
-        ax.axhline(line, color="tab:red", ls="--", lw=1, label=f"damage line {line:g} %")
-        ax.axhline(eps, color="k", ls=":", lw=1, label=f"epsilon {eps:g} %")
-        ax.grid(alpha=0.3)
-    top = max(2.0 * line, 1.2 * float(np.nanmax(on, initial=0.0)), 1.2 * eps)
-    ax_zoom.set_ylim(0.0, top)
-    ax_all.set_ylabel("true strain (%)")
-    ax_zoom.set_ylabel(f"true strain (%), 0-{top:.2g}")
-    ax_zoom.set_xlabel(f"simulation tick ({SIM_FPS:g} Hz; {result.n_frames} recorded frames)")
-    ax_all.legend(fontsize=7, loc="upper right")
-    verdict = "BROKEN" if result.on.bound_broken else "held"
-    title = (
-        f"episode {result.episode}: k={cfg.k_n_per_m:g} N/m, D={cfg.diameter_mm:g} mm; "
-        f"controller on: bound {verdict}, damage {'yes' if result.on.damage else 'no'}"
-    )
-    ax_all.set_title(title, fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return title
+    return draw(path, result, cfg)
 
 
 def run_replay_audit(cfg) -> int:
