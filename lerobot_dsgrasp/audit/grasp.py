@@ -7,7 +7,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from lerobot_dsgrasp.control.validation import require_in_range, require_int_in_range
+from lerobot_dsgrasp.control.validation import (
+    check_types,
+    require_in_range,
+    require_int_in_range,
+)
 
 from .checks import BROKEN, HELD
 from .recorded import FROM_MANIFEST
@@ -39,6 +43,7 @@ class AuditSettings:
     baseline_outlier_sigma: float = 6.0
 
     def __post_init__(self) -> None:
+        check_types(self, AuditSettings, "settings.")
         require_int_in_range("settings.settle_ticks", self.settle_ticks, 1, 10_000)
         require_int_in_range("settings.hold_ticks", self.hold_ticks, self.settle_ticks, 100_000)
         require_int_in_range("settings.timeout_ticks", self.timeout_ticks, 1, 10**6)

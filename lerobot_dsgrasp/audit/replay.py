@@ -31,6 +31,7 @@ import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import (
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
@@ -74,6 +75,7 @@ class ReplayConfig:
     damage_ticks: int = DAMAGE_TICKS
 
     def __post_init__(self) -> None:
+        check_types(self, ReplayConfig, "replay.")
         for name in ("enabled", "replay_arm"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(

@@ -17,8 +17,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.control.detector_config import MAX_EFFORT, MAX_SPEED_MM_S, MAX_STIFFNESS
 from lerobot_dsgrasp.control.spec import EPSILON_MAX
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
     require_in_range,
     require_int_in_range,
     require_optional,
@@ -53,25 +56,20 @@ class WhatIfConfig:
     allow_below_floor: bool = False
 
     def __post_init__(self) -> None:
-        # the ranges ControllerConfig accepts, named as the flags a user typed
-        require_optional(
-            require_in_range, "what_if.epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%"
-        )
+        check_types(self, WhatIfConfig, "what_if.")
+        # the bounds of the controller config each overrides (control/config.py)
         for name, high, unit in (
-            ("k_min_n_per_m", 1e7, "N/m"),
-            ("alpha", 1e6, "effort units per newton"),
-            ("threshold", 1e6, "effort units"),
-            ("kp_mm_s_per_pct", 1e4, "mm/s per %"),
+            ("epsilon_pct", EPSILON_MAX * 100, "%"),
+            ("k_min_n_per_m", MAX_STIFFNESS, "N/m"),
+            ("alpha", MAX_EFFORT, "effort units per newton"),
+            ("threshold", MAX_EFFORT, "effort units"),
+            ("kp_mm_s_per_pct", MAX_SPEED_MM_S, "mm/s per %"),
         ):
             require_optional(
                 require_in_range, f"what_if.{name}", getattr(self, name), 0.0, high, unit
             )
         require_optional(require_int_in_range, "what_if.n_persist", self.n_persist, 1, 100)
-        if not isinstance(self.allow_below_floor, bool):
-            raise ValueError(
-                f"what_if.allow_below_floor={self.allow_below_floor!r} is invalid: expected "
-                "true or false"
-            )
+        check_finite(self, WhatIfConfig, "what_if.")
 
     @property
     def enabled(self) -> bool:

@@ -38,7 +38,7 @@ from lerobot_dsgrasp.audit.episode import AuditSettings
 from lerobot_dsgrasp.audit.replay import ReplayConfig
 from lerobot_dsgrasp.audit.whatif import WhatIfConfig
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.validation import require_int_in_range
+from lerobot_dsgrasp.control.validation import check_types, require_int_in_range
 
 EXIT_OK, EXIT_VIOLATION, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "dsgrasp-audit"
@@ -73,6 +73,7 @@ class AuditConfig:
     replay: ReplayConfig = field(default_factory=ReplayConfig)
 
     def __post_init__(self) -> None:
+        check_types(self, AuditConfig)
         if self.close_dir is not None and (
             isinstance(self.close_dir, bool) or self.close_dir not in (-1, 1)
         ):

@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
 from lerobot_dsgrasp.control.validation import (
+    check_finite,
+    check_types,
     require_choice,
     require_in_range,
     require_int_in_range,
-    require_non_negative,
 )
 from lerobot_dsgrasp.gripper.calibration import (
     EffortCalibration,
@@ -124,6 +125,7 @@ class DsgraspGripperConfig:
         return cal
 
     def _validate_gripper(self) -> None:
+        check_types(self, DsgraspGripperConfig)
         require_choice("controller", self.controller, CONTROLLERS)
         require_choice("gripper_action_mode", self.gripper_action_mode, ACTION_MODES)
         if self.gripper_action_mode == "epsilon" and self.controller != "strain":
@@ -139,11 +141,12 @@ class DsgraspGripperConfig:
             )
         if self.controller != "off":
             self.control.method = self.controller
-        require_non_negative("open_deadband", self.open_deadband, "gripper units")
+        require_in_range("open_deadband", self.open_deadband, 0.0, 100.0, "gripper units", False)
         require_in_range("epsilon_open_below_pct", self.epsilon_open_below_pct, 0.0, 20.0, "%")
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
+        check_finite(self, DsgraspGripperConfig)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:
         """The gate this config describes; errors from the controller name their field."""

@@ -15,8 +15,7 @@ from dataclasses import dataclass, field
 from lerobot_dsgrasp.control.validation import (
     require_choice,
     require_in_range,
-    require_int_at_least,
-    require_non_negative,
+    require_int_in_range,
 )
 from lerobot_dsgrasp.sim.trajectory import min_jerk
 
@@ -73,11 +72,14 @@ class GraspScriptConfig:
     epsilon_pct: float = 1.5
 
     def _validate_script(self) -> None:
-        require_int_at_least("fps", self.fps, 1)
+        require_int_in_range("fps", self.fps, 1, 1000)
         for phase in PHASES:
-            require_non_negative(f"{phase}_s", getattr(self, f"{phase}_s"), "s")
+            require_in_range(f"{phase}_s", getattr(self, f"{phase}_s"), 0.0, 3600.0, "s", False)
         if self.cycle_ticks < 1:
-            raise ValueError("the phase durations add up to less than one tick: nothing to do")
+            raise ValueError(
+                f"close_s={self.close_s!r} is invalid with the other phase durations: they add "
+                f"up to less than one tick at fps={self.fps}; expected a cycle of >= 1 tick"
+            )
         for name in ("grasp_pose_deg", "lift_pose_deg"):
             pose = getattr(self, name)
             if set(pose) != set(ARM):
@@ -85,6 +87,8 @@ class GraspScriptConfig:
                     f"{name}={pose!r} is invalid: expected one angle (deg) for each of "
                     + ", ".join(ARM)
                 )
+            for joint, angle in pose.items():
+                require_in_range(f"{name}.{joint}", angle, -360.0, 360.0, "degrees", False)
         require_choice("gripper_mode", self.gripper_mode, ("position", "epsilon"))
         require_in_range("gripper_open", self.gripper_open, 0.0, 100.0, "gripper units", False)
         require_in_range("gripper_close", self.gripper_close, 0.0, 100.0, "gripper units", False)
