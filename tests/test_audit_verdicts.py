@@ -434,9 +434,9 @@ def test_audit_configs_refuse_bad_values_naming_field_value_and_range():
     )
     assert n >= 5 + 2 * 6
     for episodes in ([-1], [10**12], ["a"]):
-        with pytest.raises(ValueError, match=r"episodes=.* is invalid: expected an integer"):
+        with pytest.raises(ValueError, match=r"episodes=.* is invalid: expected (an integer|a list of \(an integer\))"):
             AuditConfig(root="x", episodes=episodes)
-    with pytest.raises(ValueError, match="give one"):
+    with pytest.raises(ValueError, match="expected one of them"):
         AuditConfig(root="x", session="y")
     # the replay's controller is checked against its floor when the config is built
     with pytest.raises(ValueError, match=r"replay\.control\..*certified floor"):

@@ -69,20 +69,22 @@ FREE_TEXT = {
     "effort_key",
     "repo_id",
     "root",
+    "telemetry_dir",  # a path, read when the audit runs (a missing one is named then)
+    "session",
 }
 for _f in FREE_TEXT:
     ALLOWED[(_f, "choice")] = "free text"
 for _f in ("id", "name", "output_dir", "dataset_root", "dataset_repo_id", "repo_id", "camera_name"):
     ALLOWED[(_f, "empty")] = "an empty name means the default"
 ALLOWED[("root", "empty")] = "dsgrasp-audit refuses an empty --root after parsing"
+ALLOWED[("telemetry_dir", "empty")] = "an empty telemetry_dir means the default root"
+ALLOWED[("session", "empty")] = "an empty --session means none (then --root is required)"
 
 # Classes whose checks other work owns (issue 11's calibration and audit parts): their cases
 # run and are reported, xfail until those parts land.
 OWNED_ELSEWHERE = {
     "NoiseProcedure": "hardware/noise_calibration.py: the calibration tools' rework",
     "CalibrateNoiseConfig": "cli/calibrate_noise.py: the calibration tools' rework",
-    "AuditSettings": "audit/episode.py: the audit part of issue 11",
-    "ReplayConfig": "audit/replay.py: the audit part of issue 11",
 }
 
 

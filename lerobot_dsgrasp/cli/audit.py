@@ -90,11 +90,14 @@ class AuditConfig:
             require_int_in_range("episodes", e, 0, 10**9)
         if self.root and self.session:
             raise ValueError(
-                f"root={self.root!r} and session={self.session!r}: give one (--root audits a "
-                "dataset, --session sidecar sessions without one)"
+                f"session={self.session!r} is invalid with root={self.root!r}: expected one of "
+                "them (--root audits a dataset, --session sidecar sessions without one)"
             )
         if self.session and self.replay.enabled:
-            raise ValueError("session: the replay audit needs a dataset's actions (--root)")
+            raise ValueError(
+                f"session={self.session!r} is invalid with replay.enabled=true: expected --root "
+                "(the replay audit needs a dataset's actions)"
+            )
 
     def resolved_output_dir(self) -> Path:
         if self.output_dir:
