@@ -434,7 +434,10 @@ def test_audit_configs_refuse_bad_values_naming_field_value_and_range():
     )
     assert n >= 5 + 2 * 6
     for episodes in ([-1], [10**12], ["a"]):
-        with pytest.raises(ValueError, match=r"episodes=.* is invalid: expected (an integer|a list of \(an integer\))"):
+        with pytest.raises(
+            ValueError,
+            match=r"episodes=.* is invalid: expected (an integer|a list of \(an integer\))",
+        ):
             AuditConfig(root="x", episodes=episodes)
     with pytest.raises(ValueError, match="expected one of them"):
         AuditConfig(root="x", session="y")
