@@ -353,14 +353,13 @@ def test_exit_codes_violation_1_bad_input_and_crash_2(recorded, tmp_path, capsys
     # below the certified floor: the robot's refusal, then allowed with a warning
     assert main([*base, "--plots=false", "--what_if.epsilon_pct=0.1"]) == 2
     line = _last_err_line(capsys)
-    assert "epsilon_pct=0.1 is below the certified floor" in line and "what_if" in line
+    assert "what_if.epsilon_pct=0.1 is below the certified floor" in line
     code = main(
         [*base, "--plots=false", "--what_if.epsilon_pct=0.1", "--what_if.allow_below_floor=true"]
     )
     assert code == 0
-    assert "warning: what_if (allow_below_floor): epsilon_pct=0.1 is below the certified floor" in (
-        capsys.readouterr().out
-    )
+    out = capsys.readouterr().out
+    assert "warning: what_if (allow_below_floor): epsilon_pct=0.1 is below the certified" in out
     assert main([*base, "--plots=false", "--what_if.epsilon_pct=1.45"]) == 0
     capsys.readouterr()
     assert main([*base, "--settings.damage_ticks=0"]) == 2
@@ -477,7 +476,7 @@ def test_sidecar_sessions_audit_through_the_same_path_as_the_datasets(recorded, 
     out = tmp_path / "sessions"
     code = main([f"--session={tel}", f"--output_dir={out}", "--fail_on_violation=true"])
     text = capsys.readouterr().out
-    assert code == 1 and "2 sessions, 3 grasps" in text
+    assert code == 1 and "2 session(s), 3 grasps" in text
     report = json.loads((out / "audit.json").read_text())
     for i, name in enumerate(["strain", "fixed_high"]):
         from_session = [

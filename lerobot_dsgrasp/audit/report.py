@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,7 @@ def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
     )
     if truth:
         legend += f"; true>eps and damage need >= {damage_ticks} consecutive ticks above the line"
-    return _format(head, rows) + "\n" + legend
+    return _format(head, rows) + "\n" + "\n".join(textwrap.wrap(legend, 100))
 
 
 def findings(audits: list[GraspAudit]) -> list[str]:

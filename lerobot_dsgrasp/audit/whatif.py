@@ -25,6 +25,7 @@ from lerobot_dsgrasp.control.validation import (
     require_in_range,
     require_int_in_range,
     require_optional,
+    rooted,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
 
@@ -104,7 +105,7 @@ class WhatIfConfig:
         try:
             return dataclasses.replace(base, **changes)
         except ValueError as e:  # a combination the controller config refuses
-            raise ValueError(f"what_if: {e}") from None
+            raise ValueError(rooted(str(e), ["what_if"])) from None
 
 
 def check_floor(cfg: ControllerConfig, allow_below_floor: bool) -> str | None:
@@ -121,7 +122,7 @@ def check_floor(cfg: ControllerConfig, allow_below_floor: bool) -> str | None:
             build_controller(checked, checked.method)
         except ValueError as e:
             raise ValueError(
-                f"what_if: {e} (the robot would refuse this controller; "
+                rooted(str(e), ["what_if"]) + " (the robot would refuse this controller; "
                 "--what_if.allow_below_floor=true replays it anyway)"
             ) from None
     floor = [str(w.message) for w in caught if "floor" in str(w.message)]

@@ -188,7 +188,7 @@ def run_audit(cfg: AuditConfig) -> int:
         )
     by_episode = audit_dataset(traces, cfg.settings, info.robot_type, cfg.close_dir)
     audits = [a for t in traces for a in by_episode[t.episode_index]]
-    kind = "sessions" if cfg.session else "episodes"
+    kind = "session(s)" if cfg.session else "episode(s)"
     print(
         f"{info.root} ({info.robot_type or 'robot types differ'}, {info.fps:g} fps): "
         f"{len(traces)} {kind}, {sum(a.grasp >= 0 for a in audits)} grasps; {described}"
