@@ -555,3 +555,18 @@ def test_the_demos_datasets_and_a_no_grasp_recording_agree_in_every_output(tmp_p
         assert [g["verdict"] for g in report["grasps"]] == expected[name], proc.stdout
         line = next(x for x in lines if x.startswith(f"{name}: "))
         assert line.split(": ", 1)[1] in proc.stdout  # the demo's summary line, word for word
+
+
+def test_the_hardware_rule_rehearsed_in_simulation_agrees_with_the_truth(recorded):
+    """settings.hardware_rule judges by the hardware checks though the truth is recorded:
+    on these grasps they agree with it (the certified controller held, fixed_high broke)."""
+    _, tel, roots = recorded
+    for name in ("strain", "fixed_high"):
+        _, traces = _traces(roots[name], tel)
+        truth = audit_dataset(traces)
+        hardware = audit_dataset(traces, AuditSettings(hardware_rule=True))
+        for ep in truth:
+            for a, b in zip(truth[ep], hardware[ep], strict=True):
+                assert a.verdict == b.verdict, (name, ep, b.reasons)
+                if b.verdict == BROKEN:
+                    assert not b.reasons[0].startswith("true strain")  # a hardware check

@@ -258,7 +258,7 @@ def audit_grasp(
                 in_grasp.size and is_damaged(in_grasp, st.damage_strain_pct / 100, st.damage_ticks)
             ):
                 notes.append("damage after the release (the open jaw or the arm loaded the object)")
-    set_checks(audit, checks, has_truth)
+    set_checks(audit, checks, has_truth and not st.hardware_rule)
     return audit
 
 
@@ -269,6 +269,8 @@ def set_checks(audit: GraspAudit, checks: list[ck.Check], has_truth: bool) -> No
     for c in checks:
         if c.passed is False and f"{c.name}: {c.detail}" not in audit.reasons:
             why = "the ground truth decides in simulation" if has_truth else "not decisive here"
+            if not has_truth and c.name == ck.TRUE_STRAIN:
+                why = "settings.hardware_rule: the hardware checks decide"
             note = f"{c.name} check failed ({why}): {c.detail}"
             if note not in audit.notes:
                 audit.notes.append(note)
@@ -305,7 +307,9 @@ def audit_dataset(
     across the dataset's grasps (checks.baseline_spread_check)."""
     st = settings or AuditSettings()
     by_episode = {t.episode_index: audit_episode(t, st, robot_type, close_dir) for t in traces}
-    has_truth = {t.episode_index: tm.TRUE_STRAIN in t.state for t in traces}
+    has_truth = {
+        t.episode_index: tm.TRUE_STRAIN in t.state and not st.hardware_rule for t in traces
+    }
     grasps = [a for v in by_episode.values() for a in v if a.grasp >= 0]
     levels = np.array([a.baseline_effort for a in grasps], dtype=float)
     levels = levels[np.isfinite(levels)]

@@ -41,6 +41,9 @@ class AuditSettings:
     # Without a calibrated rest level, a baseline this many noise sigmas from the dataset's
     # median baseline (3 grasps or more) is implausible.
     baseline_outlier_sigma: float = 6.0
+    # Judge every grasp by the hardware checks, even where the simulation's ground truth is
+    # recorded (it is still reported): a rehearsal of the hardware audit in simulation.
+    hardware_rule: bool = False
 
     def __post_init__(self) -> None:
         check_types(self, AuditSettings, "settings.")

@@ -91,15 +91,26 @@ def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
 
 
 def findings(audits: list[GraspAudit]) -> list[str]:
-    """One line per grasp with something to say: why it broke, its faults and notes."""
-    lines = []
+    """What the table cannot show: why each broken grasp broke, then the notes; a note that
+    several grasps share is printed once, with how many and which episodes."""
+    lines, shared = [], {}
     for a in audits:
-        where = f"episode {a.episode}" + (f" grasp {a.grasp}" if a.grasp >= 0 else "")
-        said = a.reasons + [n for n in a.notes if n not in a.reasons]
+        for n in a.notes:
+            if n not in a.reasons:
+                shared.setdefault(n, []).append(a)
+    for a in audits:
         if a.verdict == BROKEN:
-            lines.append(f"{where} BROKEN: " + "; ".join(said))
-        elif said:
-            lines.append(f"{where}: " + "; ".join(said))
+            where = f"episode {a.episode} grasp {a.grasp}"
+            lines.append(f"{where} BROKEN: " + "; ".join(a.reasons))
+    for note, owners in shared.items():
+        if len(owners) == 1:
+            a = owners[0]
+            where = f"episode {a.episode}" + (f" grasp {a.grasp}" if a.grasp >= 0 else "")
+            lines.append(f"{where}: {note}")
+        else:
+            eps = sorted({a.episode for a in owners})
+            shown = ", ".join(map(str, eps[:8])) + (" ..." if len(eps) > 8 else "")
+            lines.append(f"{len(owners)} grasps (episodes {shown}): {note}")
     return lines
 
 
