@@ -570,3 +570,12 @@ def test_the_hardware_rule_rehearsed_in_simulation_agrees_with_the_truth(recorde
                 assert a.verdict == b.verdict, (name, ep, b.reasons)
                 if b.verdict == BROKEN:
                     assert not b.reasons[0].startswith("true strain")  # a hardware check
+
+
+def test_help_names_the_exit_codes(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "Exit codes: 0 audited" in text and "1 --fail_on_violation and a broken grasp" in text
+    assert "2 bad input or a crash" in text

@@ -48,6 +48,11 @@ __all__ = ["AuditConfig", "WhatIfConfig", "main", "parse_args", "run_audit"]
 
 @dataclass
 class AuditConfig:
+    """dsgrasp-audit: one verdict per grasp, held / broken / no grasp (a violation is a broken
+    grasp; docs/lerobot.md, "The audit"). Exit codes: 0 audited (with --fail_on_violation: no
+    grasp broken); 1 --fail_on_violation and a broken grasp; 2 bad input or a crash, the last
+    line on stderr saying what; 130 interrupted."""
+
     root: str = ""  # the dataset folder (the one holding meta/ and data/)
     # Audit telemetry sidecar sessions instead of a dataset: one session folder or a root of
     # them (lerobot-eval with --env.telemetry_sidecar=true, lerobot-teleoperate, scripts).
