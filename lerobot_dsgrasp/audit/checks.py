@@ -137,7 +137,7 @@ def travel_check(gap: np.ndarray, budget: np.ndarray, contact: int | None, tol: 
         TRAVEL,
         True,
         f"the jaw closed {max(most, 0.0):.3f} mm after the latch, within the budget of "
-        f"{float(np.nanmax(b[ok])):.3f} mm (+ {tol:.3f} mm allowance)",
+        f"{float(np.nanmax(b[ok])):.3f} mm plus the {tol:.3f} mm allowance",
     )
 
 

@@ -164,11 +164,13 @@ def audit_grasp(
         n_driven = int(np.count_nonzero(driven))
         first_driven = int(np.flatnonzero(driven)[0]) if n_driven else None
 
+    # r_hat = F_hat / (k_min D) on every tick: the product the estimate used (each cube's own D
+    # in simulation), from the squeeze, or from the noise of a close that never latched
     k_min_d = None
-    if contact_tick is not None:
-        ok = (f_hat[contact_tick:] > 0) & (r_hat[contact_tick:] > 0)
-        if ok.any():
-            k_min_d = float(np.median(f_hat[contact_tick:][ok] / r_hat[contact_tick:][ok]))
+    lo_kd = contact_tick if contact_tick is not None else 0
+    ok = (f_hat[lo_kd:] > 0) & (r_hat[lo_kd:] > 0)
+    if ok.any():
+        k_min_d = float(np.median(f_hat[lo_kd:][ok] / r_hat[lo_kd:][ok]))
 
     # An abort ends the grasp: its code shows in the first frame after it (the telemetry is
     # taken before the tick's command), so that frame counts too.
