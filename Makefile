@@ -1,5 +1,5 @@
 # make demo / make test bootstrap .venv on a fresh machine (Python 3.12, editable install
-# with the dev extra), reinstalling only when pyproject.toml changed.
+# with the dev and cluster extras), reinstalling only when pyproject.toml changed.
 SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -29,13 +29,13 @@ $(PY):
 # machine): say so first, then print one numbered line per package pip collects and, while pip
 # installs them without a word, the seconds elapsed every 20 s (the full log is kept).
 $(STAMP): pyproject.toml | $(PY)
-	@echo "installing this package with pip install -e '.[dev]' into $(VENV): on a fresh machine"
+	@echo "installing this package with pip install -e '.[dev,cluster]' into $(VENV): on a fresh machine"
 	@echo "lerobot, torch and mujoco download and install (about 6 GB, a few minutes); progress below,"
 	@echo "full log in $(VENV)/pip-install.log"
 	@$(PY) -m pip install --quiet --upgrade pip
 	@set -o pipefail; start=$$SECONDS; \
 	( while sleep 20; do echo "  ... $$((SECONDS - start)) s"; done ) & beat=$$!; \
-	$(PY) -m pip install -e '.[dev]' 2>&1 | tee $(VENV)/pip-install.log \
+	$(PY) -m pip install -e '.[dev,cluster]' 2>&1 | tee $(VENV)/pip-install.log \
 	  | awk '/^(Collecting|Downloading|Installing collected|Successfully installed)/ \
 	         { n++; printf "  [%3d] %s\n", n, substr($$0, 1, 100); fflush() }'; \
 	status=$$?; kill $$beat 2>/dev/null; \

@@ -18,7 +18,10 @@ BIN = Path(sys.executable).parent
         "dsgrasp-calibrate-noise",
         "dsgrasp-calibrate-alpha",
         "dsgrasp-trial",
+        "dsgrasp-certify",
+        "dsgrasp-plan",
         "dsgrasp-attach",
+        "dsgrasp-friction",
     ],
 )
 def test_console_script_help(script):

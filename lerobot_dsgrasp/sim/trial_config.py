@@ -7,6 +7,7 @@ Nothing here imports MuJoCo: `sim.trial.run_trial` runs a config on the scene.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,8 @@ from lerobot_dsgrasp.control.validation import (
     require_optional,
 )
 
+from .contact import CONTACT_SETTINGS
+from .draws import OBJECT_FAMILIES, RANGE_BOUNDS, check_range
 from .effort import get_preset
 
 CONTROL_PERIOD_S = 0.02
@@ -100,6 +103,36 @@ class TrialConfig:
     slip_tolerance_mm: float = 5.0
     settled_speed_mm_s: float = 5.0
 
+    # Realism (docs/results.md, realistic section): every default keeps the paper preset's
+    # scene; configs/sweep/realistic.yaml turns them on. Ranges are [low, high], drawn
+    # uniformly per seed (sim/draws.py), the same object and lift for every controller.
+    contact: str = "paper"  # friction settings by name, sim/contact.py CONTACT_SETTINGS
+    object_shape: str = "cube"  # cube | bar (a D x 1.6 D x D box across the jaws) | mixed
+    bar_aspect_range: list[float] | None = None  # a bar's length / D (None: 1.6)
+    diameter_range_mm: list[float] | None = None  # None: diameter_mm (or the paper's three)
+    density_range_kg_m3: list[float] | None = None  # mass = density x volume (None: cube_mass_kg)
+    friction_range: list[float] | None = None  # pad-object friction (None: friction)
+    table_friction_range: list[float] | None = None  # None: table_friction
+    opening_range_mm: list[float] | None = None  # jaws this much wider than D (None: opening_mm)
+    # The object anywhere between the jaws (leaving the warm-up's free closing), so the moving
+    # pad pushes it across the table first; False: 20 um off the fixed pad (the paper preset).
+    random_start: bool = False
+    lift_accel_range_m_s2: list[float] | None = None  # lift's peak acceleration (None: lift_ticks)
+    shake_cycles: int = 0  # cycles of wrist_flex at the top, before the top hold (0: none)
+    shake_amplitude_deg: float = 6.0
+    shake_frequency_hz: float = 2.0
+
+    # The sensor against what the controller is told (1.0 each: told the truth, the preset's).
+    # The sensor's true noise is the preset's sigma x noise_scale, its contact threshold at
+    # the same multiple of sigma (as a calibration sets it). The controller is told a noise
+    # of the true sigma x told_sigma_factor (< 1: the sensor is noisier than it thinks, so its
+    # floor and hold net are too small) and divides by alpha x told_alpha_factor while the
+    # plant keeps the preset's alpha (> 1: forces read low; the certificate allows up to
+    # k / k_min, paper 3.4).
+    noise_scale: float = 1.0
+    told_sigma_factor: float = 1.0
+    told_alpha_factor: float = 1.0
+
     def __post_init__(self) -> None:
         check_types(self, TrialConfig)
         require_choice("method", self.method, METHODS)
@@ -154,18 +187,63 @@ class TrialConfig:
                 f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
                 "or null for the Menagerie model of so101-nexus"
             )
+        for name in ("noise_scale", "told_sigma_factor", "told_alpha_factor"):
+            require_in_range(name, getattr(self, name), 0.1, 10.0, "a factor", False)
+        _check_realism(self)
         check_finite(self, TrialConfig)
         # The controller's own checks (v_slow <= v_close, kp against one-tick overshoot, the
         # floor when allow_below_floor is off) at the strictest cube a seed may draw, so a
         # sweep fails before its first trial instead of in every one of them.
+        if self.diameter_range_mm is not None:
+            strictest = float(self.diameter_range_mm[0])
+        else:
+            strictest = min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
         try:
-            build_controller(
-                self, min(PAPER_DIAMETERS_MM) if self.diameter_mm is None else self.diameter_mm
-            )
+            build_controller(self, strictest)
         except ValueError as err:
             raise err from None  # names its field (epsilon_pct=... is below the floor)
 
 
+def _require(ok: bool, name: str, value: Any, accepted: str) -> None:
+    if not ok:
+        raise ValueError(f"{name}={value!r} is invalid: expected {accepted}")
+
+
+def _check_realism(self: TrialConfig) -> None:
+    """The realism fields' checks (the paper preset leaves them at their defaults)."""
+    _require(
+        self.contact in CONTACT_SETTINGS, "contact", self.contact, " | ".join(CONTACT_SETTINGS)
+    )
+    _require(
+        self.object_shape in OBJECT_FAMILIES,
+        "object_shape",
+        self.object_shape,
+        " | ".join(OBJECT_FAMILIES),
+    )
+    for name in RANGE_BOUNDS:
+        check_range(name, getattr(self, name))
+    _require(isinstance(self.random_start, bool), "random_start", self.random_start, "a bool")
+    _require(
+        isinstance(self.shake_cycles, int) and 0 <= self.shake_cycles <= 20,
+        "shake_cycles",
+        self.shake_cycles,
+        "an integer in [0, 20]",
+    )
+    _require(
+        np.isfinite(self.shake_amplitude_deg) and 0 < self.shake_amplitude_deg <= 45,
+        "shake_amplitude_deg",
+        self.shake_amplitude_deg,
+        "an angle in (0, 45] degrees",
+    )
+    _require(
+        np.isfinite(self.shake_frequency_hz) and 0 < self.shake_frequency_hz <= 10,
+        "shake_frequency_hz",
+        self.shake_frequency_hz,
+        "a frequency in (0, 10] Hz",
+    )
+
+
+@functools.lru_cache(maxsize=4096)  # a generator costs ~0.3 ms; a sweep asks per trial
 def draw_diameter_mm(seed: int) -> float:
     """The cube side a seed draws from PAPER_DIAMETERS_MM (same for every k, eps and method)."""
     rng = np.random.default_rng([int(seed), _STREAM_DIAMETER])
@@ -184,19 +262,26 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         overrides["kp_mm_s_per_pct"] = cfg.kp_mm_s_per_pct
     if cfg.v_slow_mm_s is not None:
         overrides["v_slow_mm_s"] = cfg.v_slow_mm_s
+    alpha, threshold, sigma = preset.alpha, preset.threshold, preset.sigma
+    if cfg.told_alpha_factor != 1.0:
+        alpha = alpha * cfg.told_alpha_factor
+    if cfg.noise_scale != 1.0:
+        threshold, sigma = threshold * cfg.noise_scale, sigma * cfg.noise_scale
+    if cfg.told_sigma_factor != 1.0:
+        sigma = sigma * cfg.told_sigma_factor
     ccfg = ControllerConfig(
         method=cfg.method,
         epsilon_pct=cfg.epsilon_pct,
         diameter_mm=diameter_mm,
         k_min_n_per_m=cfg.k_min_n_per_m,
         k_max_n_per_m=cfg.k_max_n_per_m,
-        alpha=preset.alpha,
+        alpha=alpha,
         detector=DetectorConfig(
-            threshold=preset.threshold,
+            threshold=threshold,
             n_warm=10,
             n_persist=3,
             baseline=cfg.baseline,
-            noise_sigma=preset.sigma,
+            noise_sigma=sigma,
             effort_quantum=preset.quantum,
         ),
         hold_law=cfg.hold_law,

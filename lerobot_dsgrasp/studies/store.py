@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -26,10 +27,69 @@ TRACE_DIR = "traces"
 CONFIG_YAML = "sweep_config.yaml"
 
 
+# The TrialConfig fields every trial key hashes: those it had when results folders started to
+# be kept. A field added since is hashed only when a trial sets it off its default, so a new
+# field whose default keeps today's trial (miscalibration, realism, ...) changes no existing
+# key, and every results folder on disk still resumes.
+KEYED_FIELDS = frozenset(
+    [
+        "method",
+        "epsilon_pct",
+        "k_n_per_m",
+        "diameter_mm",
+        "seed",
+        "effort_preset",
+        "v_close_mm_s",
+        "v_persist_mm_s",
+        "hold_law",
+        "baseline",
+        "risk",
+        "model_path",
+        "k_min_n_per_m",
+        "k_max_n_per_m",
+        "f_th_effort",
+        "allow_below_floor",
+        "kp_mm_s_per_pct",
+        "v_slow_mm_s",
+        "noise_margin_sigma",
+        "cube_mass_kg",
+        "friction",
+        "table_friction",
+        "opening_mm",
+        "timeout_ticks",
+        "hold_ticks",
+        "lift_height_mm",
+        "lift_ticks",
+        "top_hold_ticks",
+        "damage_strain_pct",
+        "damage_ticks",
+        "slip_tolerance_mm",
+        "settled_speed_mm_s",
+    ]
+)
+
+
+def _defaults() -> dict[str, Any]:
+    out = {}
+    for f in dataclasses.fields(TrialConfig):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
+
+
+_DEFAULTS = _defaults()
+
+
 def trial_key(tc: TrialConfig) -> str:
-    """A stable id of a trial's configuration (record_trace excluded: it changes no number)."""
+    """A stable id of a trial's configuration (record_trace excluded: it changes no number;
+    fields newer than KEYED_FIELDS only when set off their default)."""
     d = dataclasses.asdict(tc)
     d.pop("record_trace", None)
+    for name in [n for n in d if n not in KEYED_FIELDS]:
+        if name in _DEFAULTS and d[name] == _DEFAULTS[name]:
+            del d[name]
     blob = json.dumps(d, sort_keys=True, default=repr)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
@@ -42,6 +102,7 @@ class ResultStore:
         self.path = out_dir / TRIALS_JSONL
         self.trace_dir = out_dir / TRACE_DIR
         self._torn_tail = False
+        self._file = None
 
     def load(self) -> dict[str, dict[str, Any]]:
         rows: dict[str, dict[str, Any]] = {}
@@ -61,14 +122,52 @@ class ResultStore:
             rows[row["key"]] = row
         return rows
 
+    def drop_torn_tail(self) -> bool:
+        """Mend a last line a kill cut short (no final newline): a whole row gets its newline,
+        a fragment is cut off, so the file holds whole rows only (that trial runs again).
+        True if the file was changed. A sweep calls it before resuming; load() alone reads."""
+        if not self.path.exists():
+            return False
+        data = self.path.read_bytes()
+        if not data or data.endswith(b"\n"):
+            return False
+        cut = data.rfind(b"\n") + 1
+        try:
+            row = json.loads(data[cut:])
+            whole = isinstance(row, dict) and "key" in row
+        except ValueError:
+            whole = False
+        with self.path.open("r+b") as f:
+            if whole:
+                f.seek(0, 2)
+                f.write(b"\n")
+            else:
+                f.truncate(cut)
+        self._torn_tail = False
+        return True
+
     def append(self, row: dict[str, Any]) -> None:
         # One line per trial, handed to the OS at once: a killed or interrupted sweep keeps
         # every finished trial. No fsync: it guards only against power loss and costs ~4 ms a
         # trial here, which a 2000-trial sweep would feel.
         lead = "\n" if self._torn_tail else ""
-        with self.path.open("a") as f:
-            f.write(lead + json.dumps(row) + "\n")
+        if self._file is not None:
+            self._file.write(lead + json.dumps(row) + "\n")
+            self._file.flush()
+        else:
+            with self.path.open("a") as f:
+                f.write(lead + json.dumps(row) + "\n")
         self._torn_tail = False
+
+    @contextmanager
+    def appending(self) -> Iterator[None]:
+        """Keep the JSONL open while a sweep runs (each row still reaches the OS at once)."""
+        self._file = self.path.open("a")
+        try:
+            yield
+        finally:
+            self._file.close()
+            self._file = None
 
     def trace_path(self, key: str) -> Path:
         return self.trace_dir / f"{key}.npz"
@@ -76,8 +175,12 @@ class ResultStore:
     def save_trace(self, key: str, trace: dict[str, np.ndarray]) -> None:
         self.trace_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.trace_dir / f"{key}.tmp.npz"
-        np.savez_compressed(tmp, **{k: np.asarray(v) for k, v in trace.items()})
-        tmp.replace(self.trace_path(key))
+        try:
+            np.savez_compressed(tmp, **{k: np.asarray(v) for k, v in trace.items()})
+            tmp.replace(self.trace_path(key))
+        except BaseException:  # Ctrl-C mid-write included: no half file left behind
+            tmp.unlink(missing_ok=True)
+            raise
 
     def reset(self) -> None:
         self.path.unlink(missing_ok=True)

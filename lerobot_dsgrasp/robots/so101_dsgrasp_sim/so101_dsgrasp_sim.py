@@ -72,7 +72,14 @@ class SimBus:
                 goal[i] = math.radians(float(values[name]))
         scene.set_arm_goal(goal)
         if GRIPPER in values:
-            scene.set_gripper_goal(robot._q(robot._as_the_bus_writes(float(values[GRIPPER]))))
+            written = float(values[GRIPPER])
+            # the goal as the controller asked it, before the gate's and the bus's raw grid:
+            # the drive's friction offset follows the request (sim/effort.py)
+            asked = robot.gate.goal_as_asked if robot.gate.goal_grid else None
+            requested = written if asked is None else asked
+            scene.set_gripper_goal(
+                robot._q(robot._as_the_bus_writes(written)), requested_q=robot._q(requested)
+            )
 
 
 class SO101DsgraspSim(Robot):
@@ -155,7 +162,7 @@ class SO101DsgraspSim(Robot):
         from lerobot_dsgrasp.sim.scene_config import SceneConfig
 
         cfg = self.config
-        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path))
+        self.scene = scene = GraspScene(SceneConfig(model_path=cfg.model_path, contact=cfg.contact))
         m = scene.model
         lo, hi = m.jnt_range[m.joint("gripper").id]
         self._q_lo, self._q_span = float(lo), float(hi - lo)
@@ -190,6 +197,8 @@ class SO101DsgraspSim(Robot):
             extra={"scene": str(scene.model_path)},
         )
         logger.info("%s connected (MuJoCo scene %s)", self, scene.model_path)
+        if cfg.guarantee_warning():
+            logger.warning("%s: %s", self, cfg.guarantee_warning())
 
     @check_if_not_connected
     def disconnect(self) -> None:
@@ -205,7 +214,8 @@ class SO101DsgraspSim(Robot):
 
     # -- objects -----------------------------------------------------------------------------
     def _spawn(self) -> None:
-        """A fresh cube between the open jaws, arm at the grasp pose (scene.reset)."""
+        """A fresh object between the open jaws, arm at the grasp pose (scene.reset)."""
+        from lerobot_dsgrasp.sim.draws import START_CLEARANCE_M
         from lerobot_dsgrasp.sim.scene_config import ObjectParams
 
         cfg = self.config
@@ -218,6 +228,9 @@ class SO101DsgraspSim(Robot):
             mass_kg=cfg.object_mass_kg,
             friction=cfg.object_friction,
             table_friction=cfg.table_friction,
+            shape=cfg.object_shape,
+            length_m=None if cfg.object_length_mm is None else cfg.object_length_mm * 1e-3,
+            start_clearance_m=START_CLEARANCE_M + cfg.object_push_mm * 1e-3,
         )
         self.scene.reset(
             obj,
