@@ -151,7 +151,13 @@ def test_record_train_rollout_audit(tmp_path):
     # robot's bound (the verdicts themselves, bound and damage, are the audit's: an undertrained
     # policy may twist a held cube with the arm, docs/lerobot.md)
     assert all(g["epsilon_pct"] == pytest.approx(1.5) for g in grasps_)
-    assert any(g["contact_tick"] is not None and g["commit_tick"] is not None for g in grasps_)
+    # Each close either latched and committed, or the controller aborted it with a named
+    # fault (an undertrained policy may close beside the cube: NO_LATCH, the jaw stopped at the
+    # net). Which one a run gets depends on the policy lerobot-train produced from this
+    # recording's frames, which vary with the wall-clock loop.
+    for g in grasps_:
+        latched = g["contact_tick"] is not None and g["commit_tick"] is not None
+        assert latched or (g["aborted"] and g["faults"]), g
     assert all(g["true_peak_pct"] is not None for g in grasps_)  # ground truth: sidecar only
 
     # the rollout's robot session: its warm-up observation and its return to the initial
