@@ -143,8 +143,14 @@ class StrainController(GraspController):
         if epsilon >= floor:
             return
         if self.certificate is not None:
+            # A refusal suggests speeds (a search over DPs, up to seconds); a run allowed
+            # below the floor only says so (studies build thousands of such controllers).
             message = _certified_message(
-                epsilon, self.certificate, self.reference_diameter_m, self.control_period_s
+                epsilon,
+                self.certificate,
+                self.reference_diameter_m,
+                self.control_period_s,
+                suggest=not self.allow_below_floor,
             )
         else:
             message = self.floor_check(epsilon).message(epsilon, self.v_close)
@@ -231,7 +237,11 @@ MIN_PRACTICAL_V_CLOSE_MM_S = 0.5
 
 
 def _certified_message(
-    epsilon: float, certificate: Certificate, diameter_m: float, control_period_s: float
+    epsilon: float,
+    certificate: Certificate,
+    diameter_m: float,
+    control_period_s: float,
+    suggest: bool = True,
 ) -> str:
     parts = certificate.parts(diameter_m)
     if not math.isfinite(parts.total):
@@ -249,6 +259,8 @@ def _certified_message(
         f"D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()}): expected epsilon_pct >= "
         f"{_up(floor_pct)}"
     )
+    if not suggest:
+        return f"{text}; running uncertified (allow_below_floor=true)"
     speeds = speeds_for_floor(certificate, epsilon, diameter_m, control_period_s)
     if speeds is None or speeds[0] * 1e3 < MIN_PRACTICAL_V_CLOSE_MM_S:
         slower = "" if speeds is None else f" (only v_close_mm_s<={_down(speeds[0] * 1e3)} would)"
