@@ -255,10 +255,10 @@ def test_torn_last_line_is_rerun_not_fatal(tmp_path):
     assert len(CALLS) == 1 and len(out.rows) == 3
     # the fragment is gone and the rerun trial went onto a line of its own
     text = path.read_text()
-    assert text.endswith("\n") and lines[-1][:20] not in text
+    assert text.endswith("\n") and len(text.splitlines()) == 3
     assert sorted(json.loads(line)["key"] for line in text.splitlines()) == sorted(
         json.loads(line)["key"] for line in lines
-    )
+    )  # every line a whole row (json.loads raises on the fragment)
     CALLS.clear()
     again = run_sweep(cfg, trial_fn=counting_trial)
     assert CALLS == [] and again.n_resumed == 3
