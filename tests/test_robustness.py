@@ -37,10 +37,14 @@ def test_presets_keep_their_trial_keys():
         "paper": "968c7e94b514791f",
         "floor": "664bafc311bd0817",
         "bound": "4457f8216bf8c7cc",
-        "quick": "4432bbc051b52ad8",
+        # the quick preset's slow window moved to the certified close's 0.2 mm/s (cert);
+        # at its old 0.25 mm/s its keys are the ones folders on disk have
+        "quick": "16cac0aa2ab42e03",
+        "quick --v_persist_mm_s=[0.25]": "4432bbc051b52ad8",
     }
     for preset, digest in expected.items():
-        cfg, _ = parse_args([f"--preset={preset}"])
+        name, *extra = preset.split()
+        cfg, _ = parse_args([f"--preset={name}", *extra])
         keys = "".join(trial_key(t) for t in expand_trials(cfg))
         assert hashlib.sha1(keys.encode()).hexdigest()[:16] == digest, preset
     moved = dataclasses.replace(BASE, told_alpha_factor=1.5)
@@ -105,9 +109,10 @@ def test_bad_design_fields_name_field_value_and_accepted(field, value, needle):
 
 
 def test_a_design_draws_strain_trials_only(tmp_path):
-    cfg = SweepConfig(output_dir=str(tmp_path), design=DesignConfig(n_trials=4))
-    with pytest.raises(ValueError, match=r"SweepConfig\.methods=.*\[strain\] with a design"):
-        expand_trials(cfg)
+    with pytest.raises(ValueError, match=r"^methods=.*\[strain\] with a design"):
+        SweepConfig(output_dir=str(tmp_path), design=DesignConfig(n_trials=4))
+    with pytest.raises(ValueError, match=r"design.n_trials=2000000 is invalid"):
+        SweepConfig(methods=["strain"], design=DesignConfig(n_trials=2_000_000))
 
 
 def rows_for(trials, peak=lambda t: t.epsilon_pct - 0.1, damage=False, success=True):
