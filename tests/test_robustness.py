@@ -100,6 +100,7 @@ def test_a_smaller_design_is_a_prefix_and_every_trial_is_certified():
         ("diameter_mm", [25.0, 60.0], "30 <= low <= high <= 50"),
         ("corner_share", 0.9, r"\[0, 1 - miscalibration_share\] = \[0, 0.8\]"),
         ("n_trials", 0, "an integer >= 1"),
+        ("object_shape", "sphere", "cube | bar | mixed"),
     ],
 )
 def test_bad_design_fields_name_field_value_and_accepted(field, value, needle):
@@ -126,6 +127,22 @@ def rows_for(trials, peak=lambda t: t.epsilon_pct - 0.1, damage=False, success=T
         }
         for t in trials
     ]
+
+
+def test_the_object_family_is_drawn_and_reported_apart():
+    trials = draw_trials(DesignConfig(n_trials=20, object_shape="mixed", **NARROW), BASE)
+    assert {t.object_shape for t in trials} == {"mixed"}
+    # the same trials otherwise: only the family moved
+    cubes = draw_trials(DesignConfig(n_trials=20, **NARROW), BASE)
+    assert [dataclasses.replace(t, object_shape="cube") for t in trials] == cubes
+    rows = rows_for(trials)
+    for i, r in enumerate(rows):  # what the trial drew: every other one a 1.6 D bar
+        r["cube_diameter_mm"] = 40.0
+        r["object_length_mm"] = 64.0 if i % 2 else 40.0
+    text = robustness_markdown(rows, 1e-4)
+    assert "## By object family (certified strata)" in text
+    assert "| bar |" in text and "| cube |" in text
+    assert "By object family" not in robustness_markdown(rows_for(cubes), 1e-4)
 
 
 def test_report_counts_rates_intervals_and_the_safe_region(tmp_path):

@@ -2,8 +2,8 @@
 # seeded Halton design in three strata (lerobot_dsgrasp/studies/design.py): the binding corner
 # (k within 5 % of k_min, the smallest D, epsilon at the certified floor), the broad ranges
 # (k over [k_min, k_max], D, closing speed, noise, friction, contact phase, epsilon from the
-# floor to 3 %, alpha told too large by up to k / k_min), and miscalibration (the controller
-# told a noise sigma and an alpha off the truth), reported on its own.
+# floor to 3 %, alpha told too large by up to k / k_min, a cube or a bar), and miscalibration
+# (the controller told a noise sigma and an alpha off the truth), reported on its own.
 #
 #   dsgrasp-sweep --preset=robustness --design.n_trials=200      # the quick form (make test)
 #   dsgrasp-sweep --preset=robustness --executor=ray --ray_address=auto   # the full form
@@ -30,7 +30,7 @@ design:
   friction: [1.0, 5.0]           # pad-object friction
   told_sigma_factor: [0.5, 1.0]  # miscalibration stratum: told sigma / true sigma
   told_alpha_factor: [0.8, 2.0]  # miscalibration stratum: told alpha / true alpha
-  # object family: slot for issue #10 (TrialConfig.object_shape: cube | bar); cubes until then
+  object_shape: mixed            # the object family: a cube or a D x 1.6 D x D bar, per seed
 trial:
   effort_preset: paper
   hold_law: budget                # the certified law

@@ -17,8 +17,8 @@ form's trials are the full form's first ones, and resume keeps them):
   reported on its own.
 
 Every trial's seed is its stratum's block (STRATUM_SEED_BLOCK) plus its index, so a result row
-says which stratum it came from (`stratum_of`). The object family (issue #10's
-`object_shape`) is a slot here: cubes only until TrialConfig has it.
+says which stratum it came from (`stratum_of`). The object family is every trial's
+`object_shape` (cube, bar, or mixed: cube or bar per trial seed, half each, sim/draws.py).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_dsgrasp.sim.draws import OBJECT_FAMILIES
 from lerobot_dsgrasp.sim.trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller
 
 SAMPLERS = ("halton", "random")
@@ -61,6 +62,8 @@ class DesignConfig:
     friction: list[float] = field(default_factory=lambda: [1.0, 5.0])
     told_sigma_factor: list[float] = field(default_factory=lambda: [0.5, 1.0])
     told_alpha_factor: list[float] = field(default_factory=lambda: [0.8, 2.0])
+    # the object family: cube | bar (D x 1.6 D x D) | mixed (either, per trial seed)
+    object_shape: str = "cube"
 
 
 def _bad(name: str, value: Any, accepted: str) -> ValueError:
@@ -105,6 +108,8 @@ def validate_design(d: DesignConfig, trial: TrialConfig) -> None:
     _range("friction", d.friction, 0.1, 10.0)
     _range("told_sigma_factor", d.told_sigma_factor, 0.1, 10.0)
     _range("told_alpha_factor", d.told_alpha_factor, 0.1, 10.0)
+    if d.object_shape not in OBJECT_FAMILIES:
+        raise _bad("object_shape", d.object_shape, " | ".join(OBJECT_FAMILIES))
     if not isinstance(d.epsilon_max_pct, int | float) or not 0 < d.epsilon_max_pct <= 10:
         raise _bad("epsilon_max_pct", d.epsilon_max_pct, "a strain bound in (0, 10] %")
 
@@ -230,6 +235,7 @@ def draw_trials(d: DesignConfig, trial: TrialConfig) -> list[TrialConfig]:
                 v_close_mm_s=v,
                 v_persist_mm_s=None if base.v_persist_mm_s is None else min(base.v_persist_mm_s, v),
                 friction=_lerp(p[4], ranges["mu"], 2),
+                object_shape=d.object_shape,
                 seed=s * STRATUM_SEED_BLOCK + i,
                 **told,
             )

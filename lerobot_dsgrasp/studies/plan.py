@@ -35,6 +35,8 @@ class PlanConfig:
     effort_preset: str = "feetech"
     v_close_mm_s: list[float] = field(default_factory=lambda: [2.0, 6.0])
     epsilon_max_pct: float = 3.0
+    # the objects' family: cube | bar (D x 1.6 D x D) | mixed (either, half each)
+    object_shape: str = "mixed"
     # the strain at which the user's objects are damaged (> epsilon is then never safe)
     damage_strain_pct: float = 2.5
     min_success: float = 0.95
@@ -84,6 +86,7 @@ def sweep_args(p: PlanConfig) -> list[str]:
         f"--design.v_close_mm_s=[{p.v_close_mm_s[0]}, {p.v_close_mm_s[1]}]",
         f"--design.noise_scale=[{scale:.6g}, {scale:.6g}]",
         f"--design.epsilon_max_pct={p.epsilon_max_pct}",
+        f"--design.object_shape={p.object_shape}",
         f"--trial.effort_preset={p.effort_preset}",
         f"--trial.k_min_n_per_m={p.k_min_n_per_m}",
         f"--trial.k_max_n_per_m={p.k_max_n_per_m}",

@@ -118,8 +118,40 @@ def robustness_markdown(rows: Sequence[dict[str, Any]], risk: float) -> str:
             f"{verdict} | {s['worst_excess_pct']:+.3f} | {s['damage']} | "
             f"{100 * s['success'] / s['n']:.0f} % |"
         )
-    lines += ["", *miscalibration_lines(rows), "", *safe_region_lines(safe_region(rows))]
+    lines += ["", *family_lines(rows), *miscalibration_lines(rows)]
+    lines += ["", *safe_region_lines(safe_region(rows))]
     return "\n".join(lines) + "\n"
+
+
+def family_of(row: dict[str, Any]) -> str:
+    """The object family a trial drew: a bar is longer across the jaws than it is wide."""
+    length, d = row.get("object_length_mm"), row.get("cube_diameter_mm")
+    if length is None or d is None or not length > 1.01 * d:  # NaN or a cube
+        return "cube"
+    return "bar"
+
+
+def family_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The certified strata by object family (only when the design drew more than one)."""
+    groups: dict[str, list] = {}
+    for r in rows:
+        if stratum_of(r["seed"]) in CERTIFIED:
+            groups.setdefault(family_of(r), []).append(r)
+    if len(groups) < 2:
+        return []
+    out = [
+        "## By object family (certified strata)",
+        "",
+        "| family | trials | exceedances | rate [95 % CI] | worst excess (%) | damage | grasp |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, cell in sorted(groups.items()):
+        s = _summary(cell)
+        out.append(
+            f"| {name} | {s['n']} | {s['exceed']} | {_fmt_rate(s)} | "
+            f"{s['worst_excess_pct']:+.3f} | {s['damage']} | {100 * s['success'] / s['n']:.0f} % |"
+        )
+    return [*out, ""]
 
 
 def miscalibration_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
