@@ -37,10 +37,14 @@ def test_presets_keep_their_trial_keys():
         "paper": "968c7e94b514791f",
         "floor": "664bafc311bd0817",
         "bound": "4457f8216bf8c7cc",
-        "quick": "4432bbc051b52ad8",
+        # the quick preset's slow window moved to the certified close's 0.2 mm/s (cert);
+        # at its old 0.25 mm/s its keys are the ones folders on disk have
+        "quick": "16cac0aa2ab42e03",
+        "quick --v_persist_mm_s=[0.25]": "4432bbc051b52ad8",
     }
     for preset, digest in expected.items():
-        cfg, _ = parse_args([f"--preset={preset}"])
+        name, *extra = preset.split()
+        cfg, _ = parse_args([f"--preset={name}", *extra])
         keys = "".join(trial_key(t) for t in expand_trials(cfg))
         assert hashlib.sha1(keys.encode()).hexdigest()[:16] == digest, preset
     moved = dataclasses.replace(BASE, told_alpha_factor=1.5)
@@ -96,6 +100,7 @@ def test_a_smaller_design_is_a_prefix_and_every_trial_is_certified():
         ("diameter_mm", [25.0, 60.0], "30 <= low <= high <= 50"),
         ("corner_share", 0.9, r"\[0, 1 - miscalibration_share\] = \[0, 0.8\]"),
         ("n_trials", 0, "an integer >= 1"),
+        ("object_shape", "sphere", "cube | bar | mixed"),
     ],
 )
 def test_bad_design_fields_name_field_value_and_accepted(field, value, needle):
@@ -105,9 +110,10 @@ def test_bad_design_fields_name_field_value_and_accepted(field, value, needle):
 
 
 def test_a_design_draws_strain_trials_only(tmp_path):
-    cfg = SweepConfig(output_dir=str(tmp_path), design=DesignConfig(n_trials=4))
-    with pytest.raises(ValueError, match=r"SweepConfig\.methods=.*\[strain\] with a design"):
-        expand_trials(cfg)
+    with pytest.raises(ValueError, match=r"^methods=.*\[strain\] with a design"):
+        SweepConfig(output_dir=str(tmp_path), design=DesignConfig(n_trials=4))
+    with pytest.raises(ValueError, match=r"design.n_trials=2000000 is invalid"):
+        SweepConfig(methods=["strain"], design=DesignConfig(n_trials=2_000_000))
 
 
 def rows_for(trials, peak=lambda t: t.epsilon_pct - 0.1, damage=False, success=True):
@@ -121,6 +127,22 @@ def rows_for(trials, peak=lambda t: t.epsilon_pct - 0.1, damage=False, success=T
         }
         for t in trials
     ]
+
+
+def test_the_object_family_is_drawn_and_reported_apart():
+    trials = draw_trials(DesignConfig(n_trials=20, object_shape="mixed", **NARROW), BASE)
+    assert {t.object_shape for t in trials} == {"mixed"}
+    # the same trials otherwise: only the family moved
+    cubes = draw_trials(DesignConfig(n_trials=20, **NARROW), BASE)
+    assert [dataclasses.replace(t, object_shape="cube") for t in trials] == cubes
+    rows = rows_for(trials)
+    for i, r in enumerate(rows):  # what the trial drew: every other one a 1.6 D bar
+        r["cube_diameter_mm"] = 40.0
+        r["object_length_mm"] = 64.0 if i % 2 else 40.0
+    text = robustness_markdown(rows, 1e-4)
+    assert "## By object family (certified strata)" in text
+    assert "| bar |" in text and "| cube |" in text
+    assert "By object family" not in robustness_markdown(rows_for(cubes), 1e-4)
 
 
 def test_report_counts_rates_intervals_and_the_safe_region(tmp_path):
