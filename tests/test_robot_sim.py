@@ -260,7 +260,7 @@ def test_the_realistic_scene_options_reach_the_simulated_robot():
         efforts = []
         for _ in range(15):
             obs = robot.get_observation()
-            efforts.append(obs["gripper.effort"])
+            efforts.append(robot.telemetry["gripper.effort"])
             action = {k: float(obs[k]) for k in robot.action_features}
             action["gripper.pos"] = 0.0
             robot.send_action(action)

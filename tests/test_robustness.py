@@ -105,7 +105,7 @@ def test_a_smaller_design_is_a_prefix_and_every_trial_is_certified():
 )
 def test_bad_design_fields_name_field_value_and_accepted(field, value, needle):
     kw = {"miscalibration_share": 0.2, field: value}
-    with pytest.raises(ValueError, match=rf"DesignConfig\.{field}=.*{needle}"):
+    with pytest.raises(ValueError, match=rf"design\.{field}=.*{needle}"):
         draw_trials(DesignConfig(**kw), BASE)
 
 

@@ -157,7 +157,8 @@ def test_record_train_rollout_audit(tmp_path):
     # recording's frames, which vary with the wall-clock loop.
     for g in grasps_:
         latched = g["contact_tick"] is not None and g["commit_tick"] is not None
-        assert latched or (g["aborted"] and g["faults"]), g
+        # or the policy opened its request again before the latch (nothing squeezed)
+        assert latched or (g["aborted"] and g["faults"]) or g["released_before_commit"], g
     assert all(g["true_peak_pct"] is not None for g in grasps_)  # ground truth: sidecar only
 
     # the rollout's robot session: its warm-up observation and its return to the initial

@@ -110,10 +110,25 @@ def _check(obj: object, cls: type | None, prefix: str, finite: bool) -> None:
     for name, tp in _field_types(cls or type(obj)).items():
         value = getattr(obj, name)
         if not _fits(tp, value, finite):
+            _raise_nested(tp, value)
             expected = describe_type(tp)
             if finite and _fits(tp, value, False):
                 expected = f"{expected} (not NaN or infinite)"
             raise ValueError(f"{prefix}{name}={value!r} is invalid: expected {expected}")
+
+
+def _raise_nested(tp: object, value: object) -> None:
+    """A nested config left as a mapping (draccus keeps it when its decoding failed inside a
+    union such as `DesignConfig | None`): build it, so its own check names the inner field."""
+    if not isinstance(value, dict):
+        return
+    members = typing.get_args(tp) or (tp,)
+    for member in members:
+        if dataclasses.is_dataclass(member) and isinstance(member, type):
+            try:
+                member(**value)
+            except (TypeError, ValueError) as err:
+                raise ValueError(str(err)) from None
 
 
 @functools.cache

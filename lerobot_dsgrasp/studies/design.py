@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_dsgrasp.control.validation import check_types
 from lerobot_dsgrasp.sim.draws import OBJECT_FAMILIES
 from lerobot_dsgrasp.sim.trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller
 
@@ -65,9 +66,13 @@ class DesignConfig:
     # the object family: cube | bar (D x 1.6 D x D) | mixed (either, per trial seed)
     object_shape: str = "cube"
 
+    def __post_init__(self) -> None:
+        # types first, by name (the ranges need the trial: validate_design)
+        check_types(self, DesignConfig, "design.")
+
 
 def _bad(name: str, value: Any, accepted: str) -> ValueError:
-    return ValueError(f"DesignConfig.{name}={value!r} is invalid; accepted: {accepted}")
+    return ValueError(f"design.{name}={value!r} is invalid: expected {accepted}")
 
 
 def _range(name: str, value: Any, low: float, high: float) -> tuple[float, float]:
