@@ -236,9 +236,6 @@ def failures(verdicts: list[Verdict], allowed: dict[tuple[str, str], str]) -> li
             continue
         if v.outcome == "accepted" and (v.case.leaf.path[-1], v.case.kind) in allowed:
             continue
-        # a refusal that names the field's parent (an allowance keyed by the dotted path)
-        if v.outcome == "unclear" and (v.case.leaf.dotted, v.case.kind) in allowed:
-            continue
         out.append(
             f"{v.case.leaf.dotted}={v.case.value!r} [{v.case.kind}]: {v.outcome} {v.message}"
         )

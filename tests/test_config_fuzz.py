@@ -77,28 +77,6 @@ for _f in FREE_TEXT:
     ALLOWED[(_f, "choice")] = "free text"
 for _f in ("id", "name", "output_dir", "dataset_root", "dataset_repo_id", "repo_id", "camera_name"):
     ALLOWED[(_f, "empty")] = "an empty name means the default"
-# draccus keeps a nested config inside a union (`design: DesignConfig | None`) as a mapping
-# when a value of the wrong type is given on the command line: the refusal names `design` and
-# the type it takes, one level up from the field (the range refusals name the field itself).
-_DESIGN_FIELDS = [
-    "sampler",
-    "seed",
-    "n_trials",
-    "corner_share",
-    "miscalibration_share",
-    "corner_k_span",
-    "miscalibration_k_span",
-    "diameter_mm",
-    "v_close_mm_s",
-    "epsilon_max_pct",
-    "noise_scale",
-    "friction",
-    "told_sigma_factor",
-    "told_alpha_factor",
-    "object_shape",
-]
-for _f in _DESIGN_FIELDS:
-    ALLOWED[(f"design.{_f}", "type")] = "named one level up: the nested design config"
 ALLOWED[("ray_address", "empty")] = "empty: a local Ray cluster started on demand"
 ALLOWED[("root", "empty")] = "dsgrasp-audit refuses an empty --root after parsing"
 ALLOWED[("telemetry_dir", "empty")] = "an empty telemetry_dir means the default root"

@@ -69,8 +69,27 @@ def _undecodable(cls: type, raw: Any, path: tuple[str, ...], err: DecodingError)
     depth, value, tp = _lookup(cls, raw, rel)
     if tp is None:
         return ConfigFieldError(key, f"{name}: {' '.join(err.message.split())}")
-    name = ".".join((*path, *rel[:depth]))
+    where = (*path, *rel[:depth])
+    nested = _nested_error(tp, value, where)
+    if nested is not None:
+        return nested
+    name = ".".join(where)
     return ConfigFieldError(key, f"{name}={value!r} is invalid: expected {describe_type(tp)}")
+
+
+def _nested_error(tp: object, value: Any, where: tuple[str, ...]) -> ConfigFieldError | None:
+    """A nested config inside a union (`design: DesignConfig | None`) that draccus could not
+    decode as any member: decode it as its dataclass member, whose refusal names the inner
+    field (design.corner_k_span), instead of naming the whole mapping."""
+    if not isinstance(value, dict):
+        return None
+    for member in typing.get_args(tp):
+        if isinstance(member, type) and dataclasses.is_dataclass(member) and _ours(member):
+            try:
+                _decode_dataclass(member, value, where)
+            except ConfigFieldError as err:
+                return err
+    return None
 
 
 def _lookup(cls: type, raw: Any, rel: tuple[str, ...]) -> tuple[int, Any, object | None]:
