@@ -30,10 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_dsgrasp.control import EPSILON_MAX
 from lerobot_dsgrasp.sim.draws import OBJECT_FAMILIES
 from lerobot_dsgrasp.sim.trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller
 
 SAMPLERS = ("halton", "random")
+PROBE_EPSILON_PCT = 100.0 * EPSILON_MAX  # where a floor is asked (above any floor)
 STRATA = ("corner", "broad", "miscalibration")
 STRATUM_SEED_BLOCK = 10**7
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37)
@@ -165,7 +167,7 @@ def _ceil_pct(x_pct: float) -> float:
 # the noise and alpha the controller is told) are drawn on these lattices, not continuously:
 # each new setting costs the control core 0.13-0.23 s of CPU of latch-quantile computation
 # (2 to 6 mm/s), in the driver and again in every worker that meets it (the full form has
-# about 440 settings, the quick form 109).
+# 380 settings, the quick form 109).
 # k, D, epsilon, friction and the contact phase, which it does not depend on, are continuous.
 LATTICE = {
     "v_close_mm_s": 1.0,
@@ -177,7 +179,11 @@ LATTICE = {
 
 
 class _Floors:
-    """The certified floor (percent) the trial's controller computes, cached per setting."""
+    """The certified floor (percent) the trial's controller computes, cached per setting.
+
+    The floor does not depend on epsilon, so it is asked at the largest epsilon there is: an
+    epsilon below the floor would have the control core work out, for its warning, which
+    slower close would reach it (about ten latch models more, 1.4 s per setting)."""
 
     def __init__(self, base: TrialConfig):
         self.base = base
@@ -186,7 +192,9 @@ class _Floors:
     def __call__(self, d_mm: float, **told: float) -> float:
         key = (d_mm, *sorted(told.items()))
         if key not in self.cache:
-            cfg = dataclasses.replace(self.base, diameter_mm=d_mm, allow_below_floor=True, **told)
+            cfg = dataclasses.replace(
+                self.base, diameter_mm=d_mm, epsilon_pct=PROBE_EPSILON_PCT, **told
+            )
             self.cache[key] = 100.0 * build_controller(cfg, d_mm).floor
         return self.cache[key]
 

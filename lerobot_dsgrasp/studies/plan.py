@@ -11,13 +11,13 @@ then writes them as a robot config YAML (`robot.control` of so101_dsgrasp).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from lerobot_dsgrasp.sim.effort import get_preset
 
+from .design import PROBE_EPSILON_PCT
 from .report.robustness import by_stratum, safe_region, safe_region_lines
 from .runner import SweepOutcome, run_sweep
 
@@ -141,7 +141,7 @@ def floor_at_smallest_d(cfg, p: PlanConfig):
             v_close_mm_s=v,
             v_persist_mm_s=vp,
             noise_scale=cfg.design.noise_scale[1],
-            allow_below_floor=True,
+            epsilon_pct=PROBE_EPSILON_PCT,  # the floor does not depend on it (design._Floors)
         )
         sim = build_controller(t, d_mm).floor
         if p.robot_type != "so101_dsgrasp":
@@ -154,14 +154,12 @@ def floor_at_smallest_d(cfg, p: PlanConfig):
             k_max_n_per_m=p.k_max_n_per_m,
             v_close_mm_s=v,
             v_persist_mm_s=vp,
-            allow_below_floor=True,
+            epsilon_pct=PROBE_EPSILON_PCT,
             detector=dataclasses.replace(
                 hw.detector, noise_sigma=p.sigma or hw.detector.noise_sigma
             ),
         )
-        with warnings.catch_warnings():  # its default epsilon may lie below: no matter here
-            warnings.simplefilter("ignore")
-            return 100.0 * max(sim, hw.build().floor)
+        return 100.0 * max(sim, hw.build().floor)
 
     return floor
 
