@@ -63,7 +63,7 @@ def sweep_args(out: Path, *extra: str) -> list[str]:
 
 def test_a_sigkilled_sweep_leaves_no_process_behind(tmp_path):
     out = tmp_path / "killed"
-    args = sweep_args(out, "--n_seeds=8", "--workers=2", "--chunk_trials=1")
+    args = sweep_args(out, "--n_seeds=20", "--workers=2", "--chunk_trials=1")
     proc = subprocess.Popen(
         [sys.executable, "-m", "lerobot_dsgrasp.cli.sweep", *args],
         stdout=subprocess.DEVNULL,
@@ -99,7 +99,7 @@ def test_a_sigkilled_sweep_leaves_no_process_behind(tmp_path):
         preexec_fn=default_sigint,
     )
     assert rerun.returncode == 0, rerun.stderr[-2000:]
-    assert f"({24 - done} run now, {done} resumed)" in rerun.stdout
+    assert f"({60 - done} run now, {done} resumed)" in rerun.stdout
 
 
 # Sends this process SIGINT at a chosen point of a real `dsgrasp-sweep` run: when a module is
