@@ -162,7 +162,12 @@ def test_report_counts_rates_intervals_and_the_safe_region(tmp_path):
     assert sum(c["n"] for c in region) == sum(
         stratum_of(t.seed) != "miscalibration" for t in trials
     )
-    assert all(c["safe"] == (c["exceed"] == 0) for c in region)
+    # safe: nothing exceeded and epsilon below the damage strain (BASE's 1.5 %)
+    assert all(
+        c["safe"] == (c["exceed"] == 0 and c["epsilon_pct"][0] < c["damage_strain_pct"])
+        for c in region
+    )
+    assert any(c["exceed"] == 0 and not c["safe"] for c in region)  # above 1.5 %
     assert not any(c["safe"] for c in safe_region(rows_for(trials, success=False)))
     png = robustness_png(rows, tmp_path / "r.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
@@ -196,6 +201,23 @@ def test_quick_form_end_to_end(tmp_path, capsys):
     assert "resolves the risk" in (out / "robustness.md").read_text()
 
 
+def test_plan_never_recommends_an_epsilon_above_the_damage_strain():
+    from lerobot_dsgrasp.studies.plan import recommend
+
+    def cell(v, e0):
+        return {"v_close_mm_s": v, "epsilon_pct": (e0, e0 + 0.25), "n": 5, "safe": True}
+
+    region = [cell(5.0, 2.75), cell(3.0, 2.25), cell(3.0, 1.0)]
+    floors = {5.0: 2.99, 3.0: 2.2}.__getitem__  # percent at the smallest D
+    fastest = recommend(region, floors)
+    assert (fastest["v_close_mm_s"], fastest["epsilon_pct_recommended"]) == (5.0, 2.99)
+    # damage at 2.5 %: 5 mm/s has no certified epsilon below it, 3 mm/s has
+    capped = recommend(region, floors, damage_pct=2.5)
+    assert (capped["v_close_mm_s"], capped["epsilon_pct_recommended"]) == (3.0, 2.375)
+    assert recommend(region, floors, damage_pct=2.3)["epsilon_pct_recommended"] == 2.3
+    assert recommend(region, floors, damage_pct=2.1) is None
+
+
 @pytest.mark.slow
 def test_plan_recommends_and_writes_a_robot_config(tmp_path, capsys):
     from lerobot_dsgrasp.control import ControllerConfig
@@ -222,6 +244,7 @@ def test_plan_recommends_and_writes_a_robot_config(tmp_path, capsys):
     control = written["robot"]["control"]
     assert written["robot"]["type"] == "so101_dsgrasp"
     assert control["k_min_n_per_m"] == 1500 and control["min_diameter_mm"] == 30
+    assert control["epsilon_pct"] <= 4.0  # never above the declared damage strain
     # the robot's own controller takes it: epsilon at or above its certified floor
     hw = hardware_control_defaults()
     detector = dataclasses.replace(hw.detector, **control.pop("detector"))

@@ -18,6 +18,7 @@ from typing import Any
 from lerobot_dsgrasp.sim.effort import get_preset
 
 from .design import PROBE_EPSILON_PCT
+from .report.files import write_text
 from .report.robustness import by_stratum, safe_region, safe_region_lines
 from .runner import SweepOutcome, run_sweep
 
@@ -103,21 +104,32 @@ class Plan:
     region: list[dict[str, Any]]
     recommended: dict[str, Any] | None
     yaml_path: Path | None
+    # with nothing recommended: the slowest speed and its certified floor (%), to say why
+    slowest_floor: tuple[float, float] | None = None
+    damage_strain_pct: float = math.inf
 
 
-def recommend(region: list[dict[str, Any]], floor_pct) -> dict[str, Any] | None:
+def recommend(
+    region: list[dict[str, Any]], floor_pct, damage_pct: float = math.inf
+) -> dict[str, Any] | None:
     """The fastest closing speed with a safe cell above the certified floor at the smallest D
-    for that speed (floor_pct(v)), and its gentlest such cell: the cell's middle epsilon, or
-    the floor where that lies inside the cell."""
+    for that speed (floor_pct(v)) and below the damage strain (the certificate bounds the
+    strain by epsilon, so an epsilon above damage_pct does not keep the object whole), and
+    its gentlest such cell: the cell's middle epsilon, or the floor where that lies inside the
+    cell, never above damage_pct."""
     floors: dict[float, float] = {}
     for v in sorted({c["v_close_mm_s"] for c in region}, reverse=True):
         floors[v] = floor = math.ceil(floor_pct(v) * 1000.0) / 1000.0
+        if floor > damage_pct:
+            continue  # no epsilon is both certified and below the damage strain here
         cells = [c for c in region if c["v_close_mm_s"] == v and c["safe"]]
-        cells = [c for c in cells if c["epsilon_pct"][1] > floor]
+        cells = [
+            c for c in cells if c["epsilon_pct"][1] > floor and c["epsilon_pct"][0] < damage_pct
+        ]
         if cells:
             cell = min(cells, key=lambda c: c["epsilon_pct"][0])
             e0, e1 = cell["epsilon_pct"]
-            eps = max(0.5 * (e0 + e1), floor)
+            eps = min(max(0.5 * (e0 + e1), floor), damage_pct)
             return {**cell, "epsilon_pct_recommended": round(eps, 3), "floor_pct": floor}
     return None
 
@@ -172,12 +184,19 @@ def plan(p: PlanConfig, parse_sweep_args) -> Plan:
     cfg.show_progress = True
     outcome = run_sweep(cfg)
     region = safe_region(outcome.rows, p.min_success) if not outcome.interrupted else []
-    rec = recommend(region, floor_at_smallest_d(cfg, p))
-    path = None
+    floor_pct = floor_at_smallest_d(cfg, p)
+    rec = recommend(region, floor_pct, p.damage_strain_pct)
+    path = p.resolved_output_dir() / f"{p.robot_type}_plan.yaml"
+    slowest = None
     if rec is not None:
-        path = p.resolved_output_dir() / f"{p.robot_type}_plan.yaml"
-        path.write_text(robot_yaml(p, rec, outcome))
-    return Plan(outcome, region, rec, path)
+        write_text(path, robot_yaml(p, rec, outcome))
+    else:
+        path.unlink(missing_ok=True)  # an earlier run's recommendation no longer holds
+        path = None
+        if region:
+            v = min(c["v_close_mm_s"] for c in region)
+            slowest = (v, floor_pct(v))
+    return Plan(outcome, region, rec, path, slowest, p.damage_strain_pct)
 
 
 def robot_yaml(p: PlanConfig, rec: dict[str, Any], outcome: SweepOutcome) -> str:
@@ -217,9 +236,17 @@ def summary_lines(result: Plan) -> list[str]:
     lines = safe_region_lines(result.region)
     rec = result.recommended
     if rec is None:
+        if result.slowest_floor is not None:
+            v, floor = result.slowest_floor
+            if floor > result.damage_strain_pct:
+                lines.append(
+                    f"the certified floor at the slowest close, {v:g} mm/s, is {floor:.3f} %: "
+                    f"above the damage strain {result.damage_strain_pct:g} %"
+                )
         lines.append(
-            "no safe cell in these ranges: widen epsilon_max_pct, slow the close, or "
-            "raise n_trials for more evidence"
+            "no safe cell in these ranges: slow the close, calibrate a quieter sensor (a lower "
+            "floor), widen epsilon_max_pct up to the damage strain, or raise n_trials for "
+            "more evidence"
         )
     else:
         lines.append(

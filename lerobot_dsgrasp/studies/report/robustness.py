@@ -188,7 +188,8 @@ def miscalibration_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
 def safe_region(rows: Sequence[dict[str, Any]], min_success: float = 0.95) -> list[dict[str, Any]]:
     """Per (closing speed, epsilon bin) of the certified strata: trials, exceedances, damage,
     grasp success, and whether the cell is safe (none exceeded, none damaged, grasp success at
-    least min_success)."""
+    least min_success, and the bin starts below the trials' damage strain: above it the
+    certificate, which bounds the strain by epsilon, no longer keeps the object whole)."""
     cells: dict[tuple[float, float], list] = {}
     for r in rows:
         if stratum_of(r["seed"]) not in CERTIFIED:
@@ -199,6 +200,8 @@ def safe_region(rows: Sequence[dict[str, Any]], min_success: float = 0.95) -> li
     for (v, e0), cell in sorted(cells.items()):
         s = _summary(cell)
         success = s["success"] / s["n"]
+        damage_pct = min(float(r.get("damage_strain_pct", math.inf)) for r in cell)
+        ok = s["exceed"] == 0 and s["damage"] == 0 and success >= min_success
         out.append(
             {
                 "v_close_mm_s": v,
@@ -207,7 +210,8 @@ def safe_region(rows: Sequence[dict[str, Any]], min_success: float = 0.95) -> li
                 "exceed": s["exceed"],
                 "damage": s["damage"],
                 "success": success,
-                "safe": s["exceed"] == 0 and s["damage"] == 0 and success >= min_success,
+                "damage_strain_pct": damage_pct,
+                "safe": ok and e0 < damage_pct,
             }
         )
     return out
@@ -217,8 +221,9 @@ def safe_region_lines(region: list[dict[str, Any]]) -> list[str]:
     out = [
         "## Safe epsilon / closing speed (certified strata)",
         "",
-        "Safe: no exceedance, no damage, grasp success >= 95 % among the cell's trials (few "
-        "trials per cell make this a screen, not a certificate: see n).",
+        "Safe: no exceedance, no damage, grasp success >= 95 % among the cell's trials, and "
+        "epsilon below the damage strain (few trials per cell make this a screen, not a "
+        "certificate: see n).",
         "",
         "| v_close (mm/s) | epsilon (%) | trials | exceedances | damage | grasp | safe |",
         "|---|---|---|---|---|---|---|",
