@@ -5,7 +5,7 @@
     .venv/bin/python benchmarks/bench_sweep.py --workers=1 --n_seeds=1
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=ray     # on a 2-CPU head
     .venv/bin/python benchmarks/bench_sweep.py --n_seeds=50 --executor=both    # local, then ray
-    .venv/bin/python benchmarks/bench_sweep.py --preset=robustness --design_trials=200
+    .venv/bin/python benchmarks/bench_sweep.py --preset=robustness --design_trials=1000
 
 `--executor=ray` without `--ray_address` starts a local head with `--workers` CPUs first
 (studies.ray_cluster, the same as `dsgrasp-sweep --executor=ray`) and times the sweep alone on
@@ -22,6 +22,12 @@ One sweep, as users run it (process pool, results written, progress off), with
   within 1.2x of it), split into the trial's own Python work around mj_step (controller,
   scene I/O, metrics) and the executor's overhead (workers' start, pool, pickling, JSONL:
   wall x workers / the sum of trial times, target <= 1.05x).
+A design preset (robustness) also prints its full form's projected wall time on N cores:
+the preset's own n_trials x the measured time per trial and core / N, plus the time the driver
+takes to draw and check the full form's trials (measured once, with --measure_draw, or
+--draw_s from an earlier run; `dsgrasp-sweep --preset=robustness --dry_run` is that draw).
+The per-trial figure at 1000 trials still pays each worker's first latch models of the
+settings it meets, so it is the upper end for the full form (docs/scaling.md).
 The timer costs two perf_counter calls per mj_step (~0.1 us against ~25 us). Nothing is
 asserted: numbers depend on the machine and on what else runs on it, so the load average is
 printed too.
@@ -156,6 +162,31 @@ def report(args, executor: str, outcome) -> float:
     return n / wall / w
 
 
+def project_full_form(args, outcome) -> None:
+    """A design preset: the full form (the preset's own n_trials) on N cores, from this run's
+    time per trial and core, plus the driver's draw of the full form."""
+    cfg, _ = parse_args([f"--preset={args.preset}"])
+    if cfg.design is None:
+        return
+    full = cfg.design.n_trials
+    per_trial_core = outcome.wall_s * outcome.workers / max(1, len(outcome.rows))
+    draw_s = args.draw_s
+    if args.measure_draw:
+        from lerobot_dsgrasp.studies.config import expand_trials
+
+        t0 = time.perf_counter()
+        expand_trials(cfg)
+        draw_s = time.perf_counter() - t0
+    print(
+        f"4. full form of {args.preset}: {full} trials; {per_trial_core * 1e3:.1f} ms per trial "
+        f"and core here; the driver's draw {draw_s:.1f} s"
+        + (" (measured now)" if args.measure_draw else " (--draw_s)")
+    )
+    for n in sorted({outcome.workers, 1, 8, 32, 128}):
+        wall = draw_s + full * per_trial_core / n
+        print(f"   on {n:>3} cores: {wall:8.0f} s = {wall / 3600:5.2f} h")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="paper")
@@ -166,13 +197,19 @@ def main() -> None:
     ap.add_argument(
         "--design_trials", type=int, default=0, help="a design preset's n_trials (robustness)"
     )
+    ap.add_argument(
+        "--measure_draw", action="store_true", help="time drawing the full form (a design)"
+    )
+    ap.add_argument("--draw_s", type=float, default=0.0, help="the full form's draw, seconds")
     args = ap.parse_args()
 
     print(f"machine: {describe()}, mujoco {mujoco.__version__}, numpy {np.__version__}")
     print(f"load average before: {load()}")
     per_core = {}
     if args.executor in ("local", "both"):
-        per_core["local"] = report(args, "local", run(args, "local", ""))
+        outcome = run(args, "local", "")
+        per_core["local"] = report(args, "local", outcome)
+        project_full_form(args, outcome)
     if args.executor in ("ray", "both"):
         from lerobot_dsgrasp.studies.ray_cluster import start_local_cluster
 

@@ -24,6 +24,7 @@ from lerobot_dsgrasp.sim.trial_config import TrialConfig
 from . import report
 from .config import SweepConfig, expand_trials, trace_indices
 from .executor import Done, Executor, chunk_size, chunked, make_executor, run_chunk
+from .report.files import replacing
 from .store import CONFIG_YAML, TRIALS_CSV, ResultStore, code_fingerprint, trial_key
 
 TrialFn = Callable[[TrialConfig], TrialResult]
@@ -215,7 +216,7 @@ def _progress(cfg: SweepConfig, total: int, initial: int):
 def _write_config(cfg: SweepConfig, out_dir: Path) -> None:
     import draccus
 
-    with (out_dir / CONFIG_YAML).open("w") as f:
+    with replacing(out_dir / CONFIG_YAML) as tmp, tmp.open("w") as f:
         draccus.dump(cfg, f)
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .figures import _plt
+from .files import save_figure
 from .realistic import Rate, _holdable_only, _law_key, cells, law_label, pareto_front
 
 _MARKERS = {"budget": "o", "paper": "s", "fixed_low": "v", "fixed_high": "^"}
@@ -62,9 +63,7 @@ def grasp_damage_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     axes[0][0].legend(fontsize=7, loc="lower right")
     fig.suptitle("realistic preset: grasp vs damage (labels: ε in %)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def pareto_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
@@ -103,6 +102,4 @@ def pareto_png(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     axes[0][0].legend(fontsize=6, loc="center left")
     fig.suptitle("ε trade-off, holdable objects (circles: the Pareto frontier)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
