@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,8 @@ import numpy as np
 # d gap / d q of the Menagerie jaw at the parallel opening (sim/kinematics.py): a newton at the
 # pad is this many newton-metres at the gripper joint.
 JAW_LEVER_M = 0.0738
+# Noise draws taken from the generator at a time (a paper trial reads about 180).
+_NORMAL_BLOCK = 64
 
 
 @dataclass(frozen=True)
@@ -120,6 +123,7 @@ class EffortModel:
     ):
         self.preset = preset
         self.rng = rng
+        self._normals: Iterator[float] = iter(())
         self._hold_ticks = max(1, round(preset.motion_hold_s / control_period_s))
         self._still_ticks = self._hold_ticks  # ticks since the goal last moved
         self._closing = True  # the direction it last moved
@@ -134,7 +138,7 @@ class EffortModel:
         (positive closes); `bias_torque_nm`: the gripper's gravity-and-motion torque minus its
         value at the grasp pose (positive where it loads the jaw like a squeeze)."""
         p = self.preset
-        value = p.idle + p.alpha * force_n + p.sigma * self.rng.standard_normal()
+        value = p.idle + p.alpha * force_n + p.sigma * self._standard_normal()
         if p.closing_offset or p.opening_offset:
             value += self._motion_offset(closing_speed_m_s)
         if p.load_per_nm and math.isfinite(bias_torque_nm):
@@ -142,6 +146,16 @@ class EffortModel:
         if p.quantum > 0.0:
             value = p.quantum * round(value / p.quantum)
         return float(min(max(value, -p.limit), p.limit))
+
+    def _standard_normal(self) -> float:
+        """The generator's next standard normal. Drawn in blocks: a block is the same sequence
+        as one call per draw (numpy fills it with the same per-draw routine), at a tenth of
+        the per-call cost, which each control tick would pay."""
+        try:
+            return next(self._normals)
+        except StopIteration:
+            self._normals = iter(self.rng.standard_normal(_NORMAL_BLOCK).tolist())
+            return next(self._normals)
 
     def _motion_offset(self, closing_speed_m_s: float) -> float:
         if closing_speed_m_s != 0.0:

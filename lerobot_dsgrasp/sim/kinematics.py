@@ -20,6 +20,7 @@ does not.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,12 +68,17 @@ class JawGapMap:
         """d gap / d q, metres per radian."""
         return -self.b * math.sin(q) + self.c * math.cos(q)
 
-    def q(self, gap: float) -> float:
-        """Inverse on the branch through q_ref; gaps beyond the reachable range clip."""
+    @functools.cached_property
+    def _polar(self) -> tuple[float, float, float]:
+        """(r, phase, branch sign) of the sinusoid: fixed per map, and q() runs every tick."""
         r = math.hypot(self.b, self.c)
         phase = math.atan2(self.c, self.b)
+        return r, phase, 1.0 if self.q_ref >= phase else -1.0
+
+    def q(self, gap: float) -> float:
+        """Inverse on the branch through q_ref; gaps beyond the reachable range clip."""
+        r, phase, sign = self._polar
         cos_arg = min(1.0, max(-1.0, (gap - self.a) / r))
-        sign = 1.0 if self.q_ref >= phase else -1.0
         return phase + sign * math.acos(cos_arg)
 
 

@@ -48,6 +48,7 @@ from .effort import EffortModel, EffortPreset, get_preset
 from .kinematics import JawGapMap
 from .motion import ArmPlanner
 from .scene_config import ARM_JOINTS, JOINTS, ObjectParams, SceneConfig
+from .substeps import Substepper
 
 
 @dataclass
@@ -88,7 +89,7 @@ class GraspScene:
         self._act = np.array([model_edit.actuator_for(m, j) for j in JOINTS])
         self._gripper_qadr = int(self._qadr[-1])
         self._gripper_dadr = int(self._dadr[-1])
-        self._gripper_range = m.jnt_range[self._joint_ids[-1]].copy()
+        self._gripper_range = tuple(float(x) for x in m.jnt_range[self._joint_ids[-1]])
         self._cube_body = m.body("dsgrasp_cube").id
         self._cube_geom = m.geom("dsgrasp_cube").id
         self._cube_qadr = int(m.jnt_qposadr[m.body_jntadr[self._cube_body]])
@@ -102,8 +103,8 @@ class GraspScene:
         self._touch_moving = self._pads["moving"].sensor_adr
         self._pad_fixed_geom = self._pads["fixed"].geom
         self._pad_moving_geom = self._pads["moving"].geom
-        self._act_is_identity = bool(np.array_equal(self._act, np.arange(m.nu)))
-        self._fractions = np.arange(1, cfg.substeps + 1) / cfg.substeps
+        self._substepper = Substepper(m, self.data, self._act, cfg.substeps)
+        self._period = cfg.control_period_s
         self._base_pad_geometry = pads.base_geometry(m, self._pads)
 
         self.parallel_q, self.reference_gap_m = pads.find_parallel_opening(
@@ -128,7 +129,10 @@ class GraspScene:
         self.grasp_pose = self.planner.grasp_pose
         self._settled: dict[float, _Settled] = {}
         self._arm_act = self._act[:-1]
-        self._arm_force_limit = m.actuator_forcerange[self._arm_act, 1].copy()
+        self._arm_force_limits = [
+            (int(i), float(limit))
+            for i, limit in zip(self._arm_act, m.actuator_forcerange[self._arm_act, 1], strict=True)
+        ]
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
@@ -272,43 +276,29 @@ class GraspScene:
         """
         if not math.isfinite(v_m_s):
             raise ValueError(f"v_m_s={v_m_s!r} is invalid; accepted: a finite speed in m/s")
-        gap_goal = self.jaw.gap(self._goal[-1]) - v_m_s * self.config.control_period_s
+        gap_goal = self.jaw.gap(self._goal[-1]) - v_m_s * self._period
         self.set_gripper_goal(self.jaw.q(gap_goal))
 
     def step(self) -> None:
         """One control tick: `substeps` physics steps with goals interpolated across them."""
-        m, d = self.model, self.data
         prev, goal = self._goal_prev, self._goal
-        delta = goal - prev
+        goal_list = goal.tolist()
+        prev_list = prev.tolist()
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
-        moved = float(delta[-1])
+        moved = goal_list[-1] - prev_list[-1]
         if self._request_q is not None and self._request_prev_q is not None:
             moved, self._request_prev_q = self._request_q - self._request_prev_q, self._request_q
-        self._goal_speed = -moved * self.jaw.slope(float(goal[-1])) / self.config.control_period_s
-        if not delta.any():
-            d.ctrl[self._act] = goal
-            mujoco.mj_step(m, d, self.config.substeps)
-        else:
-            # rows of ctrl for substeps 1..n, built once per tick: Python per substep is the
-            # sweep's overhead over the physics
-            rows = prev + self._fractions[:, None] * delta
-            if self._act_is_identity:
-                ctrl = d.ctrl
-                for row in rows:
-                    ctrl[:] = row
-                    mujoco.mj_step(m, d)
-            else:
-                for row in rows:
-                    d.ctrl[self._act] = row
-                    mujoco.mj_step(m, d)
+        self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
+        # equal lists are equal goals: a finite a - b is zero exactly when a == b
+        self._substepper.tick(prev, goal, goal_list == prev_list)
         self._goal_prev = goal.copy()
         self.tick += 1
         self._read_sensors()
 
     def _read_sensors(self) -> None:
-        sensordata = self.data.sensordata
-        moving = float(sensordata[self._touch_moving])
-        self.pad_forces = (float(sensordata[self._touch_fixed]), moving)
+        sensordata = self.data.sensordata.tolist()
+        moving = sensordata[self._touch_moving]
+        self.pad_forces = (sensordata[self._touch_fixed], moving)
         effort_model = self._effort_model
         preset = effort_model.preset
         bias = speed = 0.0
@@ -327,8 +317,9 @@ class GraspScene:
     @property
     def arm_torque_fraction(self) -> float:
         """Largest |arm actuator force| as a fraction of its force range (1 = saturated)."""
-        force = np.abs(self.data.actuator_force[self._arm_act])
-        return float(np.max(force / self._arm_force_limit))
+        # Python floats: numpy's per-call cost on five numbers is most of this, every tick
+        force = self.data.actuator_force.tolist()
+        return max([abs(force[i]) / limit for i, limit in self._arm_force_limits])
 
     # -- readings -------------------------------------------------------------------------------
     @property

@@ -130,22 +130,28 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         effort_preset=get_preset(preset, cfg.noise_scale),  # the sensor's true noise
         opening_m=drawn.opening_m,
     )
-    rec = Recorder(cfg.record_trace)
+    rec = Recorder(cfg.record_trace, scene)
     state = ctrl.state
     watch = {"fixed_tick": -1, "push_peak": 0.0, "arm_peak": 0.0}
+    # bound once: tick() is the sweep's inner loop, and attribute lookups add up there
+    ctrl_step, rec_add, r_hook = ctrl.step, rec.add, rec.r_hook
+    close_gripper, scene_step = scene.close_gripper, scene.step
+    arm_torque = type(scene).arm_torque_fraction.fget
 
     def tick(segment: int) -> None:
-        v = ctrl.step(scene.gap_m, scene.effort)
-        rec.add(scene, ctrl, segment)
+        v = ctrl_step(scene.gap_m, scene.effort)
+        rec_add(ctrl, segment)
         fixed, moving = scene.pad_forces
         if watch["fixed_tick"] < 0:
             if fixed > FIXED_CONTACT_N:
-                watch["fixed_tick"] = len(rec.r_hook) - 1
-            else:
-                watch["push_peak"] = max(watch["push_peak"], moving)
-        watch["arm_peak"] = max(watch["arm_peak"], scene.arm_torque_fraction)
-        scene.close_gripper(v)
-        scene.step()
+                watch["fixed_tick"] = len(r_hook) - 1
+            elif moving > watch["push_peak"]:
+                watch["push_peak"] = moving
+        arm = arm_torque(scene)
+        if arm > watch["arm_peak"]:
+            watch["arm_peak"] = arm
+        close_gripper(v)
+        scene_step()
 
     # 2. closing (the cap only guards against a controller that stopped counting ticks)
     while (

@@ -117,16 +117,24 @@ class Recorder:
         "gripper_z_m",
     )
 
-    def __init__(self, full: bool):
+    def __init__(self, full: bool, scene: GraspScene):
+        """One trial's recorder; `scene` already reset for it (its object is this trial's)."""
         self.full = full
+        self.scene = scene
+        obj = scene.obj
+        # GraspScene.true_strain's divisor, formed once as it forms it (the same float)
+        self._kd = obj.k_n_per_m * obj.diameter_m
         self.r_hook: list[float] = []
         self.force: list[float] = []
         self.cols: dict[str, list[float]] = {k: [] for k in self.KEYS} if full else {}
 
-    def add(self, scene: GraspScene, ctrl: GraspController, segment: int) -> None:
-        r = scene.true_strain
+    def add(self, ctrl: GraspController, segment: int) -> None:
+        scene = self.scene
+        fixed, moving = scene.pad_forces
+        force = 0.5 * (fixed + moving)  # GraspScene.force_n, inlined: this runs every tick
+        r = force / self._kd
         self.r_hook.append(r)
-        self.force.append(scene.force_n)
+        self.force.append(force)
         if not self.full:
             return
         s = ctrl.state
@@ -138,9 +146,9 @@ class Recorder:
         c["command_m_s"].append(s.command)
         c["r_hat"].append(s.r_hat)
         c["f_hat_n"].append(s.f_hat)
-        c["force_n"].append(scene.force_n)
-        c["force_fixed_n"].append(scene.pad_forces[0])
-        c["force_moving_n"].append(scene.pad_forces[1])
+        c["force_n"].append(force)
+        c["force_fixed_n"].append(fixed)
+        c["force_moving_n"].append(moving)
         c["r_hook"].append(r)
         c["cube_z_m"].append(float(scene.object_pos[2]))
         c["gripper_z_m"].append(float(scene.grasp_center_pos[2]))
