@@ -249,7 +249,7 @@ class GraspScene:
     def set_arm_goal(self, q_arm: np.ndarray) -> None:
         """Arm joint goals (rad, ARM_JOINTS order), reached linearly across the next tick."""
         q_arm = np.asarray(q_arm, dtype=float)
-        if q_arm.shape != (len(ARM_JOINTS),) or not np.all(np.isfinite(q_arm)):
+        if q_arm.shape != (len(ARM_JOINTS),) or not np.isfinite(q_arm).all():
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )

@@ -40,6 +40,7 @@ __all__ = ["CLOSING", "HOLD", "LIFT", "SHAKE", "TOP_HOLD", "TrialResult", "run_t
 # draws (sim.draws) are independent.
 _STREAM_NOISE = 1
 _SCENES: dict[tuple, GraspScene] = {}
+_SCENES_BY_ARGS: dict[tuple[str | None, str], GraspScene] = {}
 # The fixed pad "carries force" from this much on: the end of the push phase.
 FIXED_CONTACT_N = 0.02
 
@@ -47,11 +48,16 @@ FIXED_CONTACT_N = 0.02
 def get_scene(model_path: str | None = None, contact: str = "paper") -> GraspScene:
     """One compiled scene per (model, contact settings) and process, reused by every trial
     (compiling is ~0.7 s)."""
+    # by the arguments first: checking a SceneConfig costs as much as a tenth of the tick loop
+    scene = _SCENES_BY_ARGS.get((model_path, contact))
+    if scene is not None:
+        return scene
     cfg = SceneConfig(model_path=model_path, contact=contact)
     scene = _SCENES.get(cfg.key)
     if scene is None:
         scene = GraspScene(cfg)
         _SCENES[cfg.key] = scene
+    _SCENES_BY_ARGS[(model_path, contact)] = scene
     return scene
 
 
@@ -198,7 +204,8 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     speeds = []
     for _ in range(cfg.top_hold_ticks):
         tick(TOP_HOLD)
-        speeds.append(float(np.linalg.norm(scene.object_velocity)))
+        v = scene.object_velocity
+        speeds.append(math.sqrt(v.dot(v)))  # np.linalg.norm's own sum, without its checks
     top_strain = np.asarray(rec.r_hook[top_start:])
     cube_end, gripper_end = scene.object_pos, scene.grasp_center_pos
 

@@ -11,6 +11,7 @@ import functools
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -254,8 +255,24 @@ def draw_diameter_mm(seed: int) -> float:
 _STREAM_DIAMETER = 0
 
 
-def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
-    """The control core's controller for this trial, unchanged, fed the trial's D."""
+# The TrialConfig fields the controller is built from. `_controller_config` sees these alone
+# (a field it reads and this list lacks fails loudly, not from a stale cache).
+_CONTROLLER_FIELDS = (
+    "effort_preset", "kp_mm_s_per_pct", "v_slow_mm_s", "told_alpha_factor", "noise_scale",
+    "told_sigma_factor", "method", "epsilon_pct", "k_min_n_per_m", "k_max_n_per_m", "baseline",
+    "hold_law", "risk", "v_close_mm_s", "v_persist_mm_s", "f_th_effort", "timeout_ticks",
+    "allow_below_floor", "noise_margin_sigma",
+)  # fmt: skip
+
+
+# Checking a ControllerConfig costs about 0.2 ms, as much as 6 ticks of a trial, and a grid
+# repeats each one for every seed. A cached config is only read: build() makes a new
+# controller from it every time.
+@functools.lru_cache(maxsize=1024)
+def _controller_config(
+    key: tuple[tuple[str, Any, type], ...], diameter_mm: float
+) -> ControllerConfig:
+    cfg = SimpleNamespace(**{name: value for name, value, _ in key})
     preset = get_preset(cfg.effort_preset)
     overrides: dict[str, Any] = {}
     if cfg.kp_mm_s_per_pct is not None:
@@ -296,6 +313,14 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         noise_margin_sigma=cfg.noise_margin_sigma,
         **overrides,
     )
+    return ccfg
+
+
+def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
+    """The control core's controller for this trial, unchanged, fed the trial's D."""
+    # with each value's type: 1 == 1.0 == True must not share an entry
+    key = tuple((name, v, type(v)) for name in _CONTROLLER_FIELDS for v in (getattr(cfg, name),))
+    ccfg = _controller_config(key, diameter_mm)
     with warnings.catch_warnings():
         # below-floor epsilons are the point of some sweep rows; the result records it
         warnings.simplefilter("ignore")
