@@ -8,8 +8,9 @@ the driver: the driver starts a small watchdog process
 
 in a session of its own (so a Ctrl-C at the terminal, which goes to the driver's process
 group, does not reach it), holding the write end of the watchdog's stdin. The watchdog runs
-`ray start --head --block` (loopback only, its own temp dir, no dashboard) as its child, prints
-the address, and blocks reading stdin. When the driver exits for any reason the kernel closes
+`ray start --head --block` (loopback only, its own temp dir, no dashboard or log monitor, the
+workers at the head's niceness: PRIVATE_HEAD_ENV) as its child, prints the address, and
+blocks reading stdin. When the driver exits for any reason the kernel closes
 that pipe; the watchdog reads end-of-file and tears the cluster down: SIGTERM to the head,
 then SIGKILL to every process still in its session (Ray's workers and agents call setpgid, so
 a process group would miss them, but none leaves the session). `ray stop` is not used: it
@@ -42,6 +43,26 @@ STOP_GRACE_S = 10.0
 # address. Ray's switch for that is named for Windows and macOS, where it is the default; the
 # driver sets it too before connecting, so both sides agree on the node's address.
 LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+# A head started on demand is one sweep's private cluster, on cores its trials need.
+# - Ray renices its workers by +15 (to 19 under a `nice -n 10` driver) to keep its daemons
+#   responsive on a busy node. Here the trials are the work: at 19 every other process on the
+#   machine preempts them, Ray's own included, so they keep the niceness the head has (the
+#   driver's, as the local pool's workers do).
+# - Every Ray process keeps up what feeds the dashboard and the state API in the background
+#   (per-task events sent to the GCS, metrics, event-loop statistics, usage stats), and the
+#   head runs a log monitor; neither is used here (no dashboard; the driver does not print
+#   the workers' logs), so they are left out.
+# The driver connecting to such a head sets the same in its own process.
+PRIVATE_HEAD_ENV = {
+    "RAY_worker_niceness": "0",
+    "RAY_task_events_report_interval_ms": "0",
+    "RAY_enable_metrics_collection": "0",
+    "RAY_event_stats": "0",
+    "RAY_USAGE_STATS_ENABLED": "0",
+}
+# The addresses of the heads this process started: a driver sets PRIVATE_HEAD_ENV for these
+# only (on a cluster of their own, users may well watch the dashboard).
+STARTED_HERE: set[str] = set()
 
 
 @dataclass
@@ -68,6 +89,7 @@ class LocalCluster:
             self.watchdog.wait()
         if self.state_file is not None:
             self.state_file.unlink(missing_ok=True)
+        STARTED_HERE.discard(self.address)
 
 
 def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalCluster:
@@ -101,6 +123,7 @@ def start_local_cluster(num_cpus: int, state_dir: str | None = None) -> LocalClu
         watchdog.wait()
         raise RuntimeError(f"the local Ray cluster did not start: {line or 'no output'}")
     cluster = LocalCluster(watchdog, line.split("=", 1)[1], temp_dir, state_file)
+    STARTED_HERE.add(cluster.address)
     if state_file is not None:
         state_file.parent.mkdir(parents=True, exist_ok=True)
         state_file.write_text(
@@ -211,13 +234,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"--num-cpus={args.num_cpus}",
                 "--num-gpus=0",
                 "--include-dashboard=false",
+                "--include-log-monitor=false",
                 "--disable-usage-stats",
                 f"--temp-dir={args.temp_dir}",
             ],
             stdin=subprocess.DEVNULL,
             stdout=out,
             stderr=subprocess.STDOUT,
-            env={**os.environ, **LOOPBACK_ENV, "RAY_USAGE_STATS_ENABLED": "0"},
+            env={**os.environ, **LOOPBACK_ENV, **PRIVATE_HEAD_ENV},
         )
     signal.signal(signal.SIGTERM, lambda *_: _teardown(head, args, own) or sys.exit(0))
     address = f"127.0.0.1:{port}"

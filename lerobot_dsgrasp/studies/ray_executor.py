@@ -31,7 +31,13 @@ import ray
 from ray import exceptions as rex
 
 from .executor import Setup
-from .ray_cluster import LOOPBACK_ENV, LocalCluster, start_local_cluster
+from .ray_cluster import (
+    LOOPBACK_ENV,
+    PRIVATE_HEAD_ENV,
+    STARTED_HERE,
+    LocalCluster,
+    start_local_cluster,
+)
 from .store import code_fingerprint
 
 # A lost worker or node: the task's work is lost but the call itself did not fail.
@@ -60,21 +66,34 @@ def _worker_call(setup: Setup | None, fn: Callable[..., Any], args: tuple) -> tu
     return os.getpid(), _FINGERPRINT[0], fn(*args)
 
 
-def _loopback_mode(address: str) -> Callable[[], None]:
-    """For a cluster on this machine's loopback (the one `ray_cluster` starts), have Ray take
+def _driver_mode(address: str) -> Callable[[], None]:
+    """Set up this process as the driver of the cluster at `address`; returns what undoes it.
+
+    For a cluster on this machine's loopback (the one `ray_cluster` starts), have Ray take
     127.0.0.1 as this node's address as the head does (LOOPBACK_ENV); Ray reads that switch
-    at import, so it is set on its constants module here. Returns what undoes it."""
+    at import, so it is set on its constants module here. For a head this process started,
+    the driver leaves out what the head left out (PRIVATE_HEAD_ENV): its core worker reads those
+    settings from the environment when ray.init starts it."""
     host = address.rsplit(":", 1)[0]
     constants = sys.modules.get("ray._private.ray_constants")
-    if host not in ("127.0.0.1", "localhost") or not hasattr(constants, "ENABLE_RAY_CLUSTER"):
+    env: dict[str, str] = {}
+    loopback = host in ("127.0.0.1", "localhost") and hasattr(constants, "ENABLE_RAY_CLUSTER")
+    if loopback:
+        env.update(LOOPBACK_ENV)
+    if address in STARTED_HERE:
+        env.update(PRIVATE_HEAD_ENV)
+    if not env:
         return lambda: None
-    before = constants.ENABLE_RAY_CLUSTER, {k: os.environ.get(k) for k in LOOPBACK_ENV}
-    constants.ENABLE_RAY_CLUSTER = False
-    os.environ.update(LOOPBACK_ENV)
+    before = {k: os.environ.get(k) for k in env}
+    if loopback:
+        flag = constants.ENABLE_RAY_CLUSTER
+        constants.ENABLE_RAY_CLUSTER = False
+    os.environ.update(env)
 
     def restore() -> None:
-        constants.ENABLE_RAY_CLUSTER = before[0]
-        for name, value in before[1].items():
+        if loopback:
+            constants.ENABLE_RAY_CLUSTER = flag
+        for name, value in before.items():
             if value is None:
                 os.environ.pop(name, None)
             else:
@@ -116,7 +135,7 @@ class RayExecutor:
                 self.requested or (os.cpu_count() or 1), state_dir=self.state_dir
             )
             address = self.cluster.address
-        self._restore = _loopback_mode(address)
+        self._restore = _driver_mode(address)
         try:
             ray.init(
                 address=address,
