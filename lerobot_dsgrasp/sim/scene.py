@@ -349,7 +349,8 @@ class GraspScene:
     @property
     def gap_m(self) -> float:
         """Jaw gap from the gripper encoder, what the controller sees."""
-        return self.gap_from_q(self.gripper_q)
+        # gap_from_q(gripper_q), inlined: the controller reads it every tick
+        return self.jaw.gap(float(self.data.qpos[self._gripper_qadr])) + self._gap_offset
 
     @property
     def force_n(self) -> float:

@@ -63,9 +63,11 @@ def get_scene(model_path: str | None = None, contact: str = "paper") -> GraspSce
 
 def prepare_worker(model_path: str | None = None) -> None:
     """Compile the scene and warm its caches in a sweep worker before the first trial."""
-    defaults = TrialConfig()
+    # The defaults off the dataclass, not a TrialConfig(): building one checks its budget-law
+    # controller, whose latch model alone took half a second of every worker's start.
+    defaults = TrialConfig.__dataclass_fields__
     scene = get_scene(model_path)
-    scene.lift_path(defaults.lift_height_mm * 1e-3, defaults.lift_ticks)
+    scene.lift_path(defaults["lift_height_mm"].default * 1e-3, defaults["lift_ticks"].default)
 
 
 def _slip(cube: tuple[np.ndarray, np.ndarray], grip: tuple[np.ndarray, np.ndarray]) -> float:
