@@ -41,6 +41,7 @@ Setup = tuple[Callable[..., Any], tuple]
 class Executor(Protocol):
     name: str
     workers: int  # cores the work runs on (known once entered)
+    max_chunk: int  # the most trials a sweep puts in one call (chunk_size's cap)
 
     def __enter__(self) -> Executor: ...
 
@@ -146,6 +147,8 @@ class LocalExecutor:
     """A process pool on this machine (forkserver), or this process when workers == 1."""
 
     name = "local"
+    # a Ctrl-C waits for at most this many trials per worker
+    max_chunk = 8
 
     def __init__(self, workers: int = 0, *, setup: Setup | None = None, preload=()):
         self.requested = workers
@@ -224,8 +227,9 @@ def run_chunk(trial_fn: Callable, items: Sequence[tuple[int, str, Any]]) -> list
 
 def chunk_size(n_items: int, workers: int, requested: int = 0, cap: int = 8) -> int:
     """Trials per call: `requested` if > 0, else enough calls for every worker to take about
-    8 (so the last ones even out), at most `cap` trials each (a Ctrl-C waits for at most one
-    chunk per worker); one in this process (workers = 1), where a chunk saves nothing."""
+    8 (so the last ones even out), at most `cap` trials each (the executor's max_chunk; on the
+    local pool a Ctrl-C waits for at most one chunk per worker); one in this process
+    (workers = 1), where a chunk saves nothing."""
     if requested > 0:
         return requested
     if workers <= 1:

@@ -104,6 +104,12 @@ def _driver_mode(address: str) -> Callable[[], None]:
 
 class RayExecutor:
     name = "ray"
+    # Twice the local pool's: each task is a round trip through the driver, which hands a
+    # worker its next task only once the last one's result is in (about 10 ms between tasks
+    # on a busy 2-core machine, against 3 ms for the pool, whose workers take the next call
+    # from a queue that already holds it). A Ctrl-C here does not wait for the chunks: the
+    # cluster stops the workers.
+    max_chunk = 16
 
     def __init__(
         self,

@@ -151,7 +151,7 @@ def run_sweep(
             with executor:  # workers start before tqdm starts its monitor thread
                 workers = executor.workers
                 progress = _progress(cfg, total=len(trials), initial=n_resumed)
-                size = chunk_size(len(todo), workers, cfg.chunk_trials)
+                size = chunk_size(len(todo), workers, cfg.chunk_trials, executor.max_chunk)
                 calls = [(trial_fn, c) for c in chunked(todo, size)]
                 with store.appending():
                     for _, chunk in executor.imap_unordered(run_chunk, calls):
