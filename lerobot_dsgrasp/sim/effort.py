@@ -116,7 +116,9 @@ def get_preset(name: str | EffortPreset, noise_scale: float = 1.0) -> EffortPres
 class EffortModel:
     """Turns the true moving-pad force (and the drive's state) into the effort reading.
 
-    One per trial (it remembers how recently the goal moved)."""
+    One per trial (it remembers how recently the goal moved). It takes its noise from `rng`
+    in blocks (`_standard_normal`), so the generator is its own: another draw from it would
+    come after a whole block, not after this model's last reading."""
 
     def __init__(
         self, preset: EffortPreset, rng: np.random.Generator, control_period_s: float = 0.02
