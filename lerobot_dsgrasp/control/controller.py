@@ -12,6 +12,11 @@ that never latches).
 The approach (paper 3.6 and 6.3): v_close until the first threshold crossing, then the slow
 speed until the latch, also when a persistence run breaks (the slow window stays open).
 
+A latch with the jaw wider than any declared object (budget law) is the moving pad pushing
+the object across a table: the close goes on at v_push while the push's online strain bound
+leaves travel, and latches where it does not (control/guard.py), or aborts as before
+(LATCH_GAP) when v_push is None.
+
 The controller integrates its own commands into the goal gap it has asked for (it starts at
 the jaw gap of the close's first valid sample, where the robots start the goal), so a closing
 limit can be kept by the command alone. With a guard (the budget law, control/guard.py) a
@@ -173,10 +178,20 @@ class GraspController:
         f_hat = force_proxy(effort, det.i0, self.alpha)
         s.f_hat = f_hat
         if self.guard is not None:
+            if self.guard.cfg.push_speed_m_s is not None:
+                self.guard.observe(gap_m, f_hat)
             code = self._guard_tick(effort - det.i0)
             if code is not None:
                 return self._fault(code)
-        if det.latched and not was_latched:
+        if s.phase == Phase.PUSH:
+            code = self._push_tick(gap_m, effort, f_hat)
+            if code is not None:
+                return code
+        elif det.latched and not was_latched:
+            guard = self.guard
+            pushes = guard is not None and guard.cfg.push_speed_m_s is not None
+            if pushes and guard.latch_gap(det.x_c) is not None:
+                return self._start_push(gap_m, effort, f_hat)
             s.latched = True
             s.x_c = det.x_c
             s.i_c = det.i_c
@@ -262,6 +277,45 @@ class GraspController:
                     return code
             if det.mirror_run >= max(det.n_persist, MIN_MIRROR_TICKS):
                 return FaultCode.EFFORT_SIGN
+        return None
+
+    # -- a push (a latch wider than any declared object, control/guard.py) -------------------
+    def _start_push(self, gap_m: float, effort: float, f_hat: float) -> float:
+        s = self.state
+        s.phase = Phase.PUSH
+        s.push_tick = s.tick
+        out = self._push_tick(gap_m, effort, f_hat)
+        return s.command if out is None else out
+
+    def _push_tick(self, gap_m: float, effort: float, f_hat: float) -> float | None:
+        """Close on at the push speed while this tick's strain bound leaves more than a tick
+        of travel; on the tick it does not, latch here with that bound (or abort, PUSH_FORCE,
+        if the jaw is still wider than any declared object). None: latched, the law goes on."""
+        s, guard = self.state, self.guard
+        # D where the push may end: the object's in fixed-D mode, the smallest declared one in
+        # auto mode (the gap at a push's latch is no measure of the object)
+        d = self.reference_diameter_m
+        s.ucb = guard.push(gap_m, d)
+        s.r_hat = strain_estimate(f_hat, s.k_used, d)
+        v = guard.cfg.push_speed_m_s
+        if guard.push_travel(s.ucb, d, s.epsilon) > v * self.control_period_s:
+            limit = guard.limit()
+            s.limit_gap_m = limit
+            if s.goal_gap_m - v * self.control_period_s < limit:
+                return self._fault(FaultCode.NO_LATCH)
+            s.closing_ticks += 1
+            self._check_timeout()
+            return self._move(v)
+        if guard.latch_gap(gap_m) is not None:
+            return self._fault(FaultCode.PUSH_FORCE)
+        s.phase = Phase.SQUEEZE
+        s.latched = True
+        s.x_c, s.i_c, s.f_hat_c, s.latch_tick = gap_m, effort, f_hat, s.tick
+        prev = self._prev_gap if self._prev_gap is not None else gap_m
+        self._diameter = d
+        s.diameter_m = d
+        guard.grant_push(anchor_gap=max(gap_m, prev), ucb=s.ucb, diameter_m=d, epsilon=s.epsilon)
+        s.budget_m = max(0.0, gap_m - guard.limit())
         return None
 
     def _fault(self, code: FaultCode) -> float:

@@ -24,6 +24,7 @@ class FaultCode(IntEnum):
     LATCH_GAP = 6  # the latch fired with the jaw wider than any declared object
     START_IN_CONTACT = 7  # the close started with the jaw at or inside the object's size
     REJECTED_SAMPLE = 8  # the sample was missing, NaN or infinite (held, never acted on)
+    PUSH_FORCE = 9  # pushing the object used up epsilon with the jaw still wider than it
 
     @property
     def reason(self) -> str:
@@ -42,6 +43,9 @@ _REASONS = {
     FaultCode.LATCH_GAP: "the contact latch fired with the jaw wider than any declared object",
     FaultCode.START_IN_CONTACT: "the close started with the jaw at or inside the object's size",
     FaultCode.REJECTED_SAMPLE: "a missing, NaN or infinite sample",
+    FaultCode.PUSH_FORCE: (
+        "pushing the object used up epsilon with the jaw still wider than any declared object"
+    ),
 }
 
 # Codes that end a close before the latch (after the latch every code holds instead).
@@ -53,5 +57,6 @@ ABORTS = frozenset(
         FaultCode.BASELINE_SPREAD,
         FaultCode.BASELINE_LEVEL,
         FaultCode.LATCH_GAP,
+        FaultCode.PUSH_FORCE,
     }
 )

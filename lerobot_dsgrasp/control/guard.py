@@ -12,7 +12,11 @@ where the close started, refuse to go on), after it a hold.
 - every armed tick: an effort that repeats exactly for stuck_ticks ticks is frozen; a squeeze
   read with the wrong sign (I - I0 <= -dI_th for N_persist ticks) is a mirror contact;
 - the latch: it must fire with the jaw no wider than the largest declared object; it grants
-  the strain budget (control/budget.py);
+  the strain budget (control/budget.py). A latch wider than that is the moving pad pushing
+  the object across a table (or an obstacle): with a push speed the close goes on at it
+  while the online strain bound of the last N_persist ticks leaves more than one tick of
+  travel, and the latch is taken on the tick it does not (wider than any object still: an
+  abort, PUSH_FORCE); without one it aborts (LATCH_GAP);
 - every command: the goal never closes past the closing limit (the net before the latch,
   the budget after it); an approach that reaches the net without a latch aborts.
 """
@@ -20,6 +24,7 @@ where the close started, refuse to go on), after it a hold.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from .budget import StrainBudget, Travel, net_gap_m
@@ -81,6 +86,10 @@ class GuardConfig:
     net_tolerance_m: float
     net_diameter_m: float  # D in fixed-D mode, the smallest declared D in auto mode
     max_latch_gap_m: float  # D in fixed-D mode, the largest declared D in auto mode
+    # after a latch wider than max_latch_gap_m (a push): close on at this speed (m/s) while
+    # the strain bound allows; None: abort (LATCH_GAP)
+    push_speed_m_s: float | None = None
+    push_window: int = 3  # ticks averaged by the push's strain bound (N_persist)
 
 
 class CloseGuard:
@@ -96,6 +105,7 @@ class CloseGuard:
         self._repeats = 0
         self._sign_sum = 0.0
         self._sign_n = 0
+        self._push: deque[tuple[float, float]] = deque(maxlen=self.cfg.push_window)
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -147,6 +157,34 @@ class CloseGuard:
         c = self.cfg
         return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
 
+    def observe(self, gap_m: float, f_hat: float) -> None:
+        """An armed tick's sample, kept for a push's bound (its window starts with the run
+        that latched)."""
+        self._push.append((gap_m, f_hat))
+
+    def push(self, gap_m: float, diameter_m: float) -> float:
+        """One tick of a push: the online strain bound U over the last push_window ticks.
+
+        The same bound as the latch's online one, so it holds whether the force comes from a
+        push or a squeeze (a Hookean object's strain follows the force through it, and the
+        window's travel adds at most its length over D); a later, larger bound is never
+        undone by the travel it allowed. The close goes on while the travel it leaves
+        (`push_travel`) is more than one tick of the push.
+        """
+        w = self._push
+        f_mean = sum(f for _, f in w) / len(w)
+        return self.online_ucb(
+            f_hat_mean=f_mean, n=len(w), window_travel_m=w[0][0] - gap_m, diameter_m=diameter_m
+        )
+
+    def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
+        return self._travel(diameter_m).budget_m(epsilon, ucb)
+
+    def grant_push(self, *, anchor_gap: float, ucb: float, diameter_m: float, epsilon: float):
+        """The latch at the end of a push: the budget from the push's own bound (the floor's
+        latch quantile assumes a close that met the object at rest, which a push did not)."""
+        self.budget.grant(anchor_gap, ucb, epsilon, self._travel(diameter_m))
+
     def detail(self, code: FaultCode, state, detector) -> str:
         """The numbers behind a fault, for the one log line a robot prints."""
         c, mm = self.cfg, 1e3
@@ -155,6 +193,13 @@ class CloseGuard:
                 f"the goal reached the net at gap {self.limit() * mm:.2f} mm (the object's "
                 f"{c.net_diameter_m * mm:g} mm less epsilon, less the {c.net_tolerance_m * mm:.2g} "
                 "mm tolerance) without a contact latch"
+            )
+        if code == FaultCode.PUSH_FORCE:
+            return (
+                f"the pushed object's strain bound reached epsilon (U = {state.ucb * 100:.3g} %) "
+                f"with the jaw at {state.gap_m * mm:.2f} mm, wider than the largest declared "
+                f"object ({c.max_latch_gap_m * mm:g} mm) plus the {c.net_tolerance_m * mm:.2g} mm "
+                "tolerance: a push too hard for epsilon, or an obstacle"
             )
         if code == FaultCode.LATCH_GAP:
             return (
@@ -193,12 +238,19 @@ class CloseGuard:
         (all of them crossings, so if anything it reads high), window_travel_m how far the jaw
         closed from the first of them to the latch.
         """
+        online = self.online_ucb(
+            f_hat_mean=f_hat_mean, n=n, window_travel_m=window_travel_m, diameter_m=diameter_m
+        )
+        return min(online, self.cfg.latch_quantile_m / diameter_m)
+
+    def online_ucb(
+        self, *, f_hat_mean: float, n: int, window_travel_m: float, diameter_m: float
+    ) -> float:
         c = self.cfg
         sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
-        online = (f_hat_mean + c.z_online * sigma / c.alpha + self._offset_n()) / (
+        return (f_hat_mean + c.z_online * sigma / c.alpha + self._offset_n()) / (
             c.k_min * diameter_m
         ) + max(0.0, window_travel_m) / diameter_m
-        return min(online, c.latch_quantile_m / diameter_m)
 
     def grant(self, *, anchor_gap: float, diameter_m: float, epsilon: float, **window) -> None:
         u = self.latch_ucb(diameter_m=diameter_m, **window)

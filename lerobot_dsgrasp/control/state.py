@@ -17,6 +17,7 @@ class Phase(IntEnum):
     SQUEEZE = 3  # contact latched, control law acting, not yet committed
     HOLD = 4  # committed; the law stays active (re-closes if r_hat drops during a lift)
     ABORTED = 5  # a fault before the latch ended the close (budget law); the jaw reopened
+    PUSH = 6  # a latch wider than any declared object: pushing it on while the bound allows
 
 
 @dataclass
@@ -56,4 +57,5 @@ class GraspState:
     limit_gap_m: float | None = None  # the goal never closes below this gap
     ucb: float | None = None  # upper confidence bound of the true strain at the latch
     budget_m: float | None = None  # closing travel granted at the latch (gap units)
+    push_tick: int | None = None  # the tick a latch wider than any object started a push
     r_hat_mean: float | None = None  # mean r_hat over the hold window (budget law, held)

@@ -267,6 +267,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         cube_speed_top_mm_s=1e3 * lift.top_speed_m_s,
         n_faults=int(state.n_faults),
         aborted=bool(state.aborted),
+        push_tick=-1 if state.push_tick is None else int(state.push_tick),
         certified_floor_pct=certified_floor_pct,
         floor_pct=floor_pct,
         below_floor=below_floor,

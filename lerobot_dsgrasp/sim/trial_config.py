@@ -80,6 +80,9 @@ class TrialConfig:
     # None: the control core's defaults (ControllerConfig).
     kp_mm_s_per_pct: float | None = None
     v_slow_mm_s: float | None = None
+    # budget law: push on after a latch wider than the object (the control core's v_push);
+    # False: abort such a close (LATCH_GAP), the behaviour before the push-through
+    push_through: bool = True
     # hold_law paper only: hold this many warm-up noise sigmas below epsilon
     noise_margin_sigma: float = 0.0
 
@@ -262,6 +265,8 @@ def build_controller(cfg: TrialConfig, diameter_mm: float) -> GraspController:
         overrides["kp_mm_s_per_pct"] = cfg.kp_mm_s_per_pct
     if cfg.v_slow_mm_s is not None:
         overrides["v_slow_mm_s"] = cfg.v_slow_mm_s
+    if not cfg.push_through:
+        overrides["v_push_mm_s"] = None
     alpha, threshold, sigma = preset.alpha, preset.threshold, preset.sigma
     if cfg.told_alpha_factor != 1.0:
         alpha = alpha * cfg.told_alpha_factor

@@ -46,6 +46,7 @@ class TrialResult(TrialConfig):
     cube_speed_top_mm_s: float = float("nan")
     n_faults: int = 0
     aborted: bool = False  # the budget law aborted the close before a latch
+    push_tick: int = -1  # a latch wider than the object started a push here (budget law)
     certified_floor_pct: float | None = None  # the budget law's certified floor at this D
     floor_pct: float = float("nan")  # detection floor at this k, D, v (strain method only)
     # epsilon below the controller's certified floor (over [k_min, k_max], at this D): allowed,
