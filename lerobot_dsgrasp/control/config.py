@@ -72,7 +72,7 @@ class ControllerConfig:
     v_slow_mm_s: float = 1.0  # fixed-force baselines after the first crossing
     # budget law: a latch wider than any declared object is the moving pad pushing the
     # object across a table; close on at this speed while the strain bound of the push
-    # allows (control/guard.py). None: abort such a close (LATCH_GAP), as before the push.
+    # allows (control/guard.py), at most v_close. None: abort such a close (LATCH_GAP).
     v_push_mm_s: float | None = 1.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
@@ -146,9 +146,7 @@ class ControllerConfig:
         else:
             require_in_range("v_slow_mm_s", self.v_slow_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
         if self.v_push_mm_s is not None:
-            require_in_range(
-                "v_push_mm_s", self.v_push_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close, or null"
-            )
+            require_in_range("v_push_mm_s", self.v_push_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
         require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
         require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
         require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
@@ -271,7 +269,9 @@ class ControllerConfig:
                 net_tolerance_m=self.net_tolerance_m,
                 net_diameter_m=self.diameter_m if fixed else self.min_diameter_mm * 1e-3,
                 max_latch_gap_m=self.diameter_m if fixed else self.max_diameter_mm * 1e-3,
-                push_speed_m_s=None if self.v_push_mm_s is None else self.v_push_mm_s * 1e-3,
+                push_speed_m_s=None
+                if self.v_push_mm_s is None
+                else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
                 push_window=det.n_persist,
             )
         )

@@ -1,0 +1,128 @@
+"""A latch wider than the object is a push: the budget law pushes on while its bound allows.
+
+The moving pad meets an object that does not rest against the fixed pad and pushes it across
+the table (HookeanPlant's clearance and push force, sim/plant.py). The close must go on to a
+grip when the push is light, stop and reopen when the push (or an obstacle) would use up
+epsilon before the object can be squeezed, and never take the object's strain above epsilon
+either way, under the paper's effort noise.
+"""
+
+import numpy as np
+import pytest
+
+from lerobot_dsgrasp.control import ControllerConfig, FaultCode, Phase
+from lerobot_dsgrasp.sim.faults import Fault
+from lerobot_dsgrasp.sim.plant import HookeanPlant
+
+ALPHA, SIGMA = 0.025, 0.003
+
+
+def close(cfg, *, k, d, clearance, push_force, seed, ticks=1500, faults=()):
+    """(controller, peak true strain, plant, phases seen)."""
+    rng = np.random.default_rng([seed, 11])
+    v = cfg.v_close_mm_s * 1e-3 * cfg.control_period_s
+    plant = HookeanPlant(
+        k=k,
+        diameter_m=d,
+        alpha=ALPHA,
+        sigma=SIGMA,
+        gap0_m=d + clearance + (14 + rng.random()) * v,
+        seed=seed,
+        clearance_m=clearance,
+        push_force_n=push_force,
+    )
+    ctrl = cfg.build()
+    peak, phases = 0.0, set()
+    for t in range(ticks):
+        gap, effort = plant.read()
+        for f in faults:
+            gap, effort = f.apply(t, gap, effort)
+        plant.advance(ctrl.step(gap, effort))
+        peak = max(peak, plant.true_strain)
+        phases.add(ctrl.state.phase)
+    return ctrl, peak, plant, phases
+
+
+def cfg(eps_pct=1.4, d_mm=35.0, **kw):
+    return ControllerConfig(epsilon_pct=eps_pct, diameter_mm=d_mm, **kw)
+
+
+def test_a_light_push_goes_on_to_a_grip_below_epsilon():
+    # 0.5 N: above the 0.4 N contact threshold (it latches wide), below what epsilon allows
+    for seed in range(10):
+        ctrl, peak, plant, phases = close(
+            cfg(d_mm=45.0), k=2000.0, d=0.045, clearance=4e-3, push_force=0.5, seed=seed
+        )
+        s = ctrl.state
+        assert Phase.PUSH in phases and s.push_tick is not None
+        assert s.committed and s.fault_code == FaultCode.NONE and not s.aborted
+        assert plant.clearance_m == 0.0  # it reached the fixed pad: gripped
+        assert plant.force > 0.3 and peak <= s.epsilon
+        # the latch is where the push's bound ran out, after the push began
+        assert s.latch_tick > s.push_tick and s.x_c < 0.045 + 1e-3
+
+
+def test_without_a_push_speed_the_wide_latch_aborts_as_before():
+    ctrl, peak, plant, phases = close(
+        cfg(v_push_mm_s=None), k=2000.0, d=0.035, clearance=4e-3, push_force=0.5, seed=0
+    )
+    s = ctrl.state
+    assert s.fault_code == FaultCode.LATCH_GAP and s.aborted and Phase.PUSH not in phases
+    assert plant.gap_m == pytest.approx(s.start_gap_m)
+
+
+@pytest.mark.parametrize("push_force", [0.8, float("inf")])
+def test_a_push_too_hard_for_epsilon_or_an_obstacle_reopens(push_force):
+    # inf: the object never slides (an obstacle behind it): all the travel would squeeze it
+    for seed in range(5):
+        ctrl, peak, plant, _ = close(
+            cfg(), k=2000.0, d=0.035, clearance=6e-3, push_force=push_force, seed=seed
+        )
+        s = ctrl.state
+        assert s.aborted and s.fault_code == FaultCode.PUSH_FORCE
+        assert "wider than the largest declared object" in s.fault_detail
+        assert peak <= s.epsilon and plant.gap_m == pytest.approx(s.start_gap_m)
+        assert plant.force == 0.0  # reopened: nothing pushed, nothing squeezed
+
+
+def test_the_bound_holds_over_random_pushes_stiffnesses_sizes_and_noise_drift():
+    """Pushes from nothing to an obstacle, k over [k_min, 5 k_min], D over the declared
+    range, an effort offset drifting by up to 2 sigma: no close ends above epsilon."""
+    rng = np.random.default_rng(2026)
+    outcomes = {"gripped": 0, "aborted": 0}
+    for seed in range(150):
+        d = rng.uniform(0.035, 0.045)
+        k = 2000.0 * rng.uniform(1.0, 5.0)
+        push_force = float(rng.choice([0.05, 0.2, 0.35, 0.5, 0.7, 1.0, np.inf]))
+        clearance = rng.uniform(1e-3, 8e-3)
+        eps = rng.choice([1.4, 1.5, 2.0, 3.0])
+        drift = Fault("drift", start=10, ticks=300, size=rng.uniform(-2, 2) * SIGMA)
+        c = cfg(eps_pct=eps, d_mm=d * 1e3)
+        ctrl, peak, plant, _ = close(
+            c, k=k, d=d, clearance=clearance, push_force=push_force, seed=seed, faults=(drift,)
+        )
+        assert peak <= ctrl.state.epsilon, (seed, d, k, push_force, clearance, eps, peak)
+        if ctrl.state.aborted:
+            outcomes["aborted"] += 1
+        elif plant.clearance_m == 0.0 and plant.force > 0.0:
+            outcomes["gripped"] += 1
+    # both branches are exercised: light pushes grip, hard ones and obstacles reopen
+    assert outcomes["gripped"] >= 30 and outcomes["aborted"] >= 30, outcomes
+
+
+def test_auto_diameter_pushes_with_the_smallest_declared_size():
+    c = cfg(eps_pct=2.0, d_mm="auto", min_diameter_mm=35.0, max_diameter_mm=45.0)
+    ctrl, peak, plant, phases = close(c, k=2000.0, d=0.040, clearance=8e-3, push_force=0.5, seed=3)
+    s = ctrl.state
+    assert Phase.PUSH in phases and s.committed and not s.aborted
+    assert s.diameter_m == pytest.approx(0.035)  # the push's latch is no measure of D
+    assert plant.clearance_m == 0.0 and peak <= s.epsilon
+
+
+def test_v_push_is_checked_like_the_other_speeds_and_capped_at_v_close():
+    with pytest.raises(ValueError, match=r"v_push_mm_s=0.0 is invalid: expected a number in \(0"):
+        cfg(v_push_mm_s=0.0)
+    with pytest.raises(ValueError, match="v_push_mm_s=500"):
+        cfg(v_push_mm_s=500.0)
+    guard = cfg(v_close_mm_s=0.5).build().guard
+    assert guard.cfg.push_speed_m_s == pytest.approx(0.5e-3)
