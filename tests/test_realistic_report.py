@@ -61,10 +61,18 @@ def test_targets_say_where_the_k_min_target_is_reached_and_where_not():
 
 
 def test_outcomes_and_push_tables_count_per_law():
-    rows = [row(seed=0), row(seed=1, success=False, latched_during_push=True, outcome="aborted")]
-    assert "| Certified (budget law) | all | 1 | 1 |" in rr.outcome_markdown(rows)
+    rows = [
+        row(seed=0, push_tick=40),
+        row(seed=1, success=False, latched_during_push=True, outcome="aborted", fault_code=6),
+        row(seed=2, success=False, push_tick=30, outcome="aborted", fault_code=9),
+    ]
+    assert "| Certified (budget law) | all | 2 | 1 |" in rr.outcome_markdown(rows)
     push = rr.push_markdown(rows)
-    assert "| Certified (budget law) | 2 | 2 | 1 | 0 | 1 aborted |" in push
+    # latched during the push (one, LATCH_GAP); pushed through (two: one held, one PUSH_FORCE)
+    assert (
+        "| Certified (budget law) | 3 | 3 | 1 | 0 | 1 aborted (LATCH_GAP) | 2 | 1 | "
+        "1 held, 1 aborted (PUSH_FORCE) |" in push
+    )
 
 
 def test_rows_without_a_hold_law_ran_the_papers_law():

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from lerobot_dsgrasp.control.faults import FaultCode
+
 HOLDABLE_MARGIN = 1.2
 TARGET_GRASP_PCT = 90.0
 TARGET_EPS_PCT = 1.4
@@ -164,11 +166,12 @@ def push_markdown(rows: Sequence[dict[str, Any]]) -> str:
     what became of those trials."""
     out = [
         "Push phase: the contact latch fired while the moving pad was still pushing the object "
-        "across the table (before the fixed pad carried force).",
+        "across the table (before the fixed pad carried force); push-through: the budget law "
+        "took a latch wider than the object as a push and closed on (docs/method.md section 4).",
         "",
         "| Law | trials | pushed > 0.5 mm | latched during the push | of those: held | "
-        "outcomes of those |",
-        "|---|---|---|---|---|---|",
+        "outcomes of those | push-through | of those: held | outcomes of those |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     by_law: dict[str, list[dict]] = defaultdict(list)
     for r in rows:
@@ -178,13 +181,26 @@ def push_markdown(rows: Sequence[dict[str, Any]]) -> str:
         pushed = [r for r in rs if float(r.get("push_mm") or 0.0) > 0.5]
         latched = [r for r in rs if r.get("latched_during_push")]
         held = sum(bool(r["success"]) for r in latched)
-        c = Counter(r["outcome"] for r in latched)
-        detail = ", ".join(f"{n} {k}" for k, n in c.most_common())
+        through = [r for r in rs if int(r.get("push_tick", -1)) >= 0]
         out.append(
             f"| {law_label(law)} | {len(rs)} | {len(pushed)} | {len(latched)} | {held} | "
-            f"{detail or '–'} |"
+            f"{_outcomes(latched)} | {len(through)} | {sum(bool(r['success']) for r in through)} "
+            f"| {_outcomes(through)} |"
         )
     return "\n".join(out) + "\n"
+
+
+def _outcomes(rows: Sequence[dict[str, Any]]) -> str:
+    """Outcome counts, an abort named by its fault code."""
+
+    def named(r: dict[str, Any]) -> str:
+        code = int(r.get("fault_code") or 0)
+        if r["outcome"] == "aborted" and code in FaultCode._value2member_map_:
+            return f"aborted ({FaultCode(code).name})"
+        return r["outcome"]
+
+    c = Counter(named(r) for r in rows)
+    return ", ".join(f"{n} {k}" for k, n in c.most_common()) or "–"
 
 
 def stillness(rows: Sequence[dict[str, Any]]) -> tuple[int, int, float]:
