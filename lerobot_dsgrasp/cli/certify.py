@@ -77,13 +77,13 @@ def parse_args(argv: Sequence[str] | None = None) -> CertifyConfig:
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
-        cfg = parse_args(argv)
-    except ValueError as e:
-        print(f"dsgrasp-certify: {e}", file=sys.stderr)
-        return 2
-    try:
+        try:
+            cfg = parse_args(argv)
+        except ValueError as e:
+            print(f"dsgrasp-certify: {e}", file=sys.stderr)
+            return 2
         return run(cfg)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # at any point: parsing (draccus imports lerobot) or the runs
         print("dsgrasp-certify: interrupted", file=sys.stderr)
         return 130
 

@@ -1,0 +1,77 @@
+"""The console scripts' entry points: each imports its command inside the Ctrl-C guard.
+
+A console script imports its module before it calls `main()`, and the commands' imports
+(numpy, mujoco, lerobot, torch) take from a tenth of a second to several seconds; a Ctrl-C
+there would end in a traceback. Here the import runs inside the guard, so Ctrl-C at any point
+ends with one line on stderr and exit 130, as the commands' own handlers do once they run.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+# command module -> (program name, what the interrupted line adds)
+COMMANDS = {
+    "sweep": ("dsgrasp-sweep", "; rerun the same command to resume"),
+    "audit": ("dsgrasp-audit", ""),
+    "calibrate_noise": ("dsgrasp-calibrate-noise", ", nothing written"),
+    "calibrate_alpha": ("dsgrasp-calibrate-alpha", ", nothing written"),
+    "trial": ("dsgrasp-trial", "; rerun the same command to resume"),
+    "demo": ("dsgrasp-demo", ""),
+    "attach": ("dsgrasp-attach", ""),
+    "friction": ("dsgrasp-friction", ""),
+    "certify": ("dsgrasp-certify", ""),
+    "plan": ("dsgrasp-plan", "; rerun the same command to resume"),
+}
+
+
+def run(name: str) -> None:
+    prog, hint = COMMANDS[name]
+    try:
+        main = importlib.import_module(f"lerobot_dsgrasp.cli.{name}").main
+        code = main()
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted{hint}", file=sys.stderr)
+        code = 130
+    sys.exit(code)
+
+
+def sweep() -> None:
+    run("sweep")
+
+
+def audit() -> None:
+    run("audit")
+
+
+def calibrate_noise() -> None:
+    run("calibrate_noise")
+
+
+def calibrate_alpha() -> None:
+    run("calibrate_alpha")
+
+
+def trial() -> None:
+    run("trial")
+
+
+def demo() -> None:
+    run("demo")
+
+
+def attach() -> None:
+    run("attach")
+
+
+def friction() -> None:
+    run("friction")
+
+
+def certify() -> None:
+    run("certify")
+
+
+def plan() -> None:
+    run("plan")
