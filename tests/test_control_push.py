@@ -13,6 +13,7 @@ import pytest
 from lerobot_dsgrasp.control import ControllerConfig, FaultCode, Phase
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
+from lerobot_dsgrasp.studies import certificate as cs
 
 ALPHA, SIGMA = 0.025, 0.003
 
@@ -126,3 +127,16 @@ def test_v_push_is_checked_like_the_other_speeds_and_capped_at_v_close():
         cfg(v_push_mm_s=500.0)
     guard = cfg(v_close_mm_s=0.5).build().guard
     assert guard.cfg.push_speed_m_s == pytest.approx(0.5e-3)
+
+
+def test_dsgrasp_certify_push_study_counts_every_tick_and_finds_no_exceedance():
+    base = ControllerConfig(diameter_mm="auto", epsilon_pct=3.0)
+    runs = cs.push_runs(base, 200, hold_ticks=100)
+    assert sum(r.push_force_n == float("inf") for r in runs) >= 5  # obstacles among them
+    outcomes = cs.run_all(base, runs, workers=1)
+    summary = cs.summarize(runs, outcomes)
+    assert summary.exceed == 0 and summary.worst_excess < 0.0
+    assert 0 < summary.aborted < summary.runs  # hard pushes reopen, light ones are held
+    # the push's own strain counts: an obstacle run that reopened still records its peak
+    obstacle = [o for r, o in zip(runs, outcomes, strict=True) if r.push_force_n == float("inf")]
+    assert all(o.aborted for o in obstacle) and max(o.peak for o in obstacle) > 0.0

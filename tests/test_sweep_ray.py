@@ -193,6 +193,7 @@ def test_certify_on_ray_matches_local(tmp_path, head):
             "--study.broad_runs=20",
             "--study.paper_runs=10",
             "--study.fault_seeds=1",
+            "--study.push_runs=20",
             "--study.hold_s=1",
             "--study.workers=2",
             f"--study.output_dir={out}",

@@ -35,6 +35,7 @@ class StudyConfig:
     corner_runs: int = 2000
     broad_runs: int = 500
     fault_seeds: int = 2  # runs per fault stream and stiffness
+    push_runs: int = 500  # broad draws with a push across the table or an obstacle
     hold_s: float = 10.0  # hold after the commit, seconds
     paper_runs: int = 200  # the paper's law on the first corner runs, for comparison
     workers: int = 0  # 0: one per core (local) or every CPU of the cluster (ray)
@@ -46,7 +47,7 @@ class StudyConfig:
 
     def __post_init__(self) -> None:
         check_types(self, StudyConfig, "study.")
-        for name in ("corner_runs", "broad_runs", "fault_seeds", "paper_runs"):
+        for name in ("corner_runs", "broad_runs", "fault_seeds", "push_runs", "paper_runs"):
             require_int_in_range(f"study.{name}", getattr(self, name), 0, 10**7)
         require_int_in_range("study.workers", self.workers, 0, 1024)
         require_in_range("study.hold_s", self.hold_s, 0.0, 3600.0, "s")
@@ -113,6 +114,7 @@ def run(cfg: CertifyConfig) -> int:
         "corner": cs.corner_runs(base, st.corner_runs, hold),
         "broad": cs.broad_runs(base, st.broad_runs, hold),
         "faults": cs.fault_runs(base, st.fault_seeds, min(hold, 500)),
+        "push": cs.push_runs(base, st.push_runs, hold),
     }
     paper = [dataclasses.replace(r, hold_law="paper") for r in designs["corner"][: st.paper_runs]]
     designs["corner, paper's law"] = paper

@@ -12,6 +12,9 @@ for; the MuJoCo sweeps check the same controller with contact dynamics):
   the close time against the paper's own law and close on the same draws.
 - faults: the deterministic fault streams of sim/faults.py on k_min..k_max: every run must
   end at or below epsilon plus the net's tolerance, or stop with a fault code.
+- push: the object starts 1-8 mm from the fixed pad and the moving pad pushes it across a
+  table whose friction resists with up to 1.5 epsilon k D, or an obstacle holds it (the push
+  of docs/method.md section 4), over the broad ranges; every tick counts, the push's too.
 
 Each run is seeded from (study seed, run index), so a study's numbers are reproducible and
 its runs can be split over processes in any order.
@@ -51,6 +54,8 @@ class Run:
     step_sigmas: float = 0.0  # and steps by this many sigma at step_tick into the hold
     step_tick: int = -1
     fault: Fault | None = None
+    clearance_m: float = 0.0  # the object's distance from the fixed pad (a push)
+    push_force_n: float = math.inf  # the table friction that resists it (inf: an obstacle)
 
 
 @dataclass(frozen=True)
@@ -89,7 +94,8 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
     sigma = cfg.detector.noise_sigma
     rng = np.random.default_rng([run.seed, 11])
     step = cfg.v_close_mm_s * 1e-3 * DT
-    gap0 = run.diameter_m + (cfg.detector.n_warm + 6) * step + rng.random() * step
+    gap0 = run.diameter_m + run.clearance_m + (cfg.detector.n_warm + 6) * step
+    gap0 += rng.random() * step
     plant = HookeanPlant(
         k=run.k,
         diameter_m=run.diameter_m,
@@ -98,6 +104,8 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         i_idle=IDLE,
         gap0_m=gap0,
         seed=int(rng.integers(2**31)),
+        clearance_m=run.clearance_m,
+        push_force_n=run.push_force_n,
     )
     fault = None if run.fault is None else dataclasses.replace(run.fault)
     s = ctrl.state
@@ -113,7 +121,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
             gap, effort = fault.apply(t, gap, effort)
         plant.advance(ctrl.step(gap, effort))
         t += 1
-        if s.latched:
+        if s.latched or run.clearance_m > 0.0:  # a push strains the object before its latch
             peak = max(peak, plant.true_strain)
         if end is None and (s.committed or s.aborted or t > 2000):
             end = t + (run.hold_ticks if s.committed else 0)
@@ -156,6 +164,26 @@ def broad_runs(
                 drift_sigmas=float(rng.uniform(-2.0, 2.0)),
                 step_sigmas=float(rng.choice([-1.0, 1.0])),
                 step_tick=int(rng.integers(hold_ticks // 4, max(hold_ticks // 4 + 1, hold_ticks))),
+            )
+        )
+    return runs
+
+
+def push_runs(
+    base: ControllerConfig, n: int, hold_ticks: int, seed: int = 3, epsilon_max: float = 0.03
+) -> list[Run]:
+    """Broad draws with a push: 1-8 mm to the fixed pad, table friction up to 1.5 eps k_min D
+    (beyond what epsilon allows at k_min) and one run in ten against an obstacle."""
+    broad = broad_runs(base, n, hold_ticks, seed, epsilon_max)
+    rng = np.random.default_rng([seed, 29])
+    runs = []
+    for r in broad:
+        force = r.epsilon * base.k_min_n_per_m * r.diameter_m * float(rng.uniform(0.0, 1.5))
+        runs.append(
+            dataclasses.replace(
+                r,
+                clearance_m=float(rng.uniform(1e-3, 8e-3)),
+                push_force_n=math.inf if rng.random() < 0.1 else force,
             )
         )
     return runs
