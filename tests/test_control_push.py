@@ -49,10 +49,10 @@ def cfg(eps_pct=1.4, d_mm=35.0, **kw):
 
 
 def test_a_light_push_goes_on_to_a_grip_below_epsilon():
-    # 0.5 N: above the 0.4 N contact threshold (it latches wide), below what epsilon allows
+    # 0.45 N: above the 0.4 N contact threshold (it latches wide), below what epsilon allows
     for seed in range(10):
         ctrl, peak, plant, phases = close(
-            cfg(d_mm=45.0), k=2000.0, d=0.045, clearance=4e-3, push_force=0.5, seed=seed
+            cfg(d_mm=45.0), k=2000.0, d=0.045, clearance=4e-3, push_force=0.45, seed=seed
         )
         s = ctrl.state
         assert Phase.PUSH in phases and s.push_tick is not None
@@ -137,6 +137,47 @@ def test_dsgrasp_certify_push_study_counts_every_tick_and_finds_no_exceedance():
     summary = cs.summarize(runs, outcomes)
     assert summary.exceed == 0 and summary.worst_excess < 0.0
     assert 0 < summary.aborted < summary.runs  # hard pushes reopen, light ones are held
-    # the push's own strain counts: an obstacle run that reopened still records its peak
-    obstacle = [o for r, o in zip(runs, outcomes, strict=True) if r.push_force_n == float("inf")]
-    assert all(o.aborted for o in obstacle) and max(o.peak for o in obstacle) > 0.0
+    # the push's own strain counts: an obstacle run that reopened still records its peak; in
+    # fixed-D mode every obstacle reopens (the jaw is 1-8 mm wider than D when it latches), in
+    # auto mode one inside the declared range is gripped where it stands, below epsilon
+    pairs = list(zip(runs, outcomes, strict=True))
+    fixed = [o for r, o in pairs if r.push_force_n == float("inf") and not r.auto_diameter]
+    assert fixed and all(o.aborted for o in fixed) and max(o.peak for o in fixed) > 0.0
+    assert any(r.auto_diameter and not o.aborted for r, o in pairs)
+
+
+def test_an_effort_that_fails_low_mid_push_reopens_instead_of_closing_blind():
+    # the reading flips sign during the push: without PUSH_DROP the push reads no force and
+    # closes blind to the net (an object held off the pad by an obstacle reached 18.6 %)
+    kw = dict(k=2000.0, d=0.045, clearance=4e-3, push_force=0.45, seed=0)
+    c = cfg(d_mm=45.0)
+    start = close(c, **kw)[0].state.push_tick + 3  # ticks count from 0 in close()
+    ctrl, peak, plant, phases = close(c, **kw, faults=(Fault("mirror", start=start, size=0.12),))
+    s = ctrl.state
+    assert Phase.PUSH in phases and s.aborted and s.fault_code == FaultCode.PUSH_DROP
+    assert "below the" in s.fault_detail and peak <= s.epsilon
+    assert plant.gap_m == pytest.approx(s.start_gap_m)
+
+
+def test_one_bad_sample_mid_push_is_dropped_from_its_bound():
+    # a zero reading (-4.8 N of force) is the sample the push's level leaves out
+    for seed in range(8):
+        kw = dict(k=2000.0, d=0.035, clearance=6e-3, push_force=float("inf"), seed=seed)
+        start = close(cfg(), **kw)[0].state.push_tick + 2
+        ctrl, peak, _, phases = close(cfg(), **kw, faults=(Fault("zero", start=start, ticks=1),))
+        s = ctrl.state
+        assert s.fault_code in (FaultCode.PUSH_FORCE, FaultCode.NONE), s.fault_code
+        assert peak <= s.epsilon
+
+
+def test_auto_mode_budgets_at_the_smallest_declared_size_when_the_object_is_held_off_the_pad():
+    # a 35 mm object held 9 mm off the fixed pad: the latch at 44 mm is inside the declared
+    # 35-45 mm range, so no push starts; a budget at D = 44 mm squeezed it to 3.19 % at
+    # epsilon 3 % (before the budget took D_min in auto mode)
+    c = cfg(eps_pct=3.0, d_mm="auto", min_diameter_mm=35.0, max_diameter_mm=45.0)
+    for seed in range(5):
+        ctrl, peak, _, phases = close(
+            c, k=2000.0, d=0.035, clearance=9e-3, push_force=float("inf"), seed=seed
+        )
+        assert Phase.PUSH not in phases and ctrl.state.latched
+        assert peak <= ctrl.state.epsilon

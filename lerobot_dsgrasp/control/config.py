@@ -272,7 +272,7 @@ class ControllerConfig:
                 push_speed_m_s=None
                 if self.v_push_mm_s is None
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
-                push_window=det.n_persist,
+                push_window=det.n_persist + 1,
             )
         )
 

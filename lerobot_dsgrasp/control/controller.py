@@ -213,7 +213,10 @@ class GraspController:
                     f_hat_mean=force_proxy(det.run_sum / det.run, det.i0, self.alpha),
                     n=det.run,
                     window_travel_m=det.run_gap0 - det.x_c,
-                    diameter_m=self._diameter,
+                    # auto mode: the gap at the latch is D only for an object resting against
+                    # the fixed pad; one pushed, or held off it by friction or an obstacle,
+                    # latches wider, and a budget at that D would squeeze it past epsilon
+                    diameter_m=self.reference_diameter_m,
                     epsilon=s.epsilon,
                 )
                 s.ucb = self.guard.budget.ucb
@@ -296,6 +299,8 @@ class GraspController:
         # auto mode (the gap at a push's latch is no measure of the object)
         d = self.reference_diameter_m
         s.ucb = guard.push(gap_m, d)
+        if guard.push_dropped():
+            return self._fault(FaultCode.PUSH_DROP)
         s.r_hat = strain_estimate(f_hat, s.k_used, d)
         v = guard.cfg.push_speed_m_s
         if guard.push_travel(s.ucb, d, s.epsilon) > v * self.control_period_s:

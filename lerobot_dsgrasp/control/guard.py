@@ -89,7 +89,7 @@ class GuardConfig:
     # after a latch wider than max_latch_gap_m (a push): close on at this speed (m/s) while
     # the strain bound allows; None: abort (LATCH_GAP)
     push_speed_m_s: float | None = None
-    push_window: int = 3  # ticks averaged by the push's strain bound (N_persist)
+    push_window: int = 4  # ticks of the push's strain bound (N_persist + 1, the lowest dropped)
 
 
 class CloseGuard:
@@ -106,6 +106,7 @@ class CloseGuard:
         self._sign_sum = 0.0
         self._sign_n = 0
         self._push: deque[tuple[float, float]] = deque(maxlen=self.cfg.push_window)
+        self._push_ref: float | None = None  # the push's level on its first tick
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -172,10 +173,30 @@ class CloseGuard:
         (`push_travel`) is more than one tick of the push.
         """
         w = self._push
-        f_mean = sum(f for _, f in w) / len(w)
+        f_mean, n = self.push_level()
+        if self._push_ref is None:
+            self._push_ref = f_mean
         return self.online_ucb(
-            f_hat_mean=f_mean, n=len(w), window_travel_m=w[0][0] - gap_m, diameter_m=diameter_m
+            f_hat_mean=f_mean, n=n, window_travel_m=w[0][0] - gap_m, diameter_m=diameter_m
         )
+
+    def push_level(self) -> tuple[float, int]:
+        """The push's force: the mean of its window without the lowest sample, and how many
+        samples that is. One sample that reads low, however low, is the one dropped, so the
+        bound is still a mean of genuine samples with its noise allowance (it can move by the
+        window's own spread, never by the bad value); a high one only stops the push sooner."""
+        forces = sorted(f for _, f in self._push)
+        if len(forces) > 1:
+            del forces[0]
+        return sum(forces) / len(forces), len(forces)
+
+    def push_dropped(self) -> bool:
+        """The push's force read clearly below where the push began: a sliding or squeezed
+        object does not push back less, a reading that fails low (a sign flip, an offset step)
+        does, and would let the push close blind on an object held by an obstacle."""
+        f_mean, n = self.push_level()
+        drop = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(2.0 / n)
+        return self._push_ref is not None and f_mean < self._push_ref - drop / self.cfg.alpha
 
     def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
         return self._travel(diameter_m).budget_m(epsilon, ucb)
@@ -188,6 +209,11 @@ class CloseGuard:
     def detail(self, code: FaultCode, state, detector) -> str:
         """The numbers behind a fault, for the one log line a robot prints."""
         c, mm = self.cfg, 1e3
+        if code == FaultCode.NO_LATCH and state.push_tick is not None:
+            return (
+                f"the goal reached the net at gap {self.limit() * mm:.2f} mm during a push (a "
+                f"latch wider than the object at tick {state.push_tick}) before its bound ran out"
+            )
         if code == FaultCode.NO_LATCH:
             return (
                 f"the goal reached the net at gap {self.limit() * mm:.2f} mm (the object's "
@@ -200,6 +226,13 @@ class CloseGuard:
                 f"with the jaw at {state.gap_m * mm:.2f} mm, wider than the largest declared "
                 f"object ({c.max_latch_gap_m * mm:g} mm) plus the {c.net_tolerance_m * mm:.2g} mm "
                 "tolerance: a push too hard for epsilon, or an obstacle"
+            )
+        if code == FaultCode.PUSH_DROP:
+            f_mean, _ = self.push_level()
+            return (
+                f"during a push the force read {f_mean:.3g} N, below the {self._push_ref:.3g} N "
+                "it began at by more than the effort's noise allows: a reading that fails low "
+                "(check the effort's sign and offset) or an object that slipped off the pad"
             )
         if code == FaultCode.LATCH_GAP:
             return (

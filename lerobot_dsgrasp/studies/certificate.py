@@ -56,6 +56,7 @@ class Run:
     fault: Fault | None = None
     clearance_m: float = 0.0  # the object's distance from the fixed pad (a push)
     push_force_n: float = math.inf  # the table friction that resists it (inf: an obstacle)
+    auto_diameter: bool = False  # the controller in diameter_mm: auto (base's declared range)
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ def control_for(base: ControllerConfig, run: Run) -> ControllerConfig:
     return dataclasses.replace(
         base,
         epsilon_pct=run.epsilon * 100.0,
-        diameter_mm=run.diameter_m * 1e3,
+        diameter_mm="auto" if run.auto_diameter else run.diameter_m * 1e3,
         allow_below_floor=True,
     )
 
@@ -173,17 +174,23 @@ def push_runs(
     base: ControllerConfig, n: int, hold_ticks: int, seed: int = 3, epsilon_max: float = 0.03
 ) -> list[Run]:
     """Broad draws with a push: 1-8 mm to the fixed pad, table friction up to 1.5 eps k_min D
-    (beyond what epsilon allows at k_min) and one run in ten against an obstacle."""
+    (beyond what epsilon allows at k_min), one run in ten against an obstacle, every other
+    run with the controller in auto mode (its epsilon from the floor at D_min)."""
     broad = broad_runs(base, n, hold_ticks, seed, epsilon_max)
     rng = np.random.default_rng([seed, 29])
+    at_min = dataclasses.replace(base, diameter_mm="auto", allow_below_floor=True)
+    floor_auto = at_min.build().floor
     runs = []
     for r in broad:
         force = r.epsilon * base.k_min_n_per_m * r.diameter_m * float(rng.uniform(0.0, 1.5))
+        auto = len(runs) % 2 == 1
         runs.append(
             dataclasses.replace(
                 r,
+                epsilon=max(r.epsilon, floor_auto) if auto else r.epsilon,
                 clearance_m=float(rng.uniform(1e-3, 8e-3)),
                 push_force_n=math.inf if rng.random() < 0.1 else force,
+                auto_diameter=auto,
             )
         )
     return runs
