@@ -147,15 +147,16 @@ def test_dsgrasp_certify_push_study_counts_every_tick_and_finds_no_exceedance():
 
 
 def test_an_effort_that_fails_low_mid_push_reopens_instead_of_closing_blind():
-    # the reading flips sign during the push: without PUSH_DROP the push reads no force and
-    # closes blind to the net (an object held off the pad by an obstacle reached 18.6 %)
+    # the reading flips sign during the push: a push that went on reading no force would close
+    # blind to the net (an object held off the pad by an obstacle reached 18.6 %); the push
+    # ends instead, and the approach's mirror check stops the close
     kw = dict(k=2000.0, d=0.045, clearance=4e-3, push_force=0.45, seed=0)
     c = cfg(d_mm=45.0)
     start = close(c, **kw)[0].state.push_tick + 3  # ticks count from 0 in close()
     ctrl, peak, plant, phases = close(c, **kw, faults=(Fault("mirror", start=start, size=0.12),))
     s = ctrl.state
-    assert Phase.PUSH in phases and s.aborted and s.fault_code == FaultCode.PUSH_DROP
-    assert "below the" in s.fault_detail and peak <= s.epsilon
+    assert Phase.PUSH in phases and s.aborted and s.fault_code == FaultCode.EFFORT_SIGN
+    assert peak <= s.epsilon
     assert plant.gap_m == pytest.approx(s.start_gap_m)
 
 
@@ -181,3 +182,35 @@ def test_auto_mode_budgets_at_the_smallest_declared_size_when_the_object_is_held
         )
         assert Phase.PUSH not in phases and ctrl.state.latched
         assert peak <= ctrl.state.epsilon
+
+
+def test_a_push_that_loses_its_object_goes_back_to_the_approach_and_grips_it():
+    """The pad loses contact mid-push (the object slides 1.5 mm ahead at once, toward the fixed
+    pad): the push's level falls to nothing, the close approaches again, and the next latch
+    finds the object and grips it below epsilon."""
+
+    class Slides(HookeanPlant):
+        slid = False
+
+        def advance(self, v):
+            super().advance(v)
+            if not self.slid and self.clearance_m > 0.0 and self.force > 0.0 and self.gap_m < 0.047:
+                self.clearance_m = max(0.0, self.clearance_m - 1.5e-3)
+                self.slid = True
+
+    for seed in range(5):
+        ctrl = cfg(eps_pct=2.0, d_mm=45.0).build()
+        plant = Slides(
+            k=2000.0, diameter_m=0.045, alpha=ALPHA, sigma=SIGMA, gap0_m=0.0502,
+            seed=seed, clearance_m=4e-3, push_force_n=0.6,
+        )  # fmt: skip
+        phases, peak = [], 0.0
+        for _ in range(1500):
+            gap, effort = plant.read()
+            plant.advance(ctrl.step(gap, effort))
+            peak = max(peak, plant.true_strain)
+            phases.append(ctrl.state.phase)
+        s = ctrl.state
+        assert plant.slid and s.committed and not s.aborted and plant.clearance_m == 0.0
+        assert Phase.APPROACH in phases[phases.index(Phase.PUSH) :]  # the push ended, approached
+        assert peak <= s.epsilon and plant.force > 0.5

@@ -286,7 +286,8 @@ class GraspController:
     def _start_push(self, gap_m: float, effort: float, f_hat: float) -> float:
         s = self.state
         s.phase = Phase.PUSH
-        s.push_tick = s.tick
+        if s.push_tick is None:  # the first push of the close (a lost contact can start more)
+            s.push_tick = s.tick
         out = self._push_tick(gap_m, effort, f_hat)
         return s.command if out is None else out
 
@@ -299,8 +300,12 @@ class GraspController:
         # auto mode (the gap at a push's latch is no measure of the object)
         d = self.reference_diameter_m
         s.ucb = guard.push(gap_m, d)
-        if guard.push_dropped():
-            return self._fault(FaultCode.PUSH_DROP)
+        if guard.push_dropped():  # contact lost (or a reading that failed low): approach again
+            guard.end_push()
+            self.detector.rearm()
+            s.phase = Phase.APPROACH
+            s.ucb = None
+            return None
         s.r_hat = strain_estimate(f_hat, s.k_used, d)
         v = guard.cfg.push_speed_m_s
         if guard.push_travel(s.ucb, d, s.epsilon) > v * self.control_period_s:

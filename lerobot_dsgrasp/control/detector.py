@@ -86,6 +86,12 @@ class ContactDetector:
         self.spread: float | None = None  # the same without the sample farthest from I0
         self._warm: list[float] = []
 
+    def rearm(self) -> None:
+        """Back to the approach with the same baseline: nothing latched, no crossing yet."""
+        self.run, self.run_sum, self.run_gap0, self.mirror_run = 0, 0.0, None, 0
+        self.crossed, self.quiet, self.latched = False, 0, False
+        self.x_c = self.i_c = self.latch_tick = None
+
     @property
     def armed(self) -> bool:
         return self.i0 is not None

@@ -25,7 +25,6 @@ class FaultCode(IntEnum):
     START_IN_CONTACT = 7  # the close started with the jaw at or inside the object's size
     REJECTED_SAMPLE = 8  # the sample was missing, NaN or infinite (held, never acted on)
     PUSH_FORCE = 9  # pushing the object used up epsilon with the jaw still wider than it
-    PUSH_DROP = 10  # during a push the force read clearly below where the push began
 
     @property
     def reason(self) -> str:
@@ -47,7 +46,6 @@ _REASONS = {
     FaultCode.PUSH_FORCE: (
         "pushing the object used up epsilon with the jaw still wider than any declared object"
     ),
-    FaultCode.PUSH_DROP: "during a push the force read clearly below where the push began",
 }
 
 # Codes that end a close before the latch (after the latch every code holds instead).
@@ -60,6 +58,5 @@ ABORTS = frozenset(
         FaultCode.BASELINE_LEVEL,
         FaultCode.LATCH_GAP,
         FaultCode.PUSH_FORCE,
-        FaultCode.PUSH_DROP,
     }
 )

@@ -191,12 +191,16 @@ class CloseGuard:
         return sum(forces) / len(forces), len(forces)
 
     def push_dropped(self) -> bool:
-        """The push's force read clearly below where the push began: a sliding or squeezed
-        object does not push back less, a reading that fails low (a sign flip, an offset step)
-        does, and would let the push close blind on an object held by an obstacle."""
+        """The push's force read clearly below where the push began: the pad lost the object
+        (it slid or tumbled ahead), or the reading failed low (a sign flip, a reset); either way
+        this is no longer a push the bound can follow, and the close goes back to its approach,
+        where the detector's checks (the mirrored sign among them) apply again."""
         f_mean, n = self.push_level()
         drop = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(2.0 / n)
         return self._push_ref is not None and f_mean < self._push_ref - drop / self.cfg.alpha
+
+    def end_push(self) -> None:
+        self._push_ref = None
 
     def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
         return self._travel(diameter_m).budget_m(epsilon, ucb)
@@ -226,13 +230,6 @@ class CloseGuard:
                 f"with the jaw at {state.gap_m * mm:.2f} mm, wider than the largest declared "
                 f"object ({c.max_latch_gap_m * mm:g} mm) plus the {c.net_tolerance_m * mm:.2g} mm "
                 "tolerance: a push too hard for epsilon, or an obstacle"
-            )
-        if code == FaultCode.PUSH_DROP:
-            f_mean, _ = self.push_level()
-            return (
-                f"during a push the force read {f_mean:.3g} N, below the {self._push_ref:.3g} N "
-                "it began at by more than the effort's noise allows: a reading that fails low "
-                "(check the effort's sign and offset) or an object that slipped off the pad"
             )
         if code == FaultCode.LATCH_GAP:
             return (
