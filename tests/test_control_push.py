@@ -214,3 +214,11 @@ def test_a_push_that_loses_its_object_goes_back_to_the_approach_and_grips_it():
         assert plant.slid and s.committed and not s.aborted and plant.clearance_m == 0.0
         assert Phase.APPROACH in phases[phases.index(Phase.PUSH) :]  # the push ended, approached
         assert peak <= s.epsilon and plant.force > 0.5
+
+
+def test_the_trial_builds_its_controller_with_or_without_the_push_through():
+    from lerobot_dsgrasp.sim.trial_config import TrialConfig, build_controller
+
+    for push_through in (True, False, True):  # the built configs are cached per setting
+        ctrl = build_controller(TrialConfig(push_through=push_through), 40.0)
+        assert (ctrl.guard.cfg.push_speed_m_s is not None) is push_through

@@ -264,7 +264,7 @@ _CONTROLLER_FIELDS = (
     "effort_preset", "kp_mm_s_per_pct", "v_slow_mm_s", "told_alpha_factor", "noise_scale",
     "told_sigma_factor", "method", "epsilon_pct", "k_min_n_per_m", "k_max_n_per_m", "baseline",
     "hold_law", "risk", "v_close_mm_s", "v_persist_mm_s", "f_th_effort", "timeout_ticks",
-    "allow_below_floor", "noise_margin_sigma",
+    "allow_below_floor", "noise_margin_sigma", "push_through",
 )  # fmt: skip
 
 
