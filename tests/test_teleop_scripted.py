@@ -147,19 +147,26 @@ def test_a_very_long_pause_mid_grasp_restarts_with_a_warning(monkeypatch, caplog
     assert "restarted the script" in caplog.text and "episode_time_s" in caplog.text
 
 
-@pytest.mark.parametrize("rate_hz", [50.0, 31.0])
-def test_one_grasp_per_episode_under_lerobot_records_timing(monkeypatch, rate_hz):
-    """lerobot-record's loop, timed: episodes of 6 s at the loop's rate, a save pause of
-    0.12 s between them (the shortest measured), slow ticks of 80 ms now and then."""
+@pytest.mark.parametrize(
+    "rate_hz, slow_s, save_s",
+    [
+        (50.0, 0.036, 0.09),  # a quiet machine, no camera: short saves, short slow ticks
+        (31.0, 0.080, 0.13),  # under load: slow ticks of 80 ms, a save not much longer
+        (31.0, 0.080, 0.35),  # with a camera: its save takes 0.35-1 s
+    ],
+)
+def test_one_grasp_per_episode_under_lerobot_records_timing(monkeypatch, rate_hz, slow_s, save_s):
+    """lerobot-record's loop, timed as measured (benchmarks/bench_robot.py [5]): episodes of
+    6 s at the loop's rate, a slow tick now and then, the save's pause between episodes."""
     cfg = ScriptedGraspTeleopConfig()
     times, t, per_episode = [], 0.0, []
     for _ in range(4):
         n = int(6.0 * rate_hz)
         per_episode.append(n)
         for i in range(n):
-            t += 0.080 if i % 37 == 5 else 1.0 / rate_hz
+            t += slow_s if i % 37 == 5 else 1.0 / rate_hz
             times.append(t)
-        t += 0.12
+        t += save_s
     teleop = _clocked(monkeypatch, times)
     grips = [teleop.get_action()["gripper.pos"] for _ in range(len(times))]
     start = 0

@@ -35,13 +35,16 @@ class ScriptedGraspTeleopConfig(TeleoperatorConfig, GraspScriptConfig):
     meanwhile). fps: set it to the loop's fps (lerobot-record's --dataset.fps); one
     get_action() call is one tick."""
 
-    # A pause this long between two get_action() calls, once the grasp is over (open phase or
-    # idle tail), restarts the script at its first tick: lerobot-record's pause to save an
-    # episode. Measured (benchmarks/bench_robot.py [5], 2 cores, 4 episodes per run): the longest
-    # pause between two ticks inside an episode was 36 ms on the quietest run and 79 ms with a
-    # 320x240 camera and two busy processes beside it; save_episode took at least 125 ms
-    # without a camera (1.0 s with one), longer under load. None: never restart.
-    restart_after_gap_s: float | None = 0.1
+    # A pause between two get_action() calls, once the grasp is over (open phase or idle
+    # tail), restarts the script at its first tick: lerobot-record's pause to save an episode.
+    # It must be over this long and over 1.5 times the longest gap between two calls since
+    # the script began, so a loaded loop's slow ticks raise the bar with them. Measured
+    # (benchmarks/bench_robot.py [5], 2 cores): the longest pause between two ticks inside an
+    # episode was 21-36 ms on quiet runs and 79 ms with a 320x240 camera and two busy processes
+    # beside it; save_episode took 45-59 ms for a 2 s episode without a camera on a quiet
+    # machine (90-100 ms between the calls for a 3.8 s one), 0.35-1.0 s with the camera. A fixed
+    # 0.1 s missed the quiet saves. None: never restart.
+    restart_after_gap_s: float | None = 0.04
     # During a grasp a pause restarts the script only when it is this long (an episode shorter
     # than the script, saved mid-grasp), with a warning; a shorter one is a slow tick, warned
     # about and ignored.

@@ -18,6 +18,8 @@ from lerobot.teleoperators.teleoperator import Teleoperator
 from .config_scripted_grasp import ScriptedGraspTeleopConfig
 from .script import ACTION_KEYS, GraspScript
 
+# A pause restarts the script only when it is this many times the longest tick gap so far.
+SAVE_OVER_TICK = 1.5
 logger = logging.getLogger(__name__)
 
 
@@ -34,6 +36,7 @@ class ScriptedGraspTeleop(Teleoperator):
         self.n_restarts = 0
         self.n_mid_script_restarts = 0
         self._last_call_t: float | None = None
+        self._longest_tick_s = 0.0  # the longest gap between two calls since the script began
 
     @property
     def action_features(self) -> dict[str, type]:
@@ -55,6 +58,7 @@ class ScriptedGraspTeleop(Teleoperator):
         self._connected = True
         self.tick = 0
         self._last_call_t = None
+        self._longest_tick_s = 0.0
 
     def calibrate(self) -> None:
         pass
@@ -69,8 +73,15 @@ class ScriptedGraspTeleop(Teleoperator):
     def get_action(self) -> dict[str, float]:
         now = time.perf_counter()
         gap = self.config.restart_after_gap_s
-        if gap is not None and self._last_call_t is not None and now - self._last_call_t > gap:
-            self._on_pause(now - self._last_call_t)
+        if gap is not None and self._last_call_t is not None:
+            interval = now - self._last_call_t
+            # a save's pause stands out against this loop's own ticks: half as long again as
+            # the longest seen since the script began, and never shorter than
+            # restart_after_gap_s (config_scripted_grasp.py has the measured numbers)
+            if interval > max(gap, SAVE_OVER_TICK * self._longest_tick_s):
+                self._on_pause(interval)
+            else:
+                self._longest_tick_s = max(self._longest_tick_s, interval)
         self._last_call_t = now
         action = self.script.action(self.tick)
         self.tick += 1
@@ -82,6 +93,7 @@ class ScriptedGraspTeleop(Teleoperator):
             logger.info("%s: %.2f s pause, restarting the script", self, pause_s)
             self.n_restarts += 1
             self.tick = 0
+            self._longest_tick_s = 0.0
             return
         phase, _ = self.script.phase_at(self.tick)
         where = f"tick {self.tick} of {cfg.cycle_ticks}, phase {phase}"
@@ -98,6 +110,7 @@ class ScriptedGraspTeleop(Teleoperator):
             self.n_restarts += 1
             self.n_mid_script_restarts += 1
             self.tick = 0
+            self._longest_tick_s = 0.0
         else:
             logger.warning(
                 "%s: a %.3f s pause between two ticks mid-grasp (%s); the script goes on (it "
