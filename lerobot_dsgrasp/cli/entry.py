@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from collections.abc import Callable
 
 # command module -> (program name, what the interrupted line adds)
 COMMANDS = {
@@ -37,41 +38,22 @@ def run(name: str) -> None:
     sys.exit(code)
 
 
-def sweep() -> None:
-    run("sweep")
+def _entry(name: str) -> Callable[[], None]:
+    def main() -> None:
+        run(name)
+
+    main.__name__ = main.__qualname__ = name
+    return main
 
 
-def audit() -> None:
-    run("audit")
-
-
-def calibrate_noise() -> None:
-    run("calibrate_noise")
-
-
-def calibrate_alpha() -> None:
-    run("calibrate_alpha")
-
-
-def trial() -> None:
-    run("trial")
-
-
-def demo() -> None:
-    run("demo")
-
-
-def attach() -> None:
-    run("attach")
-
-
-def friction() -> None:
-    run("friction")
-
-
-def certify() -> None:
-    run("certify")
-
-
-def plan() -> None:
-    run("plan")
+# the console scripts' targets (pyproject.toml: dsgrasp-sweep = "lerobot_dsgrasp.cli.entry:sweep")
+sweep = _entry("sweep")
+audit = _entry("audit")
+calibrate_noise = _entry("calibrate_noise")
+calibrate_alpha = _entry("calibrate_alpha")
+trial = _entry("trial")
+demo = _entry("demo")
+attach = _entry("attach")
+friction = _entry("friction")
+certify = _entry("certify")
+plan = _entry("plan")

@@ -183,15 +183,16 @@ class GraspController:
             code = self._guard_tick(effort - det.i0)
             if code is not None:
                 return self._fault(code)
+        new_latch = det.latched and not was_latched
+        if new_latch and self._pushes(det.x_c):
+            s.phase = Phase.PUSH
+            if s.push_tick is None:  # the close's first push (a lost contact can start more)
+                s.push_tick = s.tick
         if s.phase == Phase.PUSH:
             code = self._push_tick(gap_m, effort, f_hat)
             if code is not None:
                 return code
-        elif det.latched and not was_latched:
-            guard = self.guard
-            pushes = guard is not None and guard.cfg.push_speed_m_s is not None
-            if pushes and guard.latch_gap(det.x_c) is not None:
-                return self._start_push(gap_m, effort, f_hat)
+        elif new_latch:
             s.latched = True
             s.x_c = det.x_c
             s.i_c = det.i_c
@@ -283,13 +284,10 @@ class GraspController:
         return None
 
     # -- a push (a latch wider than any declared object, control/guard.py) -------------------
-    def _start_push(self, gap_m: float, effort: float, f_hat: float) -> float:
-        s = self.state
-        s.phase = Phase.PUSH
-        if s.push_tick is None:  # the first push of the close (a lost contact can start more)
-            s.push_tick = s.tick
-        out = self._push_tick(gap_m, effort, f_hat)
-        return s.command if out is None else out
+    def _pushes(self, x_c: float) -> bool:
+        """A latch this wide starts a push (a guard with a push speed), not a latch."""
+        g = self.guard
+        return g is not None and g.cfg.push_speed_m_s is not None and g.latch_gap(x_c) is not None
 
     def _push_tick(self, gap_m: float, effort: float, f_hat: float) -> float | None:
         """Close on at the push speed while this tick's strain bound leaves more than a tick

@@ -107,6 +107,7 @@ class CloseGuard:
         self._sign_n = 0
         self._push: deque[tuple[float, float]] = deque(maxlen=self.cfg.push_window)
         self._push_ref: float | None = None  # the push's level on its first tick
+        self._level = (0.0, 1)  # this tick's push level (push_level), as push() took it
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -173,7 +174,7 @@ class CloseGuard:
         (`push_travel`) is more than one tick of the push.
         """
         w = self._push
-        f_mean, n = self.push_level()
+        f_mean, n = self._level = self.push_level()
         if self._push_ref is None:
             self._push_ref = f_mean
         return self.online_ucb(
@@ -191,11 +192,12 @@ class CloseGuard:
         return sum(forces) / len(forces), len(forces)
 
     def push_dropped(self) -> bool:
-        """The push's force read clearly below where the push began: the pad lost the object
-        (it slid or tumbled ahead), or the reading failed low (a sign flip, a reset); either way
-        this is no longer a push the bound can follow, and the close goes back to its approach,
-        where the detector's checks (the mirrored sign among them) apply again."""
-        f_mean, n = self.push_level()
+        """The push's force (as `push` took it this tick) read clearly below where the push
+        began: the pad lost the object (it slid or tumbled ahead), or the reading failed low (a
+        sign flip, a reset); either way this is no longer a push the bound can follow, and the
+        close goes back to its approach, where the detector's checks (the mirrored sign among
+        them) apply again."""
+        f_mean, n = self._level
         drop = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(2.0 / n)
         return self._push_ref is not None and f_mean < self._push_ref - drop / self.cfg.alpha
 
