@@ -1,7 +1,8 @@
 """`--executor=ray` on a real local Ray cluster (no mock): a 2-CPU head this module starts,
 results bit for bit those of the local pool, a worker killed mid-sweep and its trials redone,
-Ctrl-C leaving an existing cluster running, and a cluster started on demand torn down however
-the driver ends (Ctrl-C, SIGKILL)."""
+Ctrl-C leaving an existing cluster running, a cluster started on demand torn down however
+the driver ends (Ctrl-C, SIGKILL), and the token Ray's authentication asks for made where a
+user has none."""
 
 from __future__ import annotations
 
@@ -207,3 +208,35 @@ def test_certify_on_ray_matches_local(tmp_path, head):
     )
     assert on_ray == local
     assert certify.main(["--study.executor=spark"]) == 2
+
+
+def test_a_user_who_never_ran_ray_gets_the_token_its_authentication_needs(tmp_path):
+    # No ~/.ray/auth_token yet: from Ray 2.61 `ray start` refuses a head without one (token
+    # authentication is on by default), where ray.init() would make it; the head this project
+    # starts on demand makes it the same way, and the sweep runs. A fresh process: Ray caches
+    # the token it loaded once per process.
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_AUTH_TOKEN")}
+    out = tmp_path / "ray"
+    args = sweep_args(out, "--n_seeds=1", "--n_traces=0", "--executor=ray", "--ray_address=")
+    proc = subprocess.run(
+        [sys.executable, "-m", "lerobot_dsgrasp.cli.sweep", *args],
+        env={**env, "HOME": str(home)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert rows(out) > 0
+    token_auth = env.get("RAY_AUTH_MODE", "") != "disabled" and _ray_has_token_auth()
+    assert (home / ".ray" / "auth_token").exists() == token_auth
+
+
+def _ray_has_token_auth() -> bool:
+    """This Ray asks for a token (2.61 on: by default; 2.52-2.60: with RAY_AUTH_MODE=token)."""
+    try:
+        from ray._raylet import AuthenticationMode, get_authentication_mode
+    except ImportError:
+        return False
+    return get_authentication_mode() == AuthenticationMode.TOKEN

@@ -194,6 +194,20 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
+def _ensure_auth_token() -> None:
+    """Ray's token authentication (on by default for every cluster from Ray 2.61): `ray start`
+    refuses a head without a token. A head started here is a throwaway cluster on this
+    machine, for which Ray's own ray.init() makes the token if none exists (~/.ray/auth_token,
+    which every driver this user runs on this machine reads); this does the same."""
+    try:
+        from ray._private.authentication.authentication_token_setup import (
+            ensure_token_if_auth_enabled,
+        )
+    except ImportError:  # a Ray without token authentication (before 2.52)
+        return
+    ensure_token_if_auth_enabled(create_token_if_missing=True)
+
+
 def _wait_until_started(head: subprocess.Popen, log: Path) -> None:
     deadline = time.monotonic() + START_TIMEOUT_S
     while time.monotonic() < deadline:
@@ -219,6 +233,11 @@ def main(argv: list[str] | None = None) -> int:
             os.setsid()
     own = os.getsid(0) == os.getpid()
     log = Path(args.temp_dir) / "head.log"
+    try:
+        _ensure_auth_token()
+    except Exception as err:  # noqa: BLE001 (Ray's own message is the one to read)
+        print(f"error: no Ray authentication token: {err}", flush=True)
+        return 1
     port = _free_port()
     with log.open("w") as out:
         head = subprocess.Popen(
