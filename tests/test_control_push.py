@@ -171,6 +171,66 @@ def test_one_bad_sample_mid_push_is_dropped_from_its_bound():
         assert peak <= s.epsilon
 
 
+def one_window(c):
+    """The controller of `c` with the push's bound over its shortest window only."""
+    build = c.build
+
+    def built():
+        ctrl = build()
+        ctrl.guard.cfg.z_push = None
+        return ctrl
+
+    c.build = built
+    return c
+
+
+def test_a_push_near_its_bound_stands_still_and_its_long_windows_let_it_on():
+    # 0.55 N of a 1.26 N bound (eps 1.4 %, D 45 mm, k_min): the shortest window's allowance
+    # (z sigma_tot of 3 samples, 0.35 N, and the 0.24 N of drift) with its travel uses up the
+    # rest, so with it alone every push reopens; standing still lets the 32-tick window (0.27 N
+    # of noise, no travel) decide, and the push goes on to a grip below epsilon
+    kw = dict(k=2000.0, d=0.045, clearance=6e-3, push_force=0.55, ticks=3000)
+    for seed in range(6):
+        ctrl, peak, plant, _ = close(one_window(cfg(d_mm=45.0)), seed=seed, **kw)
+        assert ctrl.state.fault_code == FaultCode.PUSH_FORCE and peak <= ctrl.state.epsilon
+        ctrl, peak, plant, phases = close(cfg(d_mm=45.0), seed=seed, **kw)
+        s = ctrl.state
+        assert Phase.PUSH in phases and s.committed and not s.aborted, s.fault_detail
+        assert plant.clearance_m == 0.0 and plant.force > 0.5 and peak <= s.epsilon
+
+
+def test_a_push_allows_for_the_admitted_drift_of_the_effort_level():
+    # the effort reads 2 sigma low from the tick after the push began (the drift the fault
+    # streams admit, as a step): pushes near their bound and obstacles stay below epsilon
+    rng = np.random.default_rng(5)
+    for seed in range(40):
+        d = rng.uniform(0.035, 0.045)
+        eps = float(rng.choice([1.4, 2.0]))
+        force = float(rng.choice([np.inf, eps / 100 * 2000.0 * d * rng.uniform(0.5, 1.2)]))
+        kw = dict(k=2000.0, d=d, clearance=rng.uniform(2e-3, 8e-3), push_force=force, seed=seed)
+        c = cfg(eps_pct=eps, d_mm=d * 1e3)
+        start = close(c, **kw)[0].state.push_tick
+        if start is None:
+            continue
+        step = Fault("step", start=start + 1, size=-2.0 * SIGMA)
+        ctrl, peak, _, _ = close(c, **kw, faults=(step,))
+        assert peak <= ctrl.state.epsilon, (seed, d, eps, force, peak)
+
+
+def test_low_readings_spaced_wider_than_the_short_window_cannot_lower_the_long_ones():
+    # a zero reading (-4.8 N of force) every 6 ticks of a push against an obstacle: the short
+    # window never holds two of them (so its level never falls), a long one would hold
+    # several; they are left out of it, and the obstacle is not squeezed past epsilon
+    for seed in range(6):
+        kw = dict(k=2000.0, d=0.035, clearance=6e-3, push_force=float("inf"), seed=seed)
+        start = close(cfg(), **kw)[0].state.push_tick + 1
+        zeros = tuple(Fault("zero", start=start + 6 * i, ticks=1) for i in range(200))
+        ctrl, peak, _, phases = close(cfg(), **kw, faults=zeros)
+        s = ctrl.state
+        assert Phase.PUSH in phases and s.aborted, s.fault_code
+        assert peak <= s.epsilon
+
+
 def test_auto_mode_budgets_at_the_smallest_declared_size_when_the_object_is_held_off_the_pad():
     # a 35 mm object held 9 mm off the fixed pad: the latch at 44 mm is inside the declared
     # 35-45 mm range, so no push starts; a budget at D = 44 mm squeezed it to 3.19 % at

@@ -27,7 +27,7 @@ from .detector_config import (
     StiffnessFitConfig,
 )
 from .fixed_force import FixedForceController
-from .guard import CloseGuard, GuardConfig
+from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
@@ -273,6 +273,7 @@ class ControllerConfig:
                 if self.v_push_mm_s is None
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
                 push_window=det.n_persist + 1,
+                z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
             )
         )
 

@@ -48,6 +48,11 @@ MIN_MIRROR_TICKS = 3
 # Valid gap samples the controller's goal is checked against (their median, so one glitched
 # sample moves nothing).
 _GAP_WINDOW = 3
+# A push closes by at most PUSH_STEP of the travel its bound leaves per tick; slower than
+# PUSH_SLOWEST v_push it stands still (its bound's longest window at rest), then ends (a
+# latch, or PUSH_FORCE) if that left it no faster.
+PUSH_STEP = 0.5
+PUSH_SLOWEST = 0.125
 
 
 class GraspController:
@@ -111,6 +116,7 @@ class GraspController:
         self._prev_gap: float | None = None
         self._gaps: list[float] = []
         self._held_from_start = False
+        self._push_dwell = 0  # ticks a push has stood still to let its bound settle
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -290,9 +296,9 @@ class GraspController:
         return g is not None and g.cfg.push_speed_m_s is not None and g.latch_gap(x_c) is not None
 
     def _push_tick(self, gap_m: float, effort: float, f_hat: float) -> float | None:
-        """Close on at the push speed while this tick's strain bound leaves more than a tick
-        of travel; on the tick it does not, latch here with that bound (or abort, PUSH_FORCE,
-        if the jaw is still wider than any declared object). None: latched, the law goes on."""
+        """Close on at up to the push speed while this tick's strain bound leaves travel; on
+        the tick it leaves too little, latch here with that bound (or abort, PUSH_FORCE, if
+        the jaw is still wider than any declared object). None: latched, the law goes on."""
         s, guard = self.state, self.guard
         # D where the push may end: the object's in fixed-D mode, the smallest declared one in
         # auto mode (the gap at a push's latch is no measure of the object)
@@ -305,11 +311,22 @@ class GraspController:
             s.ucb = None
             return None
         s.r_hat = strain_estimate(f_hat, s.k_used, d)
-        v = guard.cfg.push_speed_m_s
-        if guard.push_travel(s.ucb, d, s.epsilon) > v * self.control_period_s:
+        dt = self.control_period_s
+        v_push = guard.cfg.push_speed_m_s
+        # at most PUSH_STEP of the travel left per tick: a push near its bound slows down, and
+        # where it would crawl it stands still until its longest window holds only samples at
+        # rest (guard.push: their travel is nil and their noise averaged), then decides
+        v = min(v_push, PUSH_STEP * guard.push_travel(s.ucb, d, s.epsilon) / dt)
+        if v < PUSH_SLOWEST * v_push and self._push_dwell < guard.push_dwell_ticks():
+            self._push_dwell += 1
+            s.closing_ticks += 1
+            self._check_timeout()
+            return self._move(0.0)
+        if v >= PUSH_SLOWEST * v_push:
+            self._push_dwell = 0
             limit = guard.limit()
             s.limit_gap_m = limit
-            if s.goal_gap_m - v * self.control_period_s < limit:
+            if s.goal_gap_m - v * dt < limit:
                 return self._fault(FaultCode.NO_LATCH)
             s.closing_ticks += 1
             self._check_timeout()

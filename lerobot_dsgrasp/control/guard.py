@@ -35,6 +35,15 @@ from .gaussian import normal_isf
 FALSE_ALARM = 1e-6
 # Free-closing ticks averaged by the effort-sign check on the first moving ticks.
 SIGN_CHECK_TICKS = 5
+# A push's bound is the smallest of its windows' bounds: push_window ticks and 2, 4 and 8
+# times that (a slow push averages its noise over more ticks at little travel); each window
+# leaves out its lowest eighth (at least one sample), and the windows share z by Bonferroni.
+PUSH_WINDOW_SCALES = (1, 2, 4, 8)
+# The effort level's drift since the baseline that a push's bound allows for, in sigmas: the
+# drift the certificate's fault streams admit (studies/certificate.py). Noise averages out
+# over a long window, a drift does not, and a push's readings buy travel tick by tick (a
+# latch's budget, granted once, is not moved by later readings).
+PUSH_DRIFT_SIGMAS = 2.0
 
 
 def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
@@ -89,7 +98,8 @@ class GuardConfig:
     # after a latch wider than max_latch_gap_m (a push): close on at this speed (m/s) while
     # the strain bound allows; None: abort (LATCH_GAP)
     push_speed_m_s: float | None = None
-    push_window: int = 4  # ticks of the push's strain bound (N_persist + 1, the lowest dropped)
+    push_window: int = 4  # ticks of the push's shortest window (N_persist + 1, the lowest dropped)
+    z_push: float | None = None  # the windows' quantile (None: z_online, one window)
 
 
 class CloseGuard:
@@ -106,6 +116,11 @@ class CloseGuard:
         self._sign_sum = 0.0
         self._sign_n = 0
         self._push: deque[tuple[float, float]] = deque(maxlen=self.cfg.push_window)
+        # the push's samples from its latch's window on (emptied when a push ends: a pad that
+        # lost its object meets it again in another place, where old samples say nothing)
+        self._hist: deque[tuple[float, float]] = deque(
+            maxlen=self.cfg.push_window * PUSH_WINDOW_SCALES[-1]
+        )
         self._push_ref: float | None = None  # the push's level on its first tick
         self._level = (0.0, 1)  # this tick's push level (push_level), as push() took it
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
@@ -163,23 +178,60 @@ class CloseGuard:
         """An armed tick's sample, kept for a push's bound (its window starts with the run
         that latched)."""
         self._push.append((gap_m, f_hat))
+        if self._push_ref is not None and not self._reads_low(f_hat):
+            self._hist.append((gap_m, f_hat))
+
+    def _reads_low(self, f_hat: float) -> bool:
+        """A sample further below the push's level (as of the last tick) than noise reaches
+        once in 1e6: the long windows leave it out, so bad readings spaced wider than the
+        short window (which drops one and whose level ends the push on two) cannot add up in
+        them. A genuine sample left out only raises the bound."""
+        f_mean, n = self._level
+        low = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(1.0 + 1.0 / n)
+        return f_hat < f_mean - low / self.cfg.alpha
 
     def push(self, gap_m: float, diameter_m: float) -> float:
-        """One tick of a push: the online strain bound U over the last push_window ticks.
+        """One tick of a push: the smallest online strain bound U over its windows.
 
-        The same bound as the latch's online one, so it holds whether the force comes from a
-        push or a squeeze (a Hookean object's strain follows the force through it, and the
-        window's travel adds at most its length over D); a later, larger bound is never
-        undone by the travel it allowed. The close goes on while the travel it leaves
-        (`push_travel`) is more than one tick of the push.
+        Each sample i bounds the strain now by its own force and the travel since it,
+        (f_i + offset) / (k_min D) + (x_i - x) / D: a Hookean object's strain follows the force
+        through it whether that comes from a push or a squeeze, and closing by (x_i - x) adds
+        at most that over D. A window's bound is the mean of its samples' bounds, less the
+        lowest eighth of them (at least one: a reading that fails low, however low, is left
+        out), plus the noise allowance of that many samples. A short window reads a fast push
+        with little travel in it; a long one averages the noise of a slow push. A later,
+        larger bound is never undone by the travel it allowed. The close goes on while the
+        travel it leaves (`push_travel`) is more than one tick of the push.
         """
-        w = self._push
-        f_mean, n = self._level = self.push_level()
+        self._level = self.push_level()
         if self._push_ref is None:
-            self._push_ref = f_mean
-        return self.online_ucb(
-            f_hat_mean=f_mean, n=n, window_travel_m=w[0][0] - gap_m, diameter_m=diameter_m
-        )
+            self._push_ref = self._level[0]
+            self._hist.extend(self._push)
+        h = list(self._hist)
+        # a push whose latch came on a short run (or that left samples out) starts with fewer
+        # samples than its shortest window: all of them are that window then
+        lengths = [n for n in self._push_lengths() if n <= len(h)] or [len(h)]
+        return min(self._window_ucb(h[-n:], gap_m, diameter_m) for n in lengths)
+
+    def push_dwell_ticks(self) -> int:
+        """Ticks a push stands still before it decides: its longest window (none with one)."""
+        return self._push_lengths()[-1] if self.cfg.z_push is not None else 0
+
+    def _push_lengths(self) -> tuple[int, ...]:
+        w = self.cfg.push_window
+        return tuple(w * m for m in PUSH_WINDOW_SCALES) if self.cfg.z_push is not None else (w,)
+
+    def _window_ucb(self, window: list[tuple[float, float]], gap_m: float, d: float) -> float:
+        c = self.cfg
+        kd = c.k_min * d
+        offset = self._offset_n()
+        bounds = sorted((f + offset) / kd + max(0.0, x - gap_m) / d for x, f in window)
+        del bounds[: max(1, len(bounds) // 8) if len(bounds) > 1 else 0]
+        n = len(bounds)
+        z = c.z_online if c.z_push is None else c.z_push
+        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
+        drift = PUSH_DRIFT_SIGMAS * c.noise_sigma
+        return sum(bounds) / n + (z * sigma + drift) / c.alpha / kd
 
     def push_level(self) -> tuple[float, int]:
         """The push's force: the mean of its window without the lowest sample, and how many
@@ -203,6 +255,7 @@ class CloseGuard:
 
     def end_push(self) -> None:
         self._push_ref = None
+        self._hist.clear()
 
     def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
         return self._travel(diameter_m).budget_m(epsilon, ucb)
