@@ -127,6 +127,9 @@ def test_v_push_is_checked_like_the_other_speeds_and_capped_at_v_close():
         cfg(v_push_mm_s=500.0)
     guard = cfg(v_close_mm_s=0.5).build().guard
     assert guard.cfg.push_speed_m_s == pytest.approx(0.5e-3)
+    with pytest.raises(ValueError, match=r"push_drift_sigmas=-1 is invalid: .*\[0, 10\] \(sigma"):
+        cfg(push_drift_sigmas=-1)
+    assert cfg(push_drift_sigmas=0.0).build().guard.cfg.push_drift_sigmas == 0.0
 
 
 def test_dsgrasp_certify_push_study_counts_every_tick_and_finds_no_exceedance():

@@ -75,6 +75,25 @@ def test_outcomes_and_push_tables_count_per_law():
     )
 
 
+def test_closing_times_and_why_holdable_closes_failed_per_epsilon():
+    rows = [row(seed=s, closing_time_s=float(s + 1)) for s in range(10)]  # held in 1-10 s
+    rows += [
+        row(seed=10, success=False, outcome="aborted", fault_code=9, closing_time_s=3.0),
+        row(seed=11, success=False, timeout=True, outcome="timed_out", closing_time_s=30.0),
+        row(seed=12, success=False, margin=1.0, outcome="aborted", fault_code=9),  # not holdable
+        row(eps=2.0, seed=0, closing_time_s=2.0),
+        row(law="fixed_high", seed=0, eps=1.4, closing_time_s=4.0),
+        row(law="fixed_high", seed=0, eps=1.4, k=4000.0, closing_time_s=9.0),  # not k_min
+    ]
+    text = rr.closing_markdown(rows)
+    assert (
+        "| Certified (budget law) | 1.4 % | 10 | 5.5 | 9.1 | 10.0 | 1 | "
+        "1 aborted (PUSH_FORCE), 1 timed_out |" in text
+    )
+    assert "| Certified (budget law) | 2 % | 1 | 2.0 | 2.0 | 2.0 | 0 | – |" in text
+    assert "| Aggressive (fixed_high) | – | 1 | 4.0 | 4.0 | 4.0 | 0 | – |" in text
+
+
 def test_rows_without_a_hold_law_ran_the_papers_law():
     assert rr.law_of({"method": "strain"}) == "paper"
     assert rr.law_of({"method": "fixed_high", "hold_law": None}) == "fixed_high"

@@ -34,3 +34,6 @@ trial:
   shake_amplitude_deg: 6.0
   shake_frequency_hz: 2.0
   allow_below_floor: true  # eps below a trial's certified floor runs uncertified, flagged
+  # 30 s to commit (the paper's 10 s is for a close that starts 20 um from the object): a push
+  # of up to 10 mm at v_push 1 mm/s, slower where its bound nears epsilon (docs/results.md)
+  timeout_ticks: 1500

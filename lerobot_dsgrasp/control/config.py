@@ -74,6 +74,10 @@ class ControllerConfig:
     # object across a table; close on at this speed while the strain bound of the push
     # allows (control/guard.py), at most v_close. None: abort such a close (LATCH_GAP).
     v_push_mm_s: float | None = 1.0
+    # the effort level's drift since the baseline a push's bound allows for, in noise sigmas:
+    # 2, the drift the certificate's fault streams admit (noise averages out over the push's
+    # windows, a drift does not; docs/method.md section 4)
+    push_drift_sigmas: float = 2.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")
@@ -147,6 +151,7 @@ class ControllerConfig:
             require_in_range("v_slow_mm_s", self.v_slow_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
         if self.v_push_mm_s is not None:
             require_in_range("v_push_mm_s", self.v_push_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
+        require_in_range("push_drift_sigmas", self.push_drift_sigmas, 0.0, 10.0, "sigma", False)
         require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
         require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
         require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
@@ -274,6 +279,7 @@ class ControllerConfig:
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
                 push_window=det.n_persist + 1,
                 z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
+                push_drift_sigmas=self.push_drift_sigmas,
             )
         )
 

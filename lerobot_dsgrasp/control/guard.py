@@ -39,11 +39,6 @@ SIGN_CHECK_TICKS = 5
 # times that (a slow push averages its noise over more ticks at little travel); each window
 # leaves out its lowest eighth (at least one sample), and the windows share z by Bonferroni.
 PUSH_WINDOW_SCALES = (1, 2, 4, 8)
-# The effort level's drift since the baseline that a push's bound allows for, in sigmas: the
-# drift the certificate's fault streams admit (studies/certificate.py). Noise averages out
-# over a long window, a drift does not, and a push's readings buy travel tick by tick (a
-# latch's budget, granted once, is not moved by later readings).
-PUSH_DRIFT_SIGMAS = 2.0
 
 
 def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
@@ -100,6 +95,10 @@ class GuardConfig:
     push_speed_m_s: float | None = None
     push_window: int = 4  # ticks of the push's shortest window (N_persist + 1, the lowest dropped)
     z_push: float | None = None  # the windows' quantile (None: z_online, one window)
+    # the effort level's drift since the baseline the push's bound allows for (sigmas): noise
+    # averages out over a window, a drift does not, and a push's readings buy travel tick by
+    # tick (a latch's budget, granted once, is not moved by later readings)
+    push_drift_sigmas: float = 0.0
 
 
 class CloseGuard:
@@ -230,7 +229,7 @@ class CloseGuard:
         n = len(bounds)
         z = c.z_online if c.z_push is None else c.z_push
         sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
-        drift = PUSH_DRIFT_SIGMAS * c.noise_sigma
+        drift = c.push_drift_sigmas * c.noise_sigma
         return sum(bounds) / n + (z * sigma + drift) / c.alpha / kd
 
     def push_level(self) -> tuple[float, int]:

@@ -84,6 +84,8 @@ class TrialConfig:
     # budget law: push on after a latch wider than the object (the control core's v_push);
     # False: abort such a close (LATCH_GAP), the behaviour before the push-through
     push_through: bool = True
+    # budget law: the effort drift a push's bound allows for, sigmas (None: the control core's)
+    push_drift_sigmas: float | None = None
     # hold_law paper only: hold this many warm-up noise sigmas below epsilon
     noise_margin_sigma: float = 0.0
 
@@ -264,7 +266,7 @@ _CONTROLLER_FIELDS = (
     "effort_preset", "kp_mm_s_per_pct", "v_slow_mm_s", "told_alpha_factor", "noise_scale",
     "told_sigma_factor", "method", "epsilon_pct", "k_min_n_per_m", "k_max_n_per_m", "baseline",
     "hold_law", "risk", "v_close_mm_s", "v_persist_mm_s", "f_th_effort", "timeout_ticks",
-    "allow_below_floor", "noise_margin_sigma", "push_through",
+    "allow_below_floor", "noise_margin_sigma", "push_through", "push_drift_sigmas",
 )  # fmt: skip
 
 
@@ -284,6 +286,8 @@ def _controller_config(
         overrides["v_slow_mm_s"] = cfg.v_slow_mm_s
     if not cfg.push_through:
         overrides["v_push_mm_s"] = None
+    if cfg.push_drift_sigmas is not None:
+        overrides["push_drift_sigmas"] = cfg.push_drift_sigmas
     alpha, threshold, sigma = preset.alpha, preset.threshold, preset.sigma
     if cfg.told_alpha_factor != 1.0:
         alpha = alpha * cfg.told_alpha_factor

@@ -14,7 +14,8 @@ for; the MuJoCo sweeps check the same controller with contact dynamics):
   end at or below epsilon plus the net's tolerance, or stop with a fault code.
 - push: the object starts 1-8 mm from the fixed pad and the moving pad pushes it across a
   table whose friction resists with up to 1.5 epsilon k D, or an obstacle holds it (the push
-  of docs/method.md section 4), over the broad ranges; every tick counts, the push's too.
+  of docs/method.md section 4), over the broad ranges, a third of them with the effort level
+  stepping 1 and a third 2 sigma low once the push begins; every tick counts, the push's too.
 
 Each run is seeded from (study seed, run index), so a study's numbers are reproducible and
 its runs can be split over processes in any order.
@@ -57,6 +58,7 @@ class Run:
     clearance_m: float = 0.0  # the object's distance from the fixed pad (a push)
     push_force_n: float = math.inf  # the table friction that resists it (inf: an obstacle)
     auto_diameter: bool = False  # the controller in diameter_mm: auto (base's declared range)
+    push_step_sigmas: float = 0.0  # the effort level steps by this once a push has begun
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,8 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
             effort += run.drift_sigmas * sigma * min(1.0, into / max(run.hold_ticks, 1))
             if 0 <= run.step_tick <= into:
                 effort += run.step_sigmas * sigma
+        if s.push_tick is not None:
+            effort += run.push_step_sigmas * sigma
         if fault is not None:
             gap, effort = fault.apply(t, gap, effort)
         plant.advance(ctrl.step(gap, effort))
@@ -175,9 +179,12 @@ def push_runs(
 ) -> list[Run]:
     """Broad draws with a push: 1-8 mm to the fixed pad, table friction up to 1.5 eps k_min D
     (beyond what epsilon allows at k_min), one run in ten against an obstacle, every other
-    run with the controller in auto mode (its epsilon from the floor at D_min)."""
+    run with the controller in auto mode (its epsilon from the floor at D_min), and in a third
+    of the runs each an effort level that steps 1 or 2 sigma low once the push begins (the
+    drift the push's bound allows for, as a step)."""
     broad = broad_runs(base, n, hold_ticks, seed, epsilon_max)
     rng = np.random.default_rng([seed, 29])
+    steps = np.random.default_rng([seed, 31]).choice([0.0, -1.0, -2.0], size=len(broad))
     at_min = dataclasses.replace(base, diameter_mm="auto", allow_below_floor=True)
     floor_auto = at_min.build().floor
     runs = []
@@ -191,6 +198,7 @@ def push_runs(
                 clearance_m=float(rng.uniform(1e-3, 8e-3)),
                 push_force_n=math.inf if rng.random() < 0.1 else force,
                 auto_diameter=auto,
+                push_step_sigmas=float(steps[len(runs)]),
             )
         )
     return runs

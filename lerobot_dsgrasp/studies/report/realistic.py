@@ -190,6 +190,39 @@ def push_markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(out) + "\n"
 
 
+def closing_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """How long the closes took to commit at k_min, per law and epsilon: a push near its bound
+    crawls (docs/method.md section 4), and the trial's timeout is the protocol's patience."""
+    k_min = min(float(r["k_n_per_m"]) for r in rows)
+    out = [
+        f"Closing time (s) to the commit, k = {k_min:g} N/m, closes that held: median, 90th "
+        "percentile and largest; the closes that timed out (the trial's timeout_ticks); and why "
+        "the holdable objects that were not held failed.",
+        "",
+        "| Law | ε | held | median | 90 % | max | timed out | holdable, not held |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    by_cell: dict[tuple[str, float], list[dict]] = defaultdict(list)
+    for r in rows:
+        if float(r["k_n_per_m"]) == k_min:  # a fixed-force baseline ignores epsilon
+            eps = float(r["epsilon_pct"]) if r["method"] == "strain" else -1.0
+            by_cell[(law_of(r), eps)].append(r)
+    for (law, eps), rs in sorted(by_cell.items(), key=lambda c: (_law_key(c[0][0]), c[0][1])):
+        t = np.array([float(r["closing_time_s"]) for r in rs if r["success"]])
+        stats = (
+            " | ".join(f"{v:.1f}" for v in (np.median(t), np.percentile(t, 90), t.max()))
+            if t.size
+            else "– | – | –"
+        )
+        e = _fmt_eps(eps if eps >= 0.0 else None)
+        timed = sum(bool(r.get("timeout")) for r in rs)
+        failed = [r for r in rs if holdable(r) and not r["success"]]
+        out.append(
+            f"| {law_label(law)} | {e} | {t.size} | {stats} | {timed} | {_outcomes(failed)} |"
+        )
+    return "\n".join(out) + "\n"
+
+
 def _outcomes(rows: Sequence[dict[str, Any]]) -> str:
     """Outcome counts, an abort named by its fault code."""
 
@@ -338,5 +371,6 @@ def realistic_markdown(rows: Sequence[dict[str, Any]]) -> str:
         where_markdown(rows),
         outcome_markdown(rows),
         push_markdown(rows),
+        closing_markdown(rows),
     ]
     return "\n".join(parts)
