@@ -7,7 +7,6 @@ the close started.
 """
 
 import itertools
-import re
 
 import numpy as np
 import pytest
@@ -140,16 +139,17 @@ def test_auto_diameter_refuses_a_latch_wider_than_any_declared_object():
     assert f"{s.x_c * 1e3:.2f} mm" in s.fault_detail and "45 mm" in s.fault_detail
 
 
-def test_a_wide_transient_starts_a_push_that_reopens_when_it_reads_past_epsilon():
-    # the default: the same 2 N transient starts a push; its bound reads 3 % with the jaw
-    # 20 mm wider than the object, so the close reopens (PUSH_FORCE), having squeezed nothing
+def test_a_wide_transient_starts_a_push_that_ends_when_it_passes_and_the_close_grips():
+    # the default: the same 2 N transient starts a push whose bound reads 3 % with the jaw
+    # 20 mm wider than the object; the push stands still, the transient passes, its level
+    # falls away, and the close approaches again (slowly) and grips the object below epsilon,
+    # from the online bound with the drift allowance (the floor's latch quantile assumes no push)
     c = cfg(diameter_mm="auto", min_diameter_mm=35.0, max_diameter_mm=45.0)
     ctrl, peak, plant = run(c, Fault("spike", start=10, ticks=3, size=0.05), gap0=D + 20e-3)
     s = ctrl.state
-    assert s.push_tick is not None and s.aborted and s.fault_code == FaultCode.PUSH_FORCE
-    assert peak == 0.0 and plant.gap_m == pytest.approx(s.start_gap_m)
-    assert re.search(r"U = 3\.\d+ %\) with the jaw at 5\d\.\d\d mm", s.fault_detail)
-    assert "(45 mm)" in s.fault_detail
+    assert s.push_tick is not None and s.latch_tick > s.push_tick + 100
+    assert s.committed and not s.aborted and s.fault_code == FaultCode.NONE
+    assert 0.0 < peak <= EPS and plant.force > 0.0
 
 
 def test_a_drifting_effort_after_the_commit_cannot_buy_travel():

@@ -10,7 +10,7 @@ either way, under the paper's effort noise.
 import numpy as np
 import pytest
 
-from lerobot_dsgrasp.control import ControllerConfig, FaultCode, Phase
+from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, FaultCode, Phase
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 from lerobot_dsgrasp.studies import certificate as cs
@@ -277,6 +277,100 @@ def test_a_push_that_loses_its_object_goes_back_to_the_approach_and_grips_it():
         assert plant.slid and s.committed and not s.aborted and plant.clearance_m == 0.0
         assert Phase.APPROACH in phases[phases.index(Phase.PUSH) :]  # the push ended, approached
         assert peak <= s.epsilon and plant.force > 0.5
+
+
+def test_spikes_spaced_wider_than_the_short_window_neither_end_the_push_nor_ratchet_it():
+    # a +1 A spike every 5 ticks from the push's first tick on, against an obstacle: a level
+    # that kept the spike would be a reference the next ticks read as a drop, and every drop
+    # an approach unbounded by the push (a review's reproducer reached 4.7 % at eps 1.39 %);
+    # the level leaves the spike out, and the push reopens where its bound runs out
+    c = cfg()
+    for seed in range(4):
+        kw = dict(k=2000.0, d=0.035, clearance=5e-3, push_force=float("inf"), seed=seed)
+        start = close(c, **kw)[0].state.push_tick - 1
+        spikes = tuple(Fault("spike", start=start + 5 * j, size=1.0) for j in range(300))
+        ctrl, peak, _, _ = close(c, **kw, faults=spikes)
+        s = ctrl.state
+        assert s.aborted and s.fault_code == FaultCode.PUSH_FORCE and peak <= s.epsilon
+
+
+def test_a_still_jaw_reads_the_drive_offset_a_closing_baseline_holds_and_the_push_allows_it():
+    # a drive whose reading is +0.42 N while its goal moved (the feetech preset's friction
+    # offset), the baseline taken while closing: standing still the reading is 0.42 N low,
+    # and the push that stands still near its bound is told so (detector.free_closing_offset)
+    offset = 0.42 * ALPHA
+
+    def run(c, seed):
+        v = c.v_close_mm_s * 1e-3 * c.control_period_s
+        plant = HookeanPlant(
+            k=2000.0, diameter_m=0.035, alpha=ALPHA, sigma=SIGMA, gap0_m=0.035 + 5e-3 + 14.5 * v,
+            seed=seed, clearance_m=5e-3, push_force_n=float("inf"),
+        )  # fmt: skip
+        ctrl, moved, peak = c.build(), 2, 0.0
+        for _ in range(3000):
+            gap, effort = plant.read()
+            cmd = ctrl.step(gap, effort + (offset if moved < 2 else 0.0))
+            moved = 0 if cmd > 0.0 else moved + 1
+            plant.advance(cmd)
+            peak = max(peak, plant.true_strain)
+        return ctrl, peak
+
+    told = cfg(detector=DetectorConfig(free_closing_offset=offset))
+    assert told.build().guard.cfg.rest_shift == pytest.approx(offset)
+    for seed in range(8):
+        ctrl, peak = run(told, seed)
+        assert ctrl.state.push_tick is not None and peak <= ctrl.state.epsilon, (seed, peak)
+
+
+def test_after_a_push_whose_level_fell_away_the_approach_stays_slow_until_it_reads_nothing():
+    # dsgrasp-certify's push run that a review found above epsilon: a push just above the
+    # threshold (0.49 N, eps at the floor, D 35 mm) and the effort 2 sigma low from its start;
+    # the level falls under the threshold and the push ends while the pad still pushes. An
+    # approach back at v_close met the fixed pad fast and the latch the offset delayed came at
+    # 1.50 %; it stays at the slow window's speed while the level reads any force
+    base = ControllerConfig(diameter_mm="auto", epsilon_pct=3.0)
+    floor = ControllerConfig(diameter_mm=35.0, allow_below_floor=True).build().floor
+    run = cs.Run(
+        k=2000.0, diameter_m=0.035, epsilon=floor, seed=1000136, hold_ticks=500,
+        clearance_m=0.003374364249461215, push_force_n=0.4874441201442473, push_step_sigmas=-2.0,
+    )  # fmt: skip
+    out = cs.simulate(base, run)
+    assert not out.aborted and out.close_ticks > 0 and out.peak <= run.epsilon, out
+
+
+def test_a_close_whose_pushes_keep_losing_their_level_reopens():
+    # a level that falls away after every wide latch (the reading fails to the baseline two
+    # ticks into each push): after three such pushes the next wide latch aborts (LATCH_GAP)
+    c = cfg(d_mm=45.0)
+
+    class Fails:
+        def __init__(self, ctrl, plant):
+            self.ctrl, self.plant, self.since = ctrl, plant, None
+
+        def apply(self, t, gap, effort):
+            if self.ctrl.state.phase == Phase.PUSH:
+                self.since = t if self.since is None else self.since
+                if t - self.since >= 2:  # the idle level and its noise: no force
+                    return gap, effort - ALPHA * self.plant.force
+            else:
+                self.since = None
+            return gap, effort
+
+    ctrl = c.build()
+    rng = np.random.default_rng([0, 11])
+    v = c.v_close_mm_s * 1e-3 * c.control_period_s
+    plant = HookeanPlant(
+        k=2000.0, diameter_m=0.045, alpha=ALPHA, sigma=SIGMA, i_idle=0.12,
+        gap0_m=0.045 + 6e-3 + (14 + rng.random()) * v, seed=0, clearance_m=6e-3,
+        push_force_n=float("inf"),
+    )  # fmt: skip
+    fault, peak = Fails(ctrl, plant), 0.0
+    for t in range(3000):
+        gap, effort = fault.apply(t, *plant.read())
+        plant.advance(ctrl.step(gap, effort))
+        peak = max(peak, plant.true_strain)
+    s = ctrl.state
+    assert s.aborted and s.fault_code == FaultCode.LATCH_GAP and peak <= s.epsilon
 
 
 def test_the_trial_builds_its_controller_with_or_without_the_push_through():

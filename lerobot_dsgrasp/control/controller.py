@@ -53,6 +53,9 @@ _GAP_WINDOW = 3
 # latch, or PUSH_FORCE) if that left it no faster.
 PUSH_STEP = 0.5
 PUSH_SLOWEST = 0.125
+# Pushes whose level fell away (each followed by an approach) before a wide latch aborts
+# (LATCH_GAP): an approach closes unbounded by a push's strain bound until it latches.
+MAX_PUSH_DROPS = 3
 
 
 class GraspController:
@@ -117,6 +120,7 @@ class GraspController:
         self._gaps: list[float] = []
         self._held_from_start = False
         self._push_dwell = 0  # ticks a push has stood still to let its bound settle
+        self._push_drops = 0  # pushes of this close that ended with their level falling away
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -185,12 +189,15 @@ class GraspController:
         s.f_hat = f_hat
         if self.guard is not None:
             if self.guard.cfg.push_speed_m_s is not None:
-                self.guard.observe(gap_m, f_hat)
+                self.guard.observe(gap_m, f_hat, still=s.command == 0.0)
             code = self._guard_tick(effort - det.i0)
             if code is not None:
                 return self._fault(code)
         new_latch = det.latched and not was_latched
         if new_latch and self._pushes(det.x_c):
+            if self._push_drops >= MAX_PUSH_DROPS:  # a push that keeps losing its level
+                s.x_c = det.x_c
+                return self._fault(FaultCode.LATCH_GAP)
             s.phase = Phase.PUSH
             if s.push_tick is None:  # the close's first push (a lost contact can start more)
                 s.push_tick = s.tick
@@ -225,6 +232,7 @@ class GraspController:
                     # latches wider, and a budget at that D would squeeze it past epsilon
                     diameter_m=self.reference_diameter_m,
                     epsilon=s.epsilon,
+                    pushed=s.push_tick is not None,
                 )
                 s.ucb = self.guard.budget.ucb
                 s.budget_m = max(0.0, det.x_c - self.guard.limit())
@@ -306,6 +314,8 @@ class GraspController:
         s.ucb = guard.push(gap_m, d)
         if guard.push_dropped():  # contact lost (or a reading that failed low): approach again
             guard.end_push()
+            self._push_dwell = 0
+            self._push_drops += 1
             self.detector.rearm()
             s.phase = Phase.APPROACH
             s.ucb = None
@@ -317,6 +327,10 @@ class GraspController:
         # where it would crawl it stands still until its longest window holds only samples at
         # rest (guard.push: their travel is nil and their noise averaged), then decides
         v = min(v_push, PUSH_STEP * guard.push_travel(s.ucb, d, s.epsilon) / dt)
+        if guard.reads_low:  # a reading far below the push's level never closes the jaw
+            s.closing_ticks += 1
+            self._check_timeout()
+            return self._move(0.0)
         if v < PUSH_SLOWEST * v_push and self._push_dwell < guard.push_dwell_ticks():
             self._push_dwell += 1
             s.closing_ticks += 1
@@ -387,7 +401,13 @@ class GraspController:
         return command <= self.commit_speed_fraction * self.v_close
 
     def _approach_speed(self) -> float:
-        """v_close, or the slow speed once the first threshold crossing opened the window."""
+        """v_close, or the slow speed once the first threshold crossing opened the window; after
+        a push whose level fell away, the slow speed (v_push without one) until the next latch
+        or until the level reads no force at all: a level that fell under the threshold may be
+        an offset, not a lost object, and the latch it delays must not come after a fast
+        approach."""
+        if self._push_drops > 0 and not self.guard.reads_no_force():
+            return self.v_slow if self.v_slow is not None else self.guard.cfg.push_speed_m_s
         if self.v_slow is not None and self.detector.crossed:
             return self.v_slow
         return self.v_close

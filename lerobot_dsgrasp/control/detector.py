@@ -87,9 +87,10 @@ class ContactDetector:
         self._warm: list[float] = []
 
     def rearm(self) -> None:
-        """Back to the approach with the same baseline: nothing latched, no crossing yet."""
+        """Back to the approach with the same baseline: nothing latched, the slow window open
+        (a latch followed a crossing; it closes again after window_ticks quiet ticks)."""
         self.run, self.run_sum, self.run_gap0, self.mirror_run = 0, 0.0, None, 0
-        self.crossed, self.quiet, self.latched = False, 0, False
+        self.crossed, self.quiet, self.latched = True, 0, False
         self.x_c = self.i_c = self.latch_tick = None
 
     @property

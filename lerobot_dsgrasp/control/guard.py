@@ -39,6 +39,10 @@ SIGN_CHECK_TICKS = 5
 # times that (a slow push averages its noise over more ticks at little travel); each window
 # leaves out its lowest eighth (at least one sample), and the windows share z by Bonferroni.
 PUSH_WINDOW_SCALES = (1, 2, 4, 8)
+# A push's level this many of its standard errors under the contact threshold ends the push.
+DROP_Z = 3.0
+# ... and within this many of the baseline, after a push ended, lets the approach speed up.
+RELEASE_Z = 2.0
 
 
 def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
@@ -99,6 +103,11 @@ class GuardConfig:
     # averages out over a window, a drift does not, and a push's readings buy travel tick by
     # tick (a latch's budget, granted once, is not moved by later readings)
     push_drift_sigmas: float = 0.0
+    # effort units a reading at rest falls below a baseline taken while closing (the drive's
+    # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
+    # rest, where a moving jaw reads high instead
+    rest_shift: float = 0.0
+    threshold: float = 0.0  # the detector's contact threshold (effort units above I0)
 
 
 class CloseGuard:
@@ -121,7 +130,8 @@ class CloseGuard:
             maxlen=self.cfg.push_window * PUSH_WINDOW_SCALES[-1]
         )
         self._push_ref: float | None = None  # the push's level on its first tick
-        self._level = (0.0, 1)  # this tick's push level (push_level), as push() took it
+        self._level = (0.0, 1.0)  # this tick's push level and its error (push_level)
+        self._low = False  # this tick's sample read far below the push's level
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -173,21 +183,33 @@ class CloseGuard:
         c = self.cfg
         return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
 
-    def observe(self, gap_m: float, f_hat: float) -> None:
+    def observe(self, gap_m: float, f_hat: float, still: bool = False) -> None:
         """An armed tick's sample, kept for a push's bound (its window starts with the run
-        that latched)."""
+        that latched). `still`: the jaw's goal did not move on the tick before, so a baseline
+        taken while closing reads `rest_shift` high there (the drive's friction offset is gone):
+        the sample is raised by that much."""
+        if still and self.cfg.rest_shift > 0.0:
+            f_hat += self.cfg.rest_shift / self.cfg.alpha
         self._push.append((gap_m, f_hat))
-        if self._push_ref is not None and not self._reads_low(f_hat):
+        self._low = self._push_ref is not None and self._reads_low(f_hat)
+        if self._push_ref is not None and not self._low:
             self._hist.append((gap_m, f_hat))
 
     def _reads_low(self, f_hat: float) -> bool:
         """A sample further below the push's level (as of the last tick) than noise reaches
-        once in 1e6: the long windows leave it out, so bad readings spaced wider than the
-        short window (which drops one and whose level ends the push on two) cannot add up in
-        them. A genuine sample left out only raises the bound."""
-        f_mean, n = self._level
-        low = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(1.0 + 1.0 / n)
-        return f_hat < f_mean - low / self.cfg.alpha
+        once in 1e6: the push's windows leave it out, so bad readings spaced wider than the
+        shortest window cannot add up in the longer ones, and the push does not close on the
+        tick it arrives (`reads_low`). A genuine sample left out only raises the bound. (With
+        the level under about 5.5 sigma / alpha no reading is that far below it: the force
+        proxy is clipped at 0.)"""
+        level, se = self._level
+        low = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(1.0 + se * se)
+        return f_hat < level - low / self.cfg.alpha
+
+    @property
+    def reads_low(self) -> bool:
+        """This tick's sample read far below the push's level (`_reads_low`)."""
+        return self._low
 
     def push(self, gap_m: float, diameter_m: float) -> float:
         """One tick of a push: the smallest online strain bound U over its windows.
@@ -232,25 +254,42 @@ class CloseGuard:
         drift = c.push_drift_sigmas * c.noise_sigma
         return sum(bounds) / n + (z * sigma + drift) / c.alpha / kd
 
-    def push_level(self) -> tuple[float, int]:
-        """The push's force: the mean of its window without the lowest sample, and how many
-        samples that is. One sample that reads low, however low, is the one dropped, so the
-        bound is still a mean of genuine samples with its noise allowance (it can move by the
-        window's own spread, never by the bad value); a high one only stops the push sooner."""
+    def push_level(self) -> tuple[float, float]:
+        """The push's force level: the mean of its shortest window without its lowest and its
+        highest sample (with at least 3), and that mean's standard error in sigmas (taken as
+        1 / sqrt(n - 1) of the n samples, above the trimmed mean's: 0.546 for 4). One sample
+        that reads far off, low or high, moves it by the window's own spread only: a spike on
+        the push's first tick cannot set a reference the next ticks then read as a drop."""
         forces = sorted(f for _, f in self._push)
-        if len(forces) > 1:
-            del forces[0]
-        return sum(forces) / len(forces), len(forces)
+        if len(forces) < 3:
+            return sum(forces) / len(forces), 1.0 / math.sqrt(len(forces))
+        del forces[0], forces[-1]
+        return sum(forces) / len(forces), 1.0 / math.sqrt(len(forces) + 1)
 
     def push_dropped(self) -> bool:
-        """The push's force (as `push` took it this tick) read clearly below where the push
+        """The push's level (as `push` took it this tick) read clearly below where the push
         began: the pad lost the object (it slid or tumbled ahead), or the reading failed low (a
-        sign flip, a reset); either way this is no longer a push the bound can follow, and the
-        close goes back to its approach, where the detector's checks (the mirrored sign among
-        them) apply again."""
-        f_mean, n = self._level
-        drop = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(2.0 / n)
-        return self._push_ref is not None and f_mean < self._push_ref - drop / self.cfg.alpha
+        sign flip, a reset), or below the contact threshold (a reading that failed to the
+        baseline looks the same as a pad that lost its object); either way this is no longer a
+        push the bound can follow, and the close goes back to its approach (at the slow
+        window's speed), where the detector's checks (the mirrored sign among them) apply
+        again."""
+        if self._push_ref is None:
+            return False
+        c = self.cfg
+        level, se = self._level
+        fell = normal_isf(FALSE_ALARM) * c.noise_sigma * se * math.sqrt(2.0)
+        # or under the contact threshold by DROP_Z of the level's noise: by the detector's
+        # own standard the pad touches nothing (a false call only approaches again, slowly)
+        under = c.threshold - DROP_Z * c.noise_sigma * se
+        return level < self._push_ref - fell / c.alpha or level < under / c.alpha
+
+    def reads_no_force(self) -> bool:
+        """The shortest window's level is within RELEASE_Z of its standard errors of the
+        baseline: the pad touches nothing (after a push whose level fell away, the approach
+        may speed up again)."""
+        level, se = self.push_level()
+        return level < RELEASE_Z * self.cfg.noise_sigma * se / self.cfg.alpha
 
     def end_push(self) -> None:
         self._push_ref = None
@@ -336,8 +375,19 @@ class CloseGuard:
             c.k_min * diameter_m
         ) + max(0.0, window_travel_m) / diameter_m
 
-    def grant(self, *, anchor_gap: float, diameter_m: float, epsilon: float, **window) -> None:
-        u = self.latch_ucb(diameter_m=diameter_m, **window)
+    def grant(
+        self, *, anchor_gap: float, diameter_m: float, epsilon: float, pushed: bool, **window
+    ) -> None:
+        """The budget at a latch. After a push in this close (it ended when the level fell
+        away, and the close approached again) the floor's latch quantile, which assumes a close
+        that met an object at rest, does not apply, and the drift the push allowed for still
+        may have happened: the online bound with the drift allowance."""
+        if pushed:
+            c = self.cfg
+            u = self.online_ucb(diameter_m=diameter_m, **window)
+            u += c.push_drift_sigmas * c.noise_sigma / c.alpha / (c.k_min * diameter_m)
+        else:
+            u = self.latch_ucb(diameter_m=diameter_m, **window)
         self.budget.grant(anchor_gap, u, epsilon, self._travel(diameter_m))
 
     def set_epsilon(self, epsilon: float, latched: bool) -> None:

@@ -309,6 +309,9 @@ def _controller_config(
             baseline=cfg.baseline,
             noise_sigma=sigma,
             effort_quantum=preset.quantum,
+            # the drive's friction offset while closing: inside a baseline taken while closing,
+            # so a still jaw reads that much lower (the push's bound raises its samples there)
+            free_closing_offset=preset.closing_offset,
         ),
         hold_law=cfg.hold_law,
         risk=cfg.risk,

@@ -39,6 +39,8 @@ from .executor import Executor, make_executor
 
 DT = 0.02
 IDLE = 0.12
+CLOSE_TICKS = 2000  # a close that has neither committed nor aborted by then is ended
+PUSH_CLOSE_TICKS = 10000
 
 
 @dataclass(frozen=True)
@@ -113,6 +115,8 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
     fault = None if run.fault is None else dataclasses.replace(run.fault)
     s = ctrl.state
     peak, t, end = 0.0, 0, None
+    # a push near its bound crawls (docs/method.md section 4): its close may take this long
+    cap = PUSH_CLOSE_TICKS if run.clearance_m > 0.0 else CLOSE_TICKS
     while end is None or t < end:
         gap, effort = plant.read()
         if s.committed and end is not None:
@@ -128,7 +132,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         t += 1
         if s.latched or run.clearance_m > 0.0:  # a push strains the object before its latch
             peak = max(peak, plant.true_strain)
-        if end is None and (s.committed or s.aborted or t > 2000):
+        if end is None and (s.committed or s.aborted or t > cap):
             end = t + (run.hold_ticks if s.committed else 0)
     return Outcome(
         peak,
