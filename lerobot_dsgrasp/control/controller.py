@@ -13,9 +13,10 @@ The approach (paper 3.6 and 6.3): v_close until the first threshold crossing, th
 speed until the latch, also when a persistence run breaks (the slow window stays open).
 
 A latch with the jaw wider than any declared object (budget law) is the moving pad pushing
-the object across a table: the close goes on at v_push while the push's online strain bound
-leaves travel, and latches where it does not (control/guard.py), or aborts as before
-(LATCH_GAP) when v_push is None.
+the object across a table: the close goes on, at most at v_push and slower near the bound,
+while the push's online strain bound leaves travel, and latches where it does not
+(control/guard.py); a push whose level falls away ends and the close approaches again (slowly
+while the level reads any force); without v_push it aborts as before (LATCH_GAP).
 
 The controller integrates its own commands into the goal gap it has asked for (it starts at
 the jaw gap of the close's first valid sample, where the robots start the goal), so a closing

@@ -13,10 +13,11 @@ where the close started, refuse to go on), after it a hold.
   read with the wrong sign (I - I0 <= -dI_th for N_persist ticks) is a mirror contact;
 - the latch: it must fire with the jaw no wider than the largest declared object; it grants
   the strain budget (control/budget.py). A latch wider than that is the moving pad pushing
-  the object across a table (or an obstacle): with a push speed the close goes on at it
-  while the online strain bound of the last N_persist ticks leaves more than one tick of
-  travel, and the latch is taken on the tick it does not (wider than any object still: an
-  abort, PUSH_FORCE); without one it aborts (LATCH_GAP);
+  the object across a table (or an obstacle): with a push speed the close goes on, at most
+  at it, while the push's online strain bound (the smallest over windows of 4-32 ticks, with
+  the admitted drift) leaves travel, and the latch is taken where it does not (wider than any
+  object still: an abort, PUSH_FORCE); a push whose level falls away ends, and the close
+  approaches again; without a push speed it aborts (LATCH_GAP);
 - every command: the goal never closes past the closing limit (the net before the latch,
   the budget after it); an approach that reaches the net without a latch aborts.
 """
@@ -219,10 +220,10 @@ class CloseGuard:
         through it whether that comes from a push or a squeeze, and closing by (x_i - x) adds
         at most that over D. A window's bound is the mean of its samples' bounds, less the
         lowest eighth of them (at least one: a reading that fails low, however low, is left
-        out), plus the noise allowance of that many samples. A short window reads a fast push
-        with little travel in it; a long one averages the noise of a slow push. A later,
-        larger bound is never undone by the travel it allowed. The close goes on while the
-        travel it leaves (`push_travel`) is more than one tick of the push.
+        out), plus the noise allowance of that many samples and the admitted drift. A short
+        window reads a fast push with little travel in it; a long one averages the noise of a
+        slow push. A later, larger bound is never undone by the travel it allowed. The
+        controller moves by at most half the travel it leaves (`push_travel`) per tick.
         """
         self._level = self.push_level()
         if self._push_ref is None:
