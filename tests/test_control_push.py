@@ -340,7 +340,7 @@ def test_after_a_push_whose_level_fell_away_the_approach_stays_slow_until_it_rea
 
 def test_a_close_whose_pushes_keep_losing_their_level_reopens():
     # a level that falls away after every wide latch (the reading fails to the baseline two
-    # ticks into each push): after three such pushes the next wide latch aborts (LATCH_GAP)
+    # ticks into each push): after ten such pushes the next wide latch aborts (LATCH_GAP)
     c = cfg(d_mm=45.0)
 
     class Fails:

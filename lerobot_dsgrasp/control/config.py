@@ -281,7 +281,6 @@ class ControllerConfig:
                 z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
-                threshold=det.threshold,
             )
         )
 

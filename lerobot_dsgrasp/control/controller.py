@@ -56,7 +56,7 @@ PUSH_STEP = 0.5
 PUSH_SLOWEST = 0.125
 # Pushes whose level fell away (each followed by an approach) before a wide latch aborts
 # (LATCH_GAP): an approach closes unbounded by a push's strain bound until it latches.
-MAX_PUSH_DROPS = 3
+MAX_PUSH_DROPS = 10
 
 
 class GraspController:

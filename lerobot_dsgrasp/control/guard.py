@@ -40,9 +40,8 @@ SIGN_CHECK_TICKS = 5
 # times that (a slow push averages its noise over more ticks at little travel); each window
 # leaves out its lowest eighth (at least one sample), and the windows share z by Bonferroni.
 PUSH_WINDOW_SCALES = (1, 2, 4, 8)
-# A push's level this many of its standard errors under the contact threshold ends the push.
-DROP_Z = 3.0
-# ... and within this many of the baseline, after a push ended, lets the approach speed up.
+# A push's level within this many of its standard errors of the baseline reads no force: it
+# ends the push, and after a push ended it lets the approach speed up again.
 RELEASE_Z = 2.0
 
 
@@ -108,7 +107,6 @@ class GuardConfig:
     # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
     # rest, where a moving jaw reads high instead
     rest_shift: float = 0.0
-    threshold: float = 0.0  # the detector's contact threshold (effort units above I0)
 
 
 class CloseGuard:
@@ -270,8 +268,8 @@ class CloseGuard:
     def push_dropped(self) -> bool:
         """The push's level (as `push` took it this tick) read clearly below where the push
         began: the pad lost the object (it slid or tumbled ahead), or the reading failed low (a
-        sign flip, a reset), or below the contact threshold (a reading that failed to the
-        baseline looks the same as a pad that lost its object); either way this is no longer a
+        sign flip, a reset), or reads no force at all (a reading that failed to the baseline
+        looks the same as a pad that lost its object); either way this is no longer a
         push the bound can follow, and the close goes back to its approach (at the slow
         window's speed), where the detector's checks (the mirrored sign among them) apply
         again."""
@@ -280,10 +278,9 @@ class CloseGuard:
         c = self.cfg
         level, se = self._level
         fell = normal_isf(FALSE_ALARM) * c.noise_sigma * se * math.sqrt(2.0)
-        # or under the contact threshold by DROP_Z of the level's noise: by the detector's
-        # own standard the pad touches nothing (a false call only approaches again, slowly)
-        under = c.threshold - DROP_Z * c.noise_sigma * se
-        return level < self._push_ref - fell / c.alpha or level < under / c.alpha
+        # or it reads no force at all (a reading that failed to the baseline; a light push
+        # that reads as little only approaches again, slowly)
+        return level < self._push_ref - fell / c.alpha or self.reads_no_force()
 
     def reads_no_force(self) -> bool:
         """The shortest window's level is within RELEASE_Z of its standard errors of the
