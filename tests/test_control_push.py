@@ -373,6 +373,34 @@ def test_a_close_whose_pushes_keep_losing_their_level_reopens():
     assert s.aborted and s.fault_code == FaultCode.LATCH_GAP and peak <= s.epsilon
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="known edge (docs/method.md section 4): a drift before a latch that no push reached",
+)
+def test_known_edge_a_drift_during_a_push_that_never_latches_wide():
+    # a fuzzer's case: table friction just above the 0.4 N threshold, so the reading flickers
+    # and never latches wide (no push phase); a 2 sigma downward ramp meanwhile; the object
+    # is pushed to the fixed pad and the latch there, which the drift delays and whose floor
+    # assumes an object met at rest, comes late (up to +0.14 % over eps; the same on the code
+    # before the push's windows). A drift after the latch, or with the object at rest, is
+    # covered; this one is not
+    c = ControllerConfig(epsilon_pct=1.3929583553621776, diameter_mm=35.0)
+    over = 0
+    for seed in range(40):
+        plant = HookeanPlant(
+            k=2087.36, diameter_m=0.035, alpha=ALPHA, sigma=SIGMA, gap0_m=0.035 + 8.8e-3,
+            seed=seed, clearance_m=8.5e-3, push_force_n=0.419,
+        )  # fmt: skip
+        ctrl, peak = c.build(), 0.0
+        drift = Fault("drift", start=56, ticks=116, size=-2.0 * SIGMA)
+        for t in range(2000):
+            gap, effort = drift.apply(t, *plant.read())
+            plant.advance(ctrl.step(gap, effort))
+            peak = max(peak, plant.true_strain)
+        over += peak > ctrl.state.epsilon
+    assert over == 0, f"{over} of 40 closes above epsilon"
+
+
 def test_the_trial_builds_its_controller_with_or_without_the_push_through():
     from lerobot_dsgrasp.sim.trial_config import TrialConfig, build_controller
 
