@@ -190,7 +190,7 @@ def one_window(c):
 def test_a_push_near_its_bound_stands_still_and_its_long_windows_let_it_on():
     # 0.55 N of a 1.26 N bound (eps 1.4 %, D 45 mm, k_min): the shortest window's allowance
     # (z sigma_tot of 3 samples, 0.35 N, and the 0.24 N of drift) with its travel uses up the
-    # rest, so with it alone every push reopens; standing still lets the 32-tick window (0.27 N
+    # rest, so with it alone every push reopens; standing still lets the 32-tick window (0.22 N
     # of noise, no travel) decide, and the push goes on to a grip below epsilon
     kw = dict(k=2000.0, d=0.045, clearance=6e-3, push_force=0.55, ticks=3000)
     for seed in range(6):
