@@ -15,8 +15,9 @@ speed until the latch, also when a persistence run breaks (the slow window stays
 A latch with the jaw wider than any declared object (budget law) is the moving pad pushing
 the object across a table: the close goes on, at most at v_push and slower near the bound,
 while the push's online strain bound leaves travel, and latches where it does not
-(control/guard.py); a push whose level falls away ends and the close approaches again (slowly
-while the level reads any force); without v_push it aborts as before (LATCH_GAP).
+(control/push.py, control/guard.py); a push whose level falls away ends and the close
+approaches again (slowly while the level reads any force); without v_push it aborts as
+before (LATCH_GAP).
 
 The controller integrates its own commands into the goal gap it has asked for (it starts at
 the jaw gap of the close's first valid sample, where the robots start the goal), so a closing
@@ -32,6 +33,7 @@ from .detector import ContactDetector
 from .estimate import force_proxy, strain_estimate
 from .faults import FaultCode
 from .guard import CloseGuard
+from .push import MAX_PUSH_DROPS, PushPhase
 from .spec import GraspSpec
 from .state import GraspState, Phase
 from .validation import require_in_range, require_int_at_least, require_positive
@@ -49,17 +51,9 @@ MIN_MIRROR_TICKS = 3
 # Valid gap samples the controller's goal is checked against (their median, so one glitched
 # sample moves nothing).
 _GAP_WINDOW = 3
-# A push closes by at most PUSH_STEP of the travel its bound leaves per tick; slower than
-# PUSH_SLOWEST v_push it stands still (its bound's longest window at rest), then ends (a
-# latch, or PUSH_FORCE) if that left it no faster.
-PUSH_STEP = 0.5
-PUSH_SLOWEST = 0.125
-# Pushes whose level fell away (each followed by an approach) before a wide latch aborts
-# (LATCH_GAP): an approach closes unbounded by a push's strain bound until it latches.
-MAX_PUSH_DROPS = 10
 
 
-class GraspController:
+class GraspController(PushPhase):
     """Base class; subclasses implement `_law()` returning the closing velocity (m/s)."""
 
     def __init__(
@@ -296,66 +290,6 @@ class GraspController:
                     return code
             if det.mirror_run >= max(det.n_persist, MIN_MIRROR_TICKS):
                 return FaultCode.EFFORT_SIGN
-        return None
-
-    # -- a push (a latch wider than any declared object, control/guard.py) -------------------
-    def _pushes(self, x_c: float) -> bool:
-        """A latch this wide starts a push (a guard with a push speed), not a latch."""
-        g = self.guard
-        return g is not None and g.cfg.push_speed_m_s is not None and g.latch_gap(x_c) is not None
-
-    def _push_tick(self, gap_m: float, effort: float, f_hat: float) -> float | None:
-        """Close on at up to the push speed while this tick's strain bound leaves travel; on
-        the tick it leaves too little, latch here with that bound (or abort, PUSH_FORCE, if
-        the jaw is still wider than any declared object). None: latched, the law goes on."""
-        s, guard = self.state, self.guard
-        # D where the push may end: the object's in fixed-D mode, the smallest declared one in
-        # auto mode (the gap at a push's latch is no measure of the object)
-        d = self.reference_diameter_m
-        s.ucb = guard.push(gap_m, d)
-        if guard.push_dropped():  # contact lost (or a reading that failed low): approach again
-            guard.end_push()
-            self._push_dwell = 0
-            self._push_drops += 1
-            self.detector.rearm()
-            s.phase = Phase.APPROACH
-            s.ucb = None
-            return None
-        s.r_hat = strain_estimate(f_hat, s.k_used, d)
-        dt = self.control_period_s
-        v_push = guard.cfg.push_speed_m_s
-        # at most PUSH_STEP of the travel left per tick: a push near its bound slows down, and
-        # where it would crawl it stands still until its longest window holds only samples at
-        # rest (guard.push: their travel is nil and their noise averaged), then decides
-        v = min(v_push, PUSH_STEP * guard.push_travel(s.ucb, d, s.epsilon) / dt)
-        if guard.reads_low:  # a reading far below the push's level never closes the jaw
-            s.closing_ticks += 1
-            self._check_timeout()
-            return self._move(0.0)
-        if v < PUSH_SLOWEST * v_push and self._push_dwell < guard.push_dwell_ticks():
-            self._push_dwell += 1
-            s.closing_ticks += 1
-            self._check_timeout()
-            return self._move(0.0)
-        if v >= PUSH_SLOWEST * v_push:
-            self._push_dwell = 0
-            limit = guard.limit()
-            s.limit_gap_m = limit
-            if s.goal_gap_m - v * dt < limit:
-                return self._fault(FaultCode.NO_LATCH)
-            s.closing_ticks += 1
-            self._check_timeout()
-            return self._move(v)
-        if guard.latch_gap(gap_m) is not None:
-            return self._fault(FaultCode.PUSH_FORCE)
-        s.phase = Phase.SQUEEZE
-        s.latched = True
-        s.x_c, s.i_c, s.f_hat_c, s.latch_tick = gap_m, effort, f_hat, s.tick
-        prev = self._prev_gap if self._prev_gap is not None else gap_m
-        self._diameter = d
-        s.diameter_m = d
-        guard.grant_push(anchor_gap=max(gap_m, prev), ucb=s.ucb, diameter_m=d, epsilon=s.epsilon)
-        s.budget_m = max(0.0, gap_m - guard.limit())
         return None
 
     def _fault(self, code: FaultCode) -> float:
