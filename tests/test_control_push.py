@@ -297,7 +297,9 @@ def test_spikes_spaced_wider_than_the_short_window_neither_end_the_push_nor_ratc
 def test_a_still_jaw_reads_the_drive_offset_a_closing_baseline_holds_and_the_push_allows_it():
     # a drive whose reading is +0.42 N while its goal moved (the feetech preset's friction
     # offset), the baseline taken while closing: standing still the reading is 0.42 N low,
-    # and the push that stands still near its bound is told so (detector.free_closing_offset)
+    # and the push (or the wide approach before its latch) that stands still near its bound
+    # is told so (detector.free_closing_offset); the object is held by an obstacle, so the
+    # close ends wide (PUSH_FORCE), below epsilon
     offset = 0.42 * ALPHA
 
     def run(c, seed):
@@ -319,7 +321,8 @@ def test_a_still_jaw_reads_the_drive_offset_a_closing_baseline_holds_and_the_pus
     assert told.build().guard.cfg.rest_shift == pytest.approx(offset)
     for seed in range(8):
         ctrl, peak = run(told, seed)
-        assert ctrl.state.push_tick is not None and peak <= ctrl.state.epsilon, (seed, peak)
+        s = ctrl.state
+        assert s.fault_code == FaultCode.PUSH_FORCE and peak <= s.epsilon, (seed, peak)
 
 
 def test_after_a_push_whose_level_fell_away_the_approach_stays_slow_until_it_reads_nothing():
@@ -407,3 +410,65 @@ def test_the_trial_builds_its_controller_with_or_without_the_push_through():
     for push_through in (True, False, True):  # the built configs are cached per setting
         ctrl = build_controller(TrialConfig(push_through=push_through), 40.0)
         assert (ctrl.guard.cfg.push_speed_m_s is not None) is push_through
+
+
+def test_a_push_too_light_to_latch_moves_at_up_to_the_push_speed_while_the_jaw_is_wide():
+    # 0.25 N of table friction: under the 0.4 N threshold, the reading flickers across it and
+    # keeps the slow window (0.2 mm/s) open, where 6 mm took 30 s; while the goal is wider than
+    # the object by a persistence run's travel the approach moves as a push would (up to
+    # v_push), and it is back at the slow speed before the object can meet the fixed pad
+    c = cfg(d_mm=40.0)
+    v_slow = c.v_persist_mm_s * 1e-3
+    v_push = c.v_push_mm_s * 1e-3
+    near = []  # slow-window commands with the goal within 0.1 mm of the object, every seed
+    for seed in range(6):
+        rng = np.random.default_rng([seed, 11])
+        v = c.v_close_mm_s * 1e-3 * c.control_period_s
+        plant = HookeanPlant(
+            k=2000.0, diameter_m=0.040, alpha=ALPHA, sigma=SIGMA, seed=seed, clearance_m=6e-3,
+            gap0_m=0.040 + 6e-3 + (14 + rng.random()) * v, push_force_n=0.25,
+        )  # fmt: skip
+        ctrl, peak, wide = c.build(), 0.0, []
+        for _ in range(1500):
+            s = ctrl.state
+            goal = s.goal_gap_m
+            cmd = ctrl.step(*plant.read())
+            if not s.latched and s.phase in (Phase.APPROACH, Phase.CONFIRMING):
+                if ctrl.detector.crossed and goal > 0.040 + 0.5e-3:
+                    wide.append(cmd)
+                elif ctrl.detector.crossed and goal < 0.040 + 0.1e-3:
+                    near.append(cmd)
+            plant.advance(cmd)
+            peak = max(peak, plant.true_strain)
+        s = ctrl.state
+        assert s.committed and not s.aborted and plant.clearance_m == 0.0, seed
+        assert peak <= s.epsilon
+        # 6 mm at the slow window's speed is 1500 ticks; at up to v_push it is far fewer
+        assert s.commit_tick < 900, s.commit_tick
+        assert max(wide) > 2 * v_slow and max(wide) <= v_push + 1e-12
+    assert near and max(near) <= v_slow + 1e-12  # the last of it at the slow speed
+
+
+@pytest.mark.parametrize("every", [2, 3])
+def test_readings_that_keep_breaking_the_persistence_run_cannot_squeeze_a_held_off_object(every):
+    # an object held off the fixed pad by an obstacle, and every 2nd or 3rd reading 17 sigma
+    # low: no persistence run of 3 completes, so no latch (and no push) ever bounds the close;
+    # at the slow window's speed it squeezed to 3.3-3.5 % at eps 1.4 %. The wide approach's
+    # bound (those readings left out) stands it still and ends it (PUSH_FORCE) below epsilon
+    c = cfg()
+    for seed in range(4):
+        v = c.v_close_mm_s * 1e-3 * c.control_period_s
+        plant = HookeanPlant(
+            k=2000.0, diameter_m=0.035, alpha=ALPHA, sigma=SIGMA, seed=seed, clearance_m=6e-3,
+            gap0_m=0.035 + 6e-3 + 14.5 * v, push_force_n=float("inf"),
+        )  # fmt: skip
+        ctrl, peak = c.build(), 0.0
+        for t in range(3000):
+            gap, effort = plant.read()
+            if t >= 10 and (t - 10) % every == 0:  # from the first armed tick on
+                effort -= 0.05
+            plant.advance(ctrl.step(gap, effort))
+            peak = max(peak, plant.true_strain)
+        s = ctrl.state
+        assert s.push_tick is None and s.fault_code == FaultCode.PUSH_FORCE, (seed, s.fault_code)
+        assert s.aborted and peak <= s.epsilon, (seed, peak)

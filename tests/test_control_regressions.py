@@ -160,7 +160,14 @@ def test_a_mirrored_crossing_slows_the_close_and_one_mirrored_sample_is_not_a_fa
     ctrl = ControllerConfig(epsilon_pct=1.5, diameter_mm=40.0).build()
     for i in range(10):
         ctrl.step(0.045, IDLE + 1e-6 * i)
-    assert ctrl.step(0.044, IDLE - 0.05) == pytest.approx(0.2e-3)  # the slow window opened
+    # the slow window opened; with the jaw this wide (the approach of a push,
+    # control/push.py) a reading that is no force reading stands it still
+    assert ctrl.step(0.044, IDLE - 0.05) == 0.0
+    assert ctrl.detector.crossed
+    near = ControllerConfig(epsilon_pct=1.5, diameter_mm=40.0).build()
+    for i in range(10):
+        near.step(0.0409, IDLE + 1e-6 * i)  # the warm-up closes the goal to 40.1 mm
+    assert near.step(0.0409, IDLE - 0.05) == pytest.approx(0.2e-3)  # at the object: slow
     one = ControllerConfig(
         epsilon_pct=3.0, diameter_mm=40.0, detector=DetectorConfig(n_persist=1)
     ).build()

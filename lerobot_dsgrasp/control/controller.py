@@ -31,6 +31,7 @@ import math
 
 from .detector import ContactDetector
 from .estimate import force_proxy, strain_estimate
+from .fault_detail import fault_detail
 from .faults import FaultCode
 from .guard import CloseGuard
 from .push import MAX_PUSH_DROPS, PushPhase
@@ -116,6 +117,8 @@ class GraspController(PushPhase):
         self._held_from_start = False
         self._push_dwell = 0  # ticks a push has stood still to let its bound settle
         self._push_drops = 0  # pushes of this close that ended with their level falling away
+        self._wide_dwell = 0  # ticks a wide approach has stood still (control/push.py)
+        self._wide_spent = False  # a wide approach's bound ran out: PUSH_FORCE
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -184,7 +187,8 @@ class GraspController(PushPhase):
         s.f_hat = f_hat
         if self.guard is not None:
             if self.guard.cfg.push_speed_m_s is not None:
-                self.guard.observe(gap_m, f_hat, still=s.command == 0.0)
+                mirrored = effort - det.i0 <= -det.threshold
+                self.guard.observe(gap_m, f_hat, still=s.command == 0.0, mirrored=mirrored)
             code = self._guard_tick(effort - det.i0)
             if code is not None:
                 return self._fault(code)
@@ -194,6 +198,7 @@ class GraspController(PushPhase):
                 s.x_c = det.x_c
                 return self._fault(FaultCode.LATCH_GAP)
             s.phase = Phase.PUSH
+            self._wide_dwell = 0
             if s.push_tick is None:  # the close's first push (a lost contact can start more)
                 s.push_tick = s.tick
         if s.phase == Phase.PUSH:
@@ -236,6 +241,8 @@ class GraspController(PushPhase):
 
         command = self._law()
         if self.guard is not None:
+            if self._wide_spent:
+                return self._fault(FaultCode.PUSH_FORCE)
             limit = self.guard.limit()
             s.limit_gap_m = limit
             reach = (s.goal_gap_m - limit) / self.control_period_s
@@ -296,7 +303,7 @@ class GraspController(PushPhase):
         """Before the latch: abort, reopening to the start. After it: hold where the goal is."""
         s = self.state
         s.fault_code = code
-        s.fault_detail = self.guard.detail(code, s, self.detector)
+        s.fault_detail = fault_detail(code, self.guard, s, self.detector)
         if s.latched and code != FaultCode.LATCH_GAP:
             s.phase = Phase.HOLD if s.committed else Phase.SQUEEZE
             s.command = 0.0
@@ -340,11 +347,12 @@ class GraspController(PushPhase):
         a push whose level fell away, the slow speed (v_push without one) until the next latch
         or until the level reads no force at all: a level that fell under the threshold may be
         an offset, not a lost object, and the latch it delays must not come after a fast
-        approach."""
+        approach. With the jaw wide the push's bound may let it faster (`_wide_speed`)."""
         if self._push_drops > 0 and not self.guard.reads_no_force():
-            return self.v_slow if self.v_slow is not None else self.guard.cfg.push_speed_m_s
+            v = self.v_slow if self.v_slow is not None else self.guard.cfg.push_speed_m_s
+            return self._wide_speed(v)
         if self.v_slow is not None and self.detector.crossed:
-            return self.v_slow
+            return self._wide_speed(self.v_slow)
         return self.v_close
 
     def _check_timeout(self) -> None:

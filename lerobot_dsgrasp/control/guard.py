@@ -131,6 +131,11 @@ class CloseGuard:
         self._push_ref: float | None = None  # the push's level on its first tick
         self._level = (0.0, 1.0)  # this tick's push level and its error (push_level)
         self._low = False  # this tick's sample read far below the push's level
+        # the approach's samples (emptied when a push starts or ends), for the bound a wide
+        # approach moves by (`approach_ucb`), with its short window's level as of the last tick
+        self._approach: deque[tuple[float, float]] = deque(maxlen=self._hist.maxlen)
+        self._approach_level: tuple[float, float] | None = None
+        self.approach_low = False  # this tick's sample read far below the approach's level
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -182,26 +187,33 @@ class CloseGuard:
         c = self.cfg
         return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
 
-    def observe(self, gap_m: float, f_hat: float, still: bool = False) -> None:
+    def observe(self, gap_m: float, f_hat: float, still: bool = False, mirrored: bool = False):
         """An armed tick's sample, kept for a push's bound (its window starts with the run
-        that latched). `still`: the jaw's goal did not move on the tick before, so a baseline
-        taken while closing reads `rest_shift` high there (the drive's friction offset is gone):
-        the sample is raised by that much."""
+        that latched) or the approach's. `still`: the jaw's goal did not move on the tick
+        before, so a baseline taken while closing reads `rest_shift` high there (the drive's
+        friction offset is gone): the sample is raised by that much. `mirrored`: it read past
+        the threshold below the baseline, no force reading (the approach leaves it out)."""
         if still and self.cfg.rest_shift > 0.0:
             f_hat += self.cfg.rest_shift / self.cfg.alpha
         self._push.append((gap_m, f_hat))
-        self._low = self._push_ref is not None and self._reads_low(f_hat)
+        self._low = self._push_ref is not None and self._reads_low(f_hat, self._level)
         if self._push_ref is not None and not self._low:
             self._hist.append((gap_m, f_hat))
+        elif self._push_ref is None:  # the approach: its samples are kept as a push keeps its
+            level = self._approach_level
+            self.approach_low = mirrored or (level is not None and self._reads_low(f_hat, level))
+            if not self.approach_low:
+                self._approach.append((gap_m, f_hat))
+            self._approach_level = self.push_level()
 
-    def _reads_low(self, f_hat: float) -> bool:
+    def _reads_low(self, f_hat: float, level: tuple[float, float]) -> bool:
         """A sample further below the push's level (as of the last tick) than noise reaches
         once in 1e6: the push's windows leave it out, so bad readings spaced wider than the
         shortest window cannot add up in the longer ones, and the push does not close on the
         tick it arrives (`reads_low`). A genuine sample left out only raises the bound. (With
         the level under about 5.5 sigma / alpha no reading is that far below it: the force
         proxy is clipped at 0.)"""
-        level, se = self._level
+        level, se = level
         low = normal_isf(FALSE_ALARM) * self.cfg.noise_sigma * math.sqrt(1.0 + se * se)
         return f_hat < level - low / self.cfg.alpha
 
@@ -227,11 +239,21 @@ class CloseGuard:
         if self._push_ref is None:
             self._push_ref = self._level[0]
             self._hist.extend(self._push)
-        h = list(self._hist)
+            self._approach.clear()
+        return self._windows_ucb(list(self._hist), gap_m, diameter_m)
+
+    def approach_ucb(self, gap_m: float, diameter_m: float) -> float:
+        """The push's bound (`push`) over the approach's samples, those that read far below
+        its level left out: a push too light to latch (its reading flickers about the
+        threshold) is bounded like one that latched (the controller's `_wide_speed`)."""
+        h = list(self._approach)
+        return self._windows_ucb(h, gap_m, diameter_m) if h else math.inf
+
+    def _windows_ucb(self, h: list[tuple[float, float]], gap_m: float, d: float) -> float:
         # a push whose latch came on a short run (or that left samples out) starts with fewer
         # samples than its shortest window: all of them are that window then
         lengths = [n for n in self._push_lengths() if n <= len(h)] or [len(h)]
-        return min(self._window_ucb(h[-n:], gap_m, diameter_m) for n in lengths)
+        return min(self._window_ucb(h[-n:], gap_m, d) for n in lengths)
 
     def push_dwell_ticks(self) -> int:
         """Ticks a push stands still before it decides: its longest window (none with one)."""
@@ -292,6 +314,7 @@ class CloseGuard:
     def end_push(self) -> None:
         self._push_ref = None
         self._hist.clear()
+        self._approach_level = None
 
     def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
         return self._travel(diameter_m).budget_m(epsilon, ucb)
@@ -300,47 +323,6 @@ class CloseGuard:
         """The latch at the end of a push: the budget from the push's own bound (the floor's
         latch quantile assumes a close that met the object at rest, which a push did not)."""
         self.budget.grant(anchor_gap, ucb, epsilon, self._travel(diameter_m))
-
-    def detail(self, code: FaultCode, state, detector) -> str:
-        """The numbers behind a fault, for the one log line a robot prints."""
-        c, mm = self.cfg, 1e3
-        if code == FaultCode.NO_LATCH and state.push_tick is not None:
-            return (
-                f"the goal reached the net at gap {self.limit() * mm:.2f} mm during a push (a "
-                f"latch wider than the object at tick {state.push_tick}) before its bound ran out"
-            )
-        if code == FaultCode.NO_LATCH:
-            return (
-                f"the goal reached the net at gap {self.limit() * mm:.2f} mm (the object's "
-                f"{c.net_diameter_m * mm:g} mm less epsilon, less the {c.net_tolerance_m * mm:.2g} "
-                "mm tolerance) without a contact latch"
-            )
-        if code == FaultCode.PUSH_FORCE:
-            return (
-                f"the pushed object's strain bound reached epsilon (U = {state.ucb * 100:.3g} %) "
-                f"with the jaw at {state.gap_m * mm:.2f} mm, wider than the largest declared "
-                f"object ({c.max_latch_gap_m * mm:g} mm) plus the {c.net_tolerance_m * mm:.2g} mm "
-                "tolerance: a push too hard for epsilon, or an obstacle"
-            )
-        if code == FaultCode.LATCH_GAP:
-            return (
-                f"the latch fired at gap {state.x_c * mm:.2f} mm, wider than the largest "
-                f"declared object ({c.max_latch_gap_m * mm:g} mm, diameter_mm or "
-                f"max_diameter_mm) plus the {c.net_tolerance_m * mm:.2g} mm tolerance"
-            )
-        if code == FaultCode.BASELINE_SPREAD:
-            return (
-                f"the warm-up's spread {detector.spread:.4g} is above {self.spread_limit:.4g} "
-                f"(what detector.noise_sigma={c.noise_sigma:g} reaches once in 1e6)"
-            )
-        if code == FaultCode.BASELINE_LEVEL:
-            return (
-                f"the baseline {detector.i0:.4g} is outside detector.rest_level="
-                f"{c.rest_level:g} +- rest_allowance={c.rest_allowance:g}"
-            )
-        if code == FaultCode.STUCK_EFFORT:
-            return f"the effort read {state.effort:.6g} {c.stuck_ticks} times in a row"
-        return code.reason
 
     # -- the budget --------------------------------------------------------------------------
     def _offset_n(self) -> float:

@@ -31,6 +31,40 @@ class PushPhase:
         g = self.guard
         return g is not None and g.cfg.push_speed_m_s is not None and g.latch_gap(x_c) is not None
 
+    def _wide_speed(self, v_slow: float) -> float:
+        """The slow approach's speed while the goal is within a persistence run's travel at
+        v_push (and the lag) of the widest declared object; wider, the approach moves as a push
+        would: at up to v_push, at most PUSH_STEP of the travel the push's bound over its own
+        samples leaves a tick, standing still where that would crawl (and on a reading far
+        below its level) and, if its longest window then leaves it no faster, ending in
+        PUSH_FORCE (`_wide_spent`). So a push too light to latch (its reading flickers about
+        the threshold and keeps the slow window open) moves as one that latched, readings
+        that keep breaking the persistence run cannot squeeze an object held off the fixed pad
+        past epsilon, and a latch at the fixed pad follows the slow approach the certified
+        floor assumes. A reading mirrored past the threshold is no force reading: it stands
+        still too (and the mirror check confirms a mirrored sensor)."""
+        g = self.guard
+        v_push = None if g is None else g.cfg.push_speed_m_s
+        if v_push is None or v_push <= v_slow:
+            return v_slow
+        s, dt = self.state, self.control_period_s
+        margin = (self.detector.n_persist + 1) * v_push * dt + g.cfg.lag_m
+        if s.goal_gap_m - margin <= g.cfg.max_latch_gap_m + g.cfg.net_tolerance_m:
+            return v_slow
+        d = self.reference_diameter_m
+        u = g.approach_ucb(s.gap_m, d)
+        v = min(v_push, PUSH_STEP * g.push_travel(u, d, s.epsilon) / dt)
+        if g.approach_low:
+            return 0.0
+        if v >= PUSH_SLOWEST * v_push:
+            self._wide_dwell = 0
+            return v
+        self._wide_dwell += 1
+        if self._wide_dwell > g.push_dwell_ticks():
+            s.ucb = u
+            self._wide_spent = True
+        return 0.0
+
     def _push_tick(self, gap_m: float, effort: float, f_hat: float) -> float | None:
         """Close on at up to the push speed while this tick's strain bound leaves travel; on
         the tick it leaves too little, latch here with that bound (or abort, PUSH_FORCE, if
