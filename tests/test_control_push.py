@@ -472,3 +472,29 @@ def test_readings_that_keep_breaking_the_persistence_run_cannot_squeeze_a_held_o
         s = ctrl.state
         assert s.push_tick is None and s.fault_code == FaultCode.PUSH_FORCE, (seed, s.fault_code)
         assert s.aborted and peak <= s.epsilon, (seed, peak)
+
+
+def test_a_still_jaw_in_the_air_reads_no_mirrored_squeeze_from_the_drive_offset():
+    # a review's reproducer: a drive that reads 3.5 sigma high while its goal moves, the
+    # baseline taken while closing (so standing still it reads 3.5 sigma low); the wide
+    # approach stands still in the air near its bound, and the raw reading's -3.5 sigma plus
+    # noise passed -3.3 sigma (the threshold) three ticks in a row: EFFORT_SIGN in 15 of 200
+    # closes. The still reading is raised by the offset before the mirror check sees it
+    offset = 3.5 * SIGMA
+    c = ControllerConfig(
+        epsilon_pct=1.45, diameter_mm=35.0, detector=DetectorConfig(free_closing_offset=offset)
+    )
+    for seed in range(60):
+        plant = HookeanPlant(
+            k=2000.0, diameter_m=0.035, alpha=ALPHA, sigma=SIGMA, gap0_m=0.035 + 8e-3,
+            seed=seed, clearance_m=0.0, push_force_n=float("inf"),
+        )  # fmt: skip
+        ctrl, still, peak = c.build(), 0, 0.0
+        for _ in range(4000):
+            still = 0 if ctrl.state.command != 0.0 else still + 1
+            gap, effort = plant.read()
+            plant.advance(ctrl.step(gap, effort + (offset if still < 2 else 0.0)))
+            peak = max(peak, plant.true_strain)
+        s = ctrl.state
+        assert s.fault_code != FaultCode.EFFORT_SIGN, seed
+        assert s.committed and peak <= s.epsilon, (seed, s.fault_code, peak)

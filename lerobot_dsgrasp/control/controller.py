@@ -169,6 +169,12 @@ class GraspController(PushPhase):
                 s.goal_gap_m = jaw
         det = self.detector
         was_latched = det.latched
+        if self.guard is not None and det.armed and not s.latched and s.command == 0.0:
+            # the goal stood still: a drive reads its friction offset (guard.cfg.rest_shift)
+            # below a baseline taken while closing, so before the latch (the approach, a push)
+            # the reading is raised by it: a still jaw reads no mirrored squeeze, and the
+            # push's bound reads its force
+            effort += self.guard.cfg.rest_shift
         det.update(gap_m, effort)
 
         if det.tick < det.n_warm:  # this sample went into the baseline I0
@@ -187,8 +193,7 @@ class GraspController(PushPhase):
         s.f_hat = f_hat
         if self.guard is not None:
             if self.guard.cfg.push_speed_m_s is not None:
-                mirrored = effort - det.i0 <= -det.threshold
-                self.guard.observe(gap_m, f_hat, still=s.command == 0.0, mirrored=mirrored)
+                self.guard.observe(gap_m, f_hat, mirrored=effort - det.i0 <= -det.threshold)
             code = self._guard_tick(effort - det.i0)
             if code is not None:
                 return self._fault(code)

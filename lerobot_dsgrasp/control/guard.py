@@ -187,14 +187,11 @@ class CloseGuard:
         c = self.cfg
         return FaultCode.LATCH_GAP if x_c > c.max_latch_gap_m + c.net_tolerance_m else None
 
-    def observe(self, gap_m: float, f_hat: float, still: bool = False, mirrored: bool = False):
+    def observe(self, gap_m: float, f_hat: float, mirrored: bool = False) -> None:
         """An armed tick's sample, kept for a push's bound (its window starts with the run
-        that latched) or the approach's. `still`: the jaw's goal did not move on the tick
-        before, so a baseline taken while closing reads `rest_shift` high there (the drive's
-        friction offset is gone): the sample is raised by that much. `mirrored`: it read past
-        the threshold below the baseline, no force reading (the approach leaves it out)."""
-        if still and self.cfg.rest_shift > 0.0:
-            f_hat += self.cfg.rest_shift / self.cfg.alpha
+        that latched) or the approach's (the controller has raised a sample taken with the
+        goal still by `rest_shift`). `mirrored`: it read past the threshold below the
+        baseline, no force reading (the approach leaves it out)."""
         self._push.append((gap_m, f_hat))
         self._low = self._push_ref is not None and self._reads_low(f_hat, self._level)
         if self._push_ref is not None and not self._low:
