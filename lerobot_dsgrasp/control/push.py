@@ -51,11 +51,11 @@ class PushPhase:
         margin = (self.detector.n_persist + 1) * v_push * dt + g.cfg.lag_m
         if s.goal_gap_m - margin <= g.cfg.max_latch_gap_m + g.cfg.net_tolerance_m:
             return v_slow
+        if g.approach_low:
+            return 0.0
         d = self.reference_diameter_m
         u = g.approach_ucb(s.gap_m, d)
         v = min(v_push, PUSH_STEP * g.push_travel(u, d, s.epsilon) / dt)
-        if g.approach_low:
-            return 0.0
         if v >= PUSH_SLOWEST * v_push:
             self._wide_dwell = 0
             return v
