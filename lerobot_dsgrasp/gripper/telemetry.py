@@ -38,6 +38,14 @@ POSITION_STALE = "dsgrasp.position_stale"
 BUS_FAULTS = "dsgrasp.bus_faults"
 TRUE_STRAIN = "dsgrasp.true_strain"
 TRUE_FORCE = "dsgrasp.true_force"
+# The gripper's holding load (robots/holding_reads.py), sidecar only, never in the state:
+# |Present_Load| in Feetech load units (0.1 % of the servo's maximum torque; LeRobot's
+# Max_Torque_Limit caps it at 500), Present_Current in amperes and Present_Temperature in
+# degrees C where the bus offers them. The simulated robot reports its drive's modelled torque
+# on the same load scale and a modelled current (sim/drive.py), and no temperature.
+GRIPPER_LOAD = "dsgrasp.gripper_load"
+GRIPPER_CURRENT = "dsgrasp.gripper_current_a"
+GRIPPER_TEMPERATURE = "dsgrasp.gripper_temperature_c"
 
 CONTROLLER_KEYS = (
     EFFORT,
@@ -56,6 +64,8 @@ CONTROLLER_KEYS = (
 )
 ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
+HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT, GRIPPER_TEMPERATURE)
+SIM_HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT)
 
 
 def motor_features() -> dict[str, type]:
@@ -70,7 +80,7 @@ def state_telemetry_features() -> dict[str, type]:
 
 def telemetry_features(sim: bool = False) -> dict[str, type]:
     """Every telemetry key a robot reports (the sidecar's columns): the controller's, the
-    robot's bus health, and ground truth for the simulation. Not for observation features:
-    see state_telemetry_features."""
-    keys = CONTROLLER_KEYS + ROBOT_KEYS + (SIM_KEYS if sim else ())
+    robot's bus health, its holding load (a real bus may offer fewer of these), and ground
+    truth for the simulation. Not for observation features: see state_telemetry_features."""
+    keys = CONTROLLER_KEYS + ROBOT_KEYS + (SIM_HOLDING_KEYS + SIM_KEYS if sim else HOLDING_KEYS)
     return dict.fromkeys(keys, float)

@@ -1,10 +1,11 @@
 """A register-level stand-in for the SO-101's FeetechMotorsBus, for tests and benchmarks.
 
 It answers `sync_read` by register (Present_Position in LeRobot's normalised units, the
-gripper's signed Present_Load) and records every `sync_write`/`write`, with a scripted
-gripper: the jaw follows its goal until it meets an object at `contact_pos`; past that the
-goal squeezes, and the load rises with the squeeze (a position-mode servo's force grows with
-its position error). Faults can be scripted per register.
+gripper's signed Present_Load, its Present_Current and Present_Temperature) and records
+every `sync_write`/`write`, with a scripted gripper: the jaw follows its goal until it meets
+an object at `contact_pos`; past that the goal squeezes, and the load rises with the squeeze
+(a position-mode servo's force grows with its position error). Faults can be scripted per
+register.
 
 Used with `unittest.mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus")`,
 as LeRobot's own tests mock the bus; see `attach`.
@@ -35,6 +36,10 @@ class ScriptedGripper:
     # A real Present_Load reading is never perfectly still: a -1/0/+1 unit pattern, so an
     # exact repeat (what a frozen sensor does) only comes from a fault a test injects.
     jitter: float = 1.0
+    # Present_Current units (6.5 mA) per load unit: a stall at Max_Torque_Limit 500 draws
+    # about 1.25 A (sim/drive.py), 192 units
+    current_per_load: float = 0.385
+    temperature_c: float = 31.0
 
 
 @dataclass
@@ -79,6 +84,10 @@ class FakeFeetechBus:
             if self.bad_load:
                 return {"gripper": self.bad_load.pop(0)}
             return {"gripper": self.load()}
+        if data_name == "Present_Current":
+            return {"gripper": round(self.gripper.current_per_load * abs(self.load()))}
+        if data_name == "Present_Temperature":
+            return {"gripper": round(self.gripper.temperature_c)}
         raise KeyError(data_name)
 
     def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:

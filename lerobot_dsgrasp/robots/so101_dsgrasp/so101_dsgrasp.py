@@ -2,12 +2,13 @@
 
 Composes LeRobot's SOFollower (so its calibration files, bus, connect/configure, cameras and
 disconnect are LeRobot's own) and adds, per tick, one extra bus round trip: the gripper's
-signed Present_Load. The gripper goal of every action goes through the GripperGate. The
-tick's reads and writes are the ones SOFollower makes (Present_Position, with
-max_relative_target again before the write, Goal_Position), made here through `BusGuard`
-(robots/bus_guard.py) so that no fault of one of them escapes, goes uncounted, or lets a
-closing gripper goal through; max_relative_target is applied here too (the inner follower
-gets None), and never clips the gripper closed.
+signed Present_Load, and on 6 ticks in 50 one more (Present_Current or Present_Temperature,
+for the sidecar's holding load: robots/holding_reads.py). The gripper goal of every action
+goes through the GripperGate. The tick's reads and writes are the ones SOFollower makes
+(Present_Position, with max_relative_target again before the write, Goal_Position), made
+here through `BusGuard` (robots/bus_guard.py) so that no fault of one of them escapes, goes
+uncounted, or lets a closing gripper goal through; max_relative_target is applied here too
+(the inner follower gets None), and never clips the gripper closed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 
 from ..bus_guard import PORT_ERRORS, BusGuard
+from ..holding_reads import HoldingReads
 from ..loop_rate import LoopRateMonitor
 from ..sidecar_session import open_sidecar
 from .config_so101_dsgrasp import (
@@ -97,6 +99,7 @@ class SO101Dsgrasp(Robot):
             ),
             max_abs_effort=MAX_ABS_LOAD,
         )
+        self.holding = HoldingReads(self.guard)  # current 5 Hz, temperature 1 Hz
         return gate
 
     # -- features ----------------------------------------------------------------------------
@@ -126,6 +129,7 @@ class SO101Dsgrasp(Robot):
         # A calibration run during connect changes the encoder span the jaw mapping uses.
         self.calibration = self.arm.calibration
         self.gate = self._make_gate()
+        self.holding.probe()  # which of Present_Current / _Temperature this bus offers
         self.loop_rate.reset()
         jaw = self.jaw
         self._sidecar = open_sidecar(
@@ -201,6 +205,7 @@ class SO101Dsgrasp(Robot):
         obs = {f"{m}.pos": v for m, v in positions.items()}
         pos = None if self.guard.positions_stale else positions[GRIPPER]
         effort = self.guard.read_effort()
+        self.holding.tick(effort)  # |Present_Load|, and current / temperature when due
         if effort is not None:
             effort *= self.config.effort_sign
         gap = self.jaw.gap_m(pos) if pos is not None else None
@@ -259,6 +264,7 @@ class SO101Dsgrasp(Robot):
             **self.gate.telemetry(),
             tm.POSITION_STALE: 1.0 if self.guard.positions_stale else 0.0,
             tm.BUS_FAULTS: float(self.guard.n_faults),
+            **self.holding.telemetry(),
         }
 
 

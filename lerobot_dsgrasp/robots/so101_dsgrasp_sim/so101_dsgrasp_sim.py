@@ -7,8 +7,9 @@ the model's gripper joint range (0 = the closed end). `get_observation` reads th
 
 The scene is read and written through `SimBus`, which answers the registers the real arm's
 bus does (Present_Position in these units, the gripper's Present_Load as the simulated
-effort, Goal_Position), so the same `BusGuard` (robots/bus_guard.py) guards every read and
-write, and a test can inject bus faults into the simulated arm as into the real one.
+effort, its Present_Current as the drive's modelled current (sim/drive.py), Goal_Position),
+so the same `BusGuard` (robots/bus_guard.py) guards every read and write, and a test can
+inject bus faults into the simulated arm as into the real one.
 """
 
 from __future__ import annotations
@@ -25,8 +26,10 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
+from lerobot_dsgrasp.sim import drive
 
 from ..bus_guard import BusGuard
+from ..holding_reads import CURRENT_UNIT_A, HoldingReads
 from ..loop_rate import LoopRateMonitor
 from ..sidecar_session import open_sidecar
 from .camera import SimCamera, choose_gl_backend
@@ -60,7 +63,9 @@ class SimBus:
             return values
         if data_name == "Present_Load":
             return {GRIPPER: float(scene.effort)}
-        raise KeyError(data_name)
+        if data_name == "Present_Current":
+            return {GRIPPER: drive.current_a(self.robot.drive_torque_nm()) / CURRENT_UNIT_A}
+        raise KeyError(data_name)  # no Present_Temperature: the simulation models none
 
     def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
         if data_name != "Goal_Position":
@@ -112,6 +117,7 @@ class SO101DsgraspSim(Robot):
         self._sidecar = None
         self.bus = SimBus(self)
         self.guard = self._make_guard()
+        self.holding = HoldingReads(self.guard)
         self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
 
     def _make_guard(self) -> BusGuard:
@@ -173,8 +179,15 @@ class SO101DsgraspSim(Robot):
         self.n_objects = 0
         self._releases_seen = self.gate.n_releases
         self.guard = self._make_guard()
+        self._gripper_act = drive.gripper_actuator(scene)
+        self._full_torque_nm = drive.full_torque_nm(scene, self._gripper_act)
+        # read every tick (no round trip to save); the probe drops Present_Temperature
+        self.holding = HoldingReads(
+            self.guard, {"Present_Current": (1, 0), "Present_Temperature": (50, 0)}
+        )
         self.loop_rate.reset()
         self._spawn()
+        self.holding.probe()
         try:
             for cam in self.cameras.values():
                 cam.connect(scene)
@@ -269,6 +282,8 @@ class SO101DsgraspSim(Robot):
         obs = {f"{m}.pos": v for m, v in positions.items()}
         fresh = not self.guard.positions_stale
         effort = self.guard.read_effort()
+        torque = self.drive_torque_nm()
+        self.holding.tick(drive.load_units(torque, self._full_torque_nm))  # the drive's load
         # The jaw is a hinge: its gap-per-unit changes with the opening, so the velocity
         # command is converted at the slope where the goal now is.
         slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
@@ -320,6 +335,10 @@ class SO101DsgraspSim(Robot):
             sent[GRIPPER_POS] = self._as_the_bus_writes(written[GRIPPER])
         return sent
 
+    def drive_torque_nm(self) -> float:
+        """The gripper drive's modelled torque now (sim/drive.py), squeezing positive."""
+        return drive.drive_torque_nm(self.scene, self._gripper_act)
+
     def _pace(self) -> None:
         period = self.config.control_period_s
         now = time.perf_counter()
@@ -349,6 +368,7 @@ class SO101DsgraspSim(Robot):
         out = self.gate.telemetry()
         out[tm.POSITION_STALE] = 1.0 if self.guard.positions_stale else 0.0
         out[tm.BUS_FAULTS] = float(self.guard.n_faults)
+        out.update(self.holding.telemetry())
         if self.scene is not None:
             out[tm.TRUE_STRAIN] = float(self.scene.true_strain)
             out[tm.TRUE_FORCE] = float(self.scene.force_n)
