@@ -24,6 +24,7 @@ COMMANDS = {
     "friction": ("dsgrasp-friction", ""),
     "certify": ("dsgrasp-certify", ""),
     "plan": ("dsgrasp-plan", "; rerun the same command to resume"),
+    "holding_load": ("dsgrasp-holding-load", ""),
 }
 
 
@@ -57,3 +58,4 @@ attach = _entry("attach")
 friction = _entry("friction")
 certify = _entry("certify")
 plan = _entry("plan")
+holding_load = _entry("holding_load")
