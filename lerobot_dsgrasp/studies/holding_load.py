@@ -266,37 +266,51 @@ def summary_lines(runs: list[HoldRun]) -> list[str]:
     return out
 
 
-def figure(runs: list[HoldRun], path: Path) -> Path:
+def figure(runs: list[HoldRun], path: Path, epsilon_pct: float) -> Path:
+    """Load over time on the softest 40 mm object; mean holding load and peak strain per
+    object, both on log scales (the grippers differ by more than a decade)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_t, ax_b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax_t, ax_l, ax_s) = plt.subplots(1, 3, figsize=(15, 4.4))
     soft = min(runs, key=lambda r: (r.k_n_per_m, abs(r.diameter_mm - 40.0)))
     colors = {DSGRASP: "tab:green", STOCK: "tab:red", STOCK_FULL: "tab:gray"}
     for run in runs:
         if (run.diameter_mm, run.k_n_per_m) == (soft.diameter_mm, soft.k_n_per_m):
-            ax_t.plot(run.t_s, run.load, color=colors[run.gripper], label=LABELS[run.gripper])
+            load = np.maximum(run.load, 1.0)  # a log axis
+            ax_t.plot(run.t_s, load, color=colors[run.gripper], label=LABELS[run.gripper])
     ax_t.axhline(LEROBOT_MAX_TORQUE_LIMIT, color="k", ls=":", lw=1)
-    ax_t.text(0.0, LEROBOT_MAX_TORQUE_LIMIT * 1.05, "LeRobot's Max_Torque_Limit 500", fontsize=8)
-    ax_t.set_xlabel("time (s)")
+    ax_t.set_yscale("log")
+    ax_t.set_ylim(5.0, 3000.0)
+    ax_t.set_xlabel("time from the first closing tick (s)")
     ax_t.set_ylabel("gripper load (0.1 % of full torque)")
-    ax_t.set_title(f"D = {soft.diameter_mm:g} mm, k = {soft.k_n_per_m:g} N/m", fontsize=10)
+    ax_t.set_title(
+        f"D = {soft.diameter_mm:g} mm, k = {soft.k_n_per_m:g} N/m "
+        f"(dotted: Max_Torque_Limit {LEROBOT_MAX_TORQUE_LIMIT})",
+        fontsize=9,
+    )
     ax_t.legend(fontsize=7, loc="center right")
     objects = sorted({(r.diameter_mm, r.k_n_per_m) for r in runs})
     grippers = [g for g in GRIPPERS if any(r.gripper == g for r in runs)]
     width = 0.8 / len(grippers)
+    x = np.arange(len(objects))
     for j, g in enumerate(grippers):
-        mine = {(r.diameter_mm, r.k_n_per_m): r for r in runs if r.gripper == g}
-        means = [mine[o].summary()["load_mean"] for o in objects]
-        ax_b.bar(np.arange(len(objects)) + j * width, means, width, color=colors[g], label=g)
-    ax_b.set_yscale("log")
-    ax_b.set_xticks(np.arange(len(objects)) + 0.4 - width / 2)
-    ax_b.set_xticklabels([f"{d:g} mm\n{k:g}" for d, k in objects], fontsize=7)
-    ax_b.set_ylabel("mean holding load (log)")
-    ax_b.set_xlabel("object: D, k (N/m)")
-    ax_b.legend(fontsize=7)
+        mine = {(r.diameter_mm, r.k_n_per_m): r.summary() for r in runs if r.gripper == g}
+        for ax, key in ((ax_l, "load_mean"), (ax_s, "strain_peak_pct")):
+            ax.bar(x + j * width, [mine[o][key] for o in objects], width, color=colors[g], label=g)
+    ax_s.axhline(epsilon_pct, color="k", ls=":", lw=1)
+    for ax, label in (
+        (ax_l, "mean holding load (log)"),
+        (ax_s, f"peak strain, % (log; dotted: epsilon {epsilon_pct:g})"),
+    ):
+        ax.set_yscale("log")
+        ax.set_xticks(x + 0.4 - width / 2)
+        ax.set_xticklabels([f"{d:g} mm\n{k:g}" for d, k in objects], fontsize=7)
+        ax.set_ylabel(label)
+        ax.set_xlabel("object: D, k (N/m)")
+        ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -311,5 +325,5 @@ def run(cfg: HoldingLoadConfig) -> tuple[Path, Path, list[HoldRun]]:
     out.mkdir(parents=True, exist_ok=True)
     table = out / "holding_load.md"
     table.write_text(markdown(cfg, runs))
-    png = figure(runs, out / "holding_load.png")
+    png = figure(runs, out / "holding_load.png", cfg.epsilon_pct)
     return table, png, runs
