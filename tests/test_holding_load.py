@@ -182,3 +182,41 @@ def test_cli_bad_value_is_one_line_naming_the_field(capsys):
     assert cli.main(["--hold_s=0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("dsgrasp-holding-load: error: hold_s=0")
+
+
+def test_recorded_sessions_summarise_each_hold(tmp_path):
+    from lerobot_dsgrasp.audit.holding import summarize
+
+    fake = FakeFeetechBus(gripper=ScriptedGripper())
+    robot, _ = real_robot(tmp_path, fake)
+    ticks(robot, 20, 40.0)  # open, before the hold
+    tel = ticks(robot, 150, 0.0)  # the request closed: close, then hold
+    fake.gripper.temperature_c = 34.0  # the servo warmed up
+    tel += ticks(robot, 150, 0.0)
+    ticks(robot, 20, 40.0)  # released
+    robot.disconnect()
+    (row,) = summarize(tmp_path / "telemetry", closed_below=5.0, settle_s=0.0)  # unpaced
+    assert row["controller"] == "strain"
+    # 300 closed ticks less the settle; the loop runs unpaced, so the time is the wall's
+    assert 0 < row["hold_s"] < 300 * 0.02
+    assert row["temp_start_c"] == 31.0 and row["temp_end_c"] == 34.0
+    held = [t[tm.GRIPPER_LOAD] for t in tel]  # what the sidecar got, tick by tick
+    assert row["load_peak"] == pytest.approx(max(held))
+    assert row["load_mean"] == pytest.approx(np.mean(held))
+    current = [t[tm.GRIPPER_CURRENT] for t in tel]
+    assert row["current_mean_a"] == pytest.approx(np.nanmean(current))
+    assert row["bus_faults"] == 0.0
+
+
+def test_a_session_without_a_hold_says_so_and_a_missing_folder_is_a_clear_error(tmp_path, capsys):
+    from lerobot_dsgrasp.audit.holding import summarize
+
+    robot = SO101DsgraspSim(SO101DsgraspSimConfig(telemetry_dir=str(tmp_path / "telemetry")))
+    robot.connect()
+    ticks(robot, 30, 36.0)  # open the whole session
+    robot.disconnect()
+    (row,) = summarize(tmp_path / "telemetry")
+    assert "no request at or below 5" in row["note"]
+    assert cli.main([f"--sessions={tmp_path / 'nothing'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("dsgrasp-holding-load: error: sessions=") and "no telemetry" in err

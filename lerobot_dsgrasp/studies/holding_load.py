@@ -54,6 +54,12 @@ class HoldingLoadConfig:
     seed: int = 0  # the effort noise of the dsgrasp runs
     quick: bool = False  # two objects (40 mm at 2000 and 10000 N/m), 2 s hold: the tests' form
     progress: bool = True
+    # Summarise recorded telemetry sessions instead of simulating (a real arm's
+    # --robot.telemetry_dir; docs/hardware.md, "Holding load on a real arm"): the hold is where
+    # the gripper request is at or below closed_below, from settle_s after it first is.
+    sessions: str | None = None
+    closed_below: float = 5.0
+    settle_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("diameters_mm", "stiffnesses_n_per_m", "grippers"):
@@ -70,6 +76,8 @@ class HoldingLoadConfig:
         require_in_range("hold_s", self.hold_s, 0.1, 600.0, "s", False)
         require_in_range("epsilon_pct", self.epsilon_pct, 0.1, 10.0, "%", False)
         require_choice("effort_preset", self.effort_preset, tuple(PRESETS))
+        require_in_range("closed_below", self.closed_below, 0.0, 100.0, "gripper units", False)
+        require_in_range("settle_s", self.settle_s, 0.0, 3600.0, "s", False)
 
     def objects(self) -> list[tuple[float, float]]:
         if self.quick:
