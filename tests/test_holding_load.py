@@ -46,6 +46,16 @@ class NoTemperatureBus(FakeFeetechBus):
         return super().sync_read(data_name, motors, **kwargs)
 
 
+class DeadTemperatureBus(FakeFeetechBus):
+    """A bus that wraps the missing register's error in a ConnectionError (lerobot 0.7 wraps
+    rustypot's RuntimeError so): every Present_Temperature read fails."""
+
+    def sync_read(self, data_name, motors=None, **kwargs):
+        if data_name == "Present_Temperature":
+            raise ConnectionError("Failed to sync read 'Present_Temperature'")
+        return super().sync_read(data_name, motors, **kwargs)
+
+
 def real_robot(tmp_path, fake):
     injector = FaultInjector(fake)
     with mock.patch(BUS) as bus_cls:
@@ -220,3 +230,12 @@ def test_a_session_without_a_hold_says_so_and_a_missing_folder_is_a_clear_error(
     assert cli.main([f"--sessions={tmp_path / 'nothing'}"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("dsgrasp-holding-load: error: sessions=") and "no telemetry" in err
+
+
+def test_a_register_that_never_answers_at_connect_is_dropped_not_a_fault_every_second(tmp_path):
+    robot, _ = real_robot(tmp_path, DeadTemperatureBus(gripper=ScriptedGripper()))
+    assert robot.holding.offered == ("Present_Current",)
+    ticks(robot, 2 * TEMPERATURE_PERIOD_TICKS, 40.0)
+    assert robot.guard.n_faults == 0
+    assert tm.GRIPPER_TEMPERATURE not in robot.telemetry
+    robot.disconnect()

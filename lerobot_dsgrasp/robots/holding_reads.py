@@ -15,9 +15,11 @@ Present_Temperature every TEMPERATURE_PERIOD_TICKS (once a second): one extra ro
 
 Registers are read through the bus's public `sync_read(name, "gripper", num_retry=...)`, as
 BusGuard reads Present_Load (lerobot 0.6's FeetechMotorsBus and 0.7's SerialMotorsBus both
-take the register by name). At connect each register is read once: a bus that does not offer
-it (the simulated bus has no temperature, a servo model without the register raises a
-KeyError or the like) drops its key for the session, so the sidecar's columns stay fixed.
+take the register by name). At connect each register is read (up to PROBE_ATTEMPTS times): a
+bus that does not offer it (the simulated bus has no temperature; a servo model without the
+register raises a KeyError or the like, or, where the bus wraps that in a ConnectionError as
+lerobot 0.7 wraps rustypot's RuntimeErrors, fails every attempt) drops its key for the
+session, so the sidecar's columns stay fixed and a missing register never becomes a fault.
 After that a failed or implausible read is a bus fault of its tick like any other
 (`BusGuard.record`): counted, and the tick writes no closing gripper goal.
 """
@@ -36,6 +38,7 @@ logger = logging.getLogger(__name__)
 
 CURRENT_PERIOD_TICKS = 10
 TEMPERATURE_PERIOD_TICKS = 50
+PROBE_ATTEMPTS = 3
 CURRENT_UNIT_A = 0.0065  # Present_Current counts 6.5 mA (STS3215)
 # register -> (telemetry key, scale to the key's unit, plausible raw range)
 REGISTERS = {
@@ -68,20 +71,34 @@ class HoldingReads:
         self.n_reads = 0  # extra round trips made (the probe's included)
 
     def probe(self) -> None:
-        """Read each scheduled register once (at connect): keep those the bus offers."""
+        """Read each scheduled register at connect: keep those the bus answers."""
         offered = []
         for register in self.schedule:
-            try:
-                raw = self._sync_read(register)
-            except PORT_ERRORS as e:  # offered, the read failed: NaN until a good one
-                logger.warning("gripper %s not read at connect: %s", register, e)
-                offered.append(register)
+            raw = failed = None
+            for _ in range(PROBE_ATTEMPTS):
+                try:
+                    raw = self._sync_read(register)
+                    failed = None
+                    break
+                except PORT_ERRORS as e:
+                    failed = e
+                except Exception as e:  # the bus does not know the register
+                    failed = e
+                    break
+            if isinstance(failed, PORT_ERRORS):
+                logger.warning(
+                    "gripper %s did not answer in %d reads at connect (%s): no %s this session",
+                    register,
+                    PROBE_ATTEMPTS,
+                    failed,
+                    REGISTERS[register][0],
+                )
                 continue
-            except Exception as e:  # the bus does not know the register
+            if failed is not None:
                 logger.info(
                     "gripper %s is not offered by this bus (%s): no %s",
                     register,
-                    type(e).__name__,
+                    type(failed).__name__,
                     REGISTERS[register][0],
                 )
                 continue
