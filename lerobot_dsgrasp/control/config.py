@@ -15,6 +15,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from .approach import SERVO_ACCEL_MM_S2, FastApproach
 from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
 from .detector_config import (
@@ -78,6 +79,12 @@ class ControllerConfig:
     # 2, the drift the certificate's fault streams admit (noise averages out over the push's
     # windows, a drift does not; docs/method.md section 4)
     push_drift_sigmas: float = 2.0
+    # budget law: the fast free-space approach (docs/method.md section 5): before any
+    # threshold crossing the goal travels at up to this speed while no declared object can be
+    # touched, and brakes at approach_accel to v_close before the widest one. None: v_close
+    # all the way (the paper's approach; the paper's law and the baselines always use it).
+    v_approach_mm_s: float | None = 40.0
+    approach_accel_mm_s2: float = 1000.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")
@@ -152,6 +159,16 @@ class ControllerConfig:
         if self.v_push_mm_s is not None:
             require_in_range("v_push_mm_s", self.v_push_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
         require_in_range("push_drift_sigmas", self.push_drift_sigmas, 0.0, 10.0, "sigma", False)
+        if self.v_approach_mm_s is not None:
+            require_in_range(
+                "v_approach_mm_s", self.v_approach_mm_s, self.v_close_mm_s, MAX_SPEED_MM_S,
+                f"mm/s, from v_close_mm_s ({self.v_close_mm_s:g}); {SPEED_WHY}", False,
+            )  # fmt: skip
+        require_in_range(
+            "approach_accel_mm_s2", self.approach_accel_mm_s2, 0.0, SERVO_ACCEL_MM_S2,
+            "mm/s^2; the STS3215 as LeRobot sets it brakes the jaw at about that, a plan that "
+            "brakes harder leaves the jaw running past its goal",
+        )  # fmt: skip
         require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
         require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
         require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
@@ -284,6 +301,23 @@ class ControllerConfig:
             )
         )
 
+    def fast_approach(self, certificate: Certificate) -> FastApproach | None:
+        """The budget law's fast free-space approach (None: v_close all the way)."""
+        if self.v_approach_mm_s is None or self.v_approach_mm_s <= self.v_close_mm_s:
+            return None
+        widest = self.diameter_m if self.diameter_m is not None else self.max_diameter_mm * 1e-3
+        return FastApproach.plan(
+            v_fast=self.v_approach_mm_s * 1e-3,
+            v_close=self.v_close_mm_s * 1e-3,
+            accel=self.approach_accel_mm_s2 * 1e-3,
+            widest_m=widest,
+            tolerance_m=self.net_tolerance_m,
+            lag_m=certificate.lag_m,
+            control_period_s=self.control_period_s,
+            noise_force_n=self.detector.noise_sigma / self.alpha,
+            k_min=self.k_min_n_per_m,
+        )
+
     def _check_threshold_clears_the_moving_level(self) -> None:
         """With the baseline at rest, the effort while closing free sits free_closing_offset
         above it: a threshold closer than 3.3 sigma to that level latches on noise in the air
@@ -335,6 +369,7 @@ class ControllerConfig:
                 hold_window_ticks=self.hold_window_ticks,
                 hold_window_z=self.hold_window_z,
                 guard=self.guard(certificate) if budget else None,
+                approach=self.fast_approach(certificate) if budget else None,
                 **common,
             )
         f_th_effort = 0.0 if self.method == "fixed_low" else self.f_th_effort
@@ -354,6 +389,7 @@ class ControllerConfig:
             hold_law="paper",
             v_close_mm_s=5.0,
             v_persist_mm_s=None,
+            v_approach_mm_s=None,
             detector=DetectorConfig(baseline="mean"),
             allow_below_floor=overrides.pop("allow_below_floor", False),
         )

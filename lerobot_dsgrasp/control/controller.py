@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+from .approach import FastApproach, FastApproachPhase
 from .detector import ContactDetector
 from .estimate import force_proxy, strain_estimate
 from .fault_detail import fault_detail
@@ -54,7 +55,7 @@ MIN_MIRROR_TICKS = 3
 _GAP_WINDOW = 3
 
 
-class GraspController(PushPhase):
+class GraspController(PushPhase, FastApproachPhase):
     """Base class; subclasses implement `_law()` returning the closing velocity (m/s)."""
 
     def __init__(
@@ -71,6 +72,7 @@ class GraspController(PushPhase):
         close_during_warmup: bool = True,
         reference_diameter_m: float | None = None,
         guard: CloseGuard | None = None,
+        approach: FastApproach | None = None,
     ):
         self.spec = spec
         self.detector = detector
@@ -99,6 +101,7 @@ class GraspController(PushPhase):
                 "min_diameter_m", reference_diameter_m, "m"
             )
         self.guard = guard
+        self.approach = approach  # the fast free-space approach (control/approach.py), or None
         self.state = GraspState()
         self.reset()
 
@@ -119,6 +122,7 @@ class GraspController(PushPhase):
         self._push_drops = 0  # pushes of this close that ended with their level falling away
         self._wide_dwell = 0  # ticks a wide approach has stood still (control/push.py)
         self._wide_spent = False  # a wide approach's bound ran out: PUSH_FORCE
+        self._cross_gap: float | None = None  # goal gap at the last crossing (control/approach.py)
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -352,10 +356,15 @@ class GraspController(PushPhase):
         a push whose level fell away, the slow speed (v_push without one) until the next latch
         or until the level reads no force at all: a level that fell under the threshold may be
         an offset, not a lost object, and the latch it delays must not come after a fast
-        approach. With the jaw wide the push's bound may let it faster (`_wide_speed`)."""
+        approach. With the jaw wide the push's bound may let it faster (`_wide_speed`).
+        Until a push has begun, the fast approach (if any) plans the speed before the first
+        crossing and after one in free space shown to be noise (control/approach.py)."""
         if self._push_drops > 0 and not self.guard.reads_no_force():
             v = self.v_slow if self.v_slow is not None else self.guard.cfg.push_speed_m_s
             return self._wide_speed(v)
+        v = self._fast_speed()
+        if v is not None:
+            return v
         if self.v_slow is not None and self.detector.crossed:
             return self._wide_speed(self.v_slow)
         return self.v_close

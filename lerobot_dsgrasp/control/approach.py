@@ -1,0 +1,121 @@
+"""The fast free-space approach of the budget law's close (docs/method.md section 5).
+
+While the goal is wider than every declared object could reach (the largest declared D, the
+net's tolerance, the certified lag and the servo's overshoot allowance: `slow_gap_m`) the jaw
+travels at up to v_fast; it accelerates and brakes at most `accel` per second, and brakes so
+that it is at v_close by the time its goal reaches `slow_gap_m`. From there on the close is
+the one the certified floor assumes (v_close to the first threshold crossing, the slow window
+to the latch). The detector runs throughout: a crossing during the fast part hands the speed
+to the slow window's logic (`GraspController._approach_speed`), so what is met there (an object
+larger than declared, off-centre, an obstacle) is met by the guard (a push, or an abort).
+
+Pure arithmetic on the goal gap: the goal is what the controller commands, and the jaw lags it
+while closing (the safe side); the servo's overshoot past a braking goal is in the margin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+# The STS3215's own limits as LeRobot configures it (Acceleration = Maximum_Acceleration = 254,
+# in units of 100 encoder steps/s^2, 4096 steps a turn; about 45 rpm unloaded) at the SO-101
+# jaw's 69 mm/rad: it brakes at about 2.7 m/s^2 and runs at about 325 mm/s. A plan that brakes
+# harder than the servo can would leave the jaw running past its goal.
+SERVO_ACCEL_MM_S2 = 2700.0
+# A crossing in free space is taken as noise once the goal has travelled, with no crossing
+# since, as far as raises a k_min object's force by this many noise sigmas (the rule that
+# derives the slow window's length in ticks, DetectorConfig.slow_window_ticks, in travel).
+QUIET_SIGMAS = 6.0
+# The jaw may run ahead of a goal that has just braked by up to this many control ticks of
+# the fast speed (a position servo that tracks a moving goal with a lag unwinds it when the
+# goal slows; Menagerie's STS3215 class lags kv / kp = 2.7 ms, a tenth of a 20 ms tick).
+SERVO_OVERSHOOT_TICKS = 1.0
+
+
+@dataclass(frozen=True)
+class FastApproach:
+    """The speed plan of the approach before the first threshold crossing (SI units)."""
+
+    v_fast: float  # m/s, the free-space speed
+    v_close: float  # m/s, the certified close speed it brakes to
+    accel: float  # m/s^2, the largest change of the goal's speed per second
+    slow_gap_m: float  # at or below this goal gap the approach is at v_close
+    control_period_s: float
+    quiet_travel_m: float  # travel without a crossing after which a free-space one was noise
+
+    @classmethod
+    def plan(
+        cls,
+        *,
+        v_fast: float,
+        v_close: float,
+        accel: float,
+        widest_m: float,
+        tolerance_m: float,
+        lag_m: float,
+        control_period_s: float,
+        noise_force_n: float,
+        k_min: float,
+    ) -> FastApproach:
+        """The plan for a close whose widest declared object is `widest_m` wide."""
+        overshoot = SERVO_OVERSHOOT_TICKS * v_fast * control_period_s
+        return cls(
+            v_fast=v_fast,
+            v_close=v_close,
+            accel=accel,
+            slow_gap_m=widest_m + tolerance_m + lag_m + overshoot,
+            control_period_s=control_period_s,
+            quiet_travel_m=QUIET_SIGMAS * noise_force_n / k_min,
+        )
+
+    def speed(self, goal_gap_m: float, last_command: float) -> float:
+        """This tick's speed at goal gap `goal_gap_m`, the last tick's command `last_command`.
+
+        Braking is planned in whole ticks of `accel * dt` each: at v_close + m a dt the goal
+        needs m v_close dt + a dt^2 m (m + 1) / 2 of room above `slow_gap_m` to get back to
+        v_close (this tick's travel included), so the largest m that room allows bounds the
+        speed, and after this tick's move the room left still allows m - 1 (a speed between
+        two steps is covered by the step above it). Never below v_close: the fast approach
+        only ever adds speed where no declared object can be touched.
+        """
+        v_close, dt = self.v_close, self.control_period_s
+        room = goal_gap_m - self.slow_gap_m
+        if room <= v_close * dt:
+            return v_close
+        step = self.accel * dt
+        # the largest m with m v_close dt + step dt m (m + 1) / 2 <= room
+        a, b = 0.5 * step * dt, (v_close + 0.5 * step) * dt
+        m = math.floor((-b + math.sqrt(b * b + 4.0 * a * room)) / (2.0 * a))
+        v = min(self.v_fast, v_close + m * step, max(last_command, v_close) + step)
+        return max(v, v_close)
+
+
+class FastApproachPhase:
+    """GraspController's fast approach: the plan's speed before the first crossing, and again
+    after a crossing in free space that the travel since has shown to be noise."""
+
+    def _fast_speed(self) -> float | None:
+        """This tick's fast-approach speed, or None where the close's own rules apply (no
+        plan, a push has begun, a crossing in progress or within reach of a declared object).
+
+        A crossing with the goal above `slow_gap_m` cannot be a declared object's contact; it
+        slows the close (the slow window, the wide approach's bound: a contact met there is
+        the guard's) until the goal has travelled `quiet_travel_m` with no crossing since, and
+        then the plan resumes, also below `slow_gap_m` until the next crossing, which the
+        detector sees as a first one (its run and quiet count start afresh). A crossing at or
+        below `slow_gap_m` leaves the detector's slow window in charge, as the certified
+        floor assumes."""
+        plan, s, det = self.approach, self.state, self.detector
+        if plan is None or s.push_tick is not None:
+            return None
+        if det.crossed:
+            if det.quiet == 0:  # a crossing this tick, either way, or a run going on
+                self._cross_gap = s.goal_gap_m
+                return None
+            cross = self._cross_gap
+            if cross is None or cross <= plan.slow_gap_m or det.quiet < det.n_persist:
+                return None
+            if cross - s.goal_gap_m < plan.quiet_travel_m:
+                return None
+        return plan.speed(s.goal_gap_m, s.command)
