@@ -81,9 +81,11 @@ class ControllerConfig:
     push_drift_sigmas: float = 2.0
     # budget law: the fast free-space approach (docs/method.md section 5): before any
     # threshold crossing the goal travels at up to this speed while no declared object can be
-    # touched, and brakes at approach_accel to v_close before the widest one. None: v_close
-    # all the way (the paper's approach; the paper's law and the baselines always use it).
-    v_approach_mm_s: float | None = 40.0
+    # touched, and brakes at approach_accel to v_close before the widest one. None (default):
+    # v_close all the way, as the paper (its law and the baselines always do). A contact met
+    # during the fast part is the guard's (it aborts) after an impact that can exceed
+    # epsilon: docs/method.md section 5 gives the speed at which it cannot.
+    v_approach_mm_s: float | None = None
     approach_accel_mm_s2: float = 1000.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
