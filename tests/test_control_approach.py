@@ -12,6 +12,7 @@ import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.approach import SERVO_ACCEL_MM_S2
+from lerobot_dsgrasp.control.certificate import normal_isf
 from lerobot_dsgrasp.control.faults import FaultCode
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 
@@ -20,7 +21,10 @@ ALPHA, SIGMA = 0.025, 0.003  # the paper's sensor
 
 
 def cfg(**kw) -> ControllerConfig:
-    base = dict(epsilon_pct=1.4, diameter_mm=35.0, v_approach_mm_s=40.0, timeout_ticks=3000)
+    base = dict(
+        epsilon_pct=1.4, diameter_mm=35.0, v_approach_mm_s=40.0, approach_impact_cap=False,
+        timeout_ticks=3000,
+    )  # fmt: skip
     base.update(kw)
     return ControllerConfig(**base)
 
@@ -132,15 +136,42 @@ def test_a_contact_during_the_fast_part_is_the_guards_and_never_held_past_epsilo
                 assert peak <= impact_bound(c, k, d, delay), (d, clearance, k, seed, peak)
 
 
+@pytest.mark.parametrize("eps_pct", [2.0, 3.0])
+def test_under_the_impact_cap_a_fast_part_contact_stays_below_epsilon(eps_pct):
+    c = cfg(epsilon_pct=eps_pct, approach_impact_cap=True)
+    plan = c.build().approach
+    det = c.detector
+    hit = (det.threshold + normal_isf(c.risk / 2) * 1.075 * det.noise_sigma) / c.alpha / 2000.0
+    top = plan.top_speed(c.epsilon)
+    assert top == pytest.approx((c.epsilon * 0.035 - hit - 0.2e-3 * DT) / DT, rel=1e-3)
+    assert top > 2.5 * 4e-3  # a real speed-up, not a disguised v_close
+    for d, clearance in FAST_CONTACTS:
+        for k in (2000.0, 6000.0):
+            for seed in range(4):
+                ctrl, peak, ticks = close(c, k=k, d=d, clearance=clearance, seed=seed)
+                assert ctrl.state.fault_code != FaultCode.NONE or ctrl.state.committed
+                assert peak <= c.epsilon, (d, clearance, k, seed, peak)
+                assert max(v for _, v, _ in ticks) <= top + 1e-12
+
+
+def test_at_the_floor_the_capped_approach_is_the_certified_close_tick_for_tick():
+    capped, off = cfg(approach_impact_cap=True), cfg(v_approach_mm_s=None)
+    assert capped.build().approach.top_speed(capped.epsilon) <= 4e-3
+    for seed in range(3):
+        a, b = close(capped, seed=seed), close(off, seed=seed)
+        assert a[2] == b[2] and a[1] == b[1]
+
+
 @pytest.mark.parametrize("delay", [0, 1])
-def test_at_the_impact_safe_speed_a_fast_part_contact_stays_below_epsilon(delay):
-    # docs/method.md section 5: (epsilon D_min - force / k_min) / ((1 + delay) dt)
+def test_at_the_impact_safe_speed_a_contact_read_a_tick_late_stays_below_epsilon(delay):
+    # docs/method.md section 5: (epsilon D_min - c_hit) / ((1 + delay) dt), here with the cap's
+    # c_hit rounded up to 4 sigma; the cap itself is stated for the certificate's sensor model
     base = cfg(epsilon_pct=3.0)
     det = base.detector
-    room = 0.03 * 0.035 - (det.threshold + 4.0 * det.noise_sigma) / base.alpha / 2000.0
+    room = 0.03 * 0.035 - (det.threshold + 4.5 * det.noise_sigma) / base.alpha / 2000.0
     v = room / ((1 + delay) * DT) * 1e3
     c = dataclasses.replace(base, v_approach_mm_s=v)
-    assert v > 4 * c.v_close_mm_s / (1 + delay)  # fast, not a disguised v_close
+    assert v > 4 * c.v_close_mm_s / (1 + delay)
     for d, clearance in FAST_CONTACTS:
         for seed in range(4):
             ctrl, peak, _ = close(c, d=d, clearance=clearance, seed=seed, delay=delay)

@@ -7,7 +7,23 @@ that it is at v_close by the time its goal reaches `slow_gap_m`. From there on t
 the one the certified floor assumes (v_close to the first threshold crossing, the slow window
 to the latch). The detector runs throughout: a crossing during the fast part hands the speed
 to the slow window's logic (`GraspController._approach_speed`), so what is met there (an object
-larger than declared, off-centre, an obstacle) is met by the guard (a push, or an abort).
+larger than declared, off-centre, held off the fixed pad by an obstacle) is met by the guard
+(a push, or an abort).
+
+What the guard cannot undo is the impact: the travel of the tick in which the contact force
+first clears the threshold. With the impact cap (the default) the free-space speed is at most
+the one at which that travel, on top of the compression the first crossing can need at the
+risk, strains an object of the smallest declared D at k_min no further than epsilon:
+
+    v_top = (epsilon D_min - c_hit) / ((1 + e) dt),
+    c_hit = (dI_th / alpha - offset + z(risk / 2) sqrt(sigma^2 + se^2) / alpha) / k_min
+            + lag + goal tick,
+
+so every contact the certificate covers at v_close stays covered (an object held off the fixed
+pad, larger than declared, or off-centre: its strain is the same compression over a D at least
+D_min). Without it the approach runs at v_fast wherever no declared object resting on the
+fixed pad can be touched, and a contact met there can be strained past epsilon before the
+guard aborts it.
 
 Pure arithmetic on the goal gap: the goal is what the controller commands, and the jaw lags it
 while closing (the safe side); the servo's overshoot past a braking goal is in the margin.
@@ -17,6 +33,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from .certificate import Certificate
 
 # The STS3215's own limits as LeRobot configures it (Acceleration = Maximum_Acceleration = 254,
 # in units of 100 encoder steps/s^2, 4096 steps a turn; about 45 rpm unloaded) at the SO-101
@@ -37,12 +55,17 @@ SERVO_OVERSHOOT_TICKS = 1.0
 class FastApproach:
     """The speed plan of the approach before the first threshold crossing (SI units)."""
 
-    v_fast: float  # m/s, the free-space speed
+    v_fast: float  # m/s, the free-space speed asked for
     v_close: float  # m/s, the certified close speed it brakes to
     accel: float  # m/s^2, the largest change of the goal's speed per second
     slow_gap_m: float  # at or below this goal gap the approach is at v_close
     control_period_s: float
     quiet_travel_m: float  # travel without a crossing after which a free-space one was noise
+    # the impact cap (None: none): the compression c_hit, the D it is strained over, and the
+    # true travel per commanded metre
+    hit_m: float | None = None
+    diameter_m: float = 0.0
+    travel_scale: float = 1.0
 
     @classmethod
     def plan(
@@ -53,23 +76,39 @@ class FastApproach:
         accel: float,
         widest_m: float,
         tolerance_m: float,
-        lag_m: float,
+        certificate: Certificate,
         control_period_s: float,
-        noise_force_n: float,
-        k_min: float,
+        z: float,
+        diameter_m: float,
+        impact_cap: bool = True,
     ) -> FastApproach:
-        """The plan for a close whose widest declared object is `widest_m` wide."""
+        """The plan for a close whose widest declared object is `widest_m` wide, on the
+        certificate's latch model (z = z(risk / 2)), the smallest declared D `diameter_m`."""
+        model, lag_m = certificate.model, certificate.lag_m
         overshoot = SERVO_OVERSHOOT_TICKS * v_fast * control_period_s
+        noise = z * math.hypot(model.sigma_n, model.baseline_se_n)
+        hit = max(0.0, model.threshold_n - model.offset_n + noise) / model.k
+        hit += lag_m + certificate.goal_resolution_m
         return cls(
             v_fast=v_fast,
             v_close=v_close,
             accel=accel,
             slow_gap_m=widest_m + tolerance_m + lag_m + overshoot,
             control_period_s=control_period_s,
-            quiet_travel_m=QUIET_SIGMAS * noise_force_n / k_min,
+            quiet_travel_m=QUIET_SIGMAS * model.sigma_n / model.k,
+            hit_m=hit if impact_cap else None,
+            diameter_m=diameter_m,
+            travel_scale=model.travel_scale,
         )
 
-    def speed(self, goal_gap_m: float, last_command: float) -> float:
+    def top_speed(self, epsilon: float) -> float:
+        """The free-space speed at this epsilon: v_fast, or less under the impact cap."""
+        if self.hit_m is None:
+            return self.v_fast
+        room = epsilon * self.diameter_m - self.hit_m
+        return min(self.v_fast, max(0.0, room) / (self.travel_scale * self.control_period_s))
+
+    def speed(self, goal_gap_m: float, last_command: float, epsilon: float) -> float:
         """This tick's speed at goal gap `goal_gap_m`, the last tick's command `last_command`.
 
         Braking is planned in whole ticks of `accel * dt` each: at v_close + m a dt the goal
@@ -81,13 +120,14 @@ class FastApproach:
         """
         v_close, dt = self.v_close, self.control_period_s
         room = goal_gap_m - self.slow_gap_m
-        if room <= v_close * dt:
+        top = self.top_speed(epsilon)
+        if room <= v_close * dt or top <= v_close:
             return v_close
         step = self.accel * dt
         # the largest m with m v_close dt + step dt m (m + 1) / 2 <= room
         a, b = 0.5 * step * dt, (v_close + 0.5 * step) * dt
         m = math.floor((-b + math.sqrt(b * b + 4.0 * a * room)) / (2.0 * a))
-        v = min(self.v_fast, v_close + m * step, max(last_command, v_close) + step)
+        v = min(top, v_close + m * step, max(last_command, v_close) + step)
         return max(v, v_close)
 
 
@@ -107,8 +147,8 @@ class FastApproachPhase:
         below `slow_gap_m` leaves the detector's slow window in charge, as the certified
         floor assumes."""
         plan, s, det = self.approach, self.state, self.detector
-        if plan is None or s.push_tick is not None:
-            return None
+        if plan is None or s.push_tick is not None or plan.top_speed(s.epsilon) <= plan.v_close:
+            return None  # no fast part at this epsilon: the close as before, tick for tick
         if det.crossed:
             if det.quiet == 0:  # a crossing this tick, either way, or a run going on
                 self._cross_gap = s.goal_gap_m
@@ -118,4 +158,4 @@ class FastApproachPhase:
                 return None
             if cross - s.goal_gap_m < plan.quiet_travel_m:
                 return None
-        return plan.speed(s.goal_gap_m, s.command)
+        return plan.speed(s.goal_gap_m, s.command, s.epsilon)

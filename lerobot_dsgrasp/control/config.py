@@ -79,14 +79,13 @@ class ControllerConfig:
     # 2, the drift the certificate's fault streams admit (noise averages out over the push's
     # windows, a drift does not; docs/method.md section 4)
     push_drift_sigmas: float = 2.0
-    # budget law: the fast free-space approach (docs/method.md section 5): before any
-    # threshold crossing the goal travels at up to this speed while no declared object can be
-    # touched, and brakes at approach_accel to v_close before the widest one. None (default):
-    # v_close all the way, as the paper (its law and the baselines always do). A contact met
-    # during the fast part is the guard's (it aborts) after an impact that can exceed
-    # epsilon: docs/method.md section 5 gives the speed at which it cannot.
+    # budget law: the fast free-space approach (docs/method.md section 5): before a crossing,
+    # this speed where no declared object can be touched, braking at approach_accel to v_close
+    # before the widest. None: v_close all the way, as the paper (its law, the baselines). The
+    # impact cap keeps it where a contact met at it cannot strain past epsilon; False: no cap.
     v_approach_mm_s: float | None = None
     approach_accel_mm_s2: float = 1000.0
+    approach_impact_cap: bool = True
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")
@@ -314,10 +313,11 @@ class ControllerConfig:
             accel=self.approach_accel_mm_s2 * 1e-3,
             widest_m=widest,
             tolerance_m=self.net_tolerance_m,
-            lag_m=certificate.lag_m,
+            certificate=certificate,
             control_period_s=self.control_period_s,
-            noise_force_n=self.detector.noise_sigma / self.alpha,
-            k_min=self.k_min_n_per_m,
+            z=normal_isf(self.risk / 2.0),
+            diameter_m=self.reference_diameter_m,
+            impact_cap=self.approach_impact_cap,
         )
 
     def _check_threshold_clears_the_moving_level(self) -> None:

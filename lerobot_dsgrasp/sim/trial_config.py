@@ -88,6 +88,7 @@ class TrialConfig:
     push_drift_sigmas: float | None = None
     # the budget law's fast free-space approach (control.v_approach_mm_s); None: off
     v_approach_mm_s: float | None = None
+    approach_impact_cap: bool = True  # control.approach_impact_cap
     # hold_law paper only: hold this many warm-up noise sigmas below epsilon
     noise_margin_sigma: float = 0.0
 
@@ -269,7 +270,7 @@ _CONTROLLER_FIELDS = (
     "told_sigma_factor", "method", "epsilon_pct", "k_min_n_per_m", "k_max_n_per_m", "baseline",
     "hold_law", "risk", "v_close_mm_s", "v_persist_mm_s", "f_th_effort", "timeout_ticks",
     "allow_below_floor", "noise_margin_sigma", "push_through", "push_drift_sigmas",
-    "v_approach_mm_s",
+    "v_approach_mm_s", "approach_impact_cap",
 )  # fmt: skip
 
 
@@ -293,6 +294,7 @@ def _controller_config(
         overrides["push_drift_sigmas"] = cfg.push_drift_sigmas
     if cfg.v_approach_mm_s is not None:
         overrides["v_approach_mm_s"] = cfg.v_approach_mm_s
+        overrides["approach_impact_cap"] = cfg.approach_impact_cap
     alpha, threshold, sigma = preset.alpha, preset.threshold, preset.sigma
     if cfg.told_alpha_factor != 1.0:
         alpha = alpha * cfg.told_alpha_factor
