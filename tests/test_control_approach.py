@@ -211,3 +211,18 @@ def test_from_30_mm_of_free_travel_at_the_corner_every_close_commits_below_epsil
         ctrl, peak, _ = close(c, seed=seed)
         assert ctrl.state.committed and not ctrl.state.timed_out, seed
         assert peak <= c.epsilon, (seed, peak)
+
+
+def test_the_plan_accelerates_from_the_speed_the_robot_applied():
+    c = cfg()
+    ctrl = c.build()
+    p = HookeanPlant(k=2000.0, diameter_m=0.035, alpha=ALPHA, sigma=SIGMA, gap0_m=0.065, seed=1)
+    step = c.approach_accel_mm_s2 * 1e-3 * DT
+    for _ in range(20):  # past the warm-up, up to speed
+        gap, effort = p.read()
+        v = ctrl.step(gap, effort)
+        p.advance(v)
+    assert v == pytest.approx(0.04)
+    ctrl.goal_held_back(v * DT)  # the robot applied none of it (a request that held still)
+    gap, effort = p.read()
+    assert ctrl.step(gap, effort) == pytest.approx(c.v_close_mm_s * 1e-3 + step)

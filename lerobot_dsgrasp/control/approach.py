@@ -158,4 +158,7 @@ class FastApproachPhase:
                 return None
             if cross - s.goal_gap_m < plan.quiet_travel_m:
                 return None
-        return plan.speed(s.goal_gap_m, s.command, s.epsilon)
+        # the speed the goal last moved at: the command, less what the robot held back of it
+        applied = s.command - self._held_m / plan.control_period_s
+        self._held_m = 0.0
+        return plan.speed(s.goal_gap_m, applied, s.epsilon)

@@ -123,6 +123,7 @@ class GraspController(PushPhase, FastApproachPhase):
         self._wide_dwell = 0  # ticks a wide approach has stood still (control/push.py)
         self._wide_spent = False  # a wide approach's bound ran out: PUSH_FORCE
         self._cross_gap: float | None = None  # goal gap at the last crossing (control/approach.py)
+        self._held_m = 0.0  # closing the robot held back of the last command (goal_held_back)
         if self.guard is not None:
             self.guard.reset(self.spec.epsilon)
         self._on_reset()
@@ -342,6 +343,7 @@ class GraspController(PushPhase, FastApproachPhase):
         s = self.state
         if by_m > 0.0 and s.goal_gap_m is not None:
             s.goal_gap_m += by_m
+            self._held_m = by_m  # the fast approach accelerates from the speed applied
             commanded = s.command * self.control_period_s
             if not s.committed and commanded > 0.0 and by_m >= commanded * (1 - 1e-9):
                 # nothing of this tick's close reached the jaw: it was not a closing tick
