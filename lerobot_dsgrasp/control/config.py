@@ -81,8 +81,8 @@ class ControllerConfig:
     push_drift_sigmas: float = 2.0
     # budget law: the fast free-space approach (docs/method.md section 5): before a crossing,
     # this speed where no declared object can be touched, braking at approach_accel to v_close
-    # before the widest. None: v_close all the way, as the paper (its law, the baselines). The
-    # impact cap keeps it where a contact met at it cannot strain past epsilon; False: no cap.
+    # before the widest. None: v_close all the way (the paper's law and the baselines always
+    # do). The impact cap keeps it where a contact met at it cannot strain past epsilon.
     v_approach_mm_s: float | None = None
     approach_accel_mm_s2: float = 1000.0
     approach_impact_cap: bool = True
