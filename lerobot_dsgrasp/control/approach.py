@@ -139,7 +139,8 @@ class FastApproachPhase:
         """This tick's fast-approach speed, or None where the close's own rules apply (no
         plan, a push has begun, a crossing in progress or within reach of a declared object).
 
-        A crossing with the goal above `slow_gap_m` cannot be a declared object's contact; it
+        A crossing with the goal above `slow_gap_m` cannot be a declared object resting on the
+        fixed pad (one held off it goes on rising as the jaw closes); it
         slows the close (the slow window, the wide approach's bound: a contact met there is
         the guard's) until the goal has travelled `quiet_travel_m` with no crossing since, and
         then the plan resumes, also below `slow_gap_m` until the next crossing, which the
