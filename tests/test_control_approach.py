@@ -226,3 +226,17 @@ def test_the_plan_accelerates_from_the_speed_the_robot_applied():
     ctrl.goal_held_back(v * DT)  # the robot applied none of it (a request that held still)
     gap, effort = p.read()
     assert ctrl.step(gap, effort) == pytest.approx(c.v_close_mm_s * 1e-3 + step)
+
+
+@pytest.mark.parametrize(("eps_pct", "cap"), [(1.4, False), (3.0, True)])
+def test_an_object_pushed_across_the_table_during_the_fast_part_stays_below_epsilon(eps_pct, cap):
+    # the moving pad meets the object 12 mm off the fixed pad; the table's friction resists
+    # below the contact threshold (it flickers about it and the fast plan resumes between its
+    # crossings) or above it (a wide latch: the push, section 4)
+    c = cfg(epsilon_pct=eps_pct, approach_impact_cap=cap)
+    for push in (0.2, 0.6):
+        for seed in range(4):
+            ctrl, peak, _ = close(c, clearance=0.012, push=push, seed=seed)
+            s = ctrl.state
+            assert s.committed or s.fault_code == FaultCode.PUSH_FORCE, (push, seed)
+            assert peak <= c.epsilon, (push, seed, peak)
