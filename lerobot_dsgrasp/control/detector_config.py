@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .detector import BASELINES, ContactDetector
-from .guard import stuck_ticks_for
+from .frozen import stuck_ticks_for
 from .stiffness_fit import StiffnessFit
 from .validation import (
     check_finite,
@@ -44,7 +44,9 @@ class DetectorConfig:
     # Free-closing level minus the rest level (signed; hardware, baseline at rest): a reading
     # below rest while closing delays the latch by that much force.
     free_closing_offset: float = 0.0
-    # Resolution of the reading (1 for Feetech load units; 0 = continuous): sets stuck_ticks.
+    # Resolution of the reading (1 for Feetech load units; 0 = continuous): sets stuck_ticks
+    # (control/frozen.py: a live quantised reading repeats by chance, the more the smaller
+    # its noise against the quantum).
     effort_quantum: float = 0.0
     # Exact repeats of the effort that mean a frozen sensor; None: derived from noise_sigma
     # and effort_quantum for a false alarm below 1e-6 per tick.

@@ -30,10 +30,9 @@ from dataclasses import dataclass
 
 from .budget import StrainBudget, Travel, net_gap_m
 from .faults import FaultCode
+from .frozen import FALSE_ALARM
 from .gaussian import normal_isf
 
-# Per-tick false-alarm rate the stuck-sensor and spread checks are set for.
-FALSE_ALARM = 1e-6
 # Free-closing ticks averaged by the effort-sign check on the first moving ticks.
 SIGN_CHECK_TICKS = 5
 # A push's bound is the smallest of its windows' bounds: push_window ticks and 2, 4 and 8
@@ -43,19 +42,6 @@ PUSH_WINDOW_SCALES = (1, 2, 4, 8)
 # A push's level within this many of its standard errors of the baseline reads no force: it
 # ends the push, and after a push ended it lets the approach speed up again.
 RELEASE_Z = 2.0
-
-
-def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
-    """Exact repeats that betray a frozen reading at FALSE_ALARM per tick.
-
-    Two successive readings of a steady signal with Gaussian noise sigma, quantised to
-    `quantum`, agree with probability about quantum / (2 sqrt(pi) sigma); a run of n equal
-    readings needs n - 1 agreements. An analogue reading (quantum 0) never repeats by chance.
-    """
-    if quantum <= 0.0:
-        return 3
-    p_equal = min(0.5, quantum / (2.0 * math.sqrt(math.pi) * noise_sigma))
-    return 1 + math.ceil(math.log(FALSE_ALARM) / math.log(p_equal))
 
 
 def spread_limit_factor(n_warm: int) -> float:
