@@ -30,6 +30,7 @@ from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
+from .tracking import LAG_SPANS, TrackingConfig, TrackingCue
 from .validation import (
     check_finite,
     check_types,
@@ -100,6 +101,9 @@ class ControllerConfig:
     goal_resolution_mm: float = 0.0
     net_tolerance_mm: float | None = None
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
+    # budget law: the servo's position tracking as a contact cue that does not read the
+    # effort (control/tracking.py); off unless tracking.gain_per_tick is set
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
     def __post_init__(self) -> None:
         check_types(self, ControllerConfig)
@@ -171,6 +175,12 @@ class ControllerConfig:
         require_optional(
             require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
         )
+        if self.tracking.gain_per_tick is not None and self.goal_resolution_mm <= 0.0:
+            raise ValueError(
+                f"tracking.gain_per_tick={self.tracking.gain_per_tick!r} is invalid with "
+                f"goal_resolution_mm={self.goal_resolution_mm!r}: the gain is per raw tick of "
+                "the servo, so goal_resolution_mm must give that tick (> 0, mm at the jaw)"
+            )
         check_finite(self, ControllerConfig)
 
     # -- conversions to the SI core ----------------------------------------------------------
@@ -281,8 +291,21 @@ class ControllerConfig:
                 z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
+                tracking=self._tracking_cue(certificate),
             )
         )
+
+    def _tracking_cue(self, certificate: Certificate) -> TrackingCue | None:
+        """The servo-tracking cue: it trips at the force a live reading latches by at k_min
+        with the certificate's confidence (k_min times the latch quantile)."""
+        t = self.tracking
+        if t.gain_per_tick is None:
+            return None
+        tick = self.goal_resolution_mm * 1e-3
+        free = t.free_lead_m(tick_m=tick, drive_offset=self.detector.free_closing_offset)
+        trip = self.k_min_n_per_m * certificate.latch_quantile_m
+        span = max(1, math.ceil(LAG_SPANS * t.lag_s / self.control_period_s))
+        return TrackingCue(t.gain_per_tick / tick / self.alpha, free, trip, t.lag_s, span)
 
     def _check_threshold_clears_the_moving_level(self) -> None:
         """With the baseline at rest, the effort while closing free sits free_closing_offset

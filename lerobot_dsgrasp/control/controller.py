@@ -296,6 +296,11 @@ class GraspController(PushPhase):
         if code is not None:
             return code
         if not s.latched:
+            if s.phase != Phase.PUSH and s.goal_gap_m is not None:
+                jaw = sorted(self._gaps)[len(self._gaps) // 2]  # one glitched gap moves nothing
+                code = guard.hidden_contact(jaw - s.goal_gap_m, s.command)
+                if code is not None:
+                    return code
             if not det.crossed:
                 code = guard.first_moving(rise)
                 if code is not None:

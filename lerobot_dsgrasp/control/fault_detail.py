@@ -43,6 +43,15 @@ def fault_detail(code: FaultCode, guard, state, detector) -> str:
             f"the baseline {detector.i0:.4g} is outside detector.rest_level="
             f"{c.rest_level:g} +- rest_allowance={c.rest_allowance:g}"
         )
+    if code == FaultCode.HIDDEN_CONTACT:
+        cue, lead, v = c.tracking, guard.lead_m, guard.lead_speed
+        free = cue.free_lead_m + v * cue.lag_s
+        return (
+            f"the jaw lagged its goal by {lead * mm:.2f} mm, {(lead - free) * mm:.2f} mm more "
+            f"than a free close's {free * mm:.2f} mm: {cue.force(lead, v):.2f} N through the "
+            f"servo's gain (the cue trips at {cue.trip_force_n:.2f} N), with no contact latch "
+            f"(the effort reads {state.f_hat:.2f} N): a contact the effort reading does not show"
+        )
     if code == FaultCode.STUCK_EFFORT:
         return f"the effort read {state.effort:.6g} {c.stuck_ticks} times in a row"
     return code.reason

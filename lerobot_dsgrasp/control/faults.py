@@ -25,6 +25,7 @@ class FaultCode(IntEnum):
     START_IN_CONTACT = 7  # the close started with the jaw at or inside the object's size
     REJECTED_SAMPLE = 8  # the sample was missing, NaN or infinite (held, never acted on)
     PUSH_FORCE = 9  # pushing the object used up epsilon with the jaw still wider than it
+    HIDDEN_CONTACT = 10  # the jaw lagged its goal by a force no latch has read (tracking cue)
 
     @property
     def reason(self) -> str:
@@ -46,6 +47,10 @@ _REASONS = {
     FaultCode.PUSH_FORCE: (
         "pushing the object used up epsilon with the jaw still wider than any declared object"
     ),
+    FaultCode.HIDDEN_CONTACT: (
+        "the jaw stopped following its goal with no contact latch: a contact the effort "
+        "reading does not show"
+    ),
 }
 
 # Codes that end a close before the latch (after the latch every code holds instead).
@@ -58,5 +63,6 @@ ABORTS = frozenset(
         FaultCode.BASELINE_LEVEL,
         FaultCode.LATCH_GAP,
         FaultCode.PUSH_FORCE,
+        FaultCode.HIDDEN_CONTACT,
     }
 )

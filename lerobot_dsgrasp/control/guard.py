@@ -32,6 +32,7 @@ from .budget import StrainBudget, Travel, net_gap_m
 from .faults import FaultCode
 from .frozen import FALSE_ALARM
 from .gaussian import normal_isf
+from .tracking import TrackingCue
 
 # Free-closing ticks averaged by the effort-sign check on the first moving ticks.
 SIGN_CHECK_TICKS = 5
@@ -93,6 +94,8 @@ class GuardConfig:
     # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
     # rest, where a moving jaw reads high instead
     rest_shift: float = 0.0
+    # the servo-tracking contact cue before the latch (control/tracking.py); None: off
+    tracking: TrackingCue | None = None
 
 
 class CloseGuard:
@@ -122,6 +125,10 @@ class CloseGuard:
         self._approach: deque[tuple[float, float]] = deque(maxlen=self._hist.maxlen)
         self._approach_level: tuple[float, float] | None = None
         self.approach_low = False  # this tick's sample read far below the approach's level
+        self.lead_m = self.lead_speed = 0.0  # the jaw's lag behind its goal, the goal's speed
+        self._speeds: deque[float] = deque(
+            maxlen=self.cfg.tracking.speed_ticks if self.cfg.tracking is not None else 1
+        )
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -168,6 +175,17 @@ class CloseGuard:
             if mean * math.copysign(1.0, b) < -0.5 * abs(b):
                 return FaultCode.EFFORT_SIGN
         return None
+
+    def hidden_contact(self, lead_m: float, speed_m_s: float) -> FaultCode | None:
+        """Before the latch: the jaw lags its goal by a force a live reading latches by
+        (control/tracking.py); `lead_m` is the jaw gap less the goal gap, `speed_m_s` the
+        goal's closing speed over the last tick."""
+        cue = self.cfg.tracking
+        if cue is None:
+            return None
+        self._speeds.append(max(0.0, speed_m_s))
+        self.lead_m, self.lead_speed = lead_m, max(self._speeds)
+        return FaultCode.HIDDEN_CONTACT if cue.trips(lead_m, self.lead_speed) else None
 
     def latch_gap(self, x_c: float) -> FaultCode | None:
         c = self.cfg

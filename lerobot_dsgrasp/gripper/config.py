@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
+from lerobot_dsgrasp.control.tracking import FEETECH_GAIN_PER_TICK, TrackingConfig
 from lerobot_dsgrasp.control.validation import (
     check_finite,
     check_types,
@@ -46,6 +47,9 @@ def hardware_control_defaults() -> ControllerConfig:
         jaw_slope_error=0.1,
         # One raw tick of the STS3215 (1.534 mrad) at 69 mm/rad: the goal's resolution.
         goal_resolution_mm=0.11,
+        # The servo's P loop (LeRobot writes P = 16: 4 duty units per raw tick of error): its
+        # position tracking is a contact cue that does not read Present_Load.
+        tracking=TrackingConfig(gain_per_tick=FEETECH_GAIN_PER_TICK),
     )
 
 
