@@ -49,16 +49,16 @@ class ServoPlant:
     gap0_m: float | None = None
     seed: int = 0
     x: float = field(init=False)  # true gap, m
-    _rng: np.random.Generator = field(init=False, repr=False)
+    rng: np.random.Generator = field(init=False, repr=False)
+    duty: float = field(init=False, default=0.0)  # the servo's duty at the last substep
 
     def __post_init__(self) -> None:
         self.x = self.diameter_m + 2e-3 if self.gap0_m is None else self.gap0_m
-        self._rng = np.random.default_rng(self.seed)
+        self.rng = np.random.default_rng(self.seed)
         self._true_tick = self.tick_m * (1.0 + self.slope_error)
         self._goal_raw = self._enc()  # the servo starts at rest on its goal
         self._goal_m = self.gap_reading()  # the controller's goal, in its metres
         self._moving = False
-        self._duty = 0.0
 
     def _enc(self) -> int:
         return round(self.x / self._true_tick)
@@ -79,8 +79,8 @@ class ServoPlant:
         return self.compression_m / self.diameter_m
 
     def read(self) -> tuple[float, float]:
-        noise = self._rng.normal(0.0, self.sigma) if self.sigma > 0 else 0.0
-        effort = self.rest_level + self._duty + noise
+        noise = self.rng.normal(0.0, self.sigma) if self.sigma > 0 else 0.0
+        effort = self.rest_level + self.duty + noise
         if self.quantum > 0:
             effort = self.quantum * round(effort / self.quantum)
         return self.gap_reading(), effort
@@ -94,7 +94,7 @@ class ServoPlant:
         for _ in range(self.substeps):
             err = self._enc() - self._goal_raw  # > 0: the goal is more closed than the jaw
             duty = max(-self.duty_limit, min(self.duty_limit, self.gain_per_tick * err))
-            self._duty = duty
+            self.duty = duty
             drive = duty / self.alpha - self.force  # closing force on the jaw, N
             if not self._moving and abs(drive) <= self.stiction * f_k:
                 continue
