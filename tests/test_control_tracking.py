@@ -89,7 +89,11 @@ PLANTS = [
 ]
 
 
-@pytest.mark.parametrize("plant", PLANTS, ids=lambda p: ",".join(f"{k}={v:g}" for k, v in p.items()))
+def _ids(p):
+    return ",".join(f"{k}={v:g}" for k, v in p.items())
+
+
+@pytest.mark.parametrize("plant", PLANTS, ids=_ids)
 def test_no_false_trip_on_a_free_close_or_a_live_one(plant):
     c = hw()
     eps = c.epsilon_pct / 100

@@ -30,7 +30,7 @@ from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
-from .tracking import LAG_SPANS, TrackingConfig, TrackingCue
+from .tracking import TrackingConfig
 from .validation import (
     check_finite,
     check_types,
@@ -54,6 +54,9 @@ class ControllerConfig:
     epsilon_pct: float = 1.5
     # float, or "auto": take D from the jaw gap at the contact latch (see GraspSpec)
     diameter_mm: float | str = 40.0
+    # fixed-D mode: the object is D +- this (produce is not measured to 0.1 mm); the floor,
+    # the budget, r_hat and the net take D - tolerance, the latch-gap check D + tolerance
+    diameter_tolerance_mm: float = 1.0
     min_diameter_mm: float = 35.0  # smallest object expected (floor check in auto mode)
     max_diameter_mm: float = 45.0  # largest object expected (latch-gap check in auto mode)
     k_min_n_per_m: float = 2000.0
@@ -122,6 +125,12 @@ class ControllerConfig:
                 self.diameter_mm = AUTO
         if self.diameter_mm != AUTO:
             require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
+        if self.diameter_mm != AUTO:
+            require_in_range(
+                "diameter_tolerance_mm", self.diameter_tolerance_mm, 0.0,
+                0.5 * self.diameter_mm, f"mm, at most half of diameter_mm={self.diameter_mm:g}",
+                False,
+            )  # fmt: skip
         require_in_range("min_diameter_mm", self.min_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         require_in_range("max_diameter_mm", self.max_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         if self.max_diameter_mm < self.min_diameter_mm:
@@ -190,12 +199,26 @@ class ControllerConfig:
 
     @property
     def diameter_m(self) -> float | None:
+        """The declared D (fixed-D mode), None in auto mode."""
         return None if self.diameter_mm == AUTO else self.diameter_mm * 1e-3
 
     @property
-    def reference_diameter_m(self) -> float:
-        """D in fixed-D mode; the smallest declared D in auto mode (the binding corner)."""
+    def smallest_diameter_m(self) -> float | None:
+        """Fixed-D mode: D less its tolerance, the size everything certified is stated at."""
         d = self.diameter_m
+        return None if d is None else d - self.diameter_tolerance_mm * 1e-3
+
+    @property
+    def largest_diameter_m(self) -> float:
+        """D plus its tolerance (fixed-D mode), max_diameter_mm (auto mode)."""
+        d = self.diameter_m
+        return self.max_diameter_mm * 1e-3 if d is None else d + self.diameter_tolerance_mm * 1e-3
+
+    @property
+    def reference_diameter_m(self) -> float:
+        """D less its tolerance in fixed-D mode; the smallest declared D in auto mode (the
+        binding corner)."""
+        d = self.smallest_diameter_m
         return self.min_diameter_mm * 1e-3 if d is None else d
 
     @property
@@ -222,16 +245,12 @@ class ControllerConfig:
     def net_tolerance_m(self) -> float:
         if self.net_tolerance_mm is not None:
             return self.net_tolerance_mm * 1e-3
-        d = (
-            self.reference_diameter_m
-            if self.diameter_m is not None
-            else self.max_diameter_mm * 1e-3
-        )
+        d = self.largest_diameter_m
         mm = self.jaw_slope_error * d * 1e3 + self.goal_resolution_mm + NET_BASE_TOLERANCE_MM
         return mm * 1e-3
 
     def spec(self) -> GraspSpec:
-        return GraspSpec(self.epsilon, self.diameter_m, self.k_min_n_per_m)
+        return GraspSpec(self.epsilon, self.smallest_diameter_m, self.k_min_n_per_m)
 
     def certificate(self) -> Certificate:
         """The certified floor of this configuration (control/certificate.py)."""
@@ -260,7 +279,6 @@ class ControllerConfig:
 
     def guard(self, certificate: Certificate) -> CloseGuard:
         det = self.detector
-        fixed = self.diameter_m is not None
         return CloseGuard(
             GuardConfig(
                 noise_sigma=det.noise_sigma,
@@ -282,8 +300,8 @@ class ControllerConfig:
                 goal_resolution_m=certificate.goal_resolution_m,
                 slope_error=self.jaw_slope_error,
                 net_tolerance_m=self.net_tolerance_m,
-                net_diameter_m=self.diameter_m if fixed else self.min_diameter_mm * 1e-3,
-                max_latch_gap_m=self.diameter_m if fixed else self.max_diameter_mm * 1e-3,
+                net_diameter_m=self.reference_diameter_m,
+                max_latch_gap_m=self.largest_diameter_m,
                 push_speed_m_s=None
                 if self.v_push_mm_s is None
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
@@ -291,21 +309,17 @@ class ControllerConfig:
                 z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
-                tracking=self._tracking_cue(certificate),
+                # trips at the force a live reading latches by at k_min with the
+                # certificate's confidence (k_min times the latch quantile)
+                tracking=self.tracking.cue(
+                    tick_m=self.goal_resolution_mm * 1e-3,
+                    alpha=self.alpha,
+                    drive_offset=det.free_closing_offset,
+                    trip_force_n=self.k_min_n_per_m * certificate.latch_quantile_m,
+                    control_period_s=self.control_period_s,
+                ),
             )
         )
-
-    def _tracking_cue(self, certificate: Certificate) -> TrackingCue | None:
-        """The servo-tracking cue: it trips at the force a live reading latches by at k_min
-        with the certificate's confidence (k_min times the latch quantile)."""
-        t = self.tracking
-        if t.gain_per_tick is None:
-            return None
-        tick = self.goal_resolution_mm * 1e-3
-        free = t.free_lead_m(tick_m=tick, drive_offset=self.detector.free_closing_offset)
-        trip = self.k_min_n_per_m * certificate.latch_quantile_m
-        span = max(1, math.ceil(LAG_SPANS * t.lag_s / self.control_period_s))
-        return TrackingCue(t.gain_per_tick / tick / self.alpha, free, trip, t.lag_s, span)
 
     def _check_threshold_clears_the_moving_level(self) -> None:
         """With the baseline at rest, the effort while closing free sits free_closing_offset

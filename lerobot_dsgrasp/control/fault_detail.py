@@ -9,6 +9,7 @@ from .faults import FaultCode
 def fault_detail(code: FaultCode, guard, state, detector) -> str:
     """The numbers behind a fault, for the one log line a robot prints."""
     c, mm = guard.cfg, 1e3
+    sizes = f"the declared sizes {c.net_diameter_m * mm:g}-{c.max_latch_gap_m * mm:g} mm"
     if code == FaultCode.NO_LATCH and state.push_tick is not None:
         return (
             f"the goal reached the net at gap {guard.limit() * mm:.2f} mm during a push (a "
@@ -16,22 +17,24 @@ def fault_detail(code: FaultCode, guard, state, detector) -> str:
         )
     if code == FaultCode.NO_LATCH:
         return (
-            f"the goal reached the net at gap {guard.limit() * mm:.2f} mm (the object's "
-            f"{c.net_diameter_m * mm:g} mm less epsilon, less the {c.net_tolerance_m * mm:.2g} "
-            "mm tolerance) without a contact latch"
+            f"the goal reached the net at gap {guard.limit() * mm:.2f} mm (the smallest "
+            f"declared {c.net_diameter_m * mm:g} mm less epsilon, less the "
+            f"{c.net_tolerance_m * mm:.2g} mm tolerance) without a contact latch: no object "
+            f"within {sizes} (one smaller than declared), or a contact the effort reading "
+            "does not show"
         )
     if code == FaultCode.PUSH_FORCE:
         return (
             f"the pushed object's strain bound reached epsilon (U = {state.ucb * 100:.3g} %) "
             f"with the jaw at {state.gap_m * mm:.2f} mm, wider than the largest declared "
-            f"object ({c.max_latch_gap_m * mm:g} mm) plus the {c.net_tolerance_m * mm:.2g} mm "
-            "tolerance: a push too hard for epsilon, or an obstacle"
+            f"object ({sizes}) plus the {c.net_tolerance_m * mm:.2g} mm "
+            "tolerance: a push too hard for epsilon, an obstacle, or an object larger than declared"
         )
     if code == FaultCode.LATCH_GAP:
         return (
             f"the latch fired at gap {state.x_c * mm:.2f} mm, wider than the largest "
-            f"declared object ({c.max_latch_gap_m * mm:g} mm, diameter_mm or "
-            f"max_diameter_mm) plus the {c.net_tolerance_m * mm:.2g} mm tolerance"
+            f"declared object ({sizes}: diameter_mm +- diameter_tolerance_mm, or "
+            f"min/max_diameter_mm) plus the {c.net_tolerance_m * mm:.2g} mm tolerance"
         )
     if code == FaultCode.BASELINE_SPREAD:
         return (

@@ -25,6 +25,7 @@ the geometric net is what stops a hidden contact there (docs/method.md section 3
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .validation import check_finite, check_types, require_in_range, require_optional
@@ -68,6 +69,23 @@ class TrackingConfig:
             "raw ticks", False,
         )  # fmt: skip
         check_finite(self, TrackingConfig, "tracking.")
+
+    def cue(
+        self,
+        *,
+        tick_m: float,
+        alpha: float,
+        drive_offset: float,
+        trip_force_n: float,
+        control_period_s: float,
+    ) -> TrackingCue | None:
+        """The cue the guard checks (None: no gain declared)."""
+        if self.gain_per_tick is None:
+            return None
+        span = max(1, math.ceil(LAG_SPANS * self.lag_s / control_period_s))
+        free = self.free_lead_m(tick_m=tick_m, drive_offset=drive_offset)
+        gain = self.gain_per_tick / tick_m / alpha
+        return TrackingCue(gain, free, trip_force_n, self.lag_s, span)
 
     def free_lead_m(self, *, tick_m: float, drive_offset: float) -> float:
         """A free close's lead at a still goal (the speed's part is TrackingCue's)."""
