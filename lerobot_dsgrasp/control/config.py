@@ -54,9 +54,11 @@ class ControllerConfig:
     epsilon_pct: float = 1.5
     # float, or "auto": take D from the jaw gap at the contact latch (see GraspSpec)
     diameter_mm: float | str = 40.0
-    # fixed-D mode: the object is D +- this (produce is not measured to 0.1 mm); the floor,
-    # the budget, r_hat and the net take D - tolerance, the latch-gap check D + tolerance
-    diameter_tolerance_mm: float = 1.0
+    # fixed-D mode: the object is D +- this; the floor, the budget, r_hat and the net take
+    # D - tolerance, the latch-gap and push checks D + tolerance. 0 (exact) here, where the
+    # analytic plant, the simulation and the studies declare objects they built; the real
+    # robot's default is 1 mm (produce measured by hand; docs/method.md section 3)
+    diameter_tolerance_mm: float = 0.0
     min_diameter_mm: float = 35.0  # smallest object expected (floor check in auto mode)
     max_diameter_mm: float = 45.0  # largest object expected (latch-gap check in auto mode)
     k_min_n_per_m: float = 2000.0

@@ -36,6 +36,9 @@ def hardware_control_defaults() -> ControllerConfig:
     return ControllerConfig(
         epsilon_pct=2.0,
         diameter_mm=40.0,
+        # A size measured by hand (calipers on produce, across its orientations) is good to
+        # about a millimetre: the floor and the net cover 39-41 mm (floor 1.83 % for 1.79 %).
+        diameter_tolerance_mm=1.0,
         alpha=25.0 / 0.75,
         detector=DetectorConfig(
             threshold=20.0, n_warm=10, n_persist=3, noise_sigma=4.0, effort_quantum=1.0

@@ -299,8 +299,6 @@ def _controller_config(
         method=cfg.method,
         epsilon_pct=cfg.epsilon_pct,
         diameter_mm=diameter_mm,
-        # the scene builds the cube to this size: no tolerance (the rows stay the paper's)
-        diameter_tolerance_mm=0.0,
         k_min_n_per_m=cfg.k_min_n_per_m,
         k_max_n_per_m=cfg.k_max_n_per_m,
         alpha=alpha,
