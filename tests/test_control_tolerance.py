@@ -12,28 +12,13 @@ declared sizes.
 import collections
 import re
 
-import numpy as np
 import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig, FaultCode
 from lerobot_dsgrasp.gripper.config import hardware_control_defaults
-from lerobot_dsgrasp.sim.plant import HookeanPlant
+from lerobot_dsgrasp.studies.guard_cues import size_close as close
 
 D, EPS = 0.035, 1.45
-
-
-def close(cfg, d_true, seed, k=2000.0, ticks=600):
-    rng = np.random.default_rng([seed, 5])
-    v = cfg.v_close_mm_s * 1e-3 * cfg.control_period_s
-    top = cfg.diameter_mm * 1e-3 + cfg.diameter_tolerance_mm * 1e-3
-    gap0 = max(d_true, top) + 14 * v + rng.random() * v
-    plant = HookeanPlant(k=k, diameter_m=d_true, alpha=0.025, sigma=0.003, gap0_m=gap0, seed=seed)
-    ctrl, peak = cfg.build(), 0.0
-    for _ in range(ticks):
-        gap, effort = plant.read()
-        plant.advance(ctrl.step(gap, effort))
-        peak = max(peak, plant.true_strain)
-    return ctrl.state, peak
 
 
 def outcomes(cfg, d_true, n=20, k=2000.0):

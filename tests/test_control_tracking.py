@@ -8,54 +8,14 @@ steps) the net is 3.7 mm deep: a reading that hides the contact used to squeeze 
 
 import dataclasses
 
-import numpy as np
 import pytest
 
 from lerobot_dsgrasp.control import FaultCode
 from lerobot_dsgrasp.control.tracking import TrackingConfig
 from lerobot_dsgrasp.gripper.config import hardware_control_defaults
-from lerobot_dsgrasp.sim.servo_plant import ServoPlant
-
-D_MM = 35.0
-OFFSET = 14.0  # the drive's free-closing offset, load units (the calibration's)
-
-
-def hw(**kw):
-    """The real robot's control defaults, with a calibrated drive offset (and the threshold
-    3.3 sigma above it, as dsgrasp-calibrate-noise writes), at epsilon = the floor."""
-    c = hardware_control_defaults()
-    det = dataclasses.replace(c.detector, free_closing_offset=OFFSET, threshold=OFFSET + 13.2)
-    c = dataclasses.replace(c, diameter_mm=D_MM, goal_resolution_mm=0.115, detector=det, **kw)
-    return dataclasses.replace(c, epsilon_pct=round(c.build().floor * 100 + 0.005, 3))
-
-
-def saturated(t, effort, plant, c):
-    """The reading's force saturates at 0.3 N (noise on top: it does not freeze)."""
-    top = plant.rest_level + OFFSET + 0.3 * c.alpha
-    return round(min(plant.rest_level + plant.duty, top) + plant.rng.normal(0.0, plant.sigma))
-
-
-def zero_every_third(t, effort, plant, c):
-    return 0.0 if t > 12 and t % 3 == 2 else effort
-
-
-def live(t, effort, plant, c):
-    return effort
-
-
-def run(c, stream, *, k=2000.0, seed=0, free_mm=6.0, ticks=2500, **plant_kw):
-    d = c.diameter_mm * 1e-3
-    rng = np.random.default_rng([seed, 1])
-    plant = ServoPlant(
-        k=k, diameter_m=d, gap0_m=d + free_mm * 1e-3 + rng.random() * 0.1e-3, seed=seed,
-        tick_m=c.goal_resolution_mm * 1e-3, **plant_kw,
-    )  # fmt: skip
-    ctrl, peak = c.build(), 0.0
-    for t in range(ticks):
-        gap, effort = plant.read()
-        plant.advance(ctrl.step(gap, stream(t, effort, plant, c)))
-        peak = max(peak, plant.true_strain)
-    return ctrl, peak
+from lerobot_dsgrasp.studies.guard_cues import hardware as hw
+from lerobot_dsgrasp.studies.guard_cues import live, saturated, zero_every_third
+from lerobot_dsgrasp.studies.guard_cues import servo_close as run
 
 
 @pytest.mark.parametrize("stream", [saturated, zero_every_third], ids=lambda s: s.__name__)
@@ -114,3 +74,18 @@ def test_the_cue_needs_the_raw_tick_it_is_counted_in():
     assert "goal_resolution_mm" in str(err.value)
     with pytest.raises(ValueError, match=r"tracking.lag_s=-1 is invalid: expected a number in \[0"):
         TrackingConfig(lag_s=-1)
+
+
+def test_the_real_robot_refuses_a_p_gain_the_cue_does_not_know(tmp_path):
+    from lerobot_dsgrasp.robots.so101_dsgrasp import SO101DsgraspConfig
+
+    ok = SO101DsgraspConfig(port="/dev/fake", calibration_dir=tmp_path)
+    assert ok.control.tracking.gain_per_tick == ok.position_p_coefficient / 4 == 4.0
+    with pytest.raises(ValueError, match="control.tracking.gain_per_tick=4.0 is invalid") as e:
+        SO101DsgraspConfig(port="/dev/fake", calibration_dir=tmp_path, position_p_coefficient=32)
+    assert "position_p_coefficient=32" in str(e.value) and "expected 8" in str(e.value)
+    cfg = hardware_control_defaults()
+    cfg.tracking = TrackingConfig(gain_per_tick=8.0)
+    SO101DsgraspConfig(
+        port="/dev/fake", calibration_dir=tmp_path, position_p_coefficient=32, control=cfg
+    )

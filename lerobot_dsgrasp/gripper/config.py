@@ -29,7 +29,7 @@ def hardware_control_defaults() -> ControllerConfig:
     Threshold 20 load units against a free-closing noise of +-3 to 5; alpha = 25 units per
     0.75 N; fixed_high at 25 units above contact; baseline from 10 samples at rest before
     motion. Noise sigma 4 units (the middle of +-3..5), readings in whole units. epsilon 2.0 %
-    sits above this configuration's certified floor (1.79 % at k_min = 2000 N/m, D = 40 mm,
+    sits above this configuration's certified floor (1.83 % at k_min = 2000 N/m, D = 40 +- 1 mm,
     v_close 4 mm/s, the slow window 0.2 mm/s, with the jaw map's 10 % slope allowance and one
     goal tick); measure your own noise, alpha and k_min (docs/hardware.md) before trusting it.
     """

@@ -102,6 +102,13 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
             require_int_in_range(name, getattr(self, name), 1, 1000)
         for name in ("position_p_coefficient", "position_i_coefficient", "position_d_coefficient"):
             require_int_in_range(name, getattr(self, name), 0, 255)  # one-byte registers
+        gain = self.control.tracking.gain_per_tick
+        if gain is not None and gain * 4 != self.position_p_coefficient:
+            raise ValueError(  # the servo-tracking cue reads the force through P's gain
+                f"control.tracking.gain_per_tick={gain!r} is invalid with position_p_coefficient="
+                f"{self.position_p_coefficient}: the STS3215's duty is P / 4 load units per raw "
+                f"tick of error; expected {self.position_p_coefficient / 4:g} (or null: no cue)"
+            )
         # every retry is one more bus round trip inside the same 20 ms control tick
         require_int_in_range("num_read_retries", self.num_read_retries, 0, MAX_READ_RETRIES)
         if not self.port.strip():
