@@ -4,6 +4,7 @@ a tolerance, on the analytic plant.
 
     python -m lerobot_dsgrasp.cli.guard_cues                 # outputs/guard_cues/, minutes
     python -m lerobot_dsgrasp.cli.guard_cues --closes=20     # a quick look
+    python -m lerobot_dsgrasp.cli.guard_cues --hidden=false --closes=20000 --offsets_mm='[-0.5]'
 
 Hidden contact: the closes of `hidden_rows`, each on sim/servo_plant.py (an STS3215-like
 servo) at k_min, D = 35 mm declared with the robot's 1 mm tolerance, epsilon at the floor,
@@ -117,6 +118,7 @@ class GuardCuesConfig:
     output_dir: str = "outputs/guard_cues"
     closes: int = 300  # per row
     offsets_mm: list[float] = field(default_factory=lambda: [-1.5, -1.0, -0.5, 0.5, 1.0, 1.5])
+    hidden: bool = True  # false: the size rows only (what a 20 000-close size run wants)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.closes, int) and self.closes >= 1):
@@ -166,7 +168,7 @@ def size_rows(cfg: GuardCuesConfig) -> list[str]:
 
 def run(cfg: GuardCuesConfig) -> Path:
     c = hardware()
-    hidden = hidden_rows(cfg)
+    hidden = hidden_rows(cfg) if cfg.hidden else ["(not run: --hidden=false)"]
     sizes = size_rows(cfg)
     text = "\n".join(
         [
