@@ -127,7 +127,6 @@ class ControllerConfig:
                 self.diameter_mm = AUTO
         if self.diameter_mm != AUTO:
             require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
-        if self.diameter_mm != AUTO:
             require_in_range(
                 "diameter_tolerance_mm", self.diameter_tolerance_mm, 0.0,
                 0.5 * self.diameter_mm, f"mm, at most half of diameter_mm={self.diameter_mm:g}",
