@@ -80,3 +80,13 @@ def test_a_tolerance_outside_zero_to_half_the_size_is_refused(bad):
     with pytest.raises(ValueError, match=r"diameter_tolerance_mm=.* is invalid: expected") as e:
         ControllerConfig(diameter_mm=35.0, diameter_tolerance_mm=bad)
     assert "at most half of diameter_mm=35" in str(e.value)
+
+
+def test_auto_mode_takes_its_range_and_leaves_the_tolerance_unused():
+    auto = ControllerConfig(diameter_mm="auto", diameter_tolerance_mm=1.0, epsilon_pct=2.0)
+    plain = ControllerConfig(diameter_mm="auto", epsilon_pct=2.0)
+    assert (
+        auto.build().floor == plain.build().floor and auto.net_tolerance_m == plain.net_tolerance_m
+    )
+    with pytest.raises(ValueError, match="diameter_tolerance_mm=-1 is invalid"):
+        ControllerConfig(diameter_mm="auto", diameter_tolerance_mm=-1)

@@ -125,13 +125,15 @@ class ControllerConfig:
                     ) from None
             else:
                 self.diameter_mm = AUTO
+        # the tolerance of a fixed D (auto mode declares min_diameter_mm..max_diameter_mm)
+        tol_max, tol_why = MAX_DIAMETER_MM, "mm (unused in auto mode)"
         if self.diameter_mm != AUTO:
             require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
-            require_in_range(
-                "diameter_tolerance_mm", self.diameter_tolerance_mm, 0.0,
-                0.5 * self.diameter_mm, f"mm, at most half of diameter_mm={self.diameter_mm:g}",
-                False,
-            )  # fmt: skip
+            tol_max = 0.5 * self.diameter_mm
+            tol_why = f"mm, at most half of diameter_mm={self.diameter_mm:g}"
+        require_in_range(
+            "diameter_tolerance_mm", self.diameter_tolerance_mm, 0.0, tol_max, tol_why, False
+        )
         require_in_range("min_diameter_mm", self.min_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         require_in_range("max_diameter_mm", self.max_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
         if self.max_diameter_mm < self.min_diameter_mm:
@@ -185,12 +187,7 @@ class ControllerConfig:
         require_optional(
             require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
         )
-        if self.tracking.gain_per_tick is not None and self.goal_resolution_mm <= 0.0:
-            raise ValueError(
-                f"tracking.gain_per_tick={self.tracking.gain_per_tick!r} is invalid with "
-                f"goal_resolution_mm={self.goal_resolution_mm!r}: the gain is per raw tick of "
-                "the servo, so goal_resolution_mm must give that tick (> 0, mm at the jaw)"
-            )
+        self.tracking.check_tick(self.goal_resolution_mm)
         check_finite(self, ControllerConfig)
 
     # -- conversions to the SI core ----------------------------------------------------------

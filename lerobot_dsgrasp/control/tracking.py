@@ -70,6 +70,14 @@ class TrackingConfig:
         )  # fmt: skip
         check_finite(self, TrackingConfig, "tracking.")
 
+    def check_tick(self, goal_resolution_mm: float) -> None:
+        if self.gain_per_tick is not None and goal_resolution_mm <= 0.0:
+            raise ValueError(
+                f"tracking.gain_per_tick={self.gain_per_tick!r} is invalid with "
+                f"goal_resolution_mm={goal_resolution_mm!r}: the gain is per raw tick of "
+                "the servo, so goal_resolution_mm must give that tick (> 0, mm at the jaw)"
+            )
+
     def cue(
         self,
         *,
