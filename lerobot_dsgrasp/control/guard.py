@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 from .budget import StrainBudget, Travel, net_gap_m
 from .faults import FaultCode
+from .frozen import FALSE_ALARM
 from .gaussian import normal_isf
+from .tracking import TrackingCue
 
-# Per-tick false-alarm rate the stuck-sensor and spread checks are set for.
-FALSE_ALARM = 1e-6
 # Free-closing ticks averaged by the effort-sign check on the first moving ticks.
 SIGN_CHECK_TICKS = 5
 # A push's bound is the smallest of its windows' bounds: push_window ticks and 2, 4 and 8
@@ -43,19 +43,6 @@ PUSH_WINDOW_SCALES = (1, 2, 4, 8)
 # A push's level within this many of its standard errors of the baseline reads no force: it
 # ends the push, and after a push ended it lets the approach speed up again.
 RELEASE_Z = 2.0
-
-
-def stuck_ticks_for(noise_sigma: float, quantum: float) -> int:
-    """Exact repeats that betray a frozen reading at FALSE_ALARM per tick.
-
-    Two successive readings of a steady signal with Gaussian noise sigma, quantised to
-    `quantum`, agree with probability about quantum / (2 sqrt(pi) sigma); a run of n equal
-    readings needs n - 1 agreements. An analogue reading (quantum 0) never repeats by chance.
-    """
-    if quantum <= 0.0:
-        return 3
-    p_equal = min(0.5, quantum / (2.0 * math.sqrt(math.pi) * noise_sigma))
-    return 1 + math.ceil(math.log(FALSE_ALARM) / math.log(p_equal))
 
 
 def spread_limit_factor(n_warm: int) -> float:
@@ -107,6 +94,8 @@ class GuardConfig:
     # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
     # rest, where a moving jaw reads high instead
     rest_shift: float = 0.0
+    # the servo-tracking contact cue before the latch (control/tracking.py); None: off
+    tracking: TrackingCue | None = None
 
 
 class CloseGuard:
@@ -136,6 +125,10 @@ class CloseGuard:
         self._approach: deque[tuple[float, float]] = deque(maxlen=self._hist.maxlen)
         self._approach_level: tuple[float, float] | None = None
         self.approach_low = False  # this tick's sample read far below the approach's level
+        self.lead_m = self.lead_speed = 0.0  # the jaw's lag behind its goal, the goal's speed
+        self._speeds: deque[float] = deque(
+            maxlen=self.cfg.tracking.speed_ticks if self.cfg.tracking is not None else 1
+        )
         self.budget = StrainBudget(net_gap=self.net_gap(epsilon)) if epsilon == epsilon else None
 
     def net_gap(self, epsilon: float) -> float:
@@ -182,6 +175,17 @@ class CloseGuard:
             if mean * math.copysign(1.0, b) < -0.5 * abs(b):
                 return FaultCode.EFFORT_SIGN
         return None
+
+    def hidden_contact(self, lead_m: float, speed_m_s: float) -> FaultCode | None:
+        """Before the latch: the jaw lags its goal by a force a live reading latches by
+        (control/tracking.py); `lead_m` is the jaw gap less the goal gap, `speed_m_s` the
+        goal's closing speed over the last tick."""
+        cue = self.cfg.tracking
+        if cue is None:
+            return None
+        self._speeds.append(max(0.0, speed_m_s))
+        self.lead_m, self.lead_speed = lead_m, max(self._speeds)
+        return FaultCode.HIDDEN_CONTACT if cue.trips(lead_m, self.lead_speed) else None
 
     def latch_gap(self, x_c: float) -> FaultCode | None:
         c = self.cfg

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
+from lerobot_dsgrasp.control.tracking import FEETECH_GAIN_PER_TICK, TrackingConfig
 from lerobot_dsgrasp.control.validation import (
     check_finite,
     check_types,
@@ -28,13 +29,16 @@ def hardware_control_defaults() -> ControllerConfig:
     Threshold 20 load units against a free-closing noise of +-3 to 5; alpha = 25 units per
     0.75 N; fixed_high at 25 units above contact; baseline from 10 samples at rest before
     motion. Noise sigma 4 units (the middle of +-3..5), readings in whole units. epsilon 2.0 %
-    sits above this configuration's certified floor (1.79 % at k_min = 2000 N/m, D = 40 mm,
+    sits above this configuration's certified floor (1.83 % at k_min = 2000 N/m, D = 40 +- 1 mm,
     v_close 4 mm/s, the slow window 0.2 mm/s, with the jaw map's 10 % slope allowance and one
     goal tick); measure your own noise, alpha and k_min (docs/hardware.md) before trusting it.
     """
     return ControllerConfig(
         epsilon_pct=2.0,
         diameter_mm=40.0,
+        # A size measured by hand (calipers on produce, across its orientations) is good to
+        # about a millimetre: the floor and the net cover 39-41 mm (floor 1.83 % for 1.79 %).
+        diameter_tolerance_mm=1.0,
         alpha=25.0 / 0.75,
         detector=DetectorConfig(
             threshold=20.0, n_warm=10, n_persist=3, noise_sigma=4.0, effort_quantum=1.0
@@ -46,6 +50,9 @@ def hardware_control_defaults() -> ControllerConfig:
         jaw_slope_error=0.1,
         # One raw tick of the STS3215 (1.534 mrad) at 69 mm/rad: the goal's resolution.
         goal_resolution_mm=0.11,
+        # The servo's P loop (LeRobot writes P = 16: 4 duty units per raw tick of error): its
+        # position tracking is a contact cue that does not read Present_Load.
+        tracking=TrackingConfig(gain_per_tick=FEETECH_GAIN_PER_TICK),
     )
 
 
