@@ -28,6 +28,7 @@ from .detector_config import (
 )
 from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
+from .relief import HoldRelief, ReliefConfig
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
@@ -93,6 +94,11 @@ class ControllerConfig:
     # is below epsilon - hold_window_z sigma_r / sqrt(ticks)
     hold_window_ticks: int = 25
     hold_window_z: float = 2.0
+    # budget law, held: open the jaw when the mean r_hat over relief_window_ticks is above
+    # epsilon by the certificate's noise margin, a load from outside the jaw (control/relief.py)
+    hold_relief: bool = True
+    relief_window_ticks: int = 3
+    relief_max_open_pct: float = 6.0  # widest relief past the latch, % of D (method.md s. 5)
     # The jaw map: relative error of its slope (the jaw may travel this much more than
     # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
     # tolerance (None: slope error x D + goal resolution + 0.05 mm).
@@ -166,6 +172,8 @@ class ControllerConfig:
             )
         require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
         require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
+        require_int_in_range("relief_window_ticks", self.relief_window_ticks, 1, 1000)
+        require_in_range("relief_max_open_pct", self.relief_max_open_pct, 0.0, 20.0, "%", False)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(
@@ -284,6 +292,19 @@ class ControllerConfig:
             )
         )
 
+    def relief(self, certificate: Certificate) -> HoldRelief:
+        return HoldRelief(
+            ReliefConfig(
+                window_ticks=self.relief_window_ticks,
+                z=normal_isf(self.risk / 2.0),
+                noise_sigma=self.detector.noise_sigma,
+                baseline_se=certificate.model.baseline_se_n * self.alpha,
+                alpha=self.alpha,
+                slope_error=self.jaw_slope_error,
+                max_open_strain=self.relief_max_open_pct / 100.0,
+            )
+        )
+
     def _check_threshold_clears_the_moving_level(self) -> None:
         """With the baseline at rest, the effort while closing free sits free_closing_offset
         above it: a threshold closer than 3.3 sigma to that level latches on noise in the air
@@ -335,6 +356,7 @@ class ControllerConfig:
                 hold_window_ticks=self.hold_window_ticks,
                 hold_window_z=self.hold_window_z,
                 guard=self.guard(certificate) if budget else None,
+                relief=self.relief(certificate) if budget and self.hold_relief else None,
                 **common,
             )
         f_th_effort = 0.0 if self.method == "fixed_low" else self.f_th_effort

@@ -164,8 +164,9 @@ class GraspController(PushPhase):
         else:
             # The goal cannot be more open than the jaw (a jaw lags its goal while closing): a
             # first sample that read the jaw too open must not carry the goal's record with it.
+            # (Not while hold relief holds the goal open: the jaw lags an opening goal.)
             jaw = sorted(gaps)[len(gaps) // 2]
-            if jaw < s.goal_gap_m:
+            if jaw < s.goal_gap_m and s.relief_m == 0.0:
                 s.goal_gap_m = jaw
         det = self.detector
         was_latched = det.latched

@@ -59,3 +59,5 @@ class GraspState:
     budget_m: float | None = None  # closing travel granted at the latch (gap units)
     push_tick: int | None = None  # the tick a latch wider than any object started a push
     r_hat_mean: float | None = None  # mean r_hat over the hold window (budget law, held)
+    relief_m: float = 0.0  # how far hold relief holds the goal open beyond the hold's goal
+    relief_events: int = 0  # relief acts this grasp (control/relief.py)

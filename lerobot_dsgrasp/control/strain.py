@@ -25,6 +25,7 @@ from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
+from .relief import HoldRelief
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
 from .validation import (
@@ -64,6 +65,7 @@ class StrainController(GraspController):
         noise_sigma: float | None = None,
         hold_window_ticks: int = 10,
         hold_window_z: float = 2.0,
+        relief: HoldRelief | None = None,
         **common,
     ):
         self.kp = require_positive("kp", kp, "m/s per unit strain")
@@ -89,6 +91,9 @@ class StrainController(GraspController):
         self.hold_window_ticks = require_int_at_least("hold_window_ticks", hold_window_ticks, 1)
         self.hold_window_z = float(hold_window_z)
         self._window = [0.0] * self.hold_window_ticks
+        if relief is not None and hold_law != "budget":
+            raise ValueError("hold relief belongs to hold_law='budget' (it opens within its anchor)")
+        self.relief = relief
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
         d = self.reference_diameter_m
@@ -180,6 +185,8 @@ class StrainController(GraspController):
         self._window_n = 0
         self._window_sum = 0.0
         self._window[:] = [0.0] * self.hold_window_ticks
+        if self.relief is not None:
+            self.relief.reset()
 
     def _granted(self) -> float:
         """Closing travel the budget allows from the latch position (gap units)."""
@@ -213,6 +220,9 @@ class StrainController(GraspController):
             self._window_sum += r - self._window[i]
             self._window[i] = r
             self._window_n += 1
+            relief = self._relieve(r)
+            if relief != 0.0:  # a load from outside the jaw (control/relief.py)
+                return relief
             if self._window_n < m:
                 return 0.0
             r = self._window_sum / m
@@ -230,6 +240,25 @@ class StrainController(GraspController):
         if a < -self.v_release:
             return -self.v_release
         return a
+
+
+    def _relieve(self, r: float) -> float:
+        """The relief's command this held tick (0: none)."""
+        s, relief = self.state, self.relief
+        if relief is None:
+            return 0.0
+        goal = s.goal_gap_m
+        target = relief.step(
+            r,
+            epsilon=s.epsilon,
+            k=s.k_used,
+            diameter_m=self._diameter,
+            goal_gap=goal,
+            cap_gap=self.guard.budget.anchor[0] + relief.cfg.max_open_strain * self._diameter,
+        )
+        s.relief_events = relief.events
+        s.relief_m = relief.opening(target)
+        return -(target - goal) / self.control_period_s
 
 
 # A close slower than this is no practical hint (a 10 mm approach would take 20 s).

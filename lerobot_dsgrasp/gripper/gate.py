@@ -376,6 +376,8 @@ class GripperGate(GateNotices):
             tm.FAULT_CODE: float(self._fault_code),
             tm.BUDGET_MM: _mm(s.budget_m) if active else 0.0,
             tm.BASELINE: float(s.i0) if active and s.i0 is not None else 0.0,
+            tm.RELIEF_MM: _mm(s.relief_m) if active else 0.0,
+            tm.RELIEF_EVENTS: float(s.relief_events) if active else 0.0,
         }
 
 

@@ -34,6 +34,10 @@ BASELINE = "dsgrasp.baseline"
 # The robots' bus (robots/bus_guard.py): 1.0 when the joint positions in this observation are
 # the last good read, not this tick's (every joint, not only the gripper); and the bus faults
 # counted since connect (failed or implausible reads and writes).
+# Hold relief (control/relief.py): how far it holds the goal open beyond the hold's goal (mm
+# of jaw gap; 0: no relief in force), and its acts in the grasp so far.
+RELIEF_MM = "dsgrasp.relief_mm"
+RELIEF_EVENTS = "dsgrasp.relief_events"
 POSITION_STALE = "dsgrasp.position_stale"
 BUS_FAULTS = "dsgrasp.bus_faults"
 TRUE_STRAIN = "dsgrasp.true_strain"
@@ -53,6 +57,8 @@ CONTROLLER_KEYS = (
     FAULT_CODE,
     BUDGET_MM,
     BASELINE,
+    RELIEF_MM,
+    RELIEF_EVENTS,
 )
 ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
