@@ -43,7 +43,10 @@ from lerobot_dsgrasp.sim.metrics import longest_run_above
 from .recorded import RecordedRobot
 
 HELD, BROKEN, NO_GRASP = "held", "broken", "no grasp"
-VERDICTS = (HELD, BROKEN, NO_GRASP)
+# On hardware: no check failed, but the hold read a load from outside the jaw (the arm
+# pressed, dragged or twisted the object): what the bound covers is the gripper's own squeeze.
+EXTERNAL_LOAD = "external load"
+VERDICTS = (HELD, BROKEN, EXTERNAL_LOAD, NO_GRASP)
 
 TRUE_STRAIN = "true strain"
 TRAVEL = "travel"
@@ -56,7 +59,9 @@ VERDICT_LEGEND = (
     "verdict: broken = in simulation the true strain above epsilon for >= {ticks} ticks in "
     "the grasp; on hardware a failed check (travel past the strain budget, below the net, a "
     "closing command at r_hat >= epsilon for non-budget laws, an implausible baseline, r_hat "
-    "stuck at 0); held otherwise; violation = broken"
+    "stuck at 0); external load = on hardware, no check failed but the hold's windowed r_hat "
+    "stayed above epsilon by the noise margin (a load from outside the jaw); held otherwise; "
+    "violation = broken"
 )
 
 
@@ -76,9 +81,41 @@ def decide(checks: list[Check], has_truth: bool) -> tuple[str, list[str]]:
     if has_truth:
         deciding = [c for c in checks if c.name == TRUE_STRAIN]
     else:
-        deciding = [c for c in checks if c.decisive and c.name != TRUE_STRAIN]
-    failed = [c for c in deciding if c.passed is False]
-    return (BROKEN if failed else HELD), [f"{c.name}: {c.detail}" for c in failed]
+        deciding = [
+            c for c in checks if (c.decisive or c.name == EXTERNAL_LOAD) and c.name != TRUE_STRAIN
+        ]
+    failed = [c for c in deciding if c.passed is False and c.name != EXTERNAL_LOAD]
+    if failed:
+        return BROKEN, [f"{c.name}: {c.detail}" for c in failed]
+    loaded = [c for c in deciding if c.name == EXTERNAL_LOAD and c.passed is False]
+    return (EXTERNAL_LOAD if loaded else HELD), [f"{c.name}: {c.detail}" for c in loaded]
+
+
+def external_load_check(
+    r_hat: np.ndarray, eps: np.ndarray, phase: np.ndarray, margin: float | None, window: int,
+    ticks: int,
+) -> Check:  # fmt: skip
+    """The hold's windowed r_hat above epsilon by the certificate's noise margin (the one hold
+    relief acts on, control/relief.py) for `ticks` ticks in a row: a load from outside the jaw.
+    The bound covers what the gripper's own travel does; on hardware this is its own verdict."""
+    if margin is None:
+        return Check(EXTERNAL_LOAD, None, "the controller's noise settings were not recorded")
+    held = phase == Phase.HOLD
+    if held.sum() < window:
+        return Check(EXTERNAL_LOAD, None, "no hold long enough to tell")
+    r = np.where(np.isfinite(r_hat), r_hat, 0.0)
+    mean = np.convolve(r, np.ones(window) / window, mode="full")[: r.size]
+    in_hold = np.convolve(held, np.ones(window), mode="full")[: r.size] >= window
+    over = in_hold & (mean - margin > eps)
+    run = longest_run_above(over.astype(float), 0.5)
+    peak = float(np.max(mean[in_hold])) * 100
+    text = (
+        f"the hold's r_hat over {window} ticks peaked at {peak:.3g} %, above epsilon + the noise "
+        f"margin {margin * 100:.2g} % for {run} consecutive tick(s)"
+    )
+    if run >= ticks:
+        return Check(EXTERNAL_LOAD, False, text + ": a load from outside the jaw", decisive=False)
+    return Check(EXTERNAL_LOAD, True, text, decisive=False)
 
 
 def fault_codes(codes: np.ndarray) -> list[FaultCode]:
@@ -228,7 +265,9 @@ def r_hat_check(
     window: int,
     idle_mm: float,
     was_aborted: bool,
+    peak_pct: float,
 ) -> Check:
+    """peak_pct: the grasp's peak r_hat as the table shows it (from the contact latch on)."""
     closed = float(gap[0] - np.nanmin(gap[:close_end])) if close_end > 0 else 0.0
     if not np.isfinite(closed) or closed < idle_mm:
         return Check(R_HAT_ROSE, None, f"the jaw closed {closed:.2f} mm only")
@@ -237,7 +276,6 @@ def r_hat_check(
     w = slice(lo, close_end)
     if close_end - lo < max(2, window // 2) or not np.isfinite(baseline):
         return Check(R_HAT_ROSE, None, "too few armed ticks to tell")
-    peak = float(np.nanmax(r_hat[:close_end])) * 100
     stuck = bool(np.all(r_hat[w] <= 1e-12))
     below = bool(np.all(effort[w] < baseline))
     frozen = bool(np.ptp(effort[w]) == 0.0)
@@ -254,7 +292,7 @@ def r_hat_check(
             f"{closed:.2f} mm, {why}",
             decisive=not was_aborted,
         )
-    return Check(R_HAT_ROSE, True, f"r_hat rose to {peak:.3g} %", decisive=not was_aborted)
+    return Check(R_HAT_ROSE, True, f"r_hat rose to {peak_pct:.3g} %", decisive=not was_aborted)
 
 
 def closing_commands(

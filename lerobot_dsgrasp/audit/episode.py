@@ -147,7 +147,6 @@ def audit_grasp(
     else:
         baseline = float("nan")
         notes.append("no warm-up frames recorded: baseline unknown")
-    peak = float(np.nanmax(r_hat[contact_tick:])) * 100 if contact_tick is not None else math.nan
 
     # the paper's command rule, and a request passed through beyond the jaw (controller off)
     bad, over = ck.closing_commands(goal, r_hat, eps, latched, cd, st.goal_tolerance)
@@ -204,6 +203,9 @@ def audit_grasp(
     abort_at = np.flatnonzero(phase == Phase.ABORTED)
     if abort_at.size:
         close_end = min(close_end, int(abort_at[0]))
+    # one peak for the table and the r_hat check: from the latch on, else over the close
+    seen = r_hat[contact_tick:] if contact_tick is not None else r_hat[:close_end]
+    peak = float(np.nanmax(seen)) * 100 if np.isfinite(seen).any() else math.nan
     checks.append(
         ck.r_hat_check(
             r_hat,
@@ -215,8 +217,11 @@ def audit_grasp(
             st.settle_ticks,
             st.idle_closing_mm,
             was_aborted,
+            peak,
         )  # fmt: skip
     )
+    window, margin = _relief_margin(robot, k_min_d)
+    checks.append(ck.external_load_check(r_hat, eps, phase, margin, window, st.external_load_ticks))
     audit = GraspAudit(
         episode=trace.episode_index,
         grasp=grasp,
@@ -242,6 +247,7 @@ def audit_grasp(
         close_dir_source=close_dir_source,
         noise_sigma=robot.control.detector.noise_sigma if robot.control is not None else None,
         k_min_d=k_min_d,
+        relief_events=int(np.nanmax(ck.telemetry_or(col, tm.RELIEF_EVENTS, n, 0.0), initial=0)),
         notes=notes,
     )
     outside = robot.outside_guarantee()
@@ -262,6 +268,21 @@ def audit_grasp(
                 notes.append("damage after the release (the open jaw or the arm loaded the object)")
     set_checks(audit, checks, has_truth and not st.hardware_rule)
     return audit
+
+
+def _relief_margin(robot: RecordedRobot, k_min_d: float | None) -> tuple[int, float | None]:
+    """(window, margin as a strain) of the recorded controller's hold relief: the noise
+    margin a windowed r_hat must clear epsilon by (control/relief.py); None: not recorded."""
+    c = robot.control
+    if c is None or k_min_d is None or c.hold_law != "budget":
+        return (c.relief_window_ticks if c is not None else 3), None
+    relief = _reliefs.get(repr(c))
+    if relief is None:
+        relief = _reliefs[repr(c)] = c.relief(c.certificate())
+    return c.relief_window_ticks, relief.margin(c.k_min_n_per_m, k_min_d / c.k_min_n_per_m)
+
+
+_reliefs: dict = {}  # per recorded configuration (its certificate takes ~0.15 s)
 
 
 def set_checks(audit: GraspAudit, checks: list[ck.Check], has_truth: bool) -> None:

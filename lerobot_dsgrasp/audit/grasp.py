@@ -44,6 +44,9 @@ class AuditSettings:
     # Judge every grasp by the hardware checks, even where the simulation's ground truth is
     # recorded (it is still reported): a rehearsal of the hardware audit in simulation.
     hardware_rule: bool = False
+    # On hardware, a hold whose windowed r_hat stays above epsilon by the noise margin this
+    # many ticks in a row is an `external load` (audit/checks.py), as the damage rule counts.
+    external_load_ticks: int = 5
 
     def __post_init__(self) -> None:
         check_types(self, AuditSettings, "settings.")
@@ -52,6 +55,7 @@ class AuditSettings:
         require_int_in_range("settings.timeout_ticks", self.timeout_ticks, 1, 10**6)
         require_in_range("settings.damage_strain_pct", self.damage_strain_pct, 0.0, 100.0, "%")
         require_int_in_range("settings.damage_ticks", self.damage_ticks, 1, 10_000)
+        require_int_in_range("settings.external_load_ticks", self.external_load_ticks, 1, 10**5)
         require_in_range("settings.goal_tolerance", self.goal_tolerance, 0.0, 10.0, "units")
         require_in_range(
             "settings.pass_through_margin", self.pass_through_margin, 0.0, 100.0, "units"
@@ -86,7 +90,7 @@ class GraspAudit:
     baseline_effort: float  # I0: the controller's recorded one, else the warm-up mean
     closed_past_epsilon_ticks: int  # the paper's command rule (3.4), whatever the law
     n_faults: int  # rejected samples
-    verdict: str = HELD  # held | broken | no grasp (audit/checks.py)
+    verdict: str = HELD  # held | broken | external load | no grasp (audit/checks.py)
     reasons: list[str] = field(default_factory=list)  # the failed checks behind "broken"
     checks: list[dict] = field(default_factory=list)
     faults: list[str] = field(default_factory=list)  # fault codes by name, first seen first
@@ -96,6 +100,7 @@ class GraspAudit:
     close_dir_source: str = FROM_MANIFEST
     noise_sigma: float | None = None  # the recorded controller's, for the baseline check
     k_min_d: float | None = None  # F_hat / r_hat: the k_min * D the estimate used, N
+    relief_events: int = 0  # hold relief acts (control/relief.py)
     true_peak_pct: float | None = None
     true_settled_pct: float | None = None
     true_above_epsilon: bool | None = None  # true strain > epsilon for >= damage_ticks ticks

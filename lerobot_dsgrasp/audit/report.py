@@ -11,7 +11,7 @@ import numpy as np
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 
-from .checks import BROKEN, HELD, NO_GRASP, VERDICT_LEGEND
+from .checks import BROKEN, EXTERNAL_LOAD, HELD, NO_GRASP, VERDICT_LEGEND
 from .dataset import DatasetInfo, EpisodeTrace
 from .grasp import GraspAudit
 from .whatif import OPEN_LOOP_NOTE, WhatIf, WhatIfTrace
@@ -51,7 +51,7 @@ TICKS_NOTE = (
 def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
     truth = any(a.true_peak_pct is not None for a in audits)
     head = ["ep", "grasp", "start", "eps%", "contact", "commit", "timeout", "peak r^%"]
-    head += ["settled r^%", "F^ N", "grip eff", "faults"]
+    head += ["settled r^%", "F^ N", "grip eff", "relief", "faults"]
     if truth:
         head += ["true pk%", "true set%", "true>eps", "damage"]
     head.append("verdict")
@@ -70,6 +70,7 @@ def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
             _f(a.settled_r_hat_pct),
             _f(a.grip_force_n),
             _f(a.grip_effort, ".3g"),
+            _i(a.relief_events if grasp else None),
             ",".join(a.faults) or "-",
         ]
         if truth:
@@ -82,7 +83,8 @@ def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
         row.append(verdict_cell(a))
         rows.append(row)
     legend = (
-        f"{TICKS_NOTE}; settled = median of the last 10 of 20 hold ticks; "
+        f"{TICKS_NOTE}; settled = median of the last 10 of 20 hold ticks; relief = hold "
+        "relief acts (the jaw gave way to a load from outside it); "
         + VERDICT_LEGEND.format(ticks=damage_ticks)
     )
     if truth:
@@ -99,9 +101,9 @@ def findings(audits: list[GraspAudit]) -> list[str]:
             if n not in a.reasons:
                 shared.setdefault(n, []).append(a)
     for a in audits:
-        if a.verdict == BROKEN:
+        if a.verdict in (BROKEN, EXTERNAL_LOAD):
             where = f"episode {a.episode} grasp {a.grasp}"
-            lines.append(f"{where} BROKEN: " + "; ".join(a.reasons))
+            lines.append(f"{where} {verdict_cell(a)}: " + "; ".join(a.reasons))
     for note, owners in shared.items():
         if len(owners) == 1:
             a = owners[0]
@@ -170,6 +172,8 @@ def summary(audits: list[GraspAudit]) -> dict:
         "grasps": len(grasps),
         "held": sum(a.verdict == HELD for a in grasps),
         "broken": broken,
+        "external_load": sum(a.verdict == EXTERNAL_LOAD for a in grasps),
+        "relief_events": sum(a.relief_events for a in grasps),
         "bound_broken": broken,
         "violations": sum(a.violation for a in audits),
         "no_grasp_episodes": sum(a.verdict == NO_GRASP for a in audits),
@@ -187,6 +191,8 @@ def summary_line(s: dict) -> str:
     """The summary in words, as the CLI and the demo print it."""
     text = f"{s['grasps']} grasp(s) in {s['episodes']} episode(s): {s['held']} held, "
     text += f"{s['broken']} broken"
+    if s.get("external_load"):
+        text += f", {s['external_load']} external load"
     if s["no_grasp_episodes"]:
         text += f", {s['no_grasp_episodes']} episode(s) with no grasp"
     text += f"; {s['timeouts']} timeout(s), {s['aborted']} aborted"

@@ -16,10 +16,13 @@ older recordings) are read from there. --session audits sidecar sessions that ha
 The dataset is read offline and never written to; the report (JSON, one PNG per episode)
 goes to --output_dir (default ./dsgrasp_audit/<dataset folder>).
 
-Every grasp's verdict is held, broken or (an episode without one) no grasp, by one rule
-(lerobot_dsgrasp/audit/checks.py); a violation is a broken grasp. Exit codes:
+Every grasp's verdict is held, broken, external load or (an episode without one) no grasp, by
+one rule (lerobot_dsgrasp/audit/checks.py); a violation is a broken grasp. Exit codes:
     0    audited (with --fail_on_violation: and no grasp broke the bound)
     1    --fail_on_violation=true and at least one grasp is broken
+    3    --fail_on_violation=true, no grasp broken, and at least one external load (on
+         hardware: a hold whose r_hat stayed above epsilon by the noise margin, a load from
+         outside the jaw the bound does not cover)
     2    bad input or a crash: a config value out of range, a what-if below the certified
          floor, no such dataset, a missing channel or sidecar, a corrupt file, an internal
          error; the last line on stderr says what ("dsgrasp-audit: error: ...")
@@ -41,6 +44,7 @@ from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.control.validation import check_types, require_int_in_range
 
 EXIT_OK, EXIT_VIOLATION, EXIT_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_EXTERNAL_LOAD = 3
 PROG = "dsgrasp-audit"
 
 __all__ = ["AuditConfig", "WhatIfConfig", "main", "parse_args", "run_audit"]
@@ -48,10 +52,11 @@ __all__ = ["AuditConfig", "WhatIfConfig", "main", "parse_args", "run_audit"]
 
 @dataclass
 class AuditConfig:
-    """dsgrasp-audit: one verdict per grasp, held / broken / no grasp (a violation is a broken
-    grasp; docs/lerobot.md, "The audit"). Exit codes: 0 audited (with --fail_on_violation: no
-    grasp broken); 1 --fail_on_violation and a broken grasp; 2 bad input or a crash, the last
-    line on stderr saying what; 130 interrupted."""
+    """dsgrasp-audit: one verdict per grasp, held / broken / external load / no grasp (a
+    violation is a broken grasp; docs/lerobot.md, "The audit"). Exit codes: 0 audited (with
+    --fail_on_violation: no grasp broken); 1 --fail_on_violation and a broken grasp; 2 bad input
+    or a crash, the last line on stderr saying what; 3 --fail_on_violation, none broken, an
+    external load; 130 interrupted."""
 
     root: str = ""  # the dataset folder (the one holding meta/ and data/)
     # Audit telemetry sidecar sessions instead of a dataset: one session folder or a root of
@@ -238,6 +243,13 @@ def run_audit(cfg: AuditConfig) -> int:
     if cfg.fail_on_violation and s["violations"]:
         print(f"{PROG}: {s['violations']} grasp(s) broke the bound (violations)", file=sys.stderr)
         return EXIT_VIOLATION
+    if cfg.fail_on_violation and s["external_load"]:
+        print(
+            f"{PROG}: {s['external_load']} grasp(s) held under an external load (the bound "
+            "covers the gripper's own squeeze, not the arm's)",
+            file=sys.stderr,
+        )
+        return EXIT_EXTERNAL_LOAD
     return EXIT_OK
 
 

@@ -92,7 +92,7 @@ class StrainController(GraspController):
         self.hold_window_z = float(hold_window_z)
         self._window = [0.0] * self.hold_window_ticks
         if relief is not None and hold_law != "budget":
-            raise ValueError("hold relief belongs to hold_law='budget' (it opens within its anchor)")
+            raise ValueError("hold relief belongs to hold_law='budget' (it opens from its anchor)")
         self.relief = relief
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
@@ -221,7 +221,7 @@ class StrainController(GraspController):
             self._window[i] = r
             self._window_n += 1
             relief = self._relieve(r)
-            if relief != 0.0:  # a load from outside the jaw (control/relief.py)
+            if relief is not None:  # a load from outside the jaw: relief moves it alone
                 return relief
             if self._window_n < m:
                 return 0.0
@@ -241,12 +241,13 @@ class StrainController(GraspController):
             return -self.v_release
         return a
 
-
-    def _relieve(self, r: float) -> float:
-        """The relief's command this held tick (0: none)."""
+    def _relieve(self, r: float) -> float | None:
+        """Hold relief's command this held tick, None while no relief is in force (the hold
+        law then acts as without it). While one is, only the relief moves the jaw: the hold
+        law's window still holds the relieved, low readings and would re-close under the load."""
         s, relief = self.state, self.relief
         if relief is None:
-            return 0.0
+            return None
         goal = s.goal_gap_m
         target = relief.step(
             r,
@@ -258,6 +259,8 @@ class StrainController(GraspController):
         )
         s.relief_events = relief.events
         s.relief_m = relief.opening(target)
+        if relief.hold_goal is None:
+            return None
         return -(target - goal) / self.control_period_s
 
 

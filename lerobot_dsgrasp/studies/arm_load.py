@@ -1,0 +1,178 @@
+"""Arm motions while holding: what the arm does to a held object, with and without hold relief.
+
+Each case is the grasp script (teleop/script.py) with its lift replaced by a pose offset of one
+or more joints from the grasp pose (the arm presses the held cube into the table, pitches or
+rolls it against the pads, or drags it along a table with friction), played on
+`so101_dsgrasp_sim` at the control rate. The controller never hears of the motion; the ground
+truth judges: the longest run of ticks with the true strain above epsilon (damage: 5 or more,
+sim/metrics.py) and whether the pads still hold the cube when the arm is back at the grasp
+pose (a relief must not drop what it relieves).
+
+    python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
+    python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from lerobot_dsgrasp.control import ControllerConfig
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
+from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS, longest_run_above
+from lerobot_dsgrasp.teleop.script import SIM_GRASP_POSE_DEG, GraspScript, GraspScriptConfig
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A pose offset from the grasp pose (degrees per joint) the lift is replaced by."""
+
+    name: str
+    offsets: tuple[tuple[str, float], ...]
+    table_friction: float = 0.0  # > 0: the cube drags on the table
+
+    def pose(self) -> dict[str, float]:
+        pose = dict(SIM_GRASP_POSE_DEG)
+        for joint, deg in self.offsets:
+            pose[joint] += deg
+        return pose
+
+
+# The issue's reproduction first, then motions the relief was not tuned on.
+REPRODUCTION = Motion("press elbow_flex +6", (("elbow_flex", 6.0),))
+HELD_OUT = (
+    Motion("press elbow_flex +12", (("elbow_flex", 12.0),)),
+    Motion("press shoulder_lift +6", (("shoulder_lift", 6.0),)),
+    Motion("press elbow +4, shoulder_lift +4", (("elbow_flex", 4.0), ("shoulder_lift", 4.0))),
+    Motion("pitch wrist_flex +8", (("wrist_flex", 8.0),)),
+    Motion("roll wrist_roll +15", (("wrist_roll", 15.0),)),
+    Motion(
+        "drag pan +10, pressed (table mu 1)", (("shoulder_pan", 10.0), ("elbow_flex", 4.0)), 1.0
+    ),
+)
+MOTIONS = (REPRODUCTION, *HELD_OUT)
+
+
+@dataclass
+class Outcome:
+    motion: str
+    controller: str
+    relief: bool
+    diameter_mm: float
+    k_n_per_m: float
+    peak_true_pct: float
+    peak_r_hat_pct: float
+    longest_above: int  # ticks in a row with the true strain above epsilon
+    relief_events: int
+    held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
+
+    @property
+    def damaged(self) -> bool:
+        return self.longest_above >= DAMAGE_TICKS
+
+
+def run_case(
+    motion: Motion,
+    *,
+    controller: str = "strain",
+    relief: bool = True,
+    diameter_mm: float = 40.0,
+    k_n_per_m: float = 4000.0,
+    epsilon_pct: float = 1.5,
+    seed: int = 0,
+) -> Outcome:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # k below k_min is a case here, not a mistake
+        robot = SO101DsgraspSim(
+            SO101DsgraspSimConfig(
+                id="arm_load",
+                controller=controller,
+                telemetry_sidecar=False,
+                object_diameter_mm=diameter_mm,
+                object_k_n_per_m=k_n_per_m,
+                table_friction=motion.table_friction,
+                seed=seed,
+                control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief),
+            )
+        )
+    robot.connect()
+    script = GraspScript(GraspScriptConfig(lift_pose_deg=motion.pose()))
+    cfg = script.config
+    back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
+    true, r_hat, events, force_back = [], [], 0, 0.0
+    try:
+        for t in range(back):
+            robot.get_observation()
+            robot.send_action(script.action(t))
+            tel = robot.telemetry
+            true.append(tel[tm.TRUE_STRAIN])
+            r_hat.append(tel[tm.STRAIN_HAT])
+            events = max(events, int(tel[tm.RELIEF_EVENTS]))
+            force_back = tel[tm.TRUE_FORCE]
+    finally:
+        robot.disconnect()
+    true_a = np.asarray(true)
+    return Outcome(
+        motion=motion.name,
+        controller=controller,
+        relief=relief,
+        diameter_mm=diameter_mm,
+        k_n_per_m=k_n_per_m,
+        peak_true_pct=float(true_a.max()) * 100,
+        peak_r_hat_pct=float(max(r_hat)) * 100,
+        longest_above=longest_run_above(true_a, epsilon_pct / 100.0),
+        relief_events=events,
+        held_after=force_back > 0.0,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--controllers", nargs="+", default=["strain", "fixed_high"])
+    p.add_argument("--diameters", nargs="+", type=float, default=[35.0, 40.0, 45.0])
+    p.add_argument("--k", nargs="+", type=float, default=[2000.0, 4000.0])
+    args = p.parse_args(argv)
+    variants = [
+        (c, r) for c in args.controllers for r in ((True, False) if c == "strain" else (False,))
+    ]
+    cases = [
+        (m, c, r, d, k)
+        for m in MOTIONS
+        for c, r in variants
+        for d in args.diameters
+        for k in args.k
+    ]
+    rows = [
+        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k)
+        for m, c, r, d, k in tqdm(cases, desc="arm motions")
+    ]
+    print(
+        f"{'motion':36s} {'controller':16s} {'D':>4s} {'k':>5s} {'peak true':>9s} {'run':>4s} "
+        f"{'events':>6s} held"
+    )
+    for o in rows:
+        label = o.controller + (" + relief" if o.relief else "")
+        print(
+            f"{o.motion:36s} {label:16s} {o.diameter_mm:4.0f} {o.k_n_per_m:5.0f} "
+            f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} "
+            f"{'yes' if o.held_after else 'NO'}"
+        )
+    for c, r in variants:
+        sub = [o for o in rows if o.controller == c and o.relief == r]
+        label = c + (" + relief" if r else "")
+        print(
+            f"{label}: {sum(o.damaged for o in sub)} of {len(sub)} cases damaged (true strain "
+            f"above epsilon for {DAMAGE_TICKS}+ ticks), longest run "
+            f"{max(o.longest_above for o in sub)} ticks, "
+            f"{sum(not o.held_after for o in sub)} not held after"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
