@@ -47,6 +47,9 @@ class Match:
     first_tick: int
     last_tick: int
     rate_hz: float  # the loop rate of these ticks, from the robot's monotonic clock
+    # the slowest tick's own rate (1 / its interval): what LeRobot's "running slower" warning
+    # prints tick by tick, while rate_hz is the episode's frames over its duration
+    slowest_hz: float = float("nan")
 
 
 @dataclass
@@ -65,7 +68,10 @@ class TelemetrySource:
             return f"telemetry from {self.kind}" + (extra if self.matches else "")
         sessions = sorted({m.session.name for m in self.matches})
         rates = [m.rate_hz for m in self.matches if np.isfinite(m.rate_hz)]
+        slow = [m.slowest_hz for m in self.matches if np.isfinite(m.slowest_hz)]
         rate = f", loop {min(rates):.1f}-{max(rates):.1f} Hz" if rates else ""
+        if rates and slow:
+            rate += f" (frames over time; slowest tick {min(slow):.1f} Hz)"
         return (
             f"telemetry from the sidecar: {len(self.matches)} episode(s) aligned in "
             f"{len(sessions)} session(s) under {self.root} ({', '.join(sessions)}{rate})"
@@ -205,7 +211,11 @@ def attach_telemetry(
         )
         span = float(s.t[rows[-1]] - s.t[rows[0]])
         rate = (len(rows) - 1) / span if len(rows) > 1 and span > 0 else float("nan")
-        source.matches.append(Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]]), rate))
+        dt = np.diff(s.t[rows])
+        slowest = 1.0 / float(dt.max()) if dt.size and dt.max() > 0 else float("nan")
+        source.matches.append(
+            Match(ep, s.path, int(s.tick[rows[0]]), int(s.tick[rows[-1]]), rate, slowest)
+        )
     return out, source
 
 

@@ -160,7 +160,7 @@ def _load(cfg: AuditConfig):
     from lerobot_dsgrasp.audit.telemetry import attach_telemetry
 
     if cfg.session:
-        from lerobot_dsgrasp.audit.sessions import load_sessions
+        from lerobot_dsgrasp.audit.sessions import load_sessions, loop_rates
 
         info, traces, found = load_sessions(cfg.session)
         if cfg.episodes is not None:
@@ -168,6 +168,8 @@ def _load(cfg: AuditConfig):
         described = f"{len(found)} sidecar session(s): " + ", ".join(
             f"{i} = {p.name}" for i, p in enumerate(found)
         )
+        if loop_rates(traces):
+            described += f"; {loop_rates(traces)}, frames at the control rate"
         return info, traces, described, []
     info, traces = load_dataset(cfg.root, cfg.repo_id, cfg.episodes)
     traces, source = attach_telemetry(info, traces, cfg.telemetry_dir)
