@@ -12,28 +12,35 @@ law alone only holds (v_release = 0, paper 3.5). With relief, a window of the la
 baseline's standard error, which does not average out), opens the goal by what the excess
 implies through the budget's geometry:
 
-    opening = D (UCB - epsilon) / (1 - e),   UCB = mean(r_hat) + z sigma_w
+    opening = D (UCB + z sigma_w - epsilon) / (1 - e),   UCB = mean(r_hat) + z sigma_w
 
 A jaw wider by delta compresses a Hookean object by delta less, i.e. delta / D less strain, and
 for k >= k_min the true strain is at most r_hat (r_hat divides by k_min), so the true excess
-is at most UCB - epsilon; the slope error e only makes the true opening smaller than the
-measured one, hence the division. The window then starts afresh (the next act reads the jaw
-where this one put it), so a load that keeps growing is followed act by act.
+is at most UCB - epsilon; one margin more puts the reading's upper bound a margin below
+epsilon (a hysteresis against the close-back below); the slope error e only makes the true
+opening smaller than the measured one, hence the division. The window then starts afresh (the
+next act reads the jaw where this one put it), so a load that keeps growing is followed act by
+act. When the window's UCB falls below epsilon the relief closes back by D (epsilon - UCB) /
+(1 + e) per window, never past the goal the hold had before the first act (inside the strain
+budget by construction). While a relief is in force it alone moves the jaw (the hold law's
+25-tick window still holds the relieved readings and would re-close under the load).
 
-The goal never opens wider than the latch anchor x_L (the larger of the last two gap samples
-at the latch, the budget's own anchor): there the contact detector had confirmed the squeeze
-for N_persist ticks, so the object is still held with the force the latch found, and a wider
-jaw could drop it. What a relief opened, the hold law closes back once the load is gone (its
-windowed mean below epsilon - hold_window_z sigma_r / sqrt(M)), never past the budget's limit:
-relief only ever opens, so no sample, good or bad, makes it close the jaw further.
+The goal never opens wider than the latch anchor x_L plus `max_open_strain` D (6 % by default).
+Why an object is not dropped: the relief opens only while the reading shows a squeeze above
+epsilon, and only by the excess, so an honest reading keeps the object squeezed at about
+epsilon less two margins, and the close-back begins within one window of the load easing.
+The cap bounds a reading that is not a squeeze (a gravity torque on the jaw as the wrist
+turns, a drift) and does not fall as the jaw opens: it can walk the jaw at most the cap past
+the latch. Relief never closes past the hold's own goal, so no sample, good or bad, makes the
+jaw close further than the budget law alone would.
 
 What it cannot bound (docs/method.md section 5): a load that reaches the object faster than one
-window (an impact; it opens only after it), a load on the fixed pad side that the moving pad's
-opening does not take off (the object pressed against the fixed pad by the arm: the cap at x_L
-leaves the press as it is), and excess below the noise margin (a true strain up to epsilon +
-2 z sigma_w at k = k_min goes unseen). A stiff object whose r_hat over-reads its true strain
-(k > k_min) is relieved though it is not at risk: the cost is a jaw back at x_L at most, where
-the budget law holds every object whose latch bound left it no budget anyway.
+window (an impact: it opens only after it, one window and the servo's lag later), a load that
+the moving pad's opening does not take off (the object pressed or dragged against the fixed
+pad, a wedge wider than the cap), and an excess inside the noise margin (at k = k_min a true
+strain up to epsilon + z sigma_w is not seen with confidence). A stiff object whose r_hat
+over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
+jaw, up to the cap, on a load that was harmless.
 """
 
 from __future__ import annotations
@@ -105,8 +112,12 @@ class HoldRelief:
         mean = sum(w) / n
         z_sigma = self.margin(k, diameter_m)
         if mean - z_sigma > epsilon and goal_gap < cap_gap:
-            # true excess <= UCB - epsilon; the jaw may travel (1 - e) of what is measured
-            opening = diameter_m * (mean + z_sigma - epsilon) / (1.0 - cfg.slope_error)
+            # the true excess is <= UCB - epsilon; the act opens a margin more, so that the
+            # reading's upper bound lands a margin below epsilon (a hysteresis: the close-back
+            # below needs UCB < epsilon, and a load that keeps rising a margin's rise before
+            # the next act); the jaw may travel (1 - e) of what is measured
+            excess = mean + 2.0 * z_sigma - epsilon
+            opening = diameter_m * excess / (1.0 - cfg.slope_error)
             target = min(cap_gap, goal_gap + opening)
             if self.hold_goal is None:
                 self.hold_goal = goal_gap
