@@ -17,6 +17,7 @@ import dataclasses
 import json
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,6 +91,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def run(cfg: CertifyConfig) -> int:
+    with warnings.catch_warnings():
+        # below the floor the run is refused, or said uncertified once: every controller
+        # the study builds there would warn again
+        warnings.filterwarnings("ignore", message=".*running uncertified")
+        return _run(cfg)
+
+
+def _run(cfg: CertifyConfig) -> int:
     import os
 
     from tqdm import tqdm
@@ -108,7 +117,18 @@ def run(cfg: CertifyConfig) -> int:
             "dsgrasp-certify: hold_law='paper' has no certificate (docs/method.md)", file=sys.stderr
         )
         return 2
+    uncertified = _below_floor(base)
+    if uncertified and not base.allow_below_floor:
+        print(f"dsgrasp-certify: error: {uncertified}", file=sys.stderr)
+        return 2
+    out = Path(st.output_dir)
+    for stale in ("results.json", "summary.md", "corner.png"):  # a rerun leaves no old figure
+        (out / stale).unlink(missing_ok=True)
     print(f"at k_min = {base.k_min_n_per_m:g} N/m, D = {d_min:g} mm: {parts.describe()}")
+    ran = f"ran at control.epsilon_pct = {base.epsilon_pct:g} %" + (
+        f": uncertified (allow_below_floor=true), {uncertified}" if uncertified else ""
+    )
+    print(ran)
     hold = max(1, round(st.hold_s / base.control_period_s))
     designs = {
         "corner": cs.corner_runs(base, st.corner_runs, hold),
@@ -149,12 +169,13 @@ def run(cfg: CertifyConfig) -> int:
         )
         results["close_time_ratio"] = ratio
         lines.append(f"close time, budget law over the paper's on the same draws: {ratio:.2f}x")
-    out = Path(st.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(
         json.dumps(
             {
                 "floor": parts.as_dict(),
+                "epsilon_pct": base.epsilon_pct,
+                "uncertified": uncertified or None,
                 "studies": results,
                 "faults": faults,
                 "control": dataclasses.asdict(base),
@@ -165,7 +186,7 @@ def run(cfg: CertifyConfig) -> int:
         )
         + "\n"
     )
-    _write_summary(out / "summary.md", parts, lines, faults)
+    _write_summary(out / "summary.md", parts, [ran, *lines], faults)
     _plot(
         out / "corner.png",
         designs["corner"],
@@ -177,6 +198,28 @@ def run(cfg: CertifyConfig) -> int:
         print(line)
     print(f"{total} runs in {time.monotonic() - started:.0f} s on {workers} worker(s) -> {out}")
     return 0
+
+
+def _below_floor(base: ControllerConfig) -> str:
+    """Why base's epsilon is below the certified floor of a declared size (one message for
+    the whole range, control/validation.py), or ""."""
+    from lerobot_dsgrasp.control.validation import below_floor_message
+
+    # the floor table above is at the smallest declared D, whatever diameter_mm says
+    sizes = {base.min_diameter_mm, base.max_diameter_mm}
+    if base.diameter_m is not None:
+        sizes.add(float(base.diameter_mm))
+    floors = {}
+    for d in sorted(sizes):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sized = dataclasses.replace(base, diameter_mm=d, allow_below_floor=True).build()
+        floors[d] = sized.floor * 100.0
+    if base.epsilon_pct >= max(floors.values()):
+        return ""
+    return below_floor_message(
+        "control.epsilon_pct", base.epsilon_pct, floors, refusing=not base.allow_below_floor
+    )
 
 
 def _write_summary(path: Path, parts, lines: list[str], faults: list[dict]) -> None:

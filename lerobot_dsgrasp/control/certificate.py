@@ -96,7 +96,9 @@ class FloorParts:
     def describe(self) -> str:
         pct = {k: v * 100 for k, v in self.as_dict().items() if k != "risk"}
         return (
-            f"certified floor {pct['total']:.3f} % at risk {self.risk:.1e} per grasp = threshold "
+            f"certified floor {pct['total']:.3f} % at risk {self.risk:.0e}, the latch's half of "
+            f"the per-grasp risk {2 * self.risk:.0e} (the strain bound at the latch takes the "
+            f"other half) = threshold "
             f"{pct['threshold']:.3f} + offset {pct['offset']:.3f} + phase {pct['phase']:.3f} + "
             f"slow window {pct['slow_window']:.3f} + baseline noise {pct['baseline_noise']:.3f} "
             f"+ latch noise {pct['latch_noise']:.3f} + lag {pct['lag']:.3f} + goal tick "

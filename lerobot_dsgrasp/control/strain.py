@@ -34,6 +34,7 @@ from .validation import (
     require_int_at_least,
     require_non_negative,
     require_positive,
+    round_up,
 )
 
 HOLD_LAWS = ("budget", "paper")
@@ -289,7 +290,7 @@ def _certified_message(
     text = (
         f"epsilon_pct={epsilon * 100:.3g} is below the certified floor {floor_pct:.3g} % for "
         f"D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()}): expected epsilon_pct >= "
-        f"{_up(floor_pct)}"
+        f"{round_up(floor_pct)}"
     )
     if not suggest:
         return f"{text}; running uncertified (allow_below_floor=true)"
@@ -307,12 +308,6 @@ def _certified_message(
             f"{_down(speeds[1] * 1e3)} would reach it"
         )
     return f"{text}; {hint}, or set allow_below_floor=true to run uncertified"
-
-
-def _up(x: float) -> str:
-    """x to 3 significant digits, rounded up (a floor must not round down)."""
-    digits = 2 - math.floor(math.log10(abs(x))) if x else 0
-    return f"{math.ceil(x * 10**digits - 1e-9) / 10**digits:g}"
 
 
 def _down(x: float) -> str:

@@ -244,6 +244,29 @@ def prefixed(err: ValueError, prefix: str) -> ValueError:
     return new
 
 
+def round_up(x: float) -> str:
+    """x to 3 significant digits, rounded up (a floor must not round down)."""
+    digits = 2 - math.floor(math.log10(abs(x))) if x else 0
+    return f"{math.ceil(x * 10**digits - 1e-9) / 10**digits:g}"
+
+
+def below_floor_message(
+    field: str, epsilon_pct: float, floors_pct: dict[float, float], refusing: bool = True
+) -> str:
+    """One refusal for an epsilon below the certified floor of any declared object size
+    (floors_pct: size in mm -> floor in %): it names the binding floor and every size's, so
+    the accepted value is the last one the user needs to try."""
+    d_bind = max(floors_pct, key=lambda d: floors_pct[d])
+    each = ", ".join(f"{floors_pct[d]:.3g} % at {d:g} mm" for d in sorted(floors_pct))
+    sizes = f"{min(floors_pct):g}-{max(floors_pct):g} mm" if len(floors_pct) > 1 else ""
+    where = f"over the declared sizes {sizes} ({each})" if sizes else f"at D = {d_bind:g} mm"
+    return (
+        f"{field}={epsilon_pct:g} is below the certified floor {where}: expected {field} >= "
+        f"{round_up(floors_pct[d_bind])} (the floor at D = {d_bind:g} mm)"
+        + (", or set allow_below_floor=true to run uncertified" if refusing else "")
+    )
+
+
 def error_message(err: BaseException) -> str:
     """One line for a config error and its causes (draccus's parsing errors included, by
     duck typing): a message already rooted at the full field path (`rooted_message`) wins;

@@ -18,6 +18,7 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 from lerobot_dsgrasp.control.validation import (
+    below_floor_message,
     check_finite,
     check_types,
     require_choice,
@@ -151,6 +152,8 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                 f"control.control_period_s={self.control.control_period_s!r} is invalid for "
                 "the simulation: expected 0.02 (one 50 Hz tick = 10 physics steps of 2 ms)"
             )
+        if self.match_controller_diameter and len(self.object_diameters_mm) > 1:
+            self._check_floor_over_sizes()
         self.make_gate(close_dir=-1.0, units_per_m=1.0 / 1.4e-3, closed_pos=0.0)
         if self.match_controller_diameter:
             # Each cube gets a controller with its own D: check every size now, not at the
@@ -162,6 +165,21 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
                     )
                 except ValueError as e:
                     raise type(e)(f"control.{e} (for the {d:g} mm cube)") from None
+
+    def _check_floor_over_sizes(self) -> None:
+        """Every drawn size gets its own controller: one refusal names the floor of all of
+        them (the smallest cube's binds), not one size per round trip."""
+        c = self.control
+        if self.controller not in ("strain",) or c.hold_law != "budget" or c.allow_below_floor:
+            return
+        floors = {}
+        for d in self.object_diameters_mm:
+            sized = dataclasses.replace(c, diameter_mm=d, allow_below_floor=True)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                floors[d] = sized.build().floor * 100.0
+        if c.epsilon_pct < max(floors.values()):
+            raise ValueError(below_floor_message("control.epsilon_pct", c.epsilon_pct, floors))
 
     def _check_sensor_matches(self, preset) -> None:
         """The controller must be told the simulated sensor's units: a noise sigma off by the
