@@ -162,11 +162,26 @@ def test_report_counts_rates_intervals_and_the_safe_region(tmp_path):
     assert sum(c["n"] for c in region) == sum(
         stratum_of(t.seed) != "miscalibration" for t in trials
     )
-    # safe: nothing exceeded and epsilon below the damage strain (BASE's 1.5 %)
+    # safe: nothing exceeded, epsilon below the damage strain (BASE's 1.5 %), 3 trials or more
     assert all(
-        c["safe"] == (c["exceed"] == 0 and c["epsilon_pct"][0] < c["damage_strain_pct"])
+        c["safe"]
+        == (c["exceed"] == 0 and c["epsilon_pct"][0] < c["damage_strain_pct"] and c["n"] >= 3)
         for c in region
     )
+    # a cell of one or two clean trials is never called safe; three of them are
+    clean = next(c for c in region if c["safe"])
+    row = next(
+        r
+        for r in rows
+        if stratum_of(r["seed"]) != "miscalibration"
+        and r["v_close_mm_s"] == clean["v_close_mm_s"]
+        and clean["epsilon_pct"][0] <= r["epsilon_pct"] < clean["epsilon_pct"][1]
+    )
+    assert not any(c["safe"] for c in safe_region([row])) and not any(
+        c["safe"] for c in safe_region([row, row])
+    )
+    three = safe_region([row, row, row])
+    assert three and all(c["safe"] for c in three)
     assert any(c["exceed"] == 0 and not c["safe"] for c in region)  # above 1.5 %
     assert not any(c["safe"] for c in safe_region(rows_for(trials, success=False)))
     png = robustness_png(rows, tmp_path / "r.png")

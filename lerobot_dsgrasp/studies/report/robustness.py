@@ -185,11 +185,17 @@ def miscalibration_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
     return out
 
 
+# A cell of one or two trials is decided by a single lucky draw (the one-sided 95 % upper
+# bound of a 0-of-n rate is 95 % at n = 1 and 78 % at n = 2): it is never called safe.
+MIN_CELL_TRIALS = 3
+
+
 def safe_region(rows: Sequence[dict[str, Any]], min_success: float = 0.95) -> list[dict[str, Any]]:
     """Per (closing speed, epsilon bin) of the certified strata: trials, exceedances, damage,
     grasp success, and whether the cell is safe (none exceeded, none damaged, grasp success at
-    least min_success, and the bin starts below the trials' damage strain: above it the
-    certificate, which bounds the strain by epsilon, no longer keeps the object whole)."""
+    least min_success, at least MIN_CELL_TRIALS trials, and the bin starts below the trials'
+    damage strain: above it the certificate, which bounds the strain by epsilon, no longer
+    keeps the object whole)."""
     cells: dict[tuple[float, float], list] = {}
     for r in rows:
         if stratum_of(r["seed"]) not in CERTIFIED:
@@ -211,7 +217,7 @@ def safe_region(rows: Sequence[dict[str, Any]], min_success: float = 0.95) -> li
                 "damage": s["damage"],
                 "success": success,
                 "damage_strain_pct": damage_pct,
-                "safe": ok and e0 < damage_pct,
+                "safe": ok and e0 < damage_pct and s["n"] >= MIN_CELL_TRIALS,
             }
         )
     return out
@@ -221,9 +227,9 @@ def safe_region_lines(region: list[dict[str, Any]]) -> list[str]:
     out = [
         "## Safe epsilon / closing speed (certified strata)",
         "",
-        "Safe: no exceedance, no damage, grasp success >= 95 % among the cell's trials, and "
-        "epsilon below the damage strain (few trials per cell make this a screen, not a "
-        "certificate: see n).",
+        "Safe: no exceedance, no damage, grasp success >= 95 % among the cell's trials, "
+        f"epsilon below the damage strain, and at least {MIN_CELL_TRIALS} trials (few trials "
+        "per cell make this a screen, not a certificate: see n).",
         "",
         "| v_close (mm/s) | epsilon (%) | trials | exceedances | damage | grasp | safe |",
         "|---|---|---|---|---|---|---|",
