@@ -14,7 +14,7 @@ datasets alike; datasets that hold the telemetry in observation.state (telemetry
 older recordings) are read from there. --session audits sidecar sessions that have no dataset
 (lerobot-eval with --env.telemetry_sidecar=true, lerobot-teleoperate) through the same checks.
 The dataset is read offline and never written to; the report (JSON, one PNG per episode)
-goes to --output_dir (default ./dsgrasp_audit/<dataset folder>).
+goes to --output_dir (default outputs/dsgrasp_audit/<dataset folder>).
 
 Every grasp's verdict is held, broken, external load or (an episode without one) no grasp, by
 one rule (lerobot_dsgrasp/audit/checks.py); a violation is a broken grasp. Exit codes:
@@ -67,7 +67,7 @@ class AuditConfig:
     # one session folder. None: the robots' default root ($HF_LEROBOT_HOME/dsgrasp_telemetry).
     telemetry_dir: str | None = None
     episodes: list[int] | None = None  # default: all
-    output_dir: str | None = None  # default ./dsgrasp_audit/<folder name>
+    output_dir: str | None = None  # default outputs/dsgrasp_audit/<folder name>
     plots: bool = True
     fail_on_violation: bool = False
     # The jaw mapping where the recording has none (no sidecar manifest): -1 when closing
@@ -114,7 +114,7 @@ class AuditConfig:
             return Path(self.output_dir).expanduser()
         where = self.root or self.session or "."
         name = Path(where).expanduser().resolve().name or "dataset"
-        return Path("dsgrasp_audit") / name
+        return Path("outputs") / "dsgrasp_audit" / name
 
 
 def parse_args(argv: Sequence[str] | None = None) -> AuditConfig:

@@ -182,10 +182,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"datasets under {out}/ ({time.perf_counter() - t0:.0f} s); recorded with:")
     for cmd in commands:
         print("  " + shlex.join(cmd))
-    print(
-        f"audit again with: dsgrasp-audit --root={out / 'strain'} "
-        f"--telemetry_dir={out / 'telemetry'}"
-    )
+    audit = Path(sys.executable).parent / "dsgrasp-audit"  # as the records: runs as printed
+    again = [str(audit), f"--root={out / 'strain'}", f"--telemetry_dir={out / 'telemetry'}"]
+    print(f"audit again with: {shlex.join(again)}")
 
 
 if __name__ == "__main__":

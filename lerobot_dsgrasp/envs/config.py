@@ -20,7 +20,9 @@ epsilon 1.5 % above the certified floor of every cube size at the default close 
 
 from __future__ import annotations
 
+import atexit
 import inspect
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -157,7 +159,38 @@ class DsgraspSimEnvConfig(EnvConfig):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.episodes_file = str(path)
         print(f"dsgrasp_sim: per-episode records go to {path}")
+        start = _count_lines(path)
+        # the last line lerobot-eval prints: this run's episodes, from the records every env
+        # (any process) appended; independent of what eval's own info keeps
+        atexit.register(lambda: print(episodes_summary(_read_records(path, start), path)))
         return super().create_envs(n_envs=n_envs, use_async_envs=use_async_envs)
+
+
+def episodes_summary(records: list[dict], path: Path) -> str:
+    """One line: grasps, damage, the peak true strain, relief acts, over the run's episodes."""
+    if not records:
+        return f"dsgrasp_sim: no episode finished (records: {path})"
+    n = len(records)
+    peak = max(float(r.get("peak_true_strain_pct", 0.0)) for r in records)
+    eps = max(float(r.get("epsilon_pct", 0.0)) for r in records)
+    return (
+        f"dsgrasp_sim: {n} episode(s): grasp {sum(bool(r.get('grasp')) for r in records)}/{n}, "
+        f"damage {sum(bool(r.get('damage')) for r in records)}/{n}, peak true strain "
+        f"{peak:.2f} % (epsilon {eps:.2f} %), relief acts "
+        f"{sum(int(r.get('relief_events', 0)) for r in records)} (records: {path})"
+    )
+
+
+def _count_lines(path: Path) -> int:
+    return sum(1 for _ in open(path)) if path.exists() else 0
+
+
+def _read_records(path: Path, skip: int) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path) as f:
+        lines = f.readlines()[skip:]
+    return [json.loads(line) for line in lines if line.strip()]
 
 
 def _caller_output_dir(env_cfg: EnvConfig) -> Path | None:

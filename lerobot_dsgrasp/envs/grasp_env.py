@@ -153,6 +153,9 @@ class GraspLiftEnv(gym.Env):
         from lerobot_dsgrasp.robots import SO101DsgraspSim
 
         self.robot = SO101DsgraspSim(self.robot_config)
+        # an env step is one control tick whatever the wall clock says (lerobot-eval has no
+        # fps flag): the robot's "run the loop at 50 fps" notice does not apply
+        self.robot.loop_rate.enabled = False
         self.robot.connect()
 
     def _reset_episode_stats(self) -> None:
@@ -165,6 +168,8 @@ class GraspLiftEnv(gym.Env):
         self._fault_code = 0
         self._n_faults = 0
         self._contact = False
+        self._relief = 0  # hold relief acts over the episode's grasps (control/relief.py)
+        self._relief_seen = 0
         self._last_image = None
 
     def _observe(self) -> dict:
@@ -174,6 +179,9 @@ class GraspLiftEnv(gym.Env):
         self._true.append(float(tel[tm.TRUE_STRAIN]))
         self._eps = max(self._eps, float(tel[tm.EPSILON]))
         self._contact |= tel[tm.CONTACT] > 0.5
+        acts = int(tel.get(tm.RELIEF_EVENTS, 0.0))  # per grasp: it restarts at each close
+        self._relief += max(0, acts - self._relief_seen)
+        self._relief_seen = acts
         faulted = tel[tm.FAULT] > 0.5
         self._n_faults += int(faulted)
         code = tel.get(FAULT_CODE)
@@ -207,6 +215,7 @@ class GraspLiftEnv(gym.Env):
             "fault_code": int(self._fault_code),
             "n_faults": int(self._n_faults),
             "contact": bool(self._contact),
+            "relief_events": int(self._relief),
             "max_cube_rise_mm": self._max_rise * 1e3,
             "controller": cfg.controller,
             "object_k_n_per_m": float(cfg.object_k_n_per_m),

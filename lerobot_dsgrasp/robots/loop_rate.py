@@ -37,6 +37,9 @@ class LoopRateMonitor:
         self.period_s = period_s
         self.slow_only = slow_only
         self.clock = clock
+        # off for a caller that steps ticks rather than wall time (lerobot-eval's env, which
+        # has no fps flag to set): its rate is no mismatch
+        self.enabled = True
         self.reset()
 
     def reset(self) -> None:
@@ -46,7 +49,7 @@ class LoopRateMonitor:
         self.warning: str | None = None
 
     def tick(self) -> None:
-        if self.checked:
+        if self.checked or not self.enabled:
             return
         now = self.clock()
         if self._last is not None and now - self._last < PAUSE_S:
