@@ -85,7 +85,9 @@ def run_case(
     k_n_per_m: float = 4000.0,
     epsilon_pct: float = 1.5,
     seed: int = 0,
+    **control,
 ) -> Outcome:
+    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # k below k_min is a case here, not a mistake
         robot = SO101DsgraspSim(
@@ -97,7 +99,7 @@ def run_case(
                 object_k_n_per_m=k_n_per_m,
                 table_friction=motion.table_friction,
                 seed=seed,
-                control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief),
+                control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
         )
     robot.connect()
@@ -136,7 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controllers", nargs="+", default=["strain", "fixed_high"])
     p.add_argument("--diameters", nargs="+", type=float, default=[35.0, 40.0, 45.0])
     p.add_argument("--k", nargs="+", type=float, default=[2000.0, 4000.0])
+    p.add_argument("--relief_window_ticks", type=int, default=3)
+    p.add_argument("--relief_max_open_pct", type=float, default=6.0)
     args = p.parse_args(argv)
+    control = dict(
+        relief_window_ticks=args.relief_window_ticks, relief_max_open_pct=args.relief_max_open_pct
+    )
     variants = [
         (c, r) for c in args.controllers for r in ((True, False) if c == "strain" else (False,))
     ]
@@ -148,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         for k in args.k
     ]
     rows = [
-        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k)
+        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k, **control)
         for m, c, r, d, k in tqdm(cases, desc="arm motions")
     ]
     print(

@@ -1,0 +1,163 @@
+"""Hold relief (control/relief.py): a sustained estimate above epsilon during the hold opens the
+jaw by what the excess implies, never wider than the cap, closes back once the load eases,
+never past the hold's own goal; on by default on both robots and the processor step."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lerobot_dsgrasp.control import ControllerConfig, Phase
+from lerobot_dsgrasp.control.relief import HoldRelief, ReliefConfig
+from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS, longest_run_above
+from lerobot_dsgrasp.sim.plant import HookeanPlant
+
+D, K_MIN, EPS = 0.040, 2000.0, 0.015
+
+
+def _relief(**kw) -> HoldRelief:
+    cfg = dict(
+        window_ticks=3, z=3.9, noise_sigma=0.003, baseline_se=0.0012, alpha=0.025,
+        slope_error=0.0, max_open_strain=0.06,
+    )  # fmt: skip
+    return HoldRelief(ReliefConfig(**{**cfg, **kw}))
+
+
+def _feed(relief, values, goal, cap=1.0):
+    out = []
+    for r in values:
+        goal = relief.step(r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap)
+        out.append(goal)
+    return out
+
+
+def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
+    relief = _relief()
+    m = relief.margin(K_MIN, D)
+    assert 0.002 < m < 0.006  # z sqrt(sigma^2 / 3 + se^2) / (alpha k_min D): about 0.4 %
+    goal = 0.039
+    assert _feed(relief, [EPS + 0.9 * m] * 20, goal) == [goal] * 20 and relief.events == 0
+    relief.reset()
+    goals = _feed(relief, [EPS + 2 * m] * 3, goal)
+    # opened by D (mean + 2 z sigma_w - epsilon) on the third sample, once
+    assert goals[:2] == [goal, goal] and goals[2] == pytest.approx(goal + D * 4 * m)
+    assert relief.events == 1 and relief.hold_goal == goal
+
+
+def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
+    relief = _relief()
+    goal, cap = 0.039, 0.0392
+    goals = _feed(relief, [0.20] * 12, goal, cap)  # a huge reading: every act hits the cap
+    assert max(goals) == cap and min(goals) >= goal
+    # the load eases: the jaw closes back by the room below epsilon, never past the hold goal
+    back = _feed(relief, [0.0] * 30, goals[-1], cap)
+    assert back[-1] == goal and min(back) == goal and relief.hold_goal is None
+
+
+def test_a_slope_error_opens_more_and_closes_back_less():
+    plain, sloped = _relief(), _relief(slope_error=0.1)
+    a = _feed(plain, [0.03] * 3, 0.039)[-1] - 0.039
+    b = _feed(sloped, [0.03] * 3, 0.039)[-1] - 0.039
+    assert b == pytest.approx(a / 0.9)
+
+
+def _hold(cfg: ControllerConfig, load_m: float, *, spikes=(), nans=(), seed=0):
+    """A close on the Hookean plant at k = k_min, a hold, an outside load of load_m extra
+    compression for 100 ticks (the object pressed wider by the arm), then none for 150.
+    (true strains, goals after the commit, limit, goal before the load)."""
+    ctrl = cfg.build()
+    plant = HookeanPlant(K_MIN, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
+    s = ctrl.state
+    for _ in range(800):
+        plant.advance(ctrl.step(*plant.read()))
+        if s.committed and s.tick >= s.commit_tick + 40:
+            break
+    assert s.phase == Phase.HOLD
+    before = s.goal_gap_m
+    true, goals = [], []
+    for t in range(250):
+        plant.clearance_m = load_m if t < 100 else 0.0  # push_force_n inf: it never slides
+        gap, effort = plant.read()
+        if t in spikes:
+            effort += 50 * cfg.detector.noise_sigma
+        if t in nans:
+            effort = math.nan
+        plant.advance(ctrl.step(gap, effort))
+        true.append(plant.true_strain)
+        goals.append(s.goal_gap_m)
+    return np.array(true), np.array(goals), ctrl.guard.limit(), before, s
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_an_outside_load_is_relieved_and_the_jaw_closes_back_when_it_goes(seed):
+    on = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5, k_min_n_per_m=K_MIN)
+    true, goals, limit, before, s = _hold(on, 0.6e-3, seed=seed)
+    assert longest_run_above(true[:100], EPS) < DAMAGE_TICKS and s.relief_events >= 1
+    assert goals.min() >= limit - 1e-12  # never past the budget's limit
+    assert goals[100:].max() > before  # it had opened ...
+    assert goals[-1] == pytest.approx(before, abs=1e-5)  # ... and is back at the hold's goal
+    assert true[-20:].max() <= EPS
+    off = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5, hold_relief=False)
+    true_off, goals_off, *_ = _hold(off, 0.6e-3, seed=seed)
+    assert longest_run_above(true_off[:100], EPS) >= 90 and np.ptp(goals_off) < 1e-9
+
+
+def test_bad_samples_never_close_the_jaw_further():
+    cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5)
+    spikes, nans = set(range(120, 250, 7)), set(range(123, 250, 11))
+    true, goals, limit, before, s = _hold(cfg, 0.0, spikes=spikes, nans=nans)
+    # spikes may open the jaw (the safe way), NaNs hold it: the goal is never below the hold's
+    assert goals.min() >= before - 1e-12 and goals.min() >= limit - 1e-12
+    assert true.max() <= EPS
+
+
+def test_relief_is_on_by_default_on_both_robots_and_the_processor_step():
+    from lerobot_dsgrasp.processor import DsgraspGripperStep
+    from lerobot_dsgrasp.robots import SO101DsgraspConfig, SO101DsgraspSimConfig
+
+    assert ControllerConfig().hold_relief is True
+    sim = SO101DsgraspSimConfig(id="r", telemetry_sidecar=False)
+    real = SO101DsgraspConfig(port="/dev/null", id="r")
+    for control in (sim.control, real.control):
+        assert control.hold_relief and control.build().relief is not None
+    step = DsgraspGripperStep(control=ControllerConfig(epsilon_pct=1.5))
+    assert step.gate.ctrl.relief is not None
+    assert ControllerConfig(hold_relief=False).build().relief is None
+    assert ControllerConfig.paper_law().build().relief is None  # the paper's law has no budget
+    assert {tm.RELIEF_MM, tm.RELIEF_EVENTS} <= set(tm.CONTROLLER_KEYS)
+    with pytest.raises(ValueError, match="relief_max_open_pct=30"):
+        ControllerConfig(relief_max_open_pct=30.0)
+
+
+# -- the simulated arm pressing the held cube (studies/arm_load.py) ----------------------------
+@pytest.mark.parametrize(
+    ("name", "diameter"),
+    [
+        ("press elbow_flex +6", 40.0),  # the issue's reproduction
+        ("press elbow_flex +12", 35.0),
+        ("pitch wrist_flex +8", 35.0),
+        ("roll wrist_roll +15", 45.0),
+    ],
+)
+def test_held_out_arm_motions_keep_the_true_strain_off_epsilon_with_relief(name, diameter):
+    """Motions the relief was not tuned on, at k = 2 k_min: with relief the true strain never
+    stays above epsilon for the damage rule's 5 ticks; the fixed-force baseline still breaks."""
+    from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
+
+    motion = next(m for m in MOTIONS if m.name == name)
+    on = run_case(motion, diameter_mm=diameter)
+    assert on.relief_events >= 1 and not on.damaged, on
+    fixed = run_case(motion, controller="fixed_high", relief=False, diameter_mm=diameter)
+    assert fixed.damaged and fixed.relief_events == 0
+
+
+def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():
+    from lerobot_dsgrasp.studies.arm_load import REPRODUCTION, run_case
+
+    off = run_case(REPRODUCTION, relief=False)
+    on = run_case(REPRODUCTION)
+    # the issue's numbers: a true strain of 4.73 % at epsilon 1.5 % while r_hat reads 19 %
+    assert off.peak_true_pct == pytest.approx(4.73, abs=0.01)
+    assert off.peak_r_hat_pct == pytest.approx(19.3, abs=0.1) and off.relief_events == 0
+    assert on.relief_events >= 1 and on.peak_true_pct < off.peak_true_pct
