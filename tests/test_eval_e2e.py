@@ -44,6 +44,45 @@ def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, contro
         assert r["controller"] == controller and r["epsilon_pct"] == pytest.approx(1.5)
         assert r["fault_code"] == 0 and r["peak_true_strain_pct"] > 0
     assert info["overall"]["pc_success"] == (0.0 if damaged else 100.0)
+    # eval ends with the env's one-line summary; its loop has no fps flag to be told about
+    last = proc.stdout.strip().splitlines()[-1]
+    assert last.startswith(f"dsgrasp_sim: 2 episode(s): grasp 2/2, damage {2 if damaged else 0}/2")
+    assert "--fps=50" not in proc.stdout + proc.stderr
+
+
+def test_the_summary_line_counts_this_runs_episodes(tmp_path):
+    from lerobot_dsgrasp.envs.config import _read_records, episodes_summary
+
+    path = tmp_path / "e.jsonl"
+    old = {"grasp": True, "damage": True, "peak_true_strain_pct": 9.0, "epsilon_pct": 1.5}
+    new = [
+        {"grasp": True, "damage": False, "peak_true_strain_pct": 1.2, "epsilon_pct": 1.5,
+         "relief_events": 3},
+        {"grasp": False, "damage": True, "peak_true_strain_pct": 2.5, "epsilon_pct": 1.5},
+    ]  # fmt: skip
+    path.write_text("".join(json.dumps(r) + "\n" for r in [old, *new]))
+    line = episodes_summary(_read_records(path, 1), path)  # an earlier run's line left out
+    assert line == (
+        f"dsgrasp_sim: 2 episode(s): grasp 1/2, damage 1/2, peak true strain 2.50 % (epsilon "
+        f"1.50 %), relief acts 3 (records: {path})"
+    )
+    assert episodes_summary([], path).startswith("dsgrasp_sim: no episode finished")
+
+
+def test_the_env_does_not_ask_for_a_50_fps_loop():
+    from lerobot_dsgrasp.envs.config import DsgraspSimEnvConfig
+    from lerobot_dsgrasp.envs.grasp_env import GraspLiftEnv
+
+    env = GraspLiftEnv(DsgraspSimEnvConfig(telemetry_sidecar=False).robot_config())
+    try:
+        obs, _ = env.reset(seed=1)
+        ticks = iter(range(0, 10**6, 100))
+        env.robot.loop_rate.clock = lambda: next(ticks) / 1000.0  # a 10 Hz wall clock
+        for _ in range(60):  # a recording robot warns after 50 such intervals
+            env.step(obs["agent_pos"])
+        assert env.robot.loop_rate.warning is None and not env.robot.loop_rate.enabled
+    finally:
+        env.close()
 
 
 def test_the_reference_policy_leaves_the_jaw_where_it_is_during_the_approach():
