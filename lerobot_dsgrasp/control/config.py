@@ -98,7 +98,7 @@ class ControllerConfig:
     # epsilon by the certificate's noise margin, a load from outside the jaw (control/relief.py)
     hold_relief: bool = True
     relief_window_ticks: int = 3
-    relief_max_open_pct: float = 6.0  # widest relief past the latch, % of D (method.md s. 5)
+    relief_max_open_pct: float = 6.0  # widest relief past the latch, percent of D (method.md 5)
     # The jaw map: relative error of its slope (the jaw may travel this much more than
     # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
     # tolerance (None: slope error x D + goal resolution + 0.05 mm).
