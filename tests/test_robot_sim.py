@@ -184,7 +184,8 @@ def test_a_spawned_cube_rests_on_the_table(diameter_mm):
 def test_every_cube_size_is_checked_against_the_floor():
     # 1.3 % is above the floor for a 40 mm cube but below it for a 35 mm one
     SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3))
-    with pytest.raises(ValueError, match="35 mm cube"):
+    # one refusal names the floor over every drawn size, the binding one last (issue 20)
+    with pytest.raises(ValueError, match=r"over the declared sizes 35-45 mm .*>= 1\.4 \(the"):
         SO101DsgraspSimConfig(control=ControllerConfig(epsilon_pct=1.3), object_diameter_mm=None)
 
 
