@@ -80,7 +80,6 @@ class HoldRelief:
 
     def reset(self) -> None:
         self._n = 0
-        self._sum = 0.0
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
 
