@@ -579,3 +579,4 @@ def test_help_names_the_exit_codes(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "Exit codes: 0 audited" in text and "1 --fail_on_violation and a broken grasp" in text
     assert "2 bad input or a crash" in text
+    assert "3 --fail_on_violation, none broken, an external load" in text
