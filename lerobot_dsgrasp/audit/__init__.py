@@ -4,7 +4,7 @@
 - `telemetry`: align each episode to the robot's telemetry sidecar (or read it from the state);
 - `recorded`: what the recording says about its robot (jaw mapping, controller, object);
 - `episode`: the per-grasp audit from the controller's own telemetry (`GraspAudit`), and
-  `checks`: the checks behind each grasp's verdict (held / broken / no grasp), one rule;
+  `checks`: each grasp's checks and its verdict (held / broken / external load / no grasp);
 - `sessions`: sidecar sessions without a dataset (lerobot-eval, lerobot-teleoperate) as traces;
 - `whatif`: re-estimate a recorded grasp under other controller settings (open loop);
 - `replay`: replay any SO-101 dataset onto the simulated arm, controller off and on;
