@@ -159,7 +159,7 @@ class DsgraspSimEnvConfig(EnvConfig):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.episodes_file = str(path)
         print(f"dsgrasp_sim: per-episode records go to {path}")
-        start = _count_lines(path)
+        start, path = _count_lines(path), path.resolve()  # eval may change directory
         # the last line lerobot-eval prints: this run's episodes, from the records every env
         # (any process) appended; independent of what eval's own info keeps
         atexit.register(lambda: print(episodes_summary(_read_records(path, start), path)))
