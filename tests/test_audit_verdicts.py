@@ -477,6 +477,8 @@ def test_sidecar_sessions_audit_through_the_same_path_as_the_datasets(recorded, 
     code = main([f"--session={tel}", f"--output_dir={out}", "--fail_on_violation=true"])
     text = capsys.readouterr().out
     assert code == 1 and "2 session(s), 3 grasps" in text
+    # a session's frames are control ticks (50 Hz), its wall-clock loop is reported beside them
+    assert "(so101_dsgrasp_sim, 50 fps)" in text and "Hz (wall clock), frames at the" in text
     report = json.loads((out / "audit.json").read_text())
     for i, name in enumerate(["strain", "fixed_high"]):
         from_session = [
