@@ -25,6 +25,7 @@ from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
+from .relief import HoldRelief
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
 from .validation import (
@@ -33,6 +34,7 @@ from .validation import (
     require_int_at_least,
     require_non_negative,
     require_positive,
+    round_up,
 )
 
 HOLD_LAWS = ("budget", "paper")
@@ -64,6 +66,7 @@ class StrainController(GraspController):
         noise_sigma: float | None = None,
         hold_window_ticks: int = 10,
         hold_window_z: float = 2.0,
+        relief: HoldRelief | None = None,
         **common,
     ):
         self.kp = require_positive("kp", kp, "m/s per unit strain")
@@ -89,6 +92,9 @@ class StrainController(GraspController):
         self.hold_window_ticks = require_int_at_least("hold_window_ticks", hold_window_ticks, 1)
         self.hold_window_z = float(hold_window_z)
         self._window = [0.0] * self.hold_window_ticks
+        if relief is not None and hold_law != "budget":
+            raise ValueError("hold relief belongs to hold_law='budget' (it opens from its anchor)")
+        self.relief = relief
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
         d = self.reference_diameter_m
@@ -180,6 +186,8 @@ class StrainController(GraspController):
         self._window_n = 0
         self._window_sum = 0.0
         self._window[:] = [0.0] * self.hold_window_ticks
+        if self.relief is not None:
+            self.relief.reset()
 
     def _granted(self) -> float:
         """Closing travel the budget allows from the latch position (gap units)."""
@@ -213,6 +221,9 @@ class StrainController(GraspController):
             self._window_sum += r - self._window[i]
             self._window[i] = r
             self._window_n += 1
+            relief = self._relieve(r)
+            if relief is not None:  # a load from outside the jaw: relief moves it alone
+                return relief
             if self._window_n < m:
                 return 0.0
             r = self._window_sum / m
@@ -230,6 +241,28 @@ class StrainController(GraspController):
         if a < -self.v_release:
             return -self.v_release
         return a
+
+    def _relieve(self, r: float) -> float | None:
+        """Hold relief's command this held tick, None while no relief is in force (the hold
+        law then acts as without it). While one is, only the relief moves the jaw: the hold
+        law's window still holds the relieved, low readings and would re-close under the load."""
+        s, relief = self.state, self.relief
+        if relief is None:
+            return None
+        goal = s.goal_gap_m
+        target = relief.step(
+            r,
+            epsilon=s.epsilon,
+            k=s.k_used,
+            diameter_m=self._diameter,
+            goal_gap=goal,
+            cap_gap=self.guard.budget.anchor[0] + relief.cfg.max_open_strain * self._diameter,
+        )
+        s.relief_events = relief.events
+        s.relief_m = relief.opening(target)
+        if relief.hold_goal is None:
+            return None
+        return -(target - goal) / self.control_period_s
 
 
 # A close slower than this is no practical hint (a 10 mm approach would take 20 s).
@@ -257,7 +290,7 @@ def _certified_message(
     text = (
         f"epsilon_pct={epsilon * 100:.3g} is below the certified floor {floor_pct:.3g} % for "
         f"D = {diameter_m * 1e3:.3g} mm at k_min ({parts.describe()}): expected epsilon_pct >= "
-        f"{_up(floor_pct)}"
+        f"{round_up(floor_pct)}"
     )
     if not suggest:
         return f"{text}; running uncertified (allow_below_floor=true)"
@@ -275,12 +308,6 @@ def _certified_message(
             f"{_down(speeds[1] * 1e3)} would reach it"
         )
     return f"{text}; {hint}, or set allow_below_floor=true to run uncertified"
-
-
-def _up(x: float) -> str:
-    """x to 3 significant digits, rounded up (a floor must not round down)."""
-    digits = 2 - math.floor(math.log10(abs(x))) if x else 0
-    return f"{math.ceil(x * 10**digits - 1e-9) / 10**digits:g}"
 
 
 def _down(x: float) -> str:

@@ -1,0 +1,138 @@
+"""Hold relief: the jaw gives way to a load from outside it (budget law, after the commit).
+
+The strain budget bounds what the gripper's own travel does to the object. During a hold the
+jaw stands still, so a sustained rise of the strain estimate is something else squeezing the
+object: the arm pressing it into the table, dragging it, twisting it against a pad. The budget
+law alone only holds (v_release = 0, paper 3.5). With relief, a window of the last
+`window_ticks` estimates that is above epsilon with the certificate's own confidence,
+
+    LCB = mean(r_hat) - z sigma_w > epsilon,   sigma_w = sqrt(sigma^2 / N + se^2) / (alpha k D)
+
+(z = the online latch bound's quantile at risk / 2, sigma the calibrated noise, se the
+baseline's standard error, which does not average out), opens the goal by what the excess
+implies through the budget's geometry:
+
+    opening = D (UCB + z sigma_w - epsilon) / (1 - e),   UCB = mean(r_hat) + z sigma_w
+
+A jaw wider by delta compresses a Hookean object by delta less, i.e. delta / D less strain, and
+for k >= k_min the true strain is at most r_hat (r_hat divides by k_min), so the true excess
+is at most UCB - epsilon; one margin more puts the reading's upper bound a margin below
+epsilon (a hysteresis against the close-back below); the slope error e only makes the true
+opening smaller than the measured one, hence the division. The window then starts afresh (the
+next act reads the jaw where this one put it), so a load that keeps growing is followed act by
+act. When the window's UCB falls below epsilon the relief closes back by D (epsilon - UCB) /
+(1 + e) per window, never past the goal the hold had before the first act (inside the strain
+budget by construction). While a relief is in force it alone moves the jaw (the hold law's
+25-tick window still holds the relieved readings and would re-close under the load).
+
+The goal never opens wider than the latch anchor x_L plus `max_open_strain` D (6 % by default).
+Why an object is not dropped: the relief opens only while the reading shows a squeeze above
+epsilon, and only by the excess, so an honest reading keeps the object squeezed at about
+epsilon less two margins, and the close-back begins within one window of the load easing.
+The cap bounds a reading that is not a squeeze (a gravity torque on the jaw as the wrist
+turns, a drift) and does not fall as the jaw opens: it can walk the jaw at most the cap past
+the latch. Relief never closes past the hold's own goal, so no sample, good or bad, makes the
+jaw close further than the budget law alone would.
+
+What it cannot bound (docs/method.md section 6): a load that reaches the object faster than one
+window (an impact: it opens only after it, one window and the servo's lag later), a load that
+the moving pad's opening does not take off (the object pressed or dragged against the fixed
+pad, a wedge wider than the cap), and an excess inside the noise margin (at k = k_min a true
+strain up to epsilon + z sigma_w is not seen with confidence). A stiff object whose r_hat
+over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
+jaw, up to the cap, on a load that was harmless.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .validation import require_int_in_range
+
+
+@dataclass(frozen=True)
+class ReliefConfig:
+    """What the relief needs, in SI and effort units (built by ControllerConfig)."""
+
+    window_ticks: int  # N: estimates averaged before a relief acts
+    z: float  # the certificate's online quantile (risk / 2)
+    noise_sigma: float  # calibrated per-tick effort noise, effort units
+    baseline_se: float  # standard error of I0, effort units
+    alpha: float  # effort units per newton
+    slope_error: float  # the jaw map's slope error (the jaw may travel this much less)
+    max_open_strain: float  # the goal opens at most this times D past the latch anchor
+
+    def __post_init__(self) -> None:
+        require_int_in_range("relief_window_ticks", self.window_ticks, 1, 1000)
+
+
+class HoldRelief:
+    """One instance per controller; `reset()` per grasp, `step()` once per held tick."""
+
+    def __init__(self, cfg: ReliefConfig):
+        self.cfg = cfg
+        n = cfg.window_ticks
+        # effort-units noise of the window's mean: averaged noise plus the baseline's error
+        self._sigma_w = math.sqrt(cfg.noise_sigma**2 / n + cfg.baseline_se**2)
+        self._window = [0.0] * n
+        self.reset()
+
+    def reset(self) -> None:
+        self._n = 0
+        self.events = 0  # relief acts this grasp
+        self.hold_goal: float | None = None  # the goal before the first act of this relief
+
+    def margin(self, k: float, diameter_m: float) -> float:
+        """z sigma_w in strain: how far the window's mean must clear epsilon."""
+        return self.cfg.z * self._sigma_w / (self.cfg.alpha * k * diameter_m)
+
+    def step(
+        self,
+        r_hat: float,
+        *,
+        epsilon: float,
+        k: float,
+        diameter_m: float,
+        goal_gap: float,
+        cap_gap: float,
+    ) -> float:
+        """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
+        the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
+        Never wider than cap_gap."""
+        cfg, w = self.cfg, self._window
+        n = cfg.window_ticks
+        w[self._n % n] = r_hat
+        self._n += 1
+        if self.hold_goal is not None and goal_gap <= self.hold_goal:
+            self.hold_goal = None  # closed back: this relief is over
+        if self._n < n:
+            return goal_gap
+        mean = sum(w) / n
+        z_sigma = self.margin(k, diameter_m)
+        if mean - z_sigma > epsilon and goal_gap < cap_gap:
+            # the true excess is <= UCB - epsilon; the act opens a margin more, so that the
+            # reading's upper bound lands a margin below epsilon (a hysteresis: the close-back
+            # below needs UCB < epsilon, and a load that keeps rising a margin's rise before
+            # the next act); the jaw may travel (1 - e) of what is measured
+            excess = mean + 2.0 * z_sigma - epsilon
+            opening = diameter_m * excess / (1.0 - cfg.slope_error)
+            target = min(cap_gap, goal_gap + opening)
+            if self.hold_goal is None:
+                self.hold_goal = goal_gap
+        elif self.hold_goal is not None and mean + z_sigma < epsilon:
+            # the load eased: close back by what the room below epsilon allows (a jaw that
+            # travels 1 + e of what is measured), never past the hold's own goal
+            closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
+            target = max(self.hold_goal, goal_gap - closing)
+        else:
+            return goal_gap
+        self.events += target > goal_gap
+        self._n = 0  # the next act reads the jaw where this one put it
+        return target
+
+    def opening(self, goal_gap: float | None) -> float:
+        """How far the relief holds the goal open beyond the hold's goal (m; 0: none)."""
+        if self.hold_goal is None or goal_gap is None:
+            return 0.0
+        return max(0.0, goal_gap - self.hold_goal)
