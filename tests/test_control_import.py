@@ -7,7 +7,6 @@ import sys
 def test_control_import_is_light_in_a_fresh_interpreter():
     code = (
         "import sys, lerobot_dsgrasp.control, lerobot_dsgrasp.sim.plant;"
-        "import lerobot_dsgrasp.hookean_plant;"  # its one-release alias
         "heavy = [m for m in ('torch', 'lerobot', 'mujoco') if m in sys.modules];"
         "print(','.join(heavy))"
     )

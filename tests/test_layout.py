@@ -1,6 +1,7 @@
-"""The package's shape (docs/architecture.md): layers import only downward, no module is over
-400 lines, the one-release aliases hold no logic, and the code fingerprint covers exactly
-the code that decides a trial's numbers."""
+"""The package's shape (docs/architecture.md): layers import only downward, no two modules
+import each other (directly or round a longer loop), the package root holds only __init__.py,
+no module is over 400 lines, the one-release aliases hold no logic, and the code fingerprint
+covers exactly the code that decides a trial's numbers."""
 
 from __future__ import annotations
 
@@ -31,15 +32,6 @@ PEER_IMPORTS = {
 # The old module paths, kept for one release as re-export modules (docstring, imports,
 # __all__): they may import anything, and nothing in the package may import them.
 ALIASES = {
-    "lerobot_dsgrasp.audit_dataset": "lerobot_dsgrasp.audit.dataset",
-    "lerobot_dsgrasp.audit_replay": "lerobot_dsgrasp.audit.replay",
-    "lerobot_dsgrasp.audit_report": "lerobot_dsgrasp.audit.report",
-    "lerobot_dsgrasp.audit_whatif": "lerobot_dsgrasp.audit.whatif",
-    "lerobot_dsgrasp.hardware_trial": "lerobot_dsgrasp.hardware",
-    "lerobot_dsgrasp.hookean_plant": "lerobot_dsgrasp.sim.plant",
-    "lerobot_dsgrasp.noise_calibration": "lerobot_dsgrasp.hardware.noise_calibration",
-    "lerobot_dsgrasp.trajectory": "lerobot_dsgrasp.sim.trajectory",
-    "lerobot_dsgrasp.trial_recorder": "lerobot_dsgrasp.hardware.recorder",
     "lerobot_dsgrasp.sim.paper_reference": "lerobot_dsgrasp.studies",
     "lerobot_dsgrasp.sim.report": "lerobot_dsgrasp.studies.report",
     "lerobot_dsgrasp.sim.sweep": "lerobot_dsgrasp.studies",
@@ -84,15 +76,69 @@ def imported_modules(module: str) -> set[str]:
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module
-            found.add(target)
-            # `from pkg import sub` imports the submodule `pkg.sub`
-            found |= {f"{target}.{a.name}" for a in node.names if f"{target}.{a.name}" in MODULES}
+            # `from pkg import sub` imports the submodule `pkg.sub`; it imports names of
+            # pkg/__init__.py only if it names something else (every import runs the parent
+            # package first, which is no edge of its own)
+            subs = {f"{target}.{a.name}" for a in node.names} & MODULES.keys()
+            found |= subs
+            if len(subs) < len(node.names):
+                found.add(target)
     return {m for m in found if m == NAME or m.startswith(NAME + ".")}
 
 
 def test_every_folder_is_placed_in_a_layer():
     folders = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()}
     assert folders == set(RANK), "add new folders to LAYERS (tests/test_layout.py)"
+
+
+def test_the_package_root_holds_only_its_init():
+    stray = sorted(p.name for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
+    assert not stray, f"move {stray} into the folder of their layer (LAYERS)"
+
+
+def import_graph() -> dict[str, list[str]]:
+    """Each package module -> the package modules it imports (itself left out)."""
+    return {m: sorted(imported_modules(m) & MODULES.keys() - {m}) for m in MODULES}
+
+
+def import_cycle(graph: dict[str, list[str]]) -> list[str]:
+    """One loop of imports in `graph` (a, b, ..., a), or [] if there is none."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done (no loop through it)
+    for root in graph:
+        if root in state:
+            continue
+        state[root], path, todo = 1, [root], [iter(graph[root])]
+        while todo:
+            child = next(todo[-1], None)
+            if child is None:
+                todo.pop()
+                state[path.pop()] = 2
+            elif state.get(child) == 1:
+                return path[path.index(child) :] + [child]
+            elif child not in state:
+                state[child] = 1
+                path.append(child)
+                todo.append(iter(graph[child]))
+    return []
+
+
+def test_no_modules_import_each_other():
+    # Every import counts: module level, inside functions and under TYPE_CHECKING. Where two
+    # modules need the same names, those go to one module both import.
+    cycle = import_cycle(import_graph())
+    assert not cycle, " -> ".join(cycle)
+
+
+def test_the_cycle_finder_finds_a_loop():
+    # the check above could pass by never seeing an edge: loops put in must be found
+    assert import_cycle({"a": ["b"], "b": ["c"], "c": ["a"]}) == ["a", "b", "c", "a"]
+    assert import_cycle({"a": ["b", "c"], "b": ["c"], "c": []}) == []
+    graph = import_graph()
+    draws, trial_config = "lerobot_dsgrasp.sim.draws", "lerobot_dsgrasp.sim.trial_config"
+    assert trial_config in graph[draws]  # draws reads a TrialConfig (a TYPE_CHECKING import)
+    graph[trial_config].append(draws)
+    cycle = import_cycle(graph)
+    assert cycle[0] == cycle[-1] and {draws, trial_config} <= set(cycle)
 
 
 def test_aliases_are_exactly_the_modules_that_say_so():

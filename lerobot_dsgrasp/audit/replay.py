@@ -293,7 +293,7 @@ def plot_replay(path, result: ReplayResult, cfg: ReplayConfig) -> str:
     """One episode's PNG, both runs' true strain (drawn by report.plot_replay); its title."""
     from .report import plot_replay as draw
 
-    return draw(path, result, cfg)
+    return draw(path, result, cfg, SIM_FPS)
 
 
 def run_replay_audit(cfg) -> int:

@@ -340,17 +340,16 @@ def plot_episode(
     return title
 
 
-def plot_replay(path, result, cfg) -> str:
-    """The true strain of both runs over the simulation's ticks, split in two panels: the
-    whole range (the unbounded squeeze reaches tens of %) and a zoom on the damage line, so
-    the bounded run, epsilon and the line do not sit on top of each other. Returns the title.
+def plot_replay(path, result, cfg, sim_fps: float) -> str:
+    """The true strain of both runs over the simulation's ticks (sim_fps a second: replay.py's
+    SIM_FPS), split in two panels: the whole range (the unbounded squeeze reaches tens of %)
+    and a zoom on the damage line, so the bounded run, epsilon and the line do not sit on top
+    of each other. Returns the title.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .replay import SIM_FPS
 
     t = np.arange(result.n_ticks)
     off, on = result.off.true_strain * 100, result.on.true_strain * 100
@@ -370,7 +369,7 @@ def plot_replay(path, result, cfg) -> str:
     ax_zoom.set_ylim(0.0, top)
     ax_all.set_ylabel("true strain (%)")
     ax_zoom.set_ylabel(f"true strain (%), 0-{top:.2g}")
-    ax_zoom.set_xlabel(f"simulation tick ({SIM_FPS:g} Hz; {result.n_frames} recorded frames)")
+    ax_zoom.set_xlabel(f"simulation tick ({sim_fps:g} Hz; {result.n_frames} recorded frames)")
     ax_all.legend(fontsize=7, loc="upper right")
     verdict = "BROKEN" if result.on.bound_broken else "held"
     title = (

@@ -11,19 +11,17 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from lerobot_dsgrasp.control import DetectorConfig
 
 from . import calibration_file as cf
 
-if TYPE_CHECKING:
-    from .noise_calibration import NoiseResult
-
+# `result` below is noise_calibration.NoiseResult; read by its fields only, since
+# noise_calibration imports this module (no import cycle, tests/test_layout.py).
 TOOL = "dsgrasp-calibrate-noise"
 
 
-def file_sign(result: NoiseResult, existing: dict) -> tuple[float, list[str]]:
+def file_sign(result, existing: dict) -> tuple[float, list[str]]:
     """The effort_sign to write, and why. A squeeze (dsgrasp-calibrate-alpha, in the file
     already) decides over a free-closing offset; a clear offset decides over the robot's
     current sign; with neither the file's (or the robot's) sign stays."""
@@ -44,9 +42,7 @@ def file_sign(result: NoiseResult, existing: dict) -> tuple[float, list[str]]:
     return float(current if current is not None else result.robot_sign), []
 
 
-def write_calibration(
-    path: Path, result: NoiseResult, detector: DetectorConfig | None = None
-) -> list[str]:
+def write_calibration(path: Path, result, detector: DetectorConfig | None = None) -> list[str]:
     """Update (or create) the calibration file at `path` with this measurement; the full
     measurement goes into <path>.noise.json beside it. Returns notes for the user."""
     path = Path(path)

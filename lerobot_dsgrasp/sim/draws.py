@@ -12,30 +12,18 @@ Pure numpy; no MuJoCo. Sources of the ranges are in docs/results.md (realistic s
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     from .trial_config import TrialConfig
 
-OBJECT_FAMILIES = ("cube", "bar", "mixed")  # mixed: cube or bar, half each, per seed
 BAR_ASPECT = 1.6  # a bar's length / D when bar_aspect_range is None
 START_CLEARANCE_M = 20e-6  # the paper preset's start: 20 um off the fixed pad
 _STREAM_REALISM = 2  # 0: the paper's size draw, 1: the effort noise
-# Accepted bounds of each range field (unit in the name).
-RANGE_BOUNDS: dict[str, tuple[float, float]] = {
-    "diameter_range_mm": (30.0, 50.0),
-    "density_range_kg_m3": (50.0, 3000.0),
-    "friction_range": (0.05, 10.0),
-    "table_friction_range": (0.0, 2.0),
-    "opening_range_mm": (0.5, 30.0),
-    "lift_accel_range_m_s2": (0.01, 20.0),
-    "bar_aspect_range": (1.0, 3.0),
-}
 
 
 @dataclass(frozen=True)
@@ -51,25 +39,6 @@ class TrialDraw:
     opening_m: float  # how much wider than the object the jaws start
     start_clearance_m: float  # object to fixed pad at the start (the push distance)
     lift_ticks: int
-
-
-def check_range(name: str, value: Any) -> None:
-    """A [low, high] pair inside the field's bounds, or None."""
-    if value is None:
-        return
-    lo_ok, hi_ok = RANGE_BOUNDS[name]
-    ok = (
-        isinstance(value, list | tuple)
-        and len(value) == 2
-        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        and all(math.isfinite(v) for v in value)
-        and lo_ok <= value[0] <= value[1] <= hi_ok
-    )
-    if not ok:
-        raise ValueError(
-            f"{name}={value!r} is invalid: expected null or [low, high] with "
-            f"{lo_ok:g} <= low <= high <= {hi_ok:g}"
-        )
 
 
 def object_volume_m3(shape: str, diameter_m: float, length_m: float) -> float:

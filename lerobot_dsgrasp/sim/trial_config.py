@@ -8,6 +8,7 @@ Nothing here imports MuJoCo: `sim.trial.run_trial` runs a config on the scene.
 from __future__ import annotations
 
 import functools
+import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,6 @@ from lerobot_dsgrasp.control.validation import (
 )
 
 from .contact import CONTACT_SETTINGS
-from .draws import OBJECT_FAMILIES, RANGE_BOUNDS, check_range
 from .effort import get_preset
 
 CONTROL_PERIOD_S = 0.02
@@ -44,6 +44,17 @@ EFFORT_PRESETS = ("paper", "feetech")
 PAPER_DIAMETERS_MM = (35.0, 40.0, 45.0)
 MAX_K = 1e6  # N/m: MuJoCo's soft contact is stable to about this at the scene's 2 ms step
 MAX_TICKS = 100_000  # a phase of 2000 s at 50 Hz
+OBJECT_FAMILIES = ("cube", "bar", "mixed")  # mixed: cube or bar, half each, per seed
+# Accepted bounds of each range field (unit in the name).
+RANGE_BOUNDS: dict[str, tuple[float, float]] = {
+    "diameter_range_mm": (30.0, 50.0),
+    "density_range_kg_m3": (50.0, 3000.0),
+    "friction_range": (0.05, 10.0),
+    "table_friction_range": (0.0, 2.0),
+    "opening_range_mm": (0.5, 30.0),
+    "lift_accel_range_m_s2": (0.01, 20.0),
+    "bar_aspect_range": (1.0, 3.0),
+}
 
 
 @dataclass
@@ -213,6 +224,25 @@ class TrialConfig:
 def _require(ok: bool, name: str, value: Any, accepted: str) -> None:
     if not ok:
         raise ValueError(f"{name}={value!r} is invalid: expected {accepted}")
+
+
+def check_range(name: str, value: Any) -> None:
+    """A [low, high] pair inside the field's bounds, or None."""
+    if value is None:
+        return
+    lo_ok, hi_ok = RANGE_BOUNDS[name]
+    ok = (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        and all(math.isfinite(v) for v in value)
+        and lo_ok <= value[0] <= value[1] <= hi_ok
+    )
+    if not ok:
+        raise ValueError(
+            f"{name}={value!r} is invalid: expected null or [low, high] with "
+            f"{lo_ok:g} <= low <= high <= {hi_ok:g}"
+        )
 
 
 def _check_realism(self: TrialConfig) -> None:

@@ -32,8 +32,12 @@ import numpy as np
 
 from lerobot_dsgrasp.control import EPSILON_MAX
 from lerobot_dsgrasp.control.validation import check_types
-from lerobot_dsgrasp.sim.draws import OBJECT_FAMILIES
-from lerobot_dsgrasp.sim.trial_config import CONTROL_PERIOD_S, TrialConfig, build_controller
+from lerobot_dsgrasp.sim.trial_config import (
+    CONTROL_PERIOD_S,
+    OBJECT_FAMILIES,
+    TrialConfig,
+    build_controller,
+)
 
 SAMPLERS = ("halton", "random")
 PROBE_EPSILON_PCT = 100.0 * EPSILON_MAX  # where a floor is asked (above any floor)

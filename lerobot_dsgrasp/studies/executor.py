@@ -30,28 +30,11 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
+
+from .executor_api import Executor, Setup
 
 EXECUTORS = ("local", "ray")
-
-# What a worker runs once before its first call: (module-level function, args).
-Setup = tuple[Callable[..., Any], tuple]
-
-
-class Executor(Protocol):
-    name: str
-    workers: int  # cores the work runs on (known once entered)
-    max_chunk: int  # the most trials a sweep puts in one call (chunk_size's cap)
-
-    def __enter__(self) -> Executor: ...
-
-    def __exit__(self, *exc: object) -> None: ...
-
-    def imap_unordered(
-        self, fn: Callable[..., Any], calls: Sequence[tuple]
-    ) -> Iterator[tuple[int, Any]]: ...
-
-    def notes(self) -> list[str]: ...
 
 
 def make_executor(

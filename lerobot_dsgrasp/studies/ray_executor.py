@@ -30,7 +30,7 @@ from typing import Any
 import ray
 from ray import exceptions as rex
 
-from .executor import Setup
+from .executor_api import Setup
 from .ray_cluster import (
     LOOPBACK_ENV,
     PRIVATE_HEAD_ENV,
