@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test demo lint bench clean
+.PHONY: venv test test-slow demo lint bench clean
 
 venv: $(STAMP)
 
@@ -45,9 +45,19 @@ $(STAMP): pyproject.toml | $(PY)
 	@touch $(STAMP)
 	@echo "installed: $(VENV) is ready"
 
+# Two tiers (README, "Tests"): `make test` every test not marked slow, on TEST_WORKERS pytest-xdist
+# workers (a test file stays on one worker: its module fixtures are built once); `make
+# test-slow` the tests marked @pytest.mark.slow (Monte-Carlo studies, long sweeps, the
+# walk-through's training, real Ray clusters), one at a time. A tier that selects no test
+# fails (pytest's exit status 5).
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not slow" -n $(TEST_WORKERS) --dist loadfile
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
 
 demo: $(STAMP)
 	$(VENV)/bin/dsgrasp-demo

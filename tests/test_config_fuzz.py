@@ -11,6 +11,7 @@ lerobot-record, -teleoperate and -replay as subprocesses.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 import subprocess
 import sys
@@ -270,11 +271,12 @@ def _lerobot(extra):
         raise ValueError(str(err).splitlines()[-1]) from err
 
 
-def cli_verdicts(name: str) -> list[Verdict]:
+def cli_verdicts(name: str, per_field: int | None = None) -> list[Verdict]:
+    """The verdict on each probe of each field (on the first `per_field` probes of each)."""
     fuzzed, run = CLIS[name]
     verdicts = []
     for leaf in fuzzed:
-        for case in cli_cases(leaf):
+        for case in itertools.islice(cli_cases(leaf), per_field):
             flag = {leaf.dotted: case.value}
             verdicts.append(judge(case, lambda f=flag: _quiet(lambda: run(f)), typed=True))
     return verdicts
@@ -284,9 +286,27 @@ def _owner(verdict: Verdict) -> str | None:
     return next((n for n in OWNED_ELSEWHERE if verdict.case.leaf.owner.__name__ == n), None)
 
 
-@pytest.mark.parametrize("name", sorted(CLIS))
+# dsgrasp-sweep expands its trial grid on each of its ~490 probes (about 1.5 min on a quiet
+# core): all of them run in the slow tier, the first of each field in the fast one below.
+SLOW_CLIS = {"dsgrasp-sweep"}
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CLIS else n for n in sorted(CLIS)]
+)
 def test_every_cli_refuses_every_invalid_value_by_its_dotted_path(name):
-    verdicts = cli_verdicts(name)
+    check_verdicts(cli_verdicts(name))
+
+
+@pytest.mark.parametrize("name", sorted(SLOW_CLIS))
+def test_a_slow_cli_refuses_the_first_invalid_value_of_every_field(name):
+    verdicts = cli_verdicts(name, per_field=1)
+    fields = CLIS[name][0]
+    assert len(verdicts) == sum(next(cli_cases(f), None) is not None for f in fields)  # each
+    check_verdicts(verdicts)
+
+
+def check_verdicts(verdicts: list[Verdict]) -> None:
     assert len(verdicts) > 10
     ours = [v for v in verdicts if _owner(v) is None]
     assert not failures(ours, ALLOWED), "\n".join(failures(ours, ALLOWED))

@@ -124,7 +124,10 @@ def latch_strains(n_runs, seed0=0):
     return out
 
 
-@pytest.mark.parametrize("risk, n_runs", [(1e-2, 3000), (1e-3, 20000)])
+# the 1e-3 quantile needs 20000 closes (about 5 s on a quiet core): the slow tier's
+@pytest.mark.parametrize(
+    "risk, n_runs", [(1e-2, 3000), pytest.param(1e-3, 20000, marks=pytest.mark.slow)]
+)
 def test_certified_latch_bounds_the_monte_carlo_quantile_and_is_tight(risk, n_runs):
     mc = float(np.quantile(latch_strains(n_runs), 1.0 - risk))
     certified = floor(risk=risk).latch

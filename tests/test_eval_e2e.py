@@ -15,8 +15,12 @@ import torch
 BIN = Path(sys.executable).parent
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("controller", "damaged"), [("strain", False), ("fixed_high", True)])
+# the strain run is make test's quick form of lerobot-eval; the fixed_high one, the same path
+# with the damage the baseline does, runs in the slow tier
+@pytest.mark.parametrize(
+    ("controller", "damaged"),
+    [("strain", False), pytest.param("fixed_high", True, marks=pytest.mark.slow)],
+)
 def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, controller, damaged):
     out = tmp_path / "eval"
     proc = subprocess.run(
