@@ -15,6 +15,8 @@ import pytest
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 REPO_ID = "local/dsgrasp_e2e"
@@ -132,7 +134,6 @@ def test_each_episode_is_one_bounded_grasp(recorded):
         assert state[tm.STRAIN_HAT][hold].max() < 2 * eps
 
 
-@pytest.mark.slow  # a second lerobot-record run; the flags recording above is the fast tier's
 def test_record_from_the_sim_yaml(recorded):
     tmp, _ = recorded
     root = tmp / "from_yaml"

@@ -12,8 +12,11 @@ import pytest
 
 TESTS = Path(__file__).resolve().parent
 QUICK_FORMS = {
-    "record": "test_record_e2e.py::test_each_episode_is_one_bounded_grasp",
-    "audit": "test_record_e2e.py::test_dsgrasp_audit_reads_a_default_recording_from_its_sidecar",
+    # a trial session recorded by hardware/recorder.py (lerobot-record itself: the slow tier's
+    # test_record_e2e.py, whose scripted grasp is timed in loop ticks and cut short when the
+    # loop falls behind on a machine shared with the other worker)
+    "record": "test_audit.py::test_audit_matches_the_trials_own_record",
+    "audit": "test_audit.py::test_cli_report_plots_exit_code_and_dataset_untouched",
     "eval": "test_eval_e2e.py::test_lerobot_eval_writes_the_episode_records_beside_its_own",
     "sweep": "test_sweep_e2e.py::test_quick_preset_end_to_end_and_resume",
     "certify": "test_certify_quick.py::test_quick_certify_end_to_end",
