@@ -19,18 +19,18 @@ $(PY):
 	  fi; \
 	fi; \
 	if [ -z "$$py" ] || [ ! -x "$$py" ]; then \
-	  echo "error: Python 3.12 is required (lerobot 0.6 needs it): put python3.12 on PATH or 'pyenv install 3.12'" >&2; \
+	  echo "error: Python 3.12 is required (lerobot 0.7 needs it): put python3.12 on PATH or 'pyenv install 3.12'" >&2; \
 	  exit 1; \
 	fi; \
 	echo "creating $(VENV) with $$py"; \
 	"$$py" -m venv $(VENV)
 
-# A fresh install downloads lerobot, torch and mujoco (6.3 GB in the venv, 1 min 54 s on the dev
-# machine): say so first, then print one numbered line per package pip collects and, while pip
+# A fresh install downloads lerobot, torch and mujoco (lerobot 0.7.1: 7.5 GB in the venv; pip
+# took 258 s on the dev machine, 2 shared cores, some wheels in its pip cache): say so first, then print one numbered line per package pip collects and, while pip
 # installs them without a word, the seconds elapsed every 20 s (the full log is kept).
 $(STAMP): pyproject.toml | $(PY)
 	@echo "installing this package with pip install -e '.[dev,cluster]' into $(VENV): on a fresh machine"
-	@echo "lerobot, torch and mujoco download and install (about 6 GB, a few minutes); progress below,"
+	@echo "lerobot, torch and mujoco download and install (about 7.5 GB, a few minutes); progress below,"
 	@echo "full log in $(VENV)/pip-install.log"
 	@$(PY) -m pip install --quiet --upgrade pip
 	@set -o pipefail; start=$$SECONDS; \
