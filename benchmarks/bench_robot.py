@@ -7,7 +7,7 @@
 1. so101_dsgrasp_sim: get_observation + send_action per 50 Hz tick, driven by the scripted
    teleoperator (grasp, lift, hold, lower, open, respawn), split into the two calls; the
    telemetry sidecar's share of it (its observe + act, on the same dicts).
-2. so101_dsgrasp against a mocked FeetechMotorsBus (lerobot_dsgrasp.robots.fake_bus): the
+2. so101_dsgrasp against a mocked SerialMotorsBus (lerobot_dsgrasp.robots.fake_bus): the
    CPU time it adds per tick over LeRobot's plain SOFollower on the same fake bus, and the
    bus round trips per tick (the real cost on hardware is one extra sync_read a tick).
 3. The simulated camera: render time per frame by resolution, shadows and what is drawn
@@ -200,9 +200,9 @@ def bench_hardware(n_ticks: int) -> None:
     from lerobot.robots.so_follower import SOFollower, SOFollowerRobotConfig
 
     from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import BUS_CLASS, FakeFeetechBus, ScriptedGripper, attach
 
-    bus_path = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+    bus_path = BUS_CLASS
     arm = {
         f"{m}.pos": 0.0
         for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
@@ -234,7 +234,7 @@ def bench_hardware(n_ticks: int) -> None:
             results[name] = (ticks, reads, writes)
     base, ours = results["SOFollower"], results["SO101Dsgrasp"]
     added = statistics.mean(ours[0]) - statistics.mean(base[0])
-    print(f"\n[2] real-robot type on a mocked FeetechMotorsBus, {n_ticks} ticks")
+    print(f"\n[2] real-robot type on a mocked SerialMotorsBus, {n_ticks} ticks")
     print(
         f"    SOFollower      {stats_us(base[0])}  "
         f"bus: {base[1]:.0f} sync_read + {base[2]:.0f} sync_write / tick"

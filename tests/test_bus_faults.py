@@ -29,6 +29,7 @@ from lerobot_dsgrasp.robots import (
 )
 from lerobot_dsgrasp.robots.bus_guard import BusFaultError
 from lerobot_dsgrasp.robots.fake_bus import (
+    BUS_CLASS,
     PASS,
     BadValue,
     FakeFeetechBus,
@@ -37,7 +38,7 @@ from lerobot_dsgrasp.robots.fake_bus import (
     attach,
 )
 
-BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+BUS = BUS_CLASS
 MOTORS = tm.MOTORS
 N = 4  # max_consecutive_faults of the rigs
 
@@ -68,6 +69,16 @@ BAD_VALUES = {
         "gripper str": {"gripper": "12"},
         "gripper NaN": {"gripper": math.nan},
         "gripper out of range": {"gripper": 1500.0},
+    },
+    # The gripper's Status byte: an alarm bit is a fault (LeRobot 0.7 no longer raises for it)
+    "Status": {
+        "overload": {"gripper": 0x20},
+        "overheat+overcurrent": {"gripper": 0x0C},
+        "None": None,
+        "missing gripper": {},
+        "gripper str": {"gripper": "0"},
+        "gripper NaN": {"gripper": math.nan},
+        "not a byte": {"gripper": 300},
     },
 }
 
@@ -138,7 +149,11 @@ class Rig:
 
 
 def calls(mrt):
-    out = [("read", "Present_Position", "observation"), ("read", "Present_Load", "observation")]
+    out = [
+        ("read", "Present_Position", "observation"),
+        ("read", "Present_Load", "observation"),
+        ("read", "Status", "observation"),
+    ]
     if mrt is not None:
         out.append(("read", "Present_Position", "re-read"))
     out.append(("write", "Goal_Position", "write"))
@@ -188,6 +203,8 @@ def test_one_faulty_tick_never_closes_is_counted_and_flagged(kind, mrt, phase, t
                 assert set(obs) >= {f"{m}.pos" for m in MOTORS}
             if where == "observation" and register == "Present_Load":
                 assert obs[tm.FAULT] == 1.0 and obs[tm.POSITION_STALE] == 0.0, label
+            if register == "Status":  # the sample itself was good: kept, the tick still faulty
+                assert obs[tm.FAULT] == 0.0 and obs[tm.POSITION_STALE] == 0.0, label
             if held_before:
                 assert robot.gate.holding, label  # a fault never lets go of the object
             scenarios += 1
@@ -244,11 +261,41 @@ def test_with_an_object_held_faults_hold_the_goal_and_never_raise(kind, mrt, tmp
             obs, goals = rig.tick(request)
             assert all(g >= in_force - 1e-9 for g in goals), (where, goals)
         assert rig.robot.gate.holding and rig.robot.guard.n_faults >= 3 * N
-        if where == "observation":
+        if where == "observation" and register != "Status":
             assert obs[tm.FAULT_CODE] == float(FaultCode.REJECTED_SAMPLE)  # held while it lasts
         for _ in range(5):  # the bus comes back: still holding, no jump
             _, goals = rig.tick(request)
         assert rig.robot.gate.holding and rig.robot.guard.consecutive == 0
+
+
+@pytest.mark.parametrize("phase", ["closing", "holding"])
+def test_an_overload_in_the_servo_status_register_is_a_bus_fault(phase, tmp_path):
+    """The fake servo raises its overload bit (Status 0x20, as an STS3215 stalled against its
+    torque limit reports it) and keeps it: every tick is a counted fault, named, and no gripper
+    goal closes further; with nothing held the burst ends in BusFaultError, with an object held
+    the goal holds; once the bit clears the ticks are clean."""
+    rig = Rig("real", None, tmp_path)
+    request = rig.reach(phase)
+    in_force, counted = rig.goal_in_force(), rig.robot.guard.n_faults
+    rig.fake.status = 0x20
+    ticks = 3 * N if phase == "holding" else N - 1
+    for _ in range(ticks):
+        _, goals = rig.tick(request)
+        assert all(g >= in_force - 1e-9 for g in goals), (phase, in_force, goals)
+    guard = rig.robot.guard
+    assert guard.n_faults == counted + ticks
+    assert guard.counts["read Status: gripper alarm overload"] == ticks
+    assert "Status 0x20" in guard.last_fault
+    if phase == "closing":
+        with pytest.raises(BusFaultError, match="overload"):
+            rig.tick(request)
+        return
+    assert rig.robot.gate.holding and rig.robot.telemetry[tm.BUS_FAULTS] == guard.n_faults
+    rig.fake.status = 0
+    for _ in range(3):
+        rig.tick(request)
+    assert guard.n_faults == counted + ticks and guard.consecutive == 0
+    assert rig.robot.gate.holding
 
 
 def test_disconnect_keeps_the_gripper_torque_while_it_holds(tmp_path):

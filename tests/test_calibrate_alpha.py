@@ -161,14 +161,19 @@ def fake_hardware(tmp_path, load_per_unit: float, contact_pos: float | None = 30
     from lerobot.robots.utils import make_robot_from_config
 
     from lerobot_dsgrasp.hardware.probe import probe_robot_config
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import (
+        BUS_CLASS,
+        FakeFeetechBus,
+        ScriptedGripper,
+        attach,
+    )
 
     base = SO101DsgraspConfig(port="/dev/fake", id="a", calibration_dir=tmp_path)
     gripper = ScriptedGripper(
         start_pos=33.0, contact_pos=contact_pos, compliance=0.5, load_per_unit=load_per_unit
     )
     fake = FakeFeetechBus(gripper=gripper)
-    patch = mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus")
+    patch = mock.patch(BUS_CLASS)
     with patch as bus, quiet_probe():
         robot = make_robot_from_config(probe_robot_config(base, 0.5))
         attach(bus, fake)

@@ -256,7 +256,12 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
     from unittest import mock
 
     from lerobot_dsgrasp.robots import SO101DsgraspConfig
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import (
+        BUS_CLASS,
+        FakeFeetechBus,
+        ScriptedGripper,
+        attach,
+    )
 
     base = SO101DsgraspConfig(port="/dev/fake", id="n", calibration_dir=tmp_path)
     fakes = []
@@ -266,7 +271,7 @@ def test_hardware_robot_on_a_fake_bus(tmp_path):
             warnings.simplefilter("ignore")
             rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
         fakes.append(FakeFeetechBus(gripper=ScriptedGripper(contact_pos=None, jitter=0.0)))
-        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+        with mock.patch(BUS_CLASS) as bus:
             from lerobot.robots.utils import make_robot_from_config
 
             with quiet_probe():
@@ -289,7 +294,12 @@ def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
     from unittest import mock
 
     from lerobot_dsgrasp.robots import SO101DsgraspConfig
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import (
+        BUS_CLASS,
+        FakeFeetechBus,
+        ScriptedGripper,
+        attach,
+    )
 
     base = SO101DsgraspConfig(port="/dev/fake", id="n", calibration_dir=tmp_path)
     rigid = ScriptedGripper(start_pos=36.0, contact_pos=30.0, compliance=0.0, load_per_unit=5.0)
@@ -299,7 +309,7 @@ def test_a_blocked_jaw_is_opened_and_explained(tmp_path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             rc = dataclasses.replace(base, control=probe_control(base.control, speed_mm_s))
-        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+        with mock.patch(BUS_CLASS) as bus:
             from lerobot.robots.utils import make_robot_from_config
 
             with quiet_probe():

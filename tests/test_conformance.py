@@ -35,7 +35,7 @@ from lerobot_dsgrasp.cli import calibrate_alpha as cli_alpha
 from lerobot_dsgrasp.cli import calibrate_noise as cli_noise
 from lerobot_dsgrasp.cli import sweep as cli_sweep
 from lerobot_dsgrasp.cli import trial as cli_trial
-from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, attach
+from lerobot_dsgrasp.robots.fake_bus import BUS_CLASS, FakeFeetechBus, attach
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 from lerobot_dsgrasp.sim.trial import TrialResult, run_trial
 from lerobot_dsgrasp.studies.config import SweepConfig, expand_trials
@@ -43,7 +43,7 @@ from lerobot_dsgrasp.studies.config import SweepConfig, expand_trials
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 OURS = "lerobot_dsgrasp."
-BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+BUS = BUS_CLASS
 TICKS = 25
 
 

@@ -1,4 +1,4 @@
-"""The real-robot type against a mocked FeetechMotorsBus (no hardware): what goal positions
+"""The real-robot type against a mocked SerialMotorsBus (no hardware): what goal positions
 reach the bus for a scripted contact, an open, and read faults."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pytest
 
 from lerobot_dsgrasp.gripper.gate import GripperFaultError
 from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
-from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+from lerobot_dsgrasp.robots.fake_bus import BUS_CLASS, FakeFeetechBus, ScriptedGripper, attach
 
-BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+BUS = BUS_CLASS
 ARM = {f"{m}.pos": 0.0 for m in ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex")}
 ARM["wrist_roll.pos"] = 0.0
 

@@ -326,7 +326,12 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     from lerobot.robots.utils import make_robot_from_config
 
     from lerobot_dsgrasp.cli.trial import parse_args
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import (
+        BUS_CLASS,
+        FakeFeetechBus,
+        ScriptedGripper,
+        attach,
+    )
 
     cfg = parse_args(
         [
@@ -347,7 +352,7 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     def make_robot(method, label, seed):
         rc = cell_robot_config(cfg.robot, method, label, seed, cfg.object_overrides)
         fakes.append(FakeFeetechBus(gripper=ScriptedGripper(start_pos=36.0, contact_pos=30.0)))
-        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+        with mock.patch(BUS_CLASS) as bus:
             robot = make_robot_from_config(rc)
             attach(bus, fakes[-1])
             robot.connect(calibrate=False)
@@ -387,7 +392,12 @@ def test_a_gripper_fault_mid_grasp_holds_the_object_then_opens_unrecorded(tmp_pa
 
     from lerobot_dsgrasp.hardware.protocol import TrialFaulted
     from lerobot_dsgrasp.robots import SO101Dsgrasp, SO101DsgraspConfig
-    from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, ScriptedGripper, attach
+    from lerobot_dsgrasp.robots.fake_bus import (
+        BUS_CLASS,
+        FakeFeetechBus,
+        ScriptedGripper,
+        attach,
+    )
 
     fake = FakeFeetechBus(gripper=ScriptedGripper(start_pos=36.0, contact_pos=30.0))
 
@@ -400,7 +410,7 @@ def test_a_gripper_fault_mid_grasp_holds_the_object_then_opens_unrecorded(tmp_pa
     def make_robot(method, label, seed):
         base = SO101DsgraspConfig(port="/dev/fake", id="t", calibration_dir=tmp_path)
         rc = cell_robot_config(base, method, label, seed, {})
-        with mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus") as bus:
+        with mock.patch(BUS_CLASS) as bus:
             robot = FailingLoad(rc)
             attach(bus, fake)
             robot.connect(calibrate=False)

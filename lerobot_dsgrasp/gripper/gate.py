@@ -197,6 +197,24 @@ class GripperGate(GateNotices):
             return self._send(request)  # the shadow estimator ran above; the jaw follows
         return self._hold() if goal is None else self._send(goal)
 
+    def hold_goal(self) -> float | None:
+        """This tick's goal when the robot is told to hold (LeRobot's `Robot.hold()`: no
+        request this tick). The committed goal stays: the controller's motion this tick is held
+        back to it, and the controller is told so, as for a request that stops closing, so it
+        never closes further and resumes from there; a step toward open the controller took
+        (an abort's reopening) still goes through, since opening never raises the strain.
+        None: nothing was ever sent (the servo keeps whatever goal it has)."""
+        self._before = (self._z_goal, self._last_sent, self._last_written)
+        committed = self._last_written
+        if committed is None:
+            return None
+        z_committed = self.close_dir * committed
+        if self.active:
+            self._hold_back_to(z_committed)
+        if self._z_goal < z_committed and (self.active or self._refusing):
+            return self._send(self.close_dir * self._z_goal)
+        return committed
+
     def _hold(self) -> float | None:
         return self._last_written
 

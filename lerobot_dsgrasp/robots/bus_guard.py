@@ -2,12 +2,13 @@
 let a closing gripper goal through on their tick, and after `max_consecutive_faults` faulty
 ticks in a row end in `BusFaultError`, unless an object is in the jaw, which then holds.
 
-A tick (get_observation, then send_action) reads Present_Position (all joints) and the
-gripper's Present_Load, with `max_relative_target` reads Present_Position again just before
-the write (as LeRobot's SOFollower does), and writes Goal_Position. Any of them can fail: the
-port raises (`PORT_ERRORS`: ConnectionError, TimeoutError, serial.SerialException, any
-OSError, and the RuntimeError of a status packet's error byte) or returns a value that is not
-a reading (None, a string, a missing motor, NaN, out of range). Then:
+A tick (get_observation, then send_action) reads Present_Position (all joints), the
+gripper's Present_Load and its Status register, with `max_relative_target` reads
+Present_Position again just before the write (as LeRobot's SOFollower does), and writes
+Goal_Position. Any of them can fail: the port raises (`PORT_ERRORS`: ConnectionError,
+TimeoutError, serial.SerialException, any OSError, and the RuntimeError of a motor that refuses
+the instruction) or returns a value that is not a reading (None, a string, a missing motor, NaN,
+out of range). Then:
 
 - a failed position read: the observation repeats the last good joint positions, flagged
   `dsgrasp.position_stale` = 1 for every joint, and the gripper sample is rejected (the gate
@@ -20,7 +21,12 @@ a reading (None, a string, a missing motor, NaN, out of range). Then:
   (joints without a fresh position are left out of the write), and the gripper gets no goal
   more closed than the one in force;
 - a failed write: nothing is known to have reached the servos; the gate takes back this
-  tick's goal (`GripperGate.hold_back`), so the next tick continues from the goal in force.
+  tick's goal (`GripperGate.hold_back`), so the next tick continues from the goal in force;
+- an alarm in the gripper's Status register (overload, overheat, overcurrent, voltage, angle
+  sensor): the tick is faulty like the others. LeRobot 0.7's `SerialMotorsBus` no longer raises
+  for the alarm bits a Feetech reply carries (LeRobot 0.6 raised a RuntimeError, which landed
+  here as a failed read), so the guard reads them from the register itself: one more round
+  trip per tick, one byte. The arm joints' alarms are not read (SOFollower reads none either).
 
 On a faulty tick the gripper goal written is never more closed than the goal in force.
 `max_relative_target` never clips the gripper closed, and while the controller owns the
@@ -41,10 +47,22 @@ from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 
 logger = logging.getLogger(__name__)
 
-# ConnectionError, TimeoutError and serial.SerialException (an IOError) are all OSErrors;
-# FeetechMotorsBus raises RuntimeError for a status packet that carries an error byte.
+# ConnectionError (SerialMotorsBus: the bus did not answer), TimeoutError and
+# serial.SerialException (an IOError) are all OSErrors; SerialMotorsBus raises RuntimeError for
+# a motor that refuses the instruction.
 PORT_ERRORS = (OSError, RuntimeError)
 GRIPPER = "gripper"
+# The STS3215's Status register (address 65, one byte, read-only; rustypot's `status`): a bit
+# per alarm the servo has raised, the bits of a Feetech reply's error byte (the SCServo SDK's
+# ERRBIT_*). Bit 4 is unused.
+STATUS_REGISTER = "Status"
+STATUS_ALARMS = {
+    0x01: "voltage",
+    0x02: "angle",
+    0x04: "overheat",
+    0x08: "overcurrent",
+    0x20: "overload",
+}
 _FAILED = object()  # a read that raised (already counted)
 
 
@@ -138,6 +156,25 @@ class BusGuard:
             return None
         return float(v)
 
+    def read_status(self) -> int | None:
+        """The gripper's Status register; an alarm bit in it is a fault of this tick (None:
+        unreadable, also a fault)."""
+        values = self._read(STATUS_REGISTER, GRIPPER)
+        if values is _FAILED:
+            return None
+        v = values.get(GRIPPER) if isinstance(values, dict) else None
+        if not _number(v) or not 0 <= v <= 0xFF or v != int(v):
+            self.record(f"read {STATUS_REGISTER}", f"not a status byte: {v!r}")
+            return None
+        status = int(v)
+        alarms = [name for bit, name in STATUS_ALARMS.items() if status & bit]
+        if alarms:
+            self.record(
+                f"read {STATUS_REGISTER}",
+                f"gripper alarm {'+'.join(alarms)}: Status 0x{status:02x}",
+            )
+        return status
+
     def observe_positions(self) -> dict[str, float]:
         """This tick's joint positions, or the last good ones flagged stale."""
         self.begin_tick()
@@ -187,6 +224,13 @@ class BusGuard:
             self.gate.note_sent(float(written[GRIPPER]))
         self.end_tick()
         return written
+
+    def hold(self) -> dict[str, float]:
+        """LeRobot's command hold for this tick (`Robot.hold()`, no action): the arm's goals
+        stay as last written (the servos keep them), the gripper gets the gate's
+        `hold_goal()`, guarded as any write. Returns what was written."""
+        goal = self.gate.hold_goal()
+        return self.write_goals({} if goal is None else {GRIPPER: goal})
 
     def _closes(self, goal: float) -> bool:
         in_force = self.gate.goal_in_force

@@ -1,13 +1,14 @@
-"""A register-level stand-in for the SO-101's FeetechMotorsBus, for tests and benchmarks.
+"""A register-level stand-in for the SO-101's bus (LeRobot's `SerialMotorsBus` driving
+STS3215 servos), for tests and benchmarks.
 
 It answers `sync_read` by register (Present_Position in LeRobot's normalised units, the
-gripper's signed Present_Load) and records every `sync_write`/`write`, with a scripted
-gripper: the jaw follows its goal until it meets an object at `contact_pos`; past that the
-goal squeezes, and the load rises with the squeeze (a position-mode servo's force grows with
-its position error). Faults can be scripted per register.
+gripper's signed Present_Load, its Status byte) and records every `sync_write`/`write`,
+with a scripted gripper: the jaw follows its goal until it meets an object at `contact_pos`;
+past that the goal squeezes, and the load rises with the squeeze (a position-mode servo's
+force grows with its position error). Faults can be scripted per register.
 
-Used with `unittest.mock.patch("lerobot.robots.so_follower.so_follower.FeetechMotorsBus")`,
-as LeRobot's own tests mock the bus; see `attach`.
+Used with `unittest.mock.patch(BUS_CLASS)`, the class SOFollower builds, as LeRobot's own
+tests mock the bus; see `attach`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.gripper.telemetry import MOTORS
+
+# What SOFollower builds its bus from (LeRobot 0.7: `SerialMotorsBus`, on rustypot).
+BUS_CLASS = "lerobot.robots.so_follower.so_follower.SerialMotorsBus"
 
 
 @dataclass
@@ -47,6 +51,8 @@ class FakeFeetechBus:
     fail_next: dict[str, int] = field(default_factory=dict)
     # a value the next Present_Load read returns instead of the plant's
     bad_load: list[float] = field(default_factory=list)
+    # the gripper's Status byte (0: no alarm; 0x20 overload, ...), what every read returns
+    status: int = 0
     n_reads: int = 0
     n_load_reads: int = 0
 
@@ -79,6 +85,8 @@ class FakeFeetechBus:
             if self.bad_load:
                 return {"gripper": self.bad_load.pop(0)}
             return {"gripper": self.load()}
+        if data_name == "Status":
+            return {"gripper": self.status}
         raise KeyError(data_name)
 
     def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
@@ -107,7 +115,8 @@ class FakeFeetechBus:
 
     @contextmanager
     def torque_disabled(self, motors=None):
-        # As FeetechMotorsBus: disabling torque also clears Lock, so EPROM writes stick.
+        # As SerialMotorsBus on a Feetech servo: disabling torque also clears Lock, so EPROM
+        # writes stick.
         names = [motors] if isinstance(motors, str) else list(motors or MOTORS)
         for m in names:
             self.write("Torque_Enable", m, 0)
@@ -197,7 +206,7 @@ class FaultInjector:
 
 
 def attach(mock_bus_cls, fake: FakeFeetechBus):
-    """Route a patched FeetechMotorsBus class's instance to `fake`; returns the mock instance.
+    """Route a patched bus class's (BUS_CLASS) instance to `fake`; returns the mock instance.
 
     Call after the robot is constructed (the follower passes its motor table then).
     """

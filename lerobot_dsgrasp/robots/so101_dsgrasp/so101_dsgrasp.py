@@ -1,9 +1,10 @@
 """The real SO-101 follower with the epsilon-bounded gripper.
 
-Composes LeRobot's SOFollower (so its calibration files, bus, connect/configure, cameras and
-disconnect are LeRobot's own) and adds, per tick, one extra bus round trip: the gripper's
-signed Present_Load. The gripper goal of every action goes through the GripperGate. The
-tick's reads and writes are the ones SOFollower makes (Present_Position, with
+Composes LeRobot's SOFollower (so its calibration files, bus (LeRobot's `SerialMotorsBus`, on
+rustypot), connect/configure, cameras and disconnect are LeRobot's own) and adds, per tick, two
+extra bus round trips: the gripper's signed Present_Load and its Status register (the servo's
+alarms: overload and the rest). The gripper goal of every action goes through the
+GripperGate. The tick's reads and writes are the ones SOFollower makes (Present_Position, with
 max_relative_target again before the write, Goal_Position), made here through `BusGuard`
 (robots/bus_guard.py) so that no fault of one of them escapes, goes uncounted, or lets a
 closing gripper goal through; max_relative_target is applied here too (the inner follower
@@ -48,6 +49,15 @@ POS_PLAUSIBLE = (-5.0, 105.0)
 class SO101Dsgrasp(Robot):
     config_class = SO101DsgraspConfig
     name = "so101_dsgrasp"
+    # lerobot-rollout's hold (the policy has no action yet) is `hold()` below, not LeRobot's
+    # position hold, which would resend the last action through the gripper's controller as a
+    # fresh request.
+    supports_command_hold = True
+    supports_position_hold = False
+    # The dataset's action stays the teleoperator's (or policy's) request, not the goal the
+    # controller allowed: the audit replays the request through the controller and through
+    # none; the allowed goal is in the telemetry (dsgrasp.gripper_goal). docs/lerobot.md.
+    record_sent_action = False
 
     def __init__(self, config: SO101DsgraspConfig):
         self.config = config
@@ -203,6 +213,7 @@ class SO101Dsgrasp(Robot):
         effort = self.guard.read_effort()
         if effort is not None:
             effort *= self.config.effort_sign
+        self.guard.read_status()  # an alarm makes the tick faulty: no closing goal on it
         gap = self.jaw.gap_m(pos) if pos is not None else None
         try:
             self.gate.observe(pos, gap, effort)
@@ -251,6 +262,13 @@ class SO101Dsgrasp(Robot):
                 goals[GRIPPER] = goal
         written = self.guard.write_goals(goals)
         return {f"{m}.pos": v for m, v in written.items()}
+
+    @check_if_not_connected
+    def hold(self) -> None:
+        """LeRobot's command hold: no action this tick. The arm keeps its goals and the gripper
+        the controller's committed goal (never closer; BusGuard.hold)."""
+        self.loop_rate.tick()
+        self.guard.hold()
 
     @property
     def telemetry(self) -> dict[str, float]:

@@ -7,8 +7,9 @@ the model's gripper joint range (0 = the closed end). `get_observation` reads th
 
 The scene is read and written through `SimBus`, which answers the registers the real arm's
 bus does (Present_Position in these units, the gripper's Present_Load as the simulated
-effort, Goal_Position), so the same `BusGuard` (robots/bus_guard.py) guards every read and
-write, and a test can inject bus faults into the simulated arm as into the real one.
+effort, its Status register (no alarm is modelled: always 0), Goal_Position), so the same
+`BusGuard` (robots/bus_guard.py) guards every read and write, and a test can inject bus faults
+into the simulated arm as into the real one.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 
-from ..bus_guard import BusGuard
+from ..bus_guard import STATUS_REGISTER, BusGuard
 from ..loop_rate import LoopRateMonitor
 from ..sidecar_session import open_sidecar
 from .camera import SimCamera, choose_gl_backend
@@ -60,6 +61,8 @@ class SimBus:
             return values
         if data_name == "Present_Load":
             return {GRIPPER: float(scene.effort)}
+        if data_name == STATUS_REGISTER:
+            return {GRIPPER: 0}
         raise KeyError(data_name)
 
     def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
@@ -85,6 +88,10 @@ class SimBus:
 class SO101DsgraspSim(Robot):
     config_class = SO101DsgraspSimConfig
     name = "so101_dsgrasp_sim"
+    # As the real robot (so101_dsgrasp.py): hold() below, the request recorded.
+    supports_command_hold = True
+    supports_position_hold = False
+    record_sent_action = False
 
     def __init__(self, config: SO101DsgraspSimConfig):
         super().__init__(config)
@@ -269,6 +276,7 @@ class SO101DsgraspSim(Robot):
         obs = {f"{m}.pos": v for m, v in positions.items()}
         fresh = not self.guard.positions_stale
         effort = self.guard.read_effort()
+        self.guard.read_status()
         # The jaw is a hinge: its gap-per-unit changes with the opening, so the velocity
         # command is converted at the slope where the goal now is.
         slope_m_per_rad = scene.jaw.slope(scene.gripper_goal_q)
@@ -310,15 +318,28 @@ class SO101DsgraspSim(Robot):
             if gripper_goal is not None:
                 goals[GRIPPER] = gripper_goal
         written = self.guard.write_goals(goals)
+        self._advance()
+        sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
+        if GRIPPER in written:
+            sent[GRIPPER_POS] = self._as_the_bus_writes(written[GRIPPER])
+        return sent
+
+    @check_if_not_connected
+    def hold(self) -> None:
+        """LeRobot's command hold: no action this tick. The arm keeps its goals and the gripper
+        the controller's committed goal (BusGuard.hold); the world goes on for the tick, as it
+        does for a real arm that holds."""
+        self.loop_rate.tick()
+        self.guard.hold()
+        self._advance()
+
+    def _advance(self) -> None:
+        """One 20 ms control tick of physics, paced to real time if asked."""
         self.scene.step()
         if self._viewer is not None:
             self._viewer.sync()
         if self.config.realtime:
             self._pace()
-        sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
-        if GRIPPER in written:
-            sent[GRIPPER_POS] = self._as_the_bus_writes(written[GRIPPER])
-        return sent
 
     def _pace(self) -> None:
         period = self.config.control_period_s
