@@ -501,14 +501,14 @@ def test_an_eval_env_session_is_audited_without_a_dataset(tmp_path, capsys):
         env.reset(seed=seed)
         for t in range(env.episode_length):
             _, _, _, done, info = env.step([script.action(t)[k] for k in ACTION_KEYS])
-        records.append(info)
+        records.append(info["metrics"])
     env.close()
     out = tmp_path / "r"
     assert main([f"--session={tmp_path / 'tel'}", f"--output_dir={out}"]) == 0
     report = json.loads((out / "audit.json").read_text())
     grasps = [g for g in report["grasps"] if g["grasp"] >= 0]
     assert len(grasps) == 2 and all(g["verdict"] == HELD for g in grasps)
-    assert [g["damage"] for g in grasps] == [bool(r["damage"]) for r in records]
+    assert [g["damage"] for g in grasps] == [r["damage"] == 1.0 for r in records]
 
 
 # -- the demo's own datasets, recorded by lerobot-record (slow) ------------------------------

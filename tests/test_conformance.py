@@ -215,8 +215,8 @@ def test_processor_step_builds_declares_features_and_steps_deterministically(nam
 
 # -- environments -------------------------------------------------------------------------------
 def run_env(name: str) -> list:
-    """One vectorised env, as lerobot-eval makes it: reset with a seed, TICKS steps of the
-    reference script's actions."""
+    """One vectorised env, as lerobot-eval makes it (LeRobot's make_env, from the config's
+    sim_settings()): reset with a seed, TICKS steps of the reference script's actions."""
     from lerobot.envs import make_env
 
     from lerobot_dsgrasp.teleop.script import ACTION_KEYS, GraspScript, GraspScriptConfig
@@ -238,19 +238,20 @@ def run_env(name: str) -> list:
 
 
 @pytest.mark.parametrize("name", ENVS)
-def test_env_builds_resets_and_steps_deterministically(name, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # its per-episode file goes under outputs/ here
+def test_env_builds_resets_and_steps_deterministically(name):
     cfg = EnvConfig.get_choice_class(name)()
     assert cfg.features and set(cfg.features) <= set(cfg.features_map)
+    assert cfg.sim_settings()["control_mode"] == "position"  # absolute joint targets
     first = run_env(name)
     again = run_env(name)
+    state = "observation.state"
     for a, b in zip(first, again, strict=True):
-        np.testing.assert_array_equal(a["agent_pos"], b["agent_pos"])
+        np.testing.assert_array_equal(a[state], b[state])
     for obs in first:
         # a policy sees the joint positions (and images), never the simulation's ground truth
-        assert set(obs) <= {"agent_pos", "pixels"}
-        assert obs["agent_pos"].shape == (2, 6) and np.isfinite(obs["agent_pos"]).all()
-    assert not np.array_equal(first[0]["agent_pos"][0], first[-1]["agent_pos"][0])  # it moved
+        assert all(k == state or k.startswith("observation.images.") for k in obs)
+        assert obs[state].shape == (2, 6) and np.isfinite(obs[state]).all()
+    assert not np.array_equal(first[0][state][0], first[-1][state][0])  # it moved
 
 
 # -- policies -----------------------------------------------------------------------------------

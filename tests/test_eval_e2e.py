@@ -1,10 +1,12 @@
 """lerobot-eval runs the dsgrasp_sim env and the dsgrasp_reference policy, found by plugin
-discovery alone, and the per-episode records land beside eval's own output."""
+discovery alone, and each episode's metrics (info["metrics"]) land in eval's own
+eval_info.json; each env process prints one summary line at the end."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +19,7 @@ BIN = Path(sys.executable).parent
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("controller", "damaged"), [("strain", False), ("fixed_high", True)])
-def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, controller, damaged):
+def test_lerobot_eval_keeps_each_episodes_metrics_in_eval_info(tmp_path, controller, damaged):
     out = tmp_path / "eval"
     proc = subprocess.run(
         [
@@ -37,13 +39,23 @@ def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, contro
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())
-    rows = [json.loads(line) for line in (out / "dsgrasp_episodes.jsonl").read_text().splitlines()]
-    assert sorted(r["seed"] for r in rows) == [1000, 1001]  # the genuine rollouts only
-    for r in rows:
-        assert r["grasp"] and r["damage"] == damaged and r["success"] == (not damaged)
-        assert r["controller"] == controller and r["epsilon_pct"] == pytest.approx(1.5)
-        assert r["fault_code"] == 0 and r["peak_true_strain_pct"] > 0
+    (task,) = info["per_task"]
+    episodes = task["metrics"]["per_episode"]
+    assert sorted(e["seed"] for e in episodes) == [1000, 1001]
+    for e in episodes:
+        m = e["metrics"]
+        assert m["grasp"] == 1.0 and m["damage"] == float(damaged)
+        assert e["success"] == (not damaged)
+        assert m["epsilon_pct"] == pytest.approx(1.5)
+        assert m["fault_code"] == 0.0 and m["peak_true_strain_pct"] > 0
+        assert (m["peak_true_strain_pct"] > 1.5) == damaged
     assert info["overall"]["pc_success"] == (0.0 if damaged else 100.0)
+    # one summary line per env process (eval's async workers: one each)
+    lines = re.findall(
+        rf"dsgrasp_sim \({controller}\): (\d+) episodes run, grasp (\d+)/\d+, damage (\d+)/",
+        proc.stdout,
+    )
+    assert lines and [sum(int(x[i]) for x in lines) for i in range(3)] == [2, 2, 2 * damaged]
 
 
 def test_the_reference_policy_leaves_the_jaw_where_it_is_during_the_approach():

@@ -7,11 +7,14 @@ through the robot's controller, exactly as on `so101_dsgrasp_sim`. Success is "l
 damaged": the cube rose `lift_success_mm` above where it spawned for `lift_hold_ticks` ticks,
 and the true strain never broke the paper's damage rule (> 1.5 % for >= 5 ticks).
 
-The policy sees `observation.state` (the six joint positions) and, with `camera: true`,
-`observation.images.front`; never the ground truth. Per episode, the env's final info holds
-grasp, damage, peak true strain, the bound and the fault code, and the same record is
-appended as one JSON line to `episodes_file`, by default `dsgrasp_episodes.jsonl` beside
-lerobot-eval's own output (its eval_info.json keeps only reward, success and seed).
+The policy sees `observation.state` (the six joint positions) and `observation.images.front`
+(the robot's simulated camera; `camera: false` leaves it out, but lerobot-eval 0.7 takes its
+videos from that image and refuses an env without one); never the ground truth. LeRobot
+builds the envs from `sim_settings()` (a gymnasium env, absolute joint targets: control mode
+"position"). Per episode, the final step's `info["metrics"]` holds grasp, damage, peak true
+strain, the bound
+and the fault code (envs/grasp_env.py `METRICS`), which lerobot-eval keeps per episode in its
+eval_info.json.
 
 The defaults are what the controller's certificate covers: k = 4000 N/m >= k_min = 2000 N/m,
 epsilon 1.5 % above the certified floor of every cube size at the default close (1.39 % at
@@ -20,10 +23,8 @@ epsilon 1.5 % above the certified floor of every cube size at the default close 
 
 from __future__ import annotations
 
-import inspect
-import time
 from dataclasses import dataclass, field
-from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
@@ -38,11 +39,13 @@ from lerobot_dsgrasp.control.validation import (
     require_positive,
 )
 from lerobot_dsgrasp.gripper.gate import CONTROLLERS
+from lerobot_dsgrasp.gripper.telemetry import MOTORS
 
 TASK = "GraspLift-v0"
 GYM_ID = f"gym_dsgrasp_sim/{TASK}"
-EPISODES_FILE = "dsgrasp_episodes.jsonl"
 TASK_DESCRIPTION = "grasp the cube and lift it"
+# observation.state and the action: the robot's six joint targets, in its units
+JOINT_NAMES = tuple(f"{m}.pos" for m in MOTORS)
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_dsgrasp.envs.grasp_env:GraspLiftEnv")
@@ -67,17 +70,11 @@ class DsgraspSimEnvConfig(EnvConfig):
     lift_hold_ticks: int = 10
     damage_strain_pct: float = 1.5
     damage_ticks: int = 5
-    # An image observation (observation.images.front) for policies that need one.
-    camera: bool = False
+    # The image observation (observation.images.front): lerobot-eval's videos are made of it.
+    camera: bool = True
     camera_width: int = 128
     camera_height: int = 96
-    # lerobot-eval renders videos of the first episodes: this view, whatever `camera` is.
-    render_width: int = 320
-    render_height: int = 240
-    # The per-episode JSON lines; None: dsgrasp_episodes.jsonl beside lerobot-eval's output
-    # (its --output_dir), else outputs/dsgrasp_eval/<time>/.
-    episodes_file: str | None = None
-    # The robot's telemetry sidecar, per env (off: eval's episodes are summarised above).
+    # The robot's telemetry sidecar, per env (off: eval_info.json has each episode's metrics).
     telemetry_sidecar: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
@@ -123,8 +120,18 @@ class DsgraspSimEnvConfig(EnvConfig):
             "lift_hold_ticks": self.lift_hold_ticks,
             "damage_strain_pct": self.damage_strain_pct,
             "damage_ticks": self.damage_ticks,
-            "render_size": (self.render_height, self.render_width),
-            "episodes_file": self.episodes_file,
+        }
+
+    def sim_settings(self) -> dict[str, Any]:
+        """LeRobot's gymnasium settings (gym_id, gym_kwargs) with this env's control: absolute
+        joint targets (`<motor>.pos`, the robot's units), not the default "delta"."""
+        return {
+            **super().sim_settings(),
+            "control_mode": "position",
+            "semantics": f"{self.type}-position-v1",
+            "state_names": JOINT_NAMES,
+            "action_names": JOINT_NAMES,
+            "robot_type": "so101_dsgrasp_sim",
         }
 
     def robot_config(self):
@@ -143,31 +150,3 @@ class DsgraspSimEnvConfig(EnvConfig):
             camera_height=self.camera_height,
             telemetry_sidecar=self.telemetry_sidecar,
         )
-
-    def resolved_episodes_file(self) -> Path:
-        if self.episodes_file:
-            return Path(self.episodes_file).expanduser()
-        out = _caller_output_dir(self)
-        if out is None:
-            out = Path("outputs/dsgrasp_eval") / time.strftime("%Y%m%d_%H%M%S")
-        return Path(out) / EPISODES_FILE
-
-    def create_envs(self, n_envs: int, use_async_envs: bool = False):
-        path = self.resolved_episodes_file()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.episodes_file = str(path)
-        print(f"dsgrasp_sim: per-episode records go to {path}")
-        return super().create_envs(n_envs=n_envs, use_async_envs=use_async_envs)
-
-
-def _caller_output_dir(env_cfg: EnvConfig) -> Path | None:
-    """The output_dir of the pipeline config (lerobot-eval's EvalPipelineConfig, or
-    lerobot-train's) that holds this env config, found on the call stack: the side file then
-    lands beside eval_info.json without a second flag."""
-    frame = inspect.currentframe()
-    while frame is not None:
-        cfg = frame.f_locals.get("cfg")
-        if getattr(cfg, "env", None) is env_cfg and getattr(cfg, "output_dir", None):
-            return Path(cfg.output_dir)
-        frame = frame.f_back
-    return None

@@ -2,17 +2,19 @@
 
 It drives the `so101_dsgrasp_sim` robot itself (one compiled scene per env, a fresh cube per
 episode), so the gripper path is the robot's: every close goes through the GripperGate. See
-`envs/config.py` for the episode, the success rule and the per-episode records.
+`envs/config.py` for the episode and the success rule. The episode's last step reports
+`info["metrics"]` (`METRICS`, all floats, flags as 0/1), which lerobot-eval stores per episode
+in eval_info.json. When the last env of a process closes (lerobot-eval closes its envs at the
+end of a task), it prints one line summing up the episodes the process ran (eval's own summary
+shows pc_success; it prints the per-episode metrics only inside its raw per_task dump). Its
+async workers (`--eval.use_async_envs=true`, the default) each print their own line.
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import logging
 import math
-import os
-import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -27,10 +29,23 @@ from .config import TASK_DESCRIPTION
 logger = logging.getLogger(__name__)
 
 ACTION_KEYS = tuple(f"{m}.pos" for m in tm.MOTORS)
-# lerobot-eval passes this in reset(options=...) for a genuine new rollout (gymnasium's
-# autoreset passes nothing); lerobot.envs.utils.NEW_ROLLOUT_OPTION.
-NEW_ROLLOUT_OPTION = "lerobot_new_rollout"
 FAULT_CODE = tm.FAULT_CODE  # reported by gates that classify faults; else dsgrasp.fault
+# info["metrics"] of an episode's last step, in eval_info.json's per-episode "metrics"
+METRICS = (
+    "grasp",  # 1: the cube rose lift_success_mm for lift_hold_ticks ticks in a row
+    "damage",  # 1: the true strain broke the damage rule
+    "peak_true_strain_pct",
+    "damage_run_ticks",  # the longest run of ticks above the damage line
+    "epsilon_pct",  # the bound the controller held (its largest this episode)
+    "fault_code",  # the first non-zero dsgrasp.fault_code of the episode (0: none)
+    "n_faults",  # ticks with a rejected sample
+    "contact",  # 1: the contact latch fired
+    "max_cube_rise_mm",
+    "object_diameter_mm",
+)
+# The envs of this process that are connected, and the metrics of the episodes finished by
+# those that closed: the summary line waits for the last one (a vector env closes them in turn).
+_PROCESS = {"open": 0, "finished": []}
 
 
 class GraspLiftEnv(gym.Env):
@@ -44,8 +59,6 @@ class GraspLiftEnv(gym.Env):
         lift_hold_ticks: int = 10,
         damage_strain_pct: float = 1.5,
         damage_ticks: int = 5,
-        render_size: tuple[int, int] = (240, 320),
-        episodes_file: str | None = None,
         render_mode: str = "rgb_array",
     ):
         super().__init__()
@@ -56,8 +69,6 @@ class GraspLiftEnv(gym.Env):
         self.lift_hold_ticks = int(lift_hold_ticks)
         self.damage_strain = damage_strain_pct / 100.0
         self.damage_ticks = int(damage_ticks)
-        self.render_size = tuple(render_size)
-        self.episodes_file = Path(episodes_file) if episodes_file else None
         self.render_mode = render_mode
         self.task = TASK_DESCRIPTION
         self.task_description = TASK_DESCRIPTION
@@ -72,11 +83,9 @@ class GraspLiftEnv(gym.Env):
         high = np.array([180.0] * 5 + [100.0], np.float32)
         self.action_space = spaces.Box(low, high, dtype=np.float32)
         self.robot = None
-        self._render_cam = None
-        self._render_failed = False
+        self._blank = None  # the camera's frame when offscreen rendering is unavailable
         self._seed: int | None = None
-        self._episodes = 0
-        self._log_episode = False
+        self._finished: list[dict[str, float]] = []  # this env's finished episodes' metrics
         self._reset_episode_stats()
 
     # -- gymnasium API -----------------------------------------------------------------------
@@ -90,13 +99,8 @@ class GraspLiftEnv(gym.Env):
         elif self._seed is None:
             self._seed = 0
         else:
-            self._seed += 1  # an autoreset: the next cube of the same stream
+            self._seed += 1  # no seed: the next cube of the same stream
         self.robot.new_episode(self._seed)
-        # gymnasium's autoreset (no seed, no options) starts an episode lerobot-eval discards:
-        # only genuine rollouts are recorded in the episodes file.
-        self._log_episode = (
-            first or seed is not None or bool((options or {}).get(NEW_ROLLOUT_OPTION))
-        )
         self._reset_episode_stats()
         self._cube_z0 = float(self.robot.scene.object_pos[2])
         obs = self._observe()
@@ -114,36 +118,29 @@ class GraspLiftEnv(gym.Env):
         reward = 0.0
         if done:
             record = self._episode_record()
-            info.update({k: v for k, v in record.items() if isinstance(v, (bool, int, float))})
+            metrics = {k: float(record[k]) for k in METRICS}
+            info["metrics"] = metrics
             info["is_success"] = record["success"]
             reward = 1.0 if record["success"] else 0.0
-            if self._log_episode:
-                self._write(record)
-                self._log_episode = False
+            self._finished.append(metrics)
         return obs, reward, False, done, info
 
     def render(self):
-        if self._camera_key is not None and self._last_image is not None:
+        """The front camera's last frame (lerobot-eval 0.7 takes its videos from the
+        observation's image instead)."""
+        if self._last_image is not None:
             return self._last_image
-        h, w = self.render_size
-        if self._render_cam is None and not self._render_failed:
-            from lerobot_dsgrasp.robots.so101_dsgrasp_sim.camera import SimCamera
-
-            cam = SimCamera(w, h, None)
-            try:
-                cam.connect(self.robot.scene)
-                self._render_cam = cam
-            except RuntimeError as e:
-                self._render_failed = True
-                logger.warning("dsgrasp_sim: rendering is off (%s); videos will be blank", e)
-        if self._render_cam is None:
-            return np.zeros((h, w, 3), np.uint8)
-        return self._render_cam.read_latest()
+        h, w = self.robot_config.camera_height, self.robot_config.camera_width
+        return np.zeros((h, w, 3), np.uint8)
 
     def close(self):
-        if self._render_cam is not None:
-            self._render_cam.disconnect()
-            self._render_cam = None
+        if self.robot is not None:
+            _PROCESS["open"] -= 1
+            _PROCESS["finished"].extend(self._finished)
+            if _PROCESS["open"] == 0 and _PROCESS["finished"]:
+                print(summary_line(_PROCESS["finished"], self.robot_config.controller))
+                _PROCESS["finished"] = []
+        self._finished = []
         if self.robot is not None and self.robot.is_connected:
             self.robot.disconnect()
         self.robot = None
@@ -152,8 +149,20 @@ class GraspLiftEnv(gym.Env):
     def _connect(self) -> None:
         from lerobot_dsgrasp.robots import SO101DsgraspSim
 
-        self.robot = SO101DsgraspSim(self.robot_config)
-        self.robot.connect()
+        try:
+            robot = SO101DsgraspSim(self.robot_config)
+            robot.connect()
+        except RuntimeError as e:
+            if not self.robot_config.camera:
+                raise
+            # No offscreen GL here: the episodes still run, their frames blank.
+            logger.warning("dsgrasp_sim: the camera cannot render (%s); its frames are blank", e)
+            cfg = self.robot_config
+            self._blank = np.zeros((cfg.camera_height, cfg.camera_width, 3), np.uint8)
+            robot = SO101DsgraspSim(dataclasses.replace(cfg, camera=False))
+            robot.connect()
+        self.robot = robot
+        _PROCESS["open"] += 1
 
     def _reset_episode_stats(self) -> None:
         self._t = 0
@@ -187,7 +196,7 @@ class GraspLiftEnv(gym.Env):
         self._rise_best = max(self._rise_best, self._rise_run)
         obs = {"agent_pos": np.array([raw[k] for k in ACTION_KEYS], dtype=np.float32)}
         if self._camera_key is not None:
-            self._last_image = raw[self._camera_key]
+            self._last_image = raw.get(self._camera_key, self._blank)
             obs["pixels"] = {self._camera_key: self._last_image}
         return obs
 
@@ -214,10 +223,16 @@ class GraspLiftEnv(gym.Env):
             "episode_length": self.episode_length,
         }
 
-    def _write(self, record: dict) -> None:
-        self._episodes += 1
-        if self.episodes_file is None:
-            return
-        line = {**record, "pid": os.getpid(), "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
-        with open(self.episodes_file, "a") as f:  # one short append per episode, any process
-            f.write(json.dumps(line) + "\n")
+
+def summary_line(episodes: list[dict[str, float]], controller: str) -> str:
+    """One line for a batch of finished episodes' metrics."""
+    n = len(episodes)
+    grasp = sum(e["grasp"] > 0.5 for e in episodes)
+    damage = sum(e["damage"] > 0.5 for e in episodes)
+    faulted = sum(e["fault_code"] != 0 for e in episodes)
+    peak = max(e["peak_true_strain_pct"] for e in episodes)
+    return (
+        f"dsgrasp_sim ({controller}): {n} episodes run, grasp {grasp}/{n}, damage {damage}/{n}, "
+        f"peak true strain {peak:.2f} % (max), fault code set in {faulted}; per episode: "
+        "eval_info.json, per_task[].metrics.per_episode[].metrics"
+    )

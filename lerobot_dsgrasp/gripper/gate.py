@@ -198,12 +198,10 @@ class GripperGate(GateNotices):
         return self._hold() if goal is None else self._send(goal)
 
     def hold_goal(self) -> float | None:
-        """This tick's goal when the robot is told to hold (LeRobot's `Robot.hold()`: no
-        request this tick). The committed goal stays: the controller's motion this tick is held
-        back to it, and the controller is told so, as for a request that stops closing, so it
-        never closes further and resumes from there; a step toward open the controller took
-        (an abort's reopening) still goes through, since opening never raises the strain.
-        None: nothing was ever sent (the servo keeps whatever goal it has)."""
+        """The goal of a tick with no request (LeRobot's `Robot.hold()`): the committed goal
+        stays, the controller's motion held back to it (and told so) as for a request that
+        stops closing; a step toward open it took (an abort's reopening) goes through. None:
+        nothing was ever sent (the servo keeps its goal)."""
         self._before = (self._z_goal, self._last_sent, self._last_written)
         committed = self._last_written
         if committed is None:

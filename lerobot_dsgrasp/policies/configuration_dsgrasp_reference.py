@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerobot.configs import PreTrainedConfig
+from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
 from lerobot.optim import AdamConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_dsgrasp.teleop.script import ACTION_KEYS, GraspScriptConfig
 
@@ -27,6 +28,13 @@ class DsgraspReferenceConfig(PreTrainedConfig, GraspScriptConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._validate_script()
+        # What it reads and sends, declared as a checkpoint declares them: lerobot-eval (0.7)
+        # checks a policy's features against the env before it builds the policy.
+        n = len(ACTION_KEYS)
+        if not self.input_features:
+            self.input_features = {OBS_STATE: PolicyFeature(FeatureType.STATE, (n,))}
+        if not self.output_features:
+            self.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (n,))}
 
     @property
     def observation_delta_indices(self) -> None:
