@@ -51,6 +51,8 @@ def _record(args: list[str], tmp: Path) -> subprocess.CompletedProcess:
         timeout=600,
     )
     assert out.returncode == 0, out.stderr[-3000:]
+    # this machine has no FFmpeg for torchcodec: LeRobot falls back to pyav without a traceback
+    assert "Traceback" not in out.stdout + out.stderr, out.stderr[-3000:]
     return out
 
 

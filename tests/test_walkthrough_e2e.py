@@ -116,6 +116,8 @@ def run(cmd: list[str], tmp: Path, timeout: float = 900) -> subprocess.Completed
         timeout=timeout,
     )
     assert out.returncode == 0, f"{cmd[0]} failed:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}"
+    # no FFmpeg for torchcodec on this machine: pyav, and no traceback (README, "Video decoding")
+    assert "Traceback" not in out.stdout + out.stderr, f"{cmd[0]}:\n{out.stderr[-4000:]}"
     return out
 
 

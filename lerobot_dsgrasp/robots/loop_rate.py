@@ -1,6 +1,6 @@
 """Notice a loop that does not run at the controller's rate.
 
-LeRobot 0.6 hands a robot no dataset fps: what the robot can observe is the wall time between
+LeRobot 0.7 hands a robot no dataset fps: what the robot can observe is the wall time between
 send_action calls. The controller moves the gripper goal by v * control_period_s per call, so
 on the real arm a loop at another rate closes at another speed (faster than the certified
 close if the loop runs faster); the simulation advances one control period per call, so a

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 STATE_FILE = "ray_cluster.json"
+# Ray's command line (`ray ...`), run by this interpreter: the `ray` script need not be on PATH.
+RAY_CLI = "import sys; from ray.scripts.scripts import main; sys.exit(main())"
 START_TIMEOUT_S = 180.0
 STOP_GRACE_S = 10.0
 # A single-node cluster on loopback: Ray otherwise resolves 127.0.0.1 to the node's network
@@ -196,16 +198,26 @@ def _free_port() -> int:
 
 def _ensure_auth_token() -> None:
     """Ray's token authentication (on by default for every cluster from Ray 2.61): `ray start`
-    refuses a head without a token. A head started here is a throwaway cluster on this
-    machine, for which Ray's own ray.init() makes the token if none exists (~/.ray/auth_token,
-    which every driver this user runs on this machine reads); this does the same."""
-    try:
-        from ray._private.authentication.authentication_token_setup import (
-            ensure_token_if_auth_enabled,
-        )
-    except ImportError:  # a Ray without token authentication (before 2.52)
+    refuses a head without a token. Ray's public way to make one is its CLI, `ray
+    get-auth-token --generate`: it writes ~/.ray/auth_token if none exists (the file every
+    driver this user runs here reads, as ray.init() would for a throwaway local cluster) and
+    prints the token, which stays in this process. With RAY_AUTH_MODE=disabled, which the head
+    and its drivers must share, there is no token to make."""
+    if os.environ.get("RAY_AUTH_MODE", "").strip().lower() == "disabled":
         return
-    ensure_token_if_auth_enabled(create_token_if_missing=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", RAY_CLI, "get-auth-token", "--generate"],
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=START_TIMEOUT_S,
+    )
+    if proc.returncode == 0:
+        return
+    if "No such command" in proc.stderr:  # a Ray without token authentication (before 2.52)
+        return
+    lines = proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"]
+    raise RuntimeError(f"ray get-auth-token --generate failed: {lines[-1]}")
 
 
 def _wait_until_started(head: subprocess.Popen, log: Path) -> None:
@@ -244,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
             [
                 sys.executable,
                 "-c",
-                "import sys; from ray.scripts.scripts import main; sys.exit(main())",
+                RAY_CLI,
                 "start",
                 "--head",
                 "--block",
