@@ -67,12 +67,13 @@ def train(dataset: Path, out: Path) -> list[str]:
         '"ACTION": "MIN_MAX"}',
         "--dataset.repo_id=local/dsgrasp_walkthrough",
         f"--dataset.root={dataset}",
+        "--dataset.video_backend=pyav",
         "--steps=300",
         "--batch_size=8",
         "--num_workers=0",
         "--save_freq=300",
         "--log_freq=100",
-        "--wandb.enable=false",
+        "--trackio.enable=false",
         f"--output_dir={out}",
     ]
 
