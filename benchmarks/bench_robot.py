@@ -245,7 +245,7 @@ def bench_hardware(n_ticks: int) -> None:
     )
     print(
         f"    added CPU per tick {added * 1e6:.1f} us; "
-        "added bus traffic: 1 sync_read of Present_Load (gripper)"
+        "added bus traffic: 2 sync_reads (gripper): Present_Load, Status"
     )
 
 
