@@ -1,10 +1,12 @@
 """lerobot-eval runs the dsgrasp_sim env and the dsgrasp_reference policy, found by plugin
-discovery alone, and the per-episode records land beside eval's own output."""
+discovery alone, and each episode's metrics (info["metrics"]) land in eval's own
+eval_info.json; each env process prints one summary line at the end."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +23,7 @@ BIN = Path(sys.executable).parent
     ("controller", "damaged"),
     [("strain", False), pytest.param("fixed_high", True, marks=pytest.mark.slow)],
 )
-def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, controller, damaged):
+def test_lerobot_eval_keeps_each_episodes_metrics_in_eval_info(tmp_path, controller, damaged):
     out = tmp_path / "eval"
     proc = subprocess.run(
         [
@@ -41,36 +43,25 @@ def test_lerobot_eval_writes_the_episode_records_beside_its_own(tmp_path, contro
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())
-    rows = [json.loads(line) for line in (out / "dsgrasp_episodes.jsonl").read_text().splitlines()]
-    assert sorted(r["seed"] for r in rows) == [1000, 1001]  # the genuine rollouts only
-    for r in rows:
-        assert r["grasp"] and r["damage"] == damaged and r["success"] == (not damaged)
-        assert r["controller"] == controller and r["epsilon_pct"] == pytest.approx(1.5)
-        assert r["fault_code"] == 0 and r["peak_true_strain_pct"] > 0
+    (task,) = info["per_task"]
+    episodes = task["metrics"]["per_episode"]
+    assert sorted(e["seed"] for e in episodes) == [1000, 1001]
+    for e in episodes:
+        m = e["metrics"]
+        assert m["grasp"] == 1.0 and m["damage"] == float(damaged)
+        assert e["success"] == (not damaged)
+        assert m["epsilon_pct"] == pytest.approx(1.5)
+        assert m["fault_code"] == 0.0 and m["peak_true_strain_pct"] > 0
+        assert (m["peak_true_strain_pct"] > 1.5) == damaged
     assert info["overall"]["pc_success"] == (0.0 if damaged else 100.0)
-    # eval ends with the env's one-line summary; its loop has no fps flag to be told about
-    last = proc.stdout.strip().splitlines()[-1]
-    assert last.startswith(f"dsgrasp_sim: 2 episode(s): grasp 2/2, damage {2 if damaged else 0}/2")
-    assert "--fps=50" not in proc.stdout + proc.stderr
-
-
-def test_the_summary_line_counts_this_runs_episodes(tmp_path):
-    from lerobot_dsgrasp.envs.config import _read_records, episodes_summary
-
-    path = tmp_path / "e.jsonl"
-    old = {"grasp": True, "damage": True, "peak_true_strain_pct": 9.0, "epsilon_pct": 1.5}
-    new = [
-        {"grasp": True, "damage": False, "peak_true_strain_pct": 1.2, "epsilon_pct": 1.5,
-         "relief_events": 3},
-        {"grasp": False, "damage": True, "peak_true_strain_pct": 2.5, "epsilon_pct": 1.5},
-    ]  # fmt: skip
-    path.write_text("".join(json.dumps(r) + "\n" for r in [old, *new]))
-    line = episodes_summary(_read_records(path, 1), path)  # an earlier run's line left out
-    assert line == (
-        f"dsgrasp_sim: 2 episode(s): grasp 1/2, damage 1/2, peak true strain 2.50 % (epsilon "
-        f"1.50 %), relief acts 3 (records: {path})"
+    # one summary line per env process (eval's async workers: one each)
+    lines = re.findall(
+        rf"dsgrasp_sim \({controller}\): (\d+) episodes run, grasp (\d+)/\d+, damage (\d+)/",
+        proc.stdout,
     )
-    assert episodes_summary([], path).startswith("dsgrasp_sim: no episode finished")
+    assert lines and [sum(int(x[i]) for x in lines) for i in range(3)] == [2, 2, 2 * damaged]
+    # its loop has no fps flag to be told about
+    assert "--fps=50" not in proc.stdout + proc.stderr
 
 
 def test_the_env_does_not_ask_for_a_50_fps_loop():

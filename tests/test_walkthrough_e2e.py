@@ -67,12 +67,13 @@ def train(dataset: Path, out: Path) -> list[str]:
         '"ACTION": "MIN_MAX"}',
         "--dataset.repo_id=local/dsgrasp_walkthrough",
         f"--dataset.root={dataset}",
+        "--dataset.video_backend=pyav",
         "--steps=300",
         "--batch_size=8",
         "--num_workers=0",
         "--save_freq=300",
         "--log_freq=100",
-        "--wandb.enable=false",
+        "--trackio.enable=false",
         f"--output_dir={out}",
     ]
 
@@ -116,6 +117,8 @@ def run(cmd: list[str], tmp: Path, timeout: float = 900) -> subprocess.Completed
         timeout=timeout,
     )
     assert out.returncode == 0, f"{cmd[0]} failed:\n{out.stdout[-2000:]}\n{out.stderr[-4000:]}"
+    # no FFmpeg for torchcodec on this machine: pyav, and no traceback (README, "Video decoding")
+    assert "Traceback" not in out.stdout + out.stderr, f"{cmd[0]}:\n{out.stderr[-4000:]}"
     return out
 
 

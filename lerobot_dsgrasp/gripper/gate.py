@@ -197,6 +197,22 @@ class GripperGate(GateNotices):
             return self._send(request)  # the shadow estimator ran above; the jaw follows
         return self._hold() if goal is None else self._send(goal)
 
+    def hold_goal(self) -> float | None:
+        """The goal of a tick with no request (LeRobot's `Robot.hold()`): the committed goal
+        stays, the controller's motion held back to it (and told so) as for a request that
+        stops closing; a step toward open it took (an abort's reopening) goes through. None:
+        nothing was ever sent (the servo keeps its goal)."""
+        self._before = (self._z_goal, self._last_sent, self._last_written)
+        committed = self._last_written
+        if committed is None:
+            return None
+        z_committed = self.close_dir * committed
+        if self.active:
+            self._hold_back_to(z_committed)
+        if self._z_goal < z_committed and (self.active or self._refusing):
+            return self._send(self.close_dir * self._z_goal)
+        return committed
+
     def _hold(self) -> float | None:
         return self._last_written
 
