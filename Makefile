@@ -33,6 +33,10 @@ $(STAMP): pyproject.toml | $(PY)
 	@echo "lerobot, torch and mujoco download and install (about 6 GB, a few minutes); progress below,"
 	@echo "full log in $(VENV)/pip-install.log"
 	@$(PY) -m pip install --quiet --upgrade pip
+	@# mujoco-core 4 installed over a monolithic mujoco 3 leaves 3.x plugins that fail to load
+	@if $(PY) -m pip show mujoco 2>/dev/null | grep -q '^Version: 3\.'; then \
+	  echo "removing mujoco 3 and so101-nexus first (mujoco-core 4 and the vendored model replace them)"; \
+	  $(PY) -m pip uninstall --quiet -y mujoco so101-nexus; fi
 	@set -o pipefail; start=$$SECONDS; \
 	( while sleep 20; do echo "  ... $$((SECONDS - start)) s"; done ) & beat=$$!; \
 	$(PY) -m pip install -e '.[dev,cluster]' 2>&1 | tee $(VENV)/pip-install.log \

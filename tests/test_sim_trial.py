@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
 import numpy as np
 import pytest
@@ -162,11 +163,14 @@ def test_controller_checks_run_when_the_config_is_built() -> None:
     TrialConfig(epsilon_pct=1.3, diameter_mm=40.0, allow_below_floor=False)  # floor 1.22 %
 
 
-def test_model_path_points_at_another_mjcf_of_the_arm() -> None:
+def test_model_path_points_at_another_mjcf_of_the_arm(tmp_path) -> None:
     from lerobot_dsgrasp.sim.model_edit import menagerie_so101_path
 
+    # a copy of the arm elsewhere on disk: the override loads that file, not the vendored one
+    copy = tmp_path / "so101"
+    shutil.copytree(menagerie_so101_path().parent, copy)
     cfg = TrialConfig(k_n_per_m=6000.0, seed=0, **SHORT)
-    explicit = run_trial(dataclasses.replace(cfg, model_path=str(menagerie_so101_path())))
+    explicit = run_trial(dataclasses.replace(cfg, model_path=str(copy / "so101.xml")))
     default = run_trial(cfg)
     assert explicit.strain_at_stop_pct == default.strain_at_stop_pct
     with pytest.raises(ValueError, match="model_path"):

@@ -1,7 +1,8 @@
 """The edits that turn Menagerie's SO-101 into the grasp scene, in code (DESIGN.md section 8).
 
-The model is loaded from the installed so101-nexus package (or any MJCF of the same arm)
-with `mujoco.MjSpec` and modified here; nothing is copied into this repository. What
+The model is Menagerie's `robotstudio_so101`, vendored unmodified under `sim/assets/` with its
+license and provenance (sim/assets/robotstudio_so101/PROVENANCE.md), or any MJCF of the same
+arm (`model_path`); it is loaded with `mujoco.MjSpec` and modified here, in code. What
 `edit_spec` adds before compiling:
 
 - the two flat box pads of `sim/pads.py`, each with a touch sensor over it;
@@ -17,7 +18,6 @@ size, mass and friction, and the pad-object contact calibrated to F = k * delta
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -30,22 +30,18 @@ from .pads import PAD_KEYS, TOUCH_SITE_MARGIN_M, Pad
 if TYPE_CHECKING:
     from .scene_config import ObjectParams, SceneConfig
 
-MENAGERIE_RELPATH = ("assets", "SO101_menagerie", "so101.xml")
+MENAGERIE_SO101 = Path(__file__).parent / "assets" / "robotstudio_so101" / "so101.xml"
 CUBE_GROUP_BIT = 2  # contype/conaffinity bit shared only by the cube and the table
 
 
 def menagerie_so101_path() -> Path:
-    """The Menagerie SO-101 MJCF inside the installed so101-nexus (located, not imported)."""
-    spec = importlib.util.find_spec("so101_nexus")
-    if spec is None or not spec.submodule_search_locations:
-        raise ModuleNotFoundError(
-            "so101-nexus is not installed; it ships the Menagerie SO-101 model "
-            "(pip install so101-nexus==0.10.0), or set model_path to an MJCF of the SO-101"
+    """The Menagerie SO-101 MJCF shipped with this package (the default `model_path`)."""
+    if not MENAGERIE_SO101.is_file():
+        raise FileNotFoundError(
+            f"the vendored Menagerie SO-101 model {MENAGERIE_SO101} is missing (a broken install "
+            "of lerobot_robot_dsgrasp: reinstall it), or set model_path to an MJCF of the SO-101"
         )
-    path = Path(spec.submodule_search_locations[0]).joinpath(*MENAGERIE_RELPATH)
-    if not path.is_file():
-        raise FileNotFoundError(f"so101-nexus is installed but {path} is missing")
-    return path
+    return MENAGERIE_SO101
 
 
 def edit_spec(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:

@@ -28,7 +28,7 @@ JOINTS = (*ARM_JOINTS, GRIPPER_JOINT)
 class SceneConfig:
     """The scene; per-object quantities live in ObjectParams instead."""
 
-    model_path: str | None = None  # None: Menagerie SO-101 from so101-nexus
+    model_path: str | None = None  # None: the vendored Menagerie SO-101
     timestep_s: float = 0.002
     substeps: int = 10  # physics steps per control tick (50 Hz)
     # Friction settings by name (sim/contact.py CONTACT_SETTINGS): "paper" is the reproduction's

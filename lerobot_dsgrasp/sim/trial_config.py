@@ -67,7 +67,7 @@ class TrialConfig:
     baseline: str = "median"
     risk: float = 1e-4
     record_trace: bool = False
-    # None: the Menagerie SO-101 shipped in so101-nexus; else an MJCF of the same arm.
+    # None: the Menagerie SO-101 vendored in sim/assets/; else an MJCF of the same arm.
     model_path: str | None = None
 
     # Controller priors (the operator's k_min and the stiffest object class k_max).
@@ -191,7 +191,7 @@ class TrialConfig:
         if self.model_path is not None and not Path(self.model_path).expanduser().is_file():
             raise ValueError(
                 f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
-                "or null for the Menagerie model of so101-nexus"
+                "or null for the Menagerie model shipped with this package"
             )
         for name in ("noise_scale", "told_sigma_factor", "told_alpha_factor"):
             require_in_range(name, getattr(self, name), 0.1, 10.0, "a factor", False)

@@ -10,7 +10,8 @@ task whose worker or node dies (a lost worker: WorkerCrashedError, NodeDiedError
 submitted again, up to `max_task_retries` times, and counted in `notes()`; an exception raised
 by the call itself is not retried, it ends the iteration as it would locally.
 
-Every worker reports the code fingerprint of its control/ and sim/ (`store.code_fingerprint`):
+Every worker reports the code fingerprint of its control/ and sim/, its SO-101 model and its
+MuJoCo version (`store.code_fingerprint`):
 a cluster node running other code than the driver would stamp rows with numbers this code did
 not compute, so the first mismatch stops the study with a message saying so.
 
@@ -219,7 +220,7 @@ class RayExecutor:
                     raise err.as_instanceof_cause() from None
                 if code != driver_code:
                     raise RuntimeError(
-                        f"a Ray worker (pid {pid}) runs other control/sim code (fingerprint "
+                        f"a Ray worker (pid {pid}) runs other control/sim code, model or MuJoCo (fingerprint "
                         f"{code}) than this driver ({driver_code}): install this same "
                         "lerobot_dsgrasp on every node of the cluster"
                     )

@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 import lerobot_dsgrasp
@@ -208,8 +209,15 @@ def physics_files() -> list[Path]:
     return files
 
 
+def model_files() -> list[Path]:
+    """The vendored SO-101 model's files (MJCF, meshes), which decide a trial's numbers too."""
+    root = Path(lerobot_dsgrasp.__file__).resolve().parent / "sim" / "assets"
+    return sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".xml", ".stl"))
+
+
 def code_fingerprint() -> str:
-    """Hash of the simulation and control source that decides a trial's numbers.
+    """Hash of what decides a trial's numbers: the simulation and control source, the
+    vendored SO-101 model and the MuJoCo version (4.x and 3.x agree only to ~1e-6).
 
     Stored with every trial; a resumed sweep counts the trials on disk that another version
     of that code computed, so an upgrade never mixes results silently.
@@ -218,6 +226,10 @@ def code_fingerprint() -> str:
     for path in physics_files():
         h.update(path.name.encode())
         h.update(path.read_bytes())
+    for path in model_files():
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    h.update(f"mujoco {mujoco.__version__}".encode())
     return h.hexdigest()[:12]
 
 

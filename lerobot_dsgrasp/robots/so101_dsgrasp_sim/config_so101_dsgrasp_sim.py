@@ -73,7 +73,7 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
     match_controller_diameter: bool = True
     # A respawned cube sits between jaws this much wider than it.
     respawn_opening_mm: float = 2.0
-    # None: the Menagerie SO-101 of so101-nexus; else an MJCF of the same arm.
+    # None: the Menagerie SO-101 shipped with this package; else an MJCF of the same arm.
     model_path: str | None = None
     # Sleep so the simulation never runs ahead of the wall clock (lerobot-record and
     # lerobot-teleoperate pace their loops already; this is for plain scripts).
@@ -143,7 +143,7 @@ class SO101DsgraspSimConfig(RobotConfig, DsgraspGripperConfig):
         if self.model_path is not None and not Path(self.model_path).expanduser().is_file():
             raise ValueError(
                 f"model_path={self.model_path!r} is not a file: expected an MJCF of the SO-101, "
-                "or null for the Menagerie model of so101-nexus"
+                "or null for the Menagerie model shipped with this package"
             )
         check_finite(self)
         if self.control.control_period_s != 0.02:
