@@ -84,8 +84,10 @@ def main() -> None:
                 f"load after {r['load']}",
                 flush=True,
             )
-    med = {n: {k: statistics.median(r[k] for r in rs) for k in ("wall", "step_us", "ratio")}
-           for n, rs in runs.items()}
+    med = {
+        n: {k: statistics.median(r[k] for r in rs) for k in ("wall", "step_us", "ratio")}
+        for n, rs in runs.items()
+    }
     for n in ("A", "B"):
         m = med[n]
         print(

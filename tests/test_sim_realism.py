@@ -44,14 +44,15 @@ def test_slip_threshold_is_coulomb_within_20_percent(scene, friction, grip_force
     assert 0.8 <= t.ratio <= 1.2, t
 
 
-def test_the_paper_settings_chatter_where_the_realistic_ones_hold_still():
-    """impratio 200 (the reproduction's) lets a squeezed object at pad friction 0.5 vibrate at
-    the top; the realistic settings keep it still (MuJoCo's regularised cone, docs)."""
+def test_at_pad_friction_half_both_settings_hold_a_squeezed_object_still():
+    """The realistic settings keep a squeezed object at pad friction 0.5 still at the top. On
+    MuJoCo 3.x the paper's impratio 200 let it vibrate there (8-15 mm/s, lost); MuJoCo 4.2
+    holds it still as well (0.036 mm/s), so both are asserted (docs/results.md, MuJoCo 4)."""
     cfg = TrialConfig(method="fixed_high", k_n_per_m=4000.0, seed=0, friction=0.5)
     paper = run_trial(cfg)
     realistic = run_trial(dataclasses.replace(cfg, contact="realistic"))
     assert realistic.success and realistic.cube_speed_top_mm_s < 1.0
-    assert paper.cube_speed_top_mm_s > 5 * realistic.cube_speed_top_mm_s
+    assert paper.success and paper.cube_speed_top_mm_s < 1.0
 
 
 @pytest.mark.parametrize("method", ["strain", "fixed_high"])

@@ -220,8 +220,8 @@ class RayExecutor:
                     raise err.as_instanceof_cause() from None
                 if code != driver_code:
                     raise RuntimeError(
-                        f"a Ray worker (pid {pid}) runs other control/sim code, model or MuJoCo (fingerprint "
-                        f"{code}) than this driver ({driver_code}): install this same "
+                        f"a Ray worker (pid {pid}) runs other control/sim code, model or MuJoCo "
+                        f"(fingerprint {code}) than this driver ({driver_code}): install this same "
                         "lerobot_dsgrasp on every node of the cluster"
                     )
                 self.worker_pids.add(pid)
