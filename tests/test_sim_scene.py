@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -116,3 +118,16 @@ def test_bad_inputs_name_the_field() -> None:
         get_preset("nope")
     with pytest.raises(ValueError, match="model_path"):
         SceneConfig(model_path="/no/such/file.xml")
+
+
+def test_the_default_model_is_the_vendored_menagerie_arm_with_its_license(scene: GraspScene):
+    """No model package to install: the scene loads the MJCF shipped in sim/assets, whose
+    license and provenance sit beside it, and every mesh it declares is there."""
+    import lerobot_dsgrasp.sim as sim_pkg
+
+    folder = scene.model_path.parent
+    assert folder.parent == Path(sim_pkg.__file__).parent / "assets"
+    assert "Apache License" in (folder / "LICENSE").read_text()
+    assert "mujoco_menagerie" in (folder / "PROVENANCE.md").read_text()
+    m = scene.model
+    assert m.nmesh == len(list((folder / "assets").glob("*.stl"))) == 18
