@@ -217,7 +217,8 @@ def model_files() -> list[Path]:
 
 def code_fingerprint() -> str:
     """Hash of what decides a trial's numbers: the simulation and control source, the
-    vendored SO-101 model and the MuJoCo version (4.x and 3.x agree only to ~1e-6).
+    vendored SO-101 model and the MuJoCo version (a 3.x and a 4.x row differ, by 1e-5 in a
+    paper trial and by whole outcomes in some realistic ones: docs/results.md, MuJoCo 4).
 
     Stored with every trial; a resumed sweep counts the trials on disk that another version
     of that code computed, so an upgrade never mixes results silently.
