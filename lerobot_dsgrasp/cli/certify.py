@@ -38,6 +38,9 @@ class StudyConfig:
     push_runs: int = 500  # broad draws with a push across the table or an obstacle
     hold_s: float = 10.0  # hold after the commit, seconds
     paper_runs: int = 200  # the paper's law on the first corner runs, for comparison
+    # corner runs per sensor / servo condition of issue 19 (studies/conditions.py), each
+    # applied from the close's first tick on: before the latch as well as in the hold
+    condition_runs: int = 0
     workers: int = 0  # 0: one per core (local) or every CPU of the cluster (ray)
     # where the runs go: "local" (a process pool here) or "ray" (docs/scaling.md); ray_address
     # "" starts a local cluster on demand, "auto" or host:port joins one
@@ -47,7 +50,14 @@ class StudyConfig:
 
     def __post_init__(self) -> None:
         check_types(self, StudyConfig, "study.")
-        for name in ("corner_runs", "broad_runs", "fault_seeds", "push_runs", "paper_runs"):
+        for name in (
+            "corner_runs",
+            "broad_runs",
+            "fault_seeds",
+            "push_runs",
+            "paper_runs",
+            "condition_runs",
+        ):
             require_int_in_range(f"study.{name}", getattr(self, name), 0, 10**7)
         require_int_in_range("study.workers", self.workers, 0, 1024)
         require_in_range("study.hold_s", self.hold_s, 0.0, 3600.0, "s")
@@ -95,6 +105,7 @@ def run(cfg: CertifyConfig) -> int:
     from tqdm import tqdm
 
     from lerobot_dsgrasp.studies import certificate as cs
+    from lerobot_dsgrasp.studies.conditions import ISSUE_CONDITIONS
     from lerobot_dsgrasp.studies.executor import make_executor
 
     base = cfg.control
@@ -116,6 +127,10 @@ def run(cfg: CertifyConfig) -> int:
         "faults": cs.fault_runs(base, st.fault_seeds, min(hold, 500)),
         "push": cs.push_runs(base, st.push_runs, hold),
     }
+    for c in ISSUE_CONDITIONS if st.condition_runs else ():
+        designs[f"condition {c.name} ({c.covers})"] = cs.condition_runs(
+            base, st.condition_runs, hold, c
+        )
     paper = [dataclasses.replace(r, hold_law="paper") for r in designs["corner"][: st.paper_runs]]
     designs["corner, paper's law"] = paper
     # the paper's close time on the broad draws (its law and 5 mm/s close), for the ratio

@@ -35,6 +35,7 @@ from lerobot_dsgrasp.control import ControllerConfig, FaultCode
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 
+from .conditions import Condition, ConditionedSensor
 from .executor import Executor, make_executor
 
 DT = 0.02
@@ -61,6 +62,8 @@ class Run:
     push_force_n: float = math.inf  # the table friction that resists it (inf: an obstacle)
     auto_diameter: bool = False  # the controller in diameter_mm: auto (base's declared range)
     push_step_sigmas: float = 0.0  # the effort level steps by this once a push has begun
+    # a sensor / servo condition from the close's first tick on (studies/conditions.py)
+    condition: Condition | None = None
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         k=run.k,
         diameter_m=run.diameter_m,
         alpha=cfg.alpha,
-        sigma=sigma,
+        sigma=sigma if run.condition is None else 0.0,
         i_idle=IDLE,
         gap0_m=gap0,
         seed=int(rng.integers(2**31)),
@@ -113,12 +116,15 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         push_force_n=run.push_force_n,
     )
     fault = None if run.fault is None else dataclasses.replace(run.fault)
+    io = (
+        plant if run.condition is None else ConditionedSensor(plant, run.condition, sigma, run.seed)
+    )
     s = ctrl.state
     peak, t, end = 0.0, 0, None
     # a push near its bound crawls (docs/method.md section 4): its close may take this long
     cap = PUSH_CLOSE_TICKS if run.clearance_m > 0.0 else CLOSE_TICKS
     while end is None or t < end:
-        gap, effort = plant.read()
+        gap, effort = plant.read() if io is plant else io.read(ctrl.detector.crossed)
         if s.committed and end is not None:
             into = t - (end - run.hold_ticks)
             effort += run.drift_sigmas * sigma * min(1.0, into / max(run.hold_ticks, 1))
@@ -128,7 +134,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
             effort += run.push_step_sigmas * sigma
         if fault is not None:
             gap, effort = fault.apply(t, gap, effort)
-        plant.advance(ctrl.step(gap, effort))
+        io.advance(ctrl.step(gap, effort))
         t += 1
         if s.latched or run.clearance_m > 0.0:  # a push strains the object before its latch
             peak = max(peak, plant.true_strain)
@@ -148,6 +154,16 @@ def corner_runs(base: ControllerConfig, n: int, hold_ticks: int, seed: int = 0) 
     d = base.min_diameter_mm * 1e-3
     floor = dataclasses.replace(base, diameter_mm=d * 1e3, allow_below_floor=True).build().floor
     return [Run(base.k_min_n_per_m, d, floor, seed * 10**7 + i, hold_ticks) for i in range(n)]
+
+
+def condition_runs(
+    base: ControllerConfig, n: int, hold_ticks: int, condition: Condition, seed: int = 5
+) -> list[Run]:
+    """The corner's runs (k_min, the smallest D, epsilon = the certified floor) under one
+    sensor / servo condition, from the close's first tick on."""
+    return [
+        dataclasses.replace(r, condition=condition) for r in corner_runs(base, n, hold_ticks, seed)
+    ]
 
 
 def broad_runs(
