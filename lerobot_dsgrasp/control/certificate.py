@@ -29,11 +29,12 @@ Everything is in metres, newtons and the sensor's effort units; strain is a frac
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from .floor_parts import FloorParts
 from .gaussian import normal_isf, normal_sf
 
 # Standard error of the baseline estimator per sigma / sqrt(N_warm). The median's is the
@@ -53,58 +54,6 @@ _NEVER_M = 1.0  # a latch quantile past a metre of compression means it never la
 
 
 @dataclass(frozen=True)
-class FloorParts:
-    """The certified floor and what it is made of, each a strain (fraction of D).
-
-    threshold + offset + phase + slow_window is the noise-free latch (the paper's floor with
-    the slow window and the offset); baseline_noise and latch_noise are what the noise adds at
-    the stated risk; lag and goal_tick are travel that can follow the latch sample.
-    """
-
-    threshold: float  # dI_th / (alpha k_min D)
-    offset: float  # -b / (alpha k_min D): a free-closing reading below the rest level delays
-    phase: float  # one fast tick: contact can begin just after a sample
-    slow_window: float  # N_persist - 1 slow ticks between the first crossing and the latch
-    baseline_noise: float  # the baseline estimator's error at the risk
-    latch_noise: float  # late crossings and broken persistence runs at the risk
-    lag: float  # one slow tick of jaw travel between the latch sample and the corrected goal
-    goal_tick: float  # one step of the goal's resolution (hardware)
-    risk: float  # the per-grasp probability that the latch spends more than this floor
-
-    @property
-    def latch(self) -> float:
-        """The (1 - risk) quantile of the true strain at the latch sample."""
-        return (
-            self.threshold
-            + self.offset
-            + self.phase
-            + self.slow_window
-            + self.baseline_noise
-            + self.latch_noise
-        )
-
-    @property
-    def total(self) -> float:
-        return self.latch + self.lag + self.goal_tick
-
-    def as_dict(self) -> dict[str, float]:
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["latch"] = self.latch
-        out["total"] = self.total
-        return out
-
-    def describe(self) -> str:
-        pct = {k: v * 100 for k, v in self.as_dict().items() if k != "risk"}
-        return (
-            f"certified floor {pct['total']:.3f} % at risk {self.risk:.1e} per grasp = threshold "
-            f"{pct['threshold']:.3f} + offset {pct['offset']:.3f} + phase {pct['phase']:.3f} + "
-            f"slow window {pct['slow_window']:.3f} + baseline noise {pct['baseline_noise']:.3f} "
-            f"+ latch noise {pct['latch_noise']:.3f} + lag {pct['lag']:.3f} + goal tick "
-            f"{pct['goal_tick']:.3f} (%)"
-        )
-
-
-@dataclass(frozen=True)
 class LatchModel:
     """What the latch depends on, in force units and metres (one hashable key for the cache)."""
 
@@ -118,6 +67,18 @@ class LatchModel:
     n_persist: int
     travel_scale: float = 1.0  # true travel per commanded metre (1 + the slope's error)
     window_ticks: int = 10**6  # ticks without a crossing after which the slow window closes
+    # the admitted model (control/admitted.py)
+    level_n: float = 0.0  # how far below the baseline the level may sit, newtons
+    rho: float = 0.0  # AR(1) coefficient up to which the noise may be correlated
+    delay_ticks: int = 0  # the effort reading's delay
+    lag_ticks: float = 0.0  # the servo's first-order time constant, in ticks
+
+    @property
+    def timing_m(self) -> float:
+        """True travel a late effort and a lagging servo add to the latch's compression: the
+        jaw moves on at the approach speed while the reading is late, and catches up its
+        goal's lead ((s_fast - s_slow) tau) once the slow window opens."""
+        return self.delay_ticks * self.s_fast + self.lag_ticks * (self.s_fast - self.s_slow)
 
 
 def latch_model(
@@ -135,11 +96,14 @@ def latch_model(
     free_closing_offset: float = 0.0,
     slope_error: float = 0.0,
     window_ticks: int = 10**6,
+    admitted=None,
 ) -> LatchModel:
     """The latch model of a controller configuration (SI inputs, effort in sensor units).
 
     slope_error is the relative error the jaw map's slope may have: the jaw's true travel per
-    commanded metre is up to 1 + slope_error.
+    commanded metre is up to 1 + slope_error. `admitted` (control/admitted.py, None: the
+    ideal sensor) raises sigma to its confidence bound, the baseline's error by the AR(1)
+    mean's variance factor, and adds the level shift and the timing travel.
     """
     try:
         factor = BASELINE_SE_FACTOR[baseline]
@@ -149,6 +113,17 @@ def latch_model(
             f"{', '.join(BASELINE_SE_FACTOR)}"
         ) from None
     scale = 1.0 + slope_error
+    extra: dict = {}
+    if admitted is not None and not admitted.is_ideal:
+        sigma_ucb = noise_sigma * admitted.sigma_factor()
+        factor *= math.sqrt(admitted.mean_variance_factor(n_warm))
+        extra = dict(
+            level_n=admitted.level_shift(noise_sigma) / alpha,
+            rho=admitted.ar1_rho,
+            delay_ticks=admitted.delay_ticks,
+            lag_ticks=admitted.servo_lag_ms * 1e-3 / control_period_s,
+        )
+        noise_sigma = sigma_ucb
     return LatchModel(
         k=float(k_min),
         threshold_n=threshold / alpha,
@@ -160,29 +135,37 @@ def latch_model(
         n_persist=int(n_persist),
         travel_scale=scale,
         window_ticks=int(window_ticks),
+        **extra,
     )
 
 
 def noise_free_latch_m(m: LatchModel) -> float:
     """Compression at the latch with no noise and the worst phase: the crossing tick lands a
     whole fast tick past the threshold point, then N_persist - 1 slow ticks."""
-    return max(0.0, (m.threshold_n - m.offset_n) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
+    th = m.threshold_n + m.level_n
+    return max(0.0, (th - m.offset_n) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
 
 
 def baseline_only_latch_m(m: LatchModel, risk: float) -> float:
     """As noise_free_latch_m with the baseline error at its (1 - risk) quantile."""
     e0 = normal_isf(risk) * m.baseline_se_n
-    return (
-        max(0.0, (m.threshold_n - m.offset_n + e0) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
-    )
+    th = m.threshold_n + m.level_n
+    return max(0.0, (th - m.offset_n + e0) / m.k) + m.s_fast + (m.n_persist - 1) * m.s_slow
 
 
 @lru_cache(maxsize=4096)  # a design's settings (studies/design.py)
 def latch_quantile_m(m: LatchModel, risk: float) -> float:
-    """The (1 - risk) quantile of the compression at the latch sample, worst phase (metres)."""
+    """The (1 - risk) quantile of the compression at the latch sample, worst phase (metres),
+    with the timing travel of the admitted model (`LatchModel.timing_m`)."""
     if m.sigma_n <= 0.0:
-        return baseline_only_latch_m(m, risk) if m.baseline_se_n > 0 else noise_free_latch_m(m)
-    tail = _LatchTail(m)
+        free = baseline_only_latch_m(m, risk) if m.baseline_se_n > 0 else noise_free_latch_m(m)
+        return free + m.timing_m
+    if m.rho > 0.0:
+        from .correlated import CorrelatedTail  # it uses this module's grids
+
+        tail = CorrelatedTail(m)
+    else:
+        tail = _LatchTail(m)
     lo, hi = 0.0, noise_free_latch_m(m) + 20.0 * (m.sigma_n + m.baseline_se_n) / m.k + 4 * m.s_fast
     while tail(hi) > risk:  # the bracket must hold the quantile
         hi *= 2.0
@@ -198,7 +181,7 @@ def latch_quantile_m(m: LatchModel, risk: float) -> float:
             hi = mid
     # A phase between grid points can do a little worse than the grid's worst (the tail's
     # plateaus are a slow tick wide, sampled 4 times): a quarter slow tick more covers it.
-    return hi + 0.25 * m.s_slow
+    return hi + 0.25 * m.s_slow + m.timing_m
 
 
 class _LatchTail:
@@ -228,10 +211,11 @@ class _LatchTail:
         # plateau near its edge, where the worst phase lies (latch_quantile_m adds the rest).
         n_phases = max(_N_PHASES, int(math.ceil(_PHASES_PER_SLOW_TICK * m.s_fast / m.s_slow)))
         phases = (np.arange(n_phases) + 0.5) / n_phases
-        reach = m.threshold_n - m.offset_n + _E_SPAN * m.baseline_se_n + (_U_SPAN + 1) * sig
+        reach = m.threshold_n + m.level_n - m.offset_n + _E_SPAN * m.baseline_se_n
+        reach += (_U_SPAN + 1) * sig
         n_fast = min(int(math.ceil(max(reach, 0.0) / (m.k * m.s_fast))) + 3, _MAX_FAST_TICKS)
         d = (phases[:, None, None] + np.arange(n_fast)[None, None, :]) * m.s_fast
-        u = (m.k * d + m.offset_n - m.threshold_n - self.e0[None, :, None]) / sig
+        u = (m.k * d + m.offset_n - m.threshold_n - m.level_n - self.e0[None, :, None]) / sig
         hit = normal_sf(-u)
         miss_before = np.cumprod(1.0 - hit, axis=2)
         miss_before = np.concatenate([np.ones_like(miss_before[..., :1]), miss_before[..., :-1]], 2)
@@ -330,16 +314,19 @@ class Certificate:
         offset_term = max(-m.offset_n / (m.k * d), -threshold_term) + 0.0  # no -0.000
         free = noise_free_latch_m(m)
         base = baseline_only_latch_m(m, self.risk) if m.baseline_se_n > 0 else free
+        drift = m.level_n / (m.k * d)
         return FloorParts(
             threshold=threshold_term,
             offset=offset_term,
             phase=m.s_fast / d,
             slow_window=(m.n_persist - 1) * m.s_slow / d,
             baseline_noise=(base - free) / d,
-            latch_noise=max(0.0, self.latch_quantile_m - base) / d,
+            latch_noise=max(0.0, self.latch_quantile_m - m.timing_m - base) / d,
             lag=self.lag_m / d,
             goal_tick=self.goal_resolution_m / d,
             risk=self.risk,
+            drift=drift,
+            timing=m.timing_m / d,
         )
 
 

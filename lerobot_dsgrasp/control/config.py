@@ -15,6 +15,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from .admitted import AdmittedModel
 from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
 from .detector_config import (
@@ -100,6 +101,10 @@ class ControllerConfig:
     goal_resolution_mm: float = 0.0
     net_tolerance_mm: float | None = None
     allow_below_floor: bool = False  # True: an epsilon below the floor warns instead of failing
+    # the sensor and servo the certificate admits (control/admitted.py; default the paper's
+    # ideal sensor, AdmittedModel.servo() issue 19's real servo): the floor, the budget's
+    # online bound and the push's bound hold for every one inside it
+    admitted: AdmittedModel = field(default_factory=AdmittedModel)
 
     def __post_init__(self) -> None:
         check_types(self, ControllerConfig)
@@ -240,6 +245,7 @@ class ControllerConfig:
             free_closing_offset=self._offset_seen(),
             slope_error=self.jaw_slope_error,
             window_ticks=self.slow_window_ticks,
+            admitted=self.admitted,
         )
         return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
 
@@ -281,7 +287,22 @@ class ControllerConfig:
                 z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
+                **self._admitted_bounds(certificate),
             )
+        )
+
+    def _admitted_bounds(self, certificate: Certificate) -> dict:
+        """The guard's share of the admitted model (GuardConfig's last fields)."""
+        a, m = self.admitted, certificate.model
+        if a.is_ideal:
+            return {}
+        v_push = self.v_close_mm_s if self.v_push_mm_s is None else self.v_push_mm_s
+        return dict(
+            bound_sigma=self.detector.noise_sigma * a.sigma_factor(),
+            rho=a.ar1_rho,
+            level_allowance=a.level_shift(self.detector.noise_sigma),
+            timing_m=a.delay_ticks * m.s_fast,
+            push_lag_m=m.travel_scale * v_push * 1e-3 * a.servo_lag_ms * 1e-3,
         )
 
     def _check_threshold_clears_the_moving_level(self) -> None:

@@ -28,6 +28,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from .admitted import ar1_mean_factor
 from .budget import StrainBudget, Travel, net_gap_m
 from .faults import FaultCode
 from .gaussian import normal_isf
@@ -107,6 +108,14 @@ class GuardConfig:
     # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
     # rest, where a moving jaw reads high instead
     rest_shift: float = 0.0
+    # the admitted model (control/admitted.py) in the online bounds: sigma at its confidence
+    # bound, a window mean's variance under AR(1) rho, the level's shift below the baseline
+    # (effort units), a late effort's travel and, for a push, the servo's lead of the jaw
+    bound_sigma: float | None = None  # None: noise_sigma
+    rho: float = 0.0
+    level_allowance: float = 0.0
+    timing_m: float = 0.0
+    push_lag_m: float = 0.0
 
 
 class CloseGuard:
@@ -114,6 +123,7 @@ class CloseGuard:
         self.cfg = cfg
         self.spread_limit = spread_limit_factor(cfg.n_warm) * cfg.noise_sigma
         self.sigma_tot = math.hypot(cfg.noise_sigma, cfg.baseline_se)
+        self.bound_sigma = cfg.noise_sigma if cfg.bound_sigma is None else cfg.bound_sigma
         self.budget: StrainBudget | None = None
         self.reset(float("nan"))
 
@@ -268,9 +278,15 @@ class CloseGuard:
         del bounds[: max(1, len(bounds) // 8) if len(bounds) > 1 else 0]
         n = len(bounds)
         z = c.z_online if c.z_push is None else c.z_push
-        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
-        drift = c.push_drift_sigmas * c.noise_sigma
-        return sum(bounds) / n + (z * sigma + drift) / c.alpha / kd
+        sigma = self._mean_sigma(n)
+        drift = max(c.push_drift_sigmas * c.noise_sigma, c.level_allowance)
+        return sum(bounds) / n + (z * sigma + drift) / c.alpha / kd + c.timing_m / d
+
+    def _mean_sigma(self, n: int) -> float:
+        """The standard error of a mean of n readings against the baseline, effort units."""
+        c = self.cfg
+        var = self.bound_sigma**2 / n * ar1_mean_factor(n, c.rho)
+        return math.sqrt(var + c.baseline_se**2)
 
     def push_level(self) -> tuple[float, float]:
         """The push's force level: the mean of its shortest window without its lowest and its
@@ -314,7 +330,8 @@ class CloseGuard:
         self._approach_level = None
 
     def push_travel(self, ucb: float, diameter_m: float, epsilon: float) -> float:
-        return self._travel(diameter_m).budget_m(epsilon, ucb)
+        travel = self._travel(diameter_m).budget_m(epsilon, ucb)
+        return max(0.0, travel - self.cfg.push_lag_m / (1.0 + self.cfg.slope_error))
 
     def grant_push(self, *, anchor_gap: float, ucb: float, diameter_m: float, epsilon: float):
         """The latch at the end of a push: the budget from the push's own bound (the floor's
@@ -347,10 +364,11 @@ class CloseGuard:
         self, *, f_hat_mean: float, n: int, window_travel_m: float, diameter_m: float
     ) -> float:
         c = self.cfg
-        sigma = math.sqrt(c.noise_sigma**2 / n + c.baseline_se**2)
-        return (f_hat_mean + c.z_online * sigma / c.alpha + self._offset_n()) / (
-            c.k_min * diameter_m
-        ) + max(0.0, window_travel_m) / diameter_m
+        sigma = self._mean_sigma(n)
+        level = (c.z_online * sigma + c.level_allowance) / c.alpha
+        return (f_hat_mean + level + self._offset_n()) / (c.k_min * diameter_m) + (
+            max(0.0, window_travel_m) + c.timing_m
+        ) / diameter_m
 
     def grant(
         self, *, anchor_gap: float, diameter_m: float, epsilon: float, pushed: bool, **window
@@ -362,7 +380,8 @@ class CloseGuard:
         if pushed:
             c = self.cfg
             u = self.online_ucb(diameter_m=diameter_m, **window)
-            u += c.push_drift_sigmas * c.noise_sigma / c.alpha / (c.k_min * diameter_m)
+            drift = max(0.0, c.push_drift_sigmas * c.noise_sigma - c.level_allowance)
+            u += drift / c.alpha / (c.k_min * diameter_m)
         else:
             u = self.latch_ucb(diameter_m=diameter_m, **window)
         self.budget.grant(anchor_gap, u, epsilon, self._travel(diameter_m))
