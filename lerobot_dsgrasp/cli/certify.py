@@ -119,6 +119,8 @@ def run(cfg: CertifyConfig) -> int:
             "dsgrasp-certify: hold_law='paper' has no certificate (docs/method.md)", file=sys.stderr
         )
         return 2
+    model = base.admitted.describe()
+    print(model)
     print(f"at k_min = {base.k_min_n_per_m:g} N/m, D = {d_min:g} mm: {parts.describe()}")
     hold = max(1, round(st.hold_s / base.control_period_s))
     designs = {
@@ -128,7 +130,8 @@ def run(cfg: CertifyConfig) -> int:
         "push": cs.push_runs(base, st.push_runs, hold),
     }
     for c in ISSUE_CONDITIONS if st.condition_runs else ():
-        designs[f"condition {c.name} ({c.covers})"] = cs.condition_runs(
+        within = "admitted" if c.admitted_by(base.admitted) else "outside the admitted model"
+        designs[f"condition {c.name} ({c.covers}; {within})"] = cs.condition_runs(
             base, st.condition_runs, hold, c
         )
     paper = [dataclasses.replace(r, hold_law="paper") for r in designs["corner"][: st.paper_runs]]
@@ -170,6 +173,7 @@ def run(cfg: CertifyConfig) -> int:
         json.dumps(
             {
                 "floor": parts.as_dict(),
+                "admitted": base.admitted.as_dict(),
                 "studies": results,
                 "faults": faults,
                 "control": dataclasses.asdict(base),
@@ -180,7 +184,7 @@ def run(cfg: CertifyConfig) -> int:
         )
         + "\n"
     )
-    _write_summary(out / "summary.md", parts, lines, faults)
+    _write_summary(out / "summary.md", parts, [model, *lines], faults)
     _plot(
         out / "corner.png",
         designs["corner"],

@@ -63,6 +63,16 @@ class Condition:
             parts.append(f"sigma {self.sigma_scale:g}x the calibrated")
         return ", ".join(parts) or "the ideal sensor (iid, stationary, no delay or lag)"
 
+    def admitted_by(self, model) -> bool:
+        """Inside the admitted model (control/admitted.py) at this condition's size."""
+        return (
+            abs(self.level_sigmas) <= model.drift_sigmas
+            and self.delay_ticks <= model.delay_ticks
+            and self.lag_s * 1e3 <= model.servo_lag_ms
+            and self.rho <= model.ar1_rho
+            and self.sigma_scale <= model.sigma_factor()
+        )
+
     def level(self, t: int, window_open: bool) -> float:
         """The level's offset at tick t, in sigmas."""
         if self.window_drop:
