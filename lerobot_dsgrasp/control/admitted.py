@@ -87,6 +87,7 @@ class AdmittedModel:
         Wilson-Hilferty's chi-square quantile (as the guard's spread check uses)."""
         if self.sigma_samples is None:
             return 1.0
+        require_int_in_range("admitted.sigma_samples", self.sigma_samples, 10, 10**9)
         nu = self.sigma_samples - 1
         z = normal_isf(1.0 - self.sigma_confidence)
         h = 2.0 / (9.0 * nu)

@@ -47,6 +47,14 @@ CALIBRATED = (
     "control.detector.effort_quantum",
     "control.detector.n_warm",
     "control.detector.n_persist",
+    # the admitted sensor and servo model (control/admitted.py) as dsgrasp-calibrate-noise
+    # measured it (hardware/noise_model.py)
+    "control.admitted.drift_sigmas",
+    "control.admitted.delay_ticks",
+    "control.admitted.servo_lag_ms",
+    "control.admitted.ar1_rho",
+    "control.admitted.sigma_samples",
+    "control.admitted.quantum",
 )
 
 

@@ -195,11 +195,15 @@ def apply(control, values: dict[str, Any]):
     import dataclasses
 
     det = {k.split(".")[-1]: v for k, v in values.items() if k.startswith("control.detector.")}
+    adm = {k.split(".")[-1]: v for k, v in values.items() if k.startswith("control.admitted.")}
     top = {
         k.split(".", 1)[1]: v
         for k, v in values.items()
-        if k.startswith("control.") and not k.startswith("control.detector.")
+        if k.startswith("control.") and k.count(".") == 1
     }
     return dataclasses.replace(
-        control, detector=dataclasses.replace(control.detector, **det), **top
+        control,
+        detector=dataclasses.replace(control.detector, **det),
+        admitted=dataclasses.replace(control.admitted, **adm),
+        **top,
     )

@@ -50,6 +50,7 @@ from lerobot_dsgrasp.control.validation import (
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 from . import calibration_file as cf
+from . import noise_model as nm
 from .floor_report import FloorRow as FloorRow
 from .floor_report import floor_table as floor_table
 from .floor_report import speed_for_epsilon as speed_for_epsilon
@@ -71,6 +72,8 @@ from .probe import GRIPPER_POS as GRIPPER_POS
 from .probe import UNREACHABLE as UNREACHABLE
 from .probe import probe_control as probe_control
 
+# Efforts kept around the motion's onset (the effort's delay, hardware/noise_model.py)
+ONSET_LEAD, ONSET_TICKS = 3, 8
 # Rest-allowance margin: a new grasp's baseline noise, two-sided at the guard's false alarm.
 Z_REST = normal_isf(FALSE_ALARM / 2.0)
 
@@ -126,6 +129,7 @@ class Closing:
     moving: np.ndarray
     start_gap_mm: float
     end_gap_mm: float
+    onset: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ONSET_LEAD before motion on
 
 
 @dataclass
@@ -164,6 +168,12 @@ class NoiseResult:
     units: str = ""
     n_warm: int = 10
     n_persist: int = 3
+    # the admitted model's measured sizes (hardware/noise_model.py)
+    rho: float = 0.0
+    rho_upper: float = 0.0
+    session_drift_sigmas: float = 0.0
+    delay_ticks: int | None = None
+    n_samples: int = 0
 
     def detector(self, base: DetectorConfig) -> DetectorConfig:
         return dataclasses.replace(base, threshold=self.threshold)
@@ -184,6 +194,14 @@ class NoiseResult:
             "control.detector.effort_quantum": self.quantum,
             "control.detector.n_warm": self.n_warm,
             "control.detector.n_persist": self.n_persist,
+            **nm.admitted_values(
+                rho=self.rho,
+                rho_upper=self.rho_upper,
+                drift_sigmas=self.session_drift_sigmas,
+                delay_ticks=self.delay_ticks,
+                quantum=self.quantum,
+                n_samples=self.n_samples,
+            ),
         }
 
 
@@ -231,7 +249,7 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
     n_rest = int(robot.config.control.detector.n_warm)
     rest = _rest(tick, open_pos, proc.open_ticks, n_rest)
     closed = closed_request(robot.config)
-    moving = []
+    moving, onset = [], []
     obs = tick.obs
     start_gap = float(obs[tm.GAP_MM])
     moving_ticks = 0
@@ -254,7 +272,10 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
                 "or stop_gap_mm below the gap at which the faces touch?"
             )
         if gap > start_gap - MOTION_MM:
+            onset = [*onset[-(ONSET_LEAD - 1) :], obs[tm.EFFORT]]
             continue  # not moving yet (the controller's warm-up at rest)
+        if moving_ticks < ONSET_TICKS:
+            onset.append(obs[tm.EFFORT])
         moving_ticks += 1
         if moving_ticks > proc.skip_ticks:
             moving.append(obs[tm.EFFORT])
@@ -273,7 +294,9 @@ def free_closing(robot, proc: NoiseProcedure, speed_mm_s: float, open_pos: float
             f"{start_gap:.1f} and {end_gap:.1f} mm: open wider (open_request) or lower "
             "stop_gap_mm"
         )
-    return Closing(speed_mm_s, np.asarray(rest), np.asarray(moving), start_gap, end_gap)
+    closing = Closing(speed_mm_s, np.asarray(rest), np.asarray(moving), start_gap, end_gap)
+    closing.onset = np.asarray(onset) if len(onset) == ONSET_LEAD + ONSET_TICKS else np.zeros(0)
+    return closing
 
 
 def pose_rests(robot, proc: NoiseProcedure, open_pos: float) -> list[np.ndarray]:
@@ -358,5 +381,11 @@ def measure(make_robot, proc: NoiseProcedure, robot_type: str = "", progress=Non
         n_warm=int(det.n_warm),
         n_persist=int(det.n_persist),
     )
+    result.rho, result.rho_upper = nm.ar1_upper([c.moving for c in all_closings])
+    result.session_drift_sigmas = nm.session_drift_sigmas(centers, rest_level, se, sigma)
+    result.delay_ticks = nm.effort_delay_ticks(
+        [c.onset for c in all_closings], ONSET_LEAD, off_mean, sigma
+    )
+    result.n_samples = int(min(s.n_samples for s in per_speed))
     result.threshold = result.values(result.sign_observed or 1)["control.detector.threshold"]
     return result
