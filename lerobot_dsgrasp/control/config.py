@@ -29,6 +29,7 @@ from .detector_config import (
 )
 from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
+from .second_look import online_risk_share, second_look_for
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .validation import (
@@ -94,6 +95,9 @@ class ControllerConfig:
     # is below epsilon - hold_window_z sigma_r / sqrt(ticks)
     hold_window_ticks: int = 25
     hold_window_z: float = 2.0
+    # budget law: after the commit, average this many readings at the still jaw and grant the
+    # budget once more from them (control/second_look.py; 0: off, the latch's grant only)
+    second_look_ticks: int = 0
     # The jaw map: relative error of its slope (the jaw may travel this much more than
     # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
     # tolerance (None: slope error x D + goal resolution + 0.05 mm).
@@ -171,6 +175,7 @@ class ControllerConfig:
             )
         require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
         require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
+        require_int_in_range("second_look_ticks", self.second_look_ticks, 0, 10000)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(
@@ -272,7 +277,7 @@ class ControllerConfig:
                 alpha=self.alpha,
                 k_min=self.k_min_n_per_m,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
-                z_online=normal_isf(self.risk / 2.0),
+                z_online=normal_isf(online_risk_share(self)),
                 latch_quantile_m=certificate.latch_quantile_m,
                 lag_m=certificate.lag_m,
                 goal_resolution_m=certificate.goal_resolution_m,
@@ -292,7 +297,10 @@ class ControllerConfig:
         )
 
     def _admitted_bounds(self, certificate: Certificate) -> dict:
-        """The guard's share of the admitted model (GuardConfig's last fields)."""
+        """The guard's share of the admitted model (GuardConfig's last fields): sigma at its
+        confidence bound, a window mean's variance under AR(1), the level's shift below the
+        baseline (effort units), a late effort's travel, and a push's lead of the goal over
+        a lagging jaw."""
         a, m = self.admitted, certificate.model
         if a.is_ideal:
             return {}
@@ -356,6 +364,7 @@ class ControllerConfig:
                 hold_window_ticks=self.hold_window_ticks,
                 hold_window_z=self.hold_window_z,
                 guard=self.guard(certificate) if budget else None,
+                second_look=second_look_for(self, certificate) if budget else None,
                 **common,
             )
         f_th_effort = 0.0 if self.method == "fixed_low" else self.f_th_effort

@@ -108,9 +108,7 @@ class GuardConfig:
     # free-closing friction offset, gone when the goal stands still); 0 with the baseline at
     # rest, where a moving jaw reads high instead
     rest_shift: float = 0.0
-    # the admitted model (control/admitted.py) in the online bounds: sigma at its confidence
-    # bound, a window mean's variance under AR(1) rho, the level's shift below the baseline
-    # (effort units), a late effort's travel and, for a push, the servo's lead of the jaw
+    # the admitted model (control/admitted.py, ControllerConfig._admitted_bounds)
     bound_sigma: float | None = None  # None: noise_sigma
     rho: float = 0.0
     level_allowance: float = 0.0
@@ -385,6 +383,9 @@ class CloseGuard:
         else:
             u = self.latch_ucb(diameter_m=diameter_m, **window)
         self.budget.grant(anchor_gap, u, epsilon, self._travel(diameter_m))
+
+    def regrant(self, *, anchor_gap: float, ucb: float, diameter_m: float, epsilon: float):
+        self.budget.grant(anchor_gap, ucb, epsilon, self._travel(diameter_m))
 
     def set_epsilon(self, epsilon: float, latched: bool) -> None:
         """Before the latch nothing is spent: the net follows epsilon either way. After it a

@@ -64,6 +64,7 @@ class StrainController(GraspController):
         noise_sigma: float | None = None,
         hold_window_ticks: int = 10,
         hold_window_z: float = 2.0,
+        second_look=None,
         **common,
     ):
         self.kp = require_positive("kp", kp, "m/s per unit strain")
@@ -89,6 +90,7 @@ class StrainController(GraspController):
         self.hold_window_ticks = require_int_at_least("hold_window_ticks", hold_window_ticks, 1)
         self.hold_window_z = float(hold_window_z)
         self._window = [0.0] * self.hold_window_ticks
+        self.second_look = second_look  # control/second_look.py: one re-grant in the hold
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
         d = self.reference_diameter_m
@@ -175,6 +177,8 @@ class StrainController(GraspController):
 
     # -- the law -----------------------------------------------------------------------------
     def _on_reset(self) -> None:
+        if self.second_look is not None:
+            self.second_look.reset()
         if self.fit is not None:
             self.fit.reset()
         self._window_n = 0
@@ -184,6 +188,25 @@ class StrainController(GraspController):
     def _granted(self) -> float:
         """Closing travel the budget allows from the latch position (gap units)."""
         return max(0.0, self.state.x_c - self.guard.limit())
+
+    def _look_again(self) -> None:
+        """The hold's second look (control/second_look.py): once its window at the still jaw
+        is full, the budget is granted again at the jaw from min(offline, look) and the
+        closing limit becomes the lower of the two grants."""
+        s, look, guard = self.state, self.second_look, self.guard
+        rise = s.effort - s.i0
+        u = look.tick(goal_gap=s.goal_gap_m, gap=s.gap_m, rise=rise, diameter_m=self._diameter)
+        if u is None or guard is None or guard.budget.anchor is None:
+            return
+        anchor = guard.budget.anchor[0]
+        x = max(s.gap_m, self._prev_gap if self._prev_gap is not None else s.gap_m)
+        u = min(u, look.offline(anchor, x, self._diameter))
+        before = guard.limit()
+        guard.regrant(anchor_gap=x, ucb=u, diameter_m=self._diameter, epsilon=s.epsilon)
+        if guard.limit() > before:  # the look read more than the latch's bound: keep that
+            guard.budget.limit_gap = before
+        s.ucb = u
+        s.budget_m = self._granted()
 
     def _before_law(self, gap_m: float, f_hat: float) -> None:
         if self.fit is None or not self.state.latched:
@@ -207,6 +230,8 @@ class StrainController(GraspController):
                 s.noise_margin = strain_estimate(noise_force, s.k_used, self._diameter)
                 target -= s.noise_margin
         elif s.committed:
+            if self.second_look is not None:
+                self._look_again()
             # Held: act on the mean of the last M samples, and only when it is clearly low.
             m = self.hold_window_ticks
             i = self._window_n % m
