@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig, FaultCode, Phase
+from lerobot_dsgrasp.control.admitted import AdmittedModel
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 from lerobot_dsgrasp.studies import certificate as cs
@@ -192,32 +193,55 @@ def test_a_push_near_its_bound_stands_still_and_its_long_windows_let_it_on():
     # (z sigma_tot of 3 samples, 0.35 N, and the 0.24 N of drift) with its travel uses up the
     # rest, so with it alone every push reopens; standing still lets the 32-tick window (0.22 N
     # of noise, no travel) decide, and the push goes on to a grip below epsilon
+    # (the drift declared as the push's own allowance: the ideal model admits none)
     kw = dict(k=2000.0, d=0.045, clearance=6e-3, push_force=0.55, ticks=3000)
+
+    def drifting():
+        return cfg(d_mm=45.0, push_drift_sigmas=2.0)
+
     for seed in range(6):
-        ctrl, peak, plant, _ = close(one_window(cfg(d_mm=45.0)), seed=seed, **kw)
+        ctrl, peak, plant, _ = close(one_window(drifting()), seed=seed, **kw)
         assert ctrl.state.fault_code == FaultCode.PUSH_FORCE and peak <= ctrl.state.epsilon
-        ctrl, peak, plant, phases = close(cfg(d_mm=45.0), seed=seed, **kw)
+        ctrl, peak, plant, phases = close(drifting(), seed=seed, **kw)
         s = ctrl.state
         assert Phase.PUSH in phases and s.committed and not s.aborted, s.fault_detail
         assert plant.clearance_m == 0.0 and plant.force > 0.5 and peak <= s.epsilon
 
 
 def test_a_push_allows_for_the_admitted_drift_of_the_effort_level():
-    # the effort reads 2 sigma low from the tick after the push began (the drift the fault
-    # streams admit, as a step): pushes near their bound and obstacles stay below epsilon
+    # the effort reads 2 sigma low from the tick after the push began (a declared drift of
+    # 2 sigma, as a step): pushes near their bound and obstacles stay below epsilon, with the
+    # allowance declared as the push's own or in the admitted model (which the floor and the
+    # latch's bound pay for too: epsilon from the floor that model gives)
     rng = np.random.default_rng(5)
     for seed in range(40):
         d = rng.uniform(0.035, 0.045)
         eps = float(rng.choice([1.4, 2.0]))
         force = float(rng.choice([np.inf, eps / 100 * 2000.0 * d * rng.uniform(0.5, 1.2)]))
         kw = dict(k=2000.0, d=d, clearance=rng.uniform(2e-3, 8e-3), push_force=force, seed=seed)
-        c = cfg(eps_pct=eps, d_mm=d * 1e3)
-        start = close(c, **kw)[0].state.push_tick
+        own = cfg(eps_pct=eps, d_mm=d * 1e3, push_drift_sigmas=2.0)
+        start = close(own, **kw)[0].state.push_tick
         if start is None:
             continue
         step = Fault("step", start=start + 1, size=-2.0 * SIGMA)
-        ctrl, peak, _, _ = close(c, **kw, faults=(step,))
+        ctrl, peak, _, _ = close(own, **kw, faults=(step,))
         assert peak <= ctrl.state.epsilon, (seed, d, eps, force, peak)
+        drift = AdmittedModel(drift_sigmas=2.0)
+        floor = cfg(eps_pct=3.0, d_mm=d * 1e3, admitted=drift).build().floor
+        model = cfg(eps_pct=max(eps, 100 * floor), d_mm=d * 1e3, admitted=drift)
+        ctrl, peak, _, _ = close(model, **kw, faults=(step,))
+        assert peak <= ctrl.state.epsilon, (seed, d, eps, force, peak)
+
+
+def test_the_push_allows_for_the_admitted_drift_and_no_more_by_default():
+    # one window of 8 samples at rest reading 0.3 N: the admitted drift is in its bound
+    plain = cfg(eps_pct=3.0).build().guard
+    drift = cfg(eps_pct=3.0, admitted=AdmittedModel(drift_sigmas=2.0)).build().guard
+    assert plain.cfg.level_allowance == 0.0 and plain.cfg.push_drift_sigmas == 0.0
+    assert drift.cfg.level_allowance == pytest.approx(2 * SIGMA)
+    window = [(0.04, 0.3)] * 8
+    u = [g._window_ucb(window, 0.04, 0.035) for g in (plain, drift)]
+    assert u[1] - u[0] == pytest.approx(2 * SIGMA / ALPHA / (2000.0 * 0.035))
 
 
 def test_low_readings_spaced_wider_than_the_short_window_cannot_lower_the_long_ones():

@@ -76,10 +76,11 @@ class ControllerConfig:
     # object across a table; close on at this speed while the strain bound of the push
     # allows (control/guard.py), at most v_close. None: abort such a close (LATCH_GAP).
     v_push_mm_s: float | None = 1.0
-    # the effort level's drift since the baseline a push's bound allows for, in noise sigmas:
-    # 2, the drift the certificate's fault streams admit (noise averages out over the push's
-    # windows, a drift does not; docs/method.md section 4)
-    push_drift_sigmas: float = 2.0
+    # a drift of the effort level since the baseline that only a push's bound allows for, in
+    # noise sigmas, beyond the admitted model's (admitted.drift_sigmas, which the push allows
+    # for as the floor and the latch's bound do); 0: the push admits what the model admits
+    # (noise averages out over the push's windows, a drift does not; docs/method.md section 4)
+    push_drift_sigmas: float = 0.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")

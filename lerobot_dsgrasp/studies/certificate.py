@@ -200,11 +200,15 @@ def push_runs(
     """Broad draws with a push: 1-8 mm to the fixed pad, table friction up to 1.5 eps k_min D
     (beyond what epsilon allows at k_min), one run in ten against an obstacle, every other
     run with the controller in auto mode (its epsilon from the floor at D_min), and in a third
-    of the runs each an effort level that steps 1 or 2 sigma low once the push begins (the
-    drift the push's bound allows for, as a step)."""
+    of the runs each an effort level that steps half or all of the drift the push's bound
+    allows for low once the push begins (none with the ideal model and no push_drift_sigmas)."""
     broad = broad_runs(base, n, hold_ticks, seed, epsilon_max)
     rng = np.random.default_rng([seed, 29])
-    steps = np.random.default_rng([seed, 31]).choice([0.0, -1.0, -2.0], size=len(broad))
+    # the level steps by up to the drift the push allows for (the admitted model's, or the
+    # push's own push_drift_sigmas): none, half of it or all of it
+    drift = max(base.admitted.drift_sigmas, base.push_drift_sigmas)
+    sizes = [0.0, -0.5 * drift, -drift]
+    steps = np.random.default_rng([seed, 31]).choice(sizes, size=len(broad))
     at_min = dataclasses.replace(base, diameter_mm="auto", allow_below_floor=True)
     floor_auto = at_min.build().floor
     runs = []
