@@ -290,7 +290,7 @@ class ControllerConfig:
                 if self.v_push_mm_s is None
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
                 push_window=det.n_persist + 1,
-                z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
+                z_push=normal_isf(online_risk_share(self) / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
                 **self._admitted_bounds(certificate),

@@ -200,7 +200,8 @@ class StrainController(GraspController):
             return
         anchor = guard.budget.anchor[0]
         x = max(s.gap_m, self._prev_gap if self._prev_gap is not None else s.gap_m)
-        u = min(u, look.offline(anchor, x, self._diameter))
+        if s.push_tick is None:  # the floor's quantile assumes a close that met it at rest
+            u = min(u, look.offline(anchor, x, self._diameter))
         before = guard.limit()
         guard.regrant(anchor_gap=x, ucb=u, diameter_m=self._diameter, epsilon=s.epsilon)
         if guard.limit() > before:  # the look read more than the latch's bound: keep that
