@@ -15,7 +15,10 @@ for; the MuJoCo sweeps check the same controller with contact dynamics):
 - push: the object starts 1-8 mm from the fixed pad and the moving pad pushes it across a
   table whose friction resists with up to 1.5 epsilon k D, or an obstacle holds it (the push
   of docs/method.md section 4), over the broad ranges, a third of them with the effort level
-  stepping 1 and a third 2 sigma low once the push begins; every tick counts, the push's too.
+  stepping half and a third all of the allowed drift low once the push begins; every tick
+  counts, the push's too.
+- conditions: the corner under each sensor / servo condition of issue 19
+  (studies/conditions.py), from the close's first tick on.
 
 Each run is seeded from (study seed, run index), so a study's numbers are reproducible and
 its runs can be split over processes in any order.
