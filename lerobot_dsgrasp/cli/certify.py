@@ -39,6 +39,9 @@ class StudyConfig:
     push_runs: int = 500  # broad draws with a push across the table or an obstacle
     hold_s: float = 10.0  # hold after the commit, seconds
     paper_runs: int = 200  # the paper's law on the first corner runs, for comparison
+    # corner runs per sensor / servo condition of issue 19 (studies/conditions.py), each
+    # applied from the close's first tick on: before the latch as well as in the hold
+    condition_runs: int = 0
     workers: int = 0  # 0: one per core (local) or every CPU of the cluster (ray)
     # where the runs go: "local" (a process pool here) or "ray" (docs/scaling.md); ray_address
     # "" starts a local cluster on demand, "auto" or host:port joins one
@@ -48,7 +51,14 @@ class StudyConfig:
 
     def __post_init__(self) -> None:
         check_types(self, StudyConfig, "study.")
-        for name in ("corner_runs", "broad_runs", "fault_seeds", "push_runs", "paper_runs"):
+        for name in (
+            "corner_runs",
+            "broad_runs",
+            "fault_seeds",
+            "push_runs",
+            "paper_runs",
+            "condition_runs",
+        ):
             require_int_in_range(f"study.{name}", getattr(self, name), 0, 10**7)
         require_int_in_range("study.workers", self.workers, 0, 1024)
         require_in_range("study.hold_s", self.hold_s, 0.0, 3600.0, "s")
@@ -104,6 +114,7 @@ def _run(cfg: CertifyConfig) -> int:
     from tqdm import tqdm
 
     from lerobot_dsgrasp.studies import certificate as cs
+    from lerobot_dsgrasp.studies.conditions import ISSUE_CONDITIONS
     from lerobot_dsgrasp.studies.executor import make_executor
 
     base = cfg.control
@@ -124,6 +135,8 @@ def _run(cfg: CertifyConfig) -> int:
     out = Path(st.output_dir)
     for stale in ("results.json", "summary.md", "corner.png"):  # a rerun leaves no old figure
         (out / stale).unlink(missing_ok=True)
+    model = base.admitted.describe()
+    print(model)
     print(f"at k_min = {base.k_min_n_per_m:g} N/m, D = {d_min:g} mm: {parts.describe()}")
     ran = f"ran at control.epsilon_pct = {base.epsilon_pct:g} %" + (
         f": uncertified (allow_below_floor=true), {uncertified}" if uncertified else ""
@@ -136,6 +149,11 @@ def _run(cfg: CertifyConfig) -> int:
         "faults": cs.fault_runs(base, st.fault_seeds, min(hold, 500)),
         "push": cs.push_runs(base, st.push_runs, hold),
     }
+    for c in ISSUE_CONDITIONS if st.condition_runs else ():
+        within = "admitted" if c.admitted_by(base.admitted) else "outside the admitted model"
+        designs[f"condition {c.name} ({c.covers}; {within})"] = cs.condition_runs(
+            base, st.condition_runs, hold, c
+        )
     paper = [dataclasses.replace(r, hold_law="paper") for r in designs["corner"][: st.paper_runs]]
     designs["corner, paper's law"] = paper
     # the paper's close time on the broad draws (its law and 5 mm/s close), for the ratio
@@ -176,6 +194,7 @@ def _run(cfg: CertifyConfig) -> int:
                 "floor": parts.as_dict(),
                 "epsilon_pct": base.epsilon_pct,
                 "uncertified": uncertified or None,
+                "admitted": base.admitted.as_dict(),
                 "studies": results,
                 "faults": faults,
                 "control": dataclasses.asdict(base),
@@ -186,7 +205,7 @@ def _run(cfg: CertifyConfig) -> int:
         )
         + "\n"
     )
-    _write_summary(out / "summary.md", parts, [ran, *lines], faults)
+    _write_summary(out / "summary.md", parts, [ran, model, *lines], faults)
     _plot(
         out / "corner.png",
         designs["corner"],

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from .approach import SERVO_ACCEL_MM_S2, FastApproach
+from .admitted import AdmittedModel
 from .certificate import Certificate, latch_model, normal_isf
 from .controller import GraspController
 from .detector_config import (
@@ -30,6 +31,7 @@ from .detector_config import (
 from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
 from .relief import HoldRelief, ReliefConfig
+from .second_look import online_risk_share, second_look_for
 from .spec import EPSILON_MAX, GraspSpec
 from .strain import HOLD_LAWS, StrainController
 from .tracking import TrackingConfig
@@ -82,17 +84,11 @@ class ControllerConfig:
     # object across a table; close on at this speed while the strain bound of the push
     # allows (control/guard.py), at most v_close. None: abort such a close (LATCH_GAP).
     v_push_mm_s: float | None = 1.0
-    # the effort level's drift since the baseline a push's bound allows for, in noise sigmas:
-    # 2, the drift the certificate's fault streams admit (noise averages out over the push's
-    # windows, a drift does not; docs/method.md section 4)
-    push_drift_sigmas: float = 2.0
-    # budget law: the fast free-space approach (docs/method.md section 5): before a crossing,
-    # this speed where no declared object can be touched, braking at approach_accel to v_close
-    # before the widest. None: v_close all the way (the paper's law and the baselines always
-    # do). The impact cap keeps it where a contact met at it cannot strain past epsilon.
-    v_approach_mm_s: float | None = None
-    approach_accel_mm_s2: float = 1000.0
-    approach_impact_cap: bool = True
+    # a drift of the effort level since the baseline that only a push's bound allows for, in
+    # noise sigmas, beyond the admitted model's (admitted.drift_sigmas, which the push allows
+    # for as the floor and the latch's bound do); 0: the push admits what the model admits
+    # (noise averages out over the push's windows, a drift does not; docs/method.md section 4)
+    push_drift_sigmas: float = 0.0
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")
@@ -113,6 +109,9 @@ class ControllerConfig:
     hold_relief: bool = True
     relief_window_ticks: int = 3
     relief_max_open_pct: float = 6.0  # widest relief past the latch, percent of D (method.md 5)
+    # budget law: after the commit, average this many readings at the still jaw and grant the
+    # budget once more from them (control/second_look.py; 0: off, the latch's grant only)
+    second_look_ticks: int = 0
     # The jaw map: relative error of its slope (the jaw may travel this much more than
     # measured), the goal's resolution (one raw tick on hardware), and the geometric net's
     # tolerance (None: slope error x D + goal resolution + 0.05 mm).
@@ -123,6 +122,10 @@ class ControllerConfig:
     # budget law: the servo's position tracking as a contact cue that does not read the
     # effort (control/tracking.py); off unless tracking.gain_per_tick is set
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    # the sensor and servo the certificate admits (control/admitted.py; default the paper's
+    # ideal sensor, AdmittedModel.servo() issue 19's real servo): the floor, the budget's
+    # online bound and the push's bound hold for every one inside it
+    admitted: AdmittedModel = field(default_factory=AdmittedModel)
 
     def __post_init__(self) -> None:
         check_types(self, ControllerConfig)
@@ -208,6 +211,7 @@ class ControllerConfig:
         require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
         require_int_in_range("relief_window_ticks", self.relief_window_ticks, 1, 1000)
         require_in_range("relief_max_open_pct", self.relief_max_open_pct, 0.0, 20.0, "%", False)
+        require_int_in_range("second_look_ticks", self.second_look_ticks, 0, 10000)
         require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
         require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
         require_optional(
@@ -293,6 +297,7 @@ class ControllerConfig:
             free_closing_offset=self._offset_seen(),
             slope_error=self.jaw_slope_error,
             window_ticks=self.slow_window_ticks,
+            admitted=self.admitted,
         )
         return Certificate(model, self.risk / 2.0, self.goal_resolution_mm * 1e-3)
 
@@ -318,7 +323,7 @@ class ControllerConfig:
                 alpha=self.alpha,
                 k_min=self.k_min_n_per_m,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
-                z_online=normal_isf(self.risk / 2.0),
+                z_online=normal_isf(online_risk_share(self)),
                 latch_quantile_m=certificate.latch_quantile_m,
                 lag_m=certificate.lag_m,
                 goal_resolution_m=certificate.goal_resolution_m,
@@ -330,7 +335,7 @@ class ControllerConfig:
                 if self.v_push_mm_s is None
                 else min(self.v_push_mm_s, self.v_close_mm_s) * 1e-3,
                 push_window=det.n_persist + 1,
-                z_push=normal_isf(self.risk / 2.0 / len(PUSH_WINDOW_SCALES)),
+                z_push=normal_isf(online_risk_share(self) / len(PUSH_WINDOW_SCALES)),
                 push_drift_sigmas=self.push_drift_sigmas,
                 rest_shift=max(0.0, det.free_closing_offset) if self.close_during_warmup else 0.0,
                 # trips at the force a live reading latches by at k_min with the
@@ -342,6 +347,7 @@ class ControllerConfig:
                     trip_force_n=self.k_min_n_per_m * certificate.latch_quantile_m,
                     control_period_s=self.control_period_s,
                 ),
+                **self._admitted_bounds(certificate),
             )
         )
 
@@ -374,6 +380,23 @@ class ControllerConfig:
                 slope_error=self.jaw_slope_error,
                 max_open_strain=self.relief_max_open_pct / 100.0,
             )
+        )
+
+    def _admitted_bounds(self, certificate: Certificate) -> dict:
+        """The guard's share of the admitted model (GuardConfig's last fields): sigma at its
+        confidence bound, a window mean's variance under AR(1), the level's shift below the
+        baseline (effort units), a late effort's travel, and a push's lead of the goal over
+        a lagging jaw."""
+        a, m = self.admitted, certificate.model
+        if a.is_ideal:
+            return {}
+        v_push = self.v_close_mm_s if self.v_push_mm_s is None else self.v_push_mm_s
+        return dict(
+            bound_sigma=self.detector.noise_sigma * a.sigma_factor(),
+            rho=a.ar1_rho,
+            level_allowance=a.level_shift(self.detector.noise_sigma),
+            timing_m=a.delay_ticks * m.s_fast,
+            push_lag_m=m.travel_scale * v_push * 1e-3 * a.servo_lag_ms * 1e-3,
         )
 
     def _check_threshold_clears_the_moving_level(self) -> None:
@@ -429,6 +452,7 @@ class ControllerConfig:
                 guard=self.guard(certificate) if budget else None,
                 approach=self.fast_approach(certificate) if budget else None,
                 relief=self.relief(certificate) if budget and self.hold_relief else None,
+                second_look=second_look_for(self, certificate) if budget else None,
                 **common,
             )
         f_th_effort = 0.0 if self.method == "fixed_low" else self.f_th_effort

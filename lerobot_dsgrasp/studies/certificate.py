@@ -15,7 +15,10 @@ for; the MuJoCo sweeps check the same controller with contact dynamics):
 - push: the object starts 1-8 mm from the fixed pad and the moving pad pushes it across a
   table whose friction resists with up to 1.5 epsilon k D, or an obstacle holds it (the push
   of docs/method.md section 4), over the broad ranges, a third of them with the effort level
-  stepping 1 and a third 2 sigma low once the push begins; every tick counts, the push's too.
+  stepping half and a third all of the allowed drift low once the push begins; every tick
+  counts, the push's too.
+- conditions: the corner under each sensor / servo condition of issue 19
+  (studies/conditions.py), from the close's first tick on.
 
 Each run is seeded from (study seed, run index), so a study's numbers are reproducible and
 its runs can be split over processes in any order.
@@ -35,6 +38,7 @@ from lerobot_dsgrasp.control import ControllerConfig, FaultCode
 from lerobot_dsgrasp.sim.faults import Fault
 from lerobot_dsgrasp.sim.plant import HookeanPlant
 
+from .conditions import Condition, ConditionedSensor
 from .executor import Executor, make_executor
 
 DT = 0.02
@@ -61,6 +65,8 @@ class Run:
     push_force_n: float = math.inf  # the table friction that resists it (inf: an obstacle)
     auto_diameter: bool = False  # the controller in diameter_mm: auto (base's declared range)
     push_step_sigmas: float = 0.0  # the effort level steps by this once a push has begun
+    # a sensor / servo condition from the close's first tick on (studies/conditions.py)
+    condition: Condition | None = None
 
 
 @dataclass(frozen=True)
@@ -105,7 +111,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         k=run.k,
         diameter_m=run.diameter_m,
         alpha=cfg.alpha,
-        sigma=sigma,
+        sigma=sigma if run.condition is None else 0.0,
         i_idle=IDLE,
         gap0_m=gap0,
         seed=int(rng.integers(2**31)),
@@ -113,12 +119,15 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
         push_force_n=run.push_force_n,
     )
     fault = None if run.fault is None else dataclasses.replace(run.fault)
+    io = (
+        plant if run.condition is None else ConditionedSensor(plant, run.condition, sigma, run.seed)
+    )
     s = ctrl.state
     peak, t, end = 0.0, 0, None
     # a push near its bound crawls (docs/method.md section 4): its close may take this long
     cap = PUSH_CLOSE_TICKS if run.clearance_m > 0.0 else CLOSE_TICKS
     while end is None or t < end:
-        gap, effort = plant.read()
+        gap, effort = plant.read() if io is plant else io.read(ctrl.detector.crossed)
         if s.committed and end is not None:
             into = t - (end - run.hold_ticks)
             effort += run.drift_sigmas * sigma * min(1.0, into / max(run.hold_ticks, 1))
@@ -128,7 +137,7 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
             effort += run.push_step_sigmas * sigma
         if fault is not None:
             gap, effort = fault.apply(t, gap, effort)
-        plant.advance(ctrl.step(gap, effort))
+        io.advance(ctrl.step(gap, effort))
         t += 1
         if s.latched or run.clearance_m > 0.0:  # a push strains the object before its latch
             peak = max(peak, plant.true_strain)
@@ -148,6 +157,16 @@ def corner_runs(base: ControllerConfig, n: int, hold_ticks: int, seed: int = 0) 
     d = base.min_diameter_mm * 1e-3
     floor = dataclasses.replace(base, diameter_mm=d * 1e3, allow_below_floor=True).build().floor
     return [Run(base.k_min_n_per_m, d, floor, seed * 10**7 + i, hold_ticks) for i in range(n)]
+
+
+def condition_runs(
+    base: ControllerConfig, n: int, hold_ticks: int, condition: Condition, seed: int = 5
+) -> list[Run]:
+    """The corner's runs (k_min, the smallest D, epsilon = the certified floor) under one
+    sensor / servo condition, from the close's first tick on."""
+    return [
+        dataclasses.replace(r, condition=condition) for r in corner_runs(base, n, hold_ticks, seed)
+    ]
 
 
 def broad_runs(
@@ -184,11 +203,15 @@ def push_runs(
     """Broad draws with a push: 1-8 mm to the fixed pad, table friction up to 1.5 eps k_min D
     (beyond what epsilon allows at k_min), one run in ten against an obstacle, every other
     run with the controller in auto mode (its epsilon from the floor at D_min), and in a third
-    of the runs each an effort level that steps 1 or 2 sigma low once the push begins (the
-    drift the push's bound allows for, as a step)."""
+    of the runs each an effort level that steps half or all of the drift the push's bound
+    allows for low once the push begins (none with the ideal model and no push_drift_sigmas)."""
     broad = broad_runs(base, n, hold_ticks, seed, epsilon_max)
     rng = np.random.default_rng([seed, 29])
-    steps = np.random.default_rng([seed, 31]).choice([0.0, -1.0, -2.0], size=len(broad))
+    # the level steps by up to the drift the push allows for (the admitted model's, or the
+    # push's own push_drift_sigmas): none, half of it or all of it
+    drift = max(base.admitted.drift_sigmas, base.push_drift_sigmas)
+    sizes = [0.0, -0.5 * drift, -drift]
+    steps = np.random.default_rng([seed, 31]).choice(sizes, size=len(broad))
     at_min = dataclasses.replace(base, diameter_mm="auto", allow_below_floor=True)
     floor_auto = at_min.build().floor
     runs = []
