@@ -18,7 +18,13 @@ from lerobot_dsgrasp.robots import (
     SO101DsgraspSim,
     SO101DsgraspSimConfig,
 )
-from lerobot_dsgrasp.robots.fake_bus import FakeFeetechBus, FaultInjector, ScriptedGripper, attach
+from lerobot_dsgrasp.robots.fake_bus import (
+    BUS_CLASS,
+    FakeFeetechBus,
+    FaultInjector,
+    ScriptedGripper,
+    attach,
+)
 from lerobot_dsgrasp.robots.holding_reads import (
     CURRENT_PERIOD_TICKS,
     CURRENT_UNIT_A,
@@ -33,7 +39,7 @@ from lerobot_dsgrasp.studies.holding_load import (
     run_hold,
 )
 
-BUS = "lerobot.robots.so_follower.so_follower.FeetechMotorsBus"
+BUS = BUS_CLASS
 ARM = dict.fromkeys((f"{m}.pos" for m in tm.MOTORS[:-1]), 0.0)
 
 

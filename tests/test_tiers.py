@@ -17,7 +17,7 @@ QUICK_FORMS = {
     # loop falls behind on a machine shared with the other worker)
     "record": "test_audit.py::test_audit_matches_the_trials_own_record",
     "audit": "test_audit.py::test_cli_report_plots_exit_code_and_dataset_untouched",
-    "eval": "test_eval_e2e.py::test_lerobot_eval_writes_the_episode_records_beside_its_own",
+    "eval": "test_eval_e2e.py::test_lerobot_eval_keeps_each_episodes_metrics_in_eval_info",
     "sweep": "test_sweep_e2e.py::test_quick_preset_end_to_end_and_resume",
     "certify": "test_certify_quick.py::test_quick_certify_end_to_end",
 }

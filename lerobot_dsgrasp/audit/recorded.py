@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_dsgrasp.control import ControllerConfig
-from lerobot_dsgrasp.control.config import METHODS
+from lerobot_dsgrasp.control.config_checks import METHODS
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 from .dataset import DatasetError, EpisodeTrace

@@ -15,16 +15,12 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from .approach import SERVO_ACCEL_MM_S2, FastApproach
 from .admitted import AdmittedModel
+from .approach import FastApproach
 from .certificate import Certificate, latch_model, normal_isf
+from .config_checks import AUTO, check_controller_config
 from .controller import GraspController
 from .detector_config import (
-    MAX_DIAMETER_MM,
-    MAX_EFFORT,
-    MAX_SPEED_MM_S,
-    MAX_STIFFNESS,
-    SPEED_WHY,
     DetectorConfig,
     StiffnessFitConfig,
 )
@@ -32,20 +28,10 @@ from .fixed_force import FixedForceController
 from .guard import PUSH_WINDOW_SCALES, CloseGuard, GuardConfig
 from .relief import HoldRelief, ReliefConfig
 from .second_look import online_risk_share, second_look_for
-from .spec import EPSILON_MAX, GraspSpec
-from .strain import HOLD_LAWS, StrainController
+from .spec import GraspSpec
+from .strain import StrainController
 from .tracking import TrackingConfig
-from .validation import (
-    check_finite,
-    check_types,
-    require_choice,
-    require_in_range,
-    require_int_in_range,
-    require_optional,
-)
 
-METHODS = ("strain", "fixed_low", "fixed_high")
-AUTO = "auto"
 # The net's allowance for what the jaw map gets wrong besides its slope (mm).
 NET_BASE_TOLERANCE_MM = 0.05
 
@@ -89,6 +75,13 @@ class ControllerConfig:
     # for as the floor and the latch's bound do); 0: the push admits what the model admits
     # (noise averages out over the push's windows, a drift does not; docs/method.md section 4)
     push_drift_sigmas: float = 0.0
+    # budget law: the fast free-space approach (docs/method.md section 5): before a crossing,
+    # this speed where no declared object can be touched, braking at approach_accel to v_close
+    # before the widest. None: v_close all the way (the paper's law and the baselines always
+    # do). The impact cap keeps it where a contact met at it cannot strain past epsilon.
+    v_approach_mm_s: float | None = None
+    approach_accel_mm_s2: float = 1000.0
+    approach_impact_cap: bool = True
     f_th_effort: float = 0.10  # fixed_high: F_th * alpha, effort units above contact
     # strain-law gain, mm/s of closing per percent of strain error (below the paper's
     # saturating gain on purpose: docs/method.md, "Gain")
@@ -128,97 +121,7 @@ class ControllerConfig:
     admitted: AdmittedModel = field(default_factory=AdmittedModel)
 
     def __post_init__(self) -> None:
-        check_types(self, ControllerConfig)
-        require_choice("method", self.method, METHODS)
-        require_in_range("epsilon_pct", self.epsilon_pct, 0.0, EPSILON_MAX * 100, "%")
-        if isinstance(self.diameter_mm, str):
-            if self.diameter_mm.strip().lower() != AUTO:
-                try:
-                    self.diameter_mm = float(self.diameter_mm)
-                except ValueError:
-                    raise ValueError(
-                        f"diameter_mm={self.diameter_mm!r} is invalid: expected a size in mm "
-                        f"> 0 or 'auto'"
-                    ) from None
-            else:
-                self.diameter_mm = AUTO
-        # the tolerance of a fixed D (auto mode declares min_diameter_mm..max_diameter_mm)
-        tol_max, tol_why = MAX_DIAMETER_MM, "mm (unused in auto mode)"
-        if self.diameter_mm != AUTO:
-            require_in_range("diameter_mm", self.diameter_mm, 0.0, MAX_DIAMETER_MM, "mm, or 'auto'")
-            tol_max = 0.5 * self.diameter_mm
-            tol_why = f"mm, at most half of diameter_mm={self.diameter_mm:g}"
-        require_in_range(
-            "diameter_tolerance_mm", self.diameter_tolerance_mm, 0.0, tol_max, tol_why, False
-        )
-        require_in_range("min_diameter_mm", self.min_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
-        require_in_range("max_diameter_mm", self.max_diameter_mm, 0.0, MAX_DIAMETER_MM, "mm")
-        if self.max_diameter_mm < self.min_diameter_mm:
-            raise ValueError(
-                f"max_diameter_mm={self.max_diameter_mm!r} is invalid: expected >= "
-                f"min_diameter_mm ({self.min_diameter_mm:g})"
-            )
-        require_in_range("k_min_n_per_m", self.k_min_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
-        require_in_range("k_max_n_per_m", self.k_max_n_per_m, 0.0, MAX_STIFFNESS, "N/m")
-        if self.k_max_n_per_m < self.k_min_n_per_m:
-            raise ValueError(
-                f"k_max_n_per_m={self.k_max_n_per_m!r} is invalid: expected >= k_min_n_per_m "
-                f"({self.k_min_n_per_m:g})"
-            )
-        require_in_range("alpha", self.alpha, 0.0, MAX_EFFORT, "effort units per newton")
-        require_choice("hold_law", self.hold_law, HOLD_LAWS)
-        require_in_range("risk", self.risk, 0.0, 0.5, "per-grasp probability")
-        require_in_range("v_close_mm_s", self.v_close_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
-        require_in_range(
-            "v_release_mm_s", self.v_release_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY, False
-        )
-        if self.v_persist_mm_s is not None:
-            require_in_range(
-                "v_persist_mm_s", self.v_persist_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
-            )
-        if self.method != "strain":
-            require_in_range(
-                "v_slow_mm_s", self.v_slow_mm_s, 0.0, self.v_close_mm_s, "mm/s, <= v_close"
-            )
-        else:
-            require_in_range("v_slow_mm_s", self.v_slow_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
-        if self.v_push_mm_s is not None:
-            require_in_range("v_push_mm_s", self.v_push_mm_s, 0.0, MAX_SPEED_MM_S, SPEED_WHY)
-        require_in_range("push_drift_sigmas", self.push_drift_sigmas, 0.0, 10.0, "sigma", False)
-        if self.v_approach_mm_s is not None:
-            require_in_range(
-                "v_approach_mm_s", self.v_approach_mm_s, self.v_close_mm_s, MAX_SPEED_MM_S,
-                f"mm/s, from v_close_mm_s ({self.v_close_mm_s:g}); {SPEED_WHY}", False,
-            )  # fmt: skip
-        require_in_range(
-            "approach_accel_mm_s2", self.approach_accel_mm_s2, 0.0, SERVO_ACCEL_MM_S2,
-            "mm/s^2; the STS3215 as LeRobot sets it brakes the jaw at about that, a plan that "
-            "brakes harder leaves the jaw running past its goal",
-        )  # fmt: skip
-        require_in_range("f_th_effort", self.f_th_effort, 0.0, MAX_EFFORT, "effort units", False)
-        require_in_range("kp_mm_s_per_pct", self.kp_mm_s_per_pct, 0.0, MAX_SPEED_MM_S, "mm/s per %")
-        require_in_range("control_period_s", self.control_period_s, 0.0, 1.0, "s")
-        require_in_range("commit_speed_fraction", self.commit_speed_fraction, 0.0, 1.0)
-        require_int_in_range("timeout_ticks", self.timeout_ticks, 1, 10**6)
-        require_in_range("noise_margin_sigma", self.noise_margin_sigma, 0.0, 10.0, "sigma", False)
-        if self.noise_margin_sigma > 0 and self.hold_law != "paper":
-            raise ValueError(
-                f"noise_margin_sigma={self.noise_margin_sigma!r} is invalid with hold_law="
-                f"{self.hold_law!r}: it belongs to hold_law='paper' (the budget law bounds the "
-                "strain geometrically); set hold_law: paper or noise_margin_sigma: 0"
-            )
-        require_int_in_range("hold_window_ticks", self.hold_window_ticks, 1, 10000)
-        require_in_range("hold_window_z", self.hold_window_z, 0.0, 10.0, "sigma", False)
-        require_int_in_range("relief_window_ticks", self.relief_window_ticks, 1, 1000)
-        require_in_range("relief_max_open_pct", self.relief_max_open_pct, 0.0, 20.0, "%", False)
-        require_int_in_range("second_look_ticks", self.second_look_ticks, 0, 10000)
-        require_in_range("jaw_slope_error", self.jaw_slope_error, 0.0, 0.99, "fraction", False)
-        require_in_range("goal_resolution_mm", self.goal_resolution_mm, 0.0, 10.0, "mm", False)
-        require_optional(
-            require_in_range, "net_tolerance_mm", self.net_tolerance_mm, 0.0, 100.0, "mm", False
-        )
-        self.tracking.check_tick(self.goal_resolution_mm)
-        check_finite(self, ControllerConfig)
+        check_controller_config(self)
 
     # -- conversions to the SI core ----------------------------------------------------------
     @property
