@@ -12,6 +12,7 @@ SimBus. FaultInjector wraps either bus.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from unittest import mock
 
@@ -19,7 +20,9 @@ import pytest
 import serial
 
 from lerobot_dsgrasp.control import FaultCode
+from lerobot_dsgrasp.control.tracking import TrackingConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.config import hardware_control_defaults
 from lerobot_dsgrasp.gripper.gate import GripperFaultError
 from lerobot_dsgrasp.robots import (
     SO101Dsgrasp,
@@ -89,6 +92,15 @@ class Rig:
     def __init__(self, kind: str, mrt: float | None, tmp_path, **cfg):
         self.kind = kind
         if kind == "real":
+            # The scripted gripper's load is not its position error times the STS3215 gain
+            # the real robot declares (load_per_unit, compliance), so the tracking cue would
+            # read its squeeze as a hidden contact (HIDDEN_CONTACT, control/tracking.py) once
+            # the fault scenarios have walked the jaw onto the object; this file is about the
+            # bus, not that cue (tests/test_control_tracking.py), which is off here.
+            cfg.setdefault(
+                "control",
+                dataclasses.replace(hardware_control_defaults(), tracking=TrackingConfig()),
+            )
             fake = FakeFeetechBus(gripper=ScriptedGripper())
             self.injector = FaultInjector(fake)
             with mock.patch(BUS) as bus_cls:

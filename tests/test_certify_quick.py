@@ -23,7 +23,9 @@ def test_quick_certify_end_to_end(tmp_path, capsys):
     out = tmp_path / "certificate"
     assert certify.main([*QUICK, f"--study.output_dir={out}"]) == 0
     text = capsys.readouterr().out
-    assert text.startswith("at k_min = 2000 N/m, D = ")
+    # the admitted sensor model first, then the epsilon it ran at and the floor's parts
+    assert text.startswith("admitted model: level drift")
+    assert "ran at control.epsilon_pct = " in text and "\nat k_min = 2000 N/m, D = " in text
     results = json.loads((out / "results.json").read_text())
     studies = results["studies"]
     assert studies["corner"]["runs"] == 40 and studies["broad"]["runs"] == 20

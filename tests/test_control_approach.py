@@ -40,7 +40,7 @@ def close(c, *, k=2000.0, d=0.035, gap0=0.065, clearance=0.0, push=np.inf, seed=
     )  # fmt: skip
     readings: collections.deque = collections.deque()
     peak, ticks = 0.0, []
-    for _ in range(3000):
+    for _ in range(6000):  # a push at its bound may crawl for a minute (method.md section 4)
         readings.append(p.read())
         gap, effort = readings.popleft() if len(readings) > delay else readings[0]
         goal = ctrl.state.goal_gap_m

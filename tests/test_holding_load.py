@@ -99,7 +99,7 @@ def test_real_robot_reads_current_and_temperature_on_their_own_ticks_into_the_si
     robot.disconnect()
     extra = robot.holding.n_reads - probe_reads
     per_tick = (fake.n_reads - reads_before - extra) / n_ticks
-    assert per_tick == 2.0  # Present_Position and Present_Load, as before
+    assert per_tick == 3.0  # Present_Position, Present_Load and Status, as before
     assert extra == n_ticks // CURRENT_PERIOD_TICKS + n_ticks // TEMPERATURE_PERIOD_TICKS
     # a current read lands on tick 5, 15, ...: the value changes only there
     current = np.array([t[tm.GRIPPER_CURRENT] for t in tel])

@@ -87,7 +87,8 @@ class FastApproach:
         model, lag_m = certificate.model, certificate.lag_m
         overshoot = SERVO_OVERSHOOT_TICKS * v_fast * control_period_s
         noise = z * math.hypot(model.sigma_n, model.baseline_se_n)
-        hit = max(0.0, model.threshold_n - model.offset_n + noise) / model.k
+        # the admitted model's level drift reads like a higher threshold (control/admitted.py)
+        hit = max(0.0, model.threshold_n + model.level_n - model.offset_n + noise) / model.k
         hit += lag_m + certificate.goal_resolution_m
         return cls(
             v_fast=v_fast,
@@ -98,7 +99,9 @@ class FastApproach:
             quiet_travel_m=QUIET_SIGMAS * model.sigma_n / model.k,
             hit_m=hit if impact_cap else None,
             diameter_m=diameter_m,
-            travel_scale=model.travel_scale,
+            # a late reading or a lagging servo lets a fast tick's travel run on before the
+            # crossing is seen: 1 + delay + lag ticks at the fast speed
+            travel_scale=model.travel_scale * (1 + model.delay_ticks + model.lag_ticks),
         )
 
     def top_speed(self, epsilon: float) -> float:

@@ -101,7 +101,7 @@ class ControllerConfig:
     # epsilon by the certificate's noise margin, a load from outside the jaw (control/relief.py)
     hold_relief: bool = True
     relief_window_ticks: int = 3
-    relief_max_open_pct: float = 6.0  # widest relief past the latch, percent of D (method.md 5)
+    relief_max_open_pct: float = 6.0  # widest relief past the latch, percent of D (method.md 6)
     # budget law: after the commit, average this many readings at the still jaw and grant the
     # budget once more from them (control/second_look.py; 0: off, the latch's grant only)
     second_look_ticks: int = 0
@@ -258,7 +258,7 @@ class ControllerConfig:
         """The budget law's fast free-space approach (None: v_close all the way)."""
         if self.v_approach_mm_s is None or self.v_approach_mm_s <= self.v_close_mm_s:
             return None
-        widest = self.diameter_m if self.diameter_m is not None else self.max_diameter_mm * 1e-3
+        widest = self.largest_diameter_m  # D + its tolerance, or max_diameter_mm (auto)
         return FastApproach.plan(
             v_fast=self.v_approach_mm_s * 1e-3,
             v_close=self.v_close_mm_s * 1e-3,
@@ -276,7 +276,7 @@ class ControllerConfig:
         return HoldRelief(
             ReliefConfig(
                 window_ticks=self.relief_window_ticks,
-                z=normal_isf(self.risk / 2.0),
+                z=normal_isf(online_risk_share(self)),  # the online bound's share
                 noise_sigma=self.detector.noise_sigma,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
                 alpha=self.alpha,

@@ -7,8 +7,6 @@ controller from it.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from .approach import SERVO_ACCEL_MM_S2
 from .detector_config import MAX_DIAMETER_MM, MAX_EFFORT, MAX_SPEED_MM_S, MAX_STIFFNESS, SPEED_WHY
 from .spec import EPSILON_MAX
@@ -22,14 +20,11 @@ from .validation import (
     require_optional,
 )
 
-if TYPE_CHECKING:
-    from .config import ControllerConfig
-
 METHODS = ("strain", "fixed_low", "fixed_high")
 AUTO = "auto"
 
 
-def check_controller_config(cfg: ControllerConfig) -> None:
+def check_controller_config(cfg) -> None:  # a ControllerConfig (config.py imports this)
     """Validate (and normalise diameter_mm: a number, or AUTO) a parsed ControllerConfig."""
     check_types(cfg, type(cfg))
     require_choice("method", cfg.method, METHODS)

@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 
-from .certificate import (
+from .gaussian import normal_sf
+from .latch_grid import (
     _E_SPAN,
     _MAX_FAST_TICKS,
     _MAX_SLOW_TICKS,
@@ -22,7 +23,6 @@ from .certificate import (
     _U_STEP,
     LatchModel,
 )
-from .gaussian import normal_sf
 
 _RHO_GRID = 8  # correlations tried in [0, rho]: each union term is bounded at its worst
 

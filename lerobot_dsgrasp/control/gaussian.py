@@ -60,3 +60,12 @@ def normal_isf(p: float) -> float:
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def chi_ratio_isf(nu: int, p: float) -> float:
+    """sqrt(chi2_nu quantile / nu) exceeded with probability p: the largest sample standard
+    deviation, in sigmas, that nu degrees of freedom of Gaussian noise reach at p
+    (Wilson-Hilferty's approximation)."""
+    h = 2.0 / (9.0 * nu)
+    chi2 = nu * (1.0 - h + normal_isf(p) * math.sqrt(h)) ** 3
+    return math.sqrt(chi2 / nu)

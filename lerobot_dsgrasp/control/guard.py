@@ -32,7 +32,7 @@ from .admitted import ar1_mean_factor
 from .budget import StrainBudget, Travel, net_gap_m
 from .faults import FaultCode
 from .frozen import FALSE_ALARM
-from .gaussian import normal_isf
+from .gaussian import chi_ratio_isf, normal_isf
 from .tracking import TrackingCue
 
 # Free-closing ticks averaged by the effort-sign check on the first moving ticks.
@@ -53,11 +53,7 @@ def spread_limit_factor(n_warm: int) -> float:
     spike passes): N_warm - 1 samples, taken as N_warm - 2 degrees of freedom (dropping the
     extreme only lowers it). Wilson-Hilferty's chi-square quantile.
     """
-    nu = max(1, n_warm - 2)
-    z = normal_isf(FALSE_ALARM)
-    h = 2.0 / (9.0 * nu)
-    chi2 = nu * (1.0 - h + z * math.sqrt(h)) ** 3
-    return math.sqrt(chi2 / nu)
+    return chi_ratio_isf(max(1, n_warm - 2), FALSE_ALARM)
 
 
 @dataclass

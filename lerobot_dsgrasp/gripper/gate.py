@@ -1,5 +1,5 @@
-"""The gripper command path shared by both robots and the processor step (docs/lerobot.md,
-"What happens to the gripper command", says the same at length).
+"""The gripper command path of both robots and the processor step (docs/lerobot.md, "What
+happens to the gripper command").
 
 Each tick a gripper request (a position in LeRobot's 0-100 units, or in `epsilon` mode a
 strain bound in percent) becomes the goal position actually sent:
@@ -32,10 +32,7 @@ import math
 from lerobot_dsgrasp.control import EPSILON_MAX, ControllerConfig, FaultCode, StrainController
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.gripper.controllers import build_controller, toward_open
-from lerobot_dsgrasp.gripper.gate_notices import (  # noqa: F401  (re-exported)
-    OPEN_STALL_WARN_TICKS,
-    GateNotices,
-)
+from lerobot_dsgrasp.gripper.gate_notices import OPEN_STALL_WARN_TICKS, GateNotices  # noqa: F401
 
 CONTROLLERS = ("strain", "fixed_low", "fixed_high", "off")
 ACTION_MODES = ("position", "epsilon")
