@@ -161,3 +161,28 @@ def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():
     assert off.peak_true_pct == pytest.approx(4.73, abs=0.01)
     assert off.peak_r_hat_pct == pytest.approx(19.3, abs=0.1) and off.relief_events == 0
     assert on.relief_events >= 1 and on.peak_true_pct < off.peak_true_pct
+
+
+def test_a_second_look_leaves_reliefs_cap_at_the_latch_anchor():
+    # The look re-grants the budget at the jaw where it looks; relief's cap is x_L + 6 % D of
+    # the latch all the same (a look during or after an opening must not widen it).
+    cfg = ControllerConfig(
+        diameter_mm=40.0, epsilon_pct=1.5, k_min_n_per_m=K_MIN, second_look_ticks=20
+    )
+    ctrl = cfg.build()
+    plant = HookeanPlant(K_MIN, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=3)
+    s, x_latch = ctrl.state, None
+    for _ in range(800):
+        plant.advance(ctrl.step(*plant.read()))
+        if s.latched and x_latch is None:
+            x_latch = ctrl.guard.budget.anchor[0]
+        if s.committed:  # the press comes before the look has its 20 readings
+            break
+    assert s.phase == Phase.HOLD and x_latch is not None
+    goals = []
+    for t in range(200):
+        plant.clearance_m = 3e-3 if t < 150 else 0.0  # a press far past what relief may open
+        plant.advance(ctrl.step(*plant.read()))
+        goals.append(s.goal_gap_m)
+    assert s.relief_events >= 1
+    assert max(goals) <= x_latch + cfg.relief_max_open_pct / 100 * D + 1e-12

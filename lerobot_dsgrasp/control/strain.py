@@ -192,6 +192,7 @@ class StrainController(GraspController):
         self._window[:] = [0.0] * self.hold_window_ticks
         if self.relief is not None:
             self.relief.reset()
+        self._latch_anchor_gap: float | None = None  # x_L, kept when a second look re-grants
 
     def _granted(self) -> float:
         """Closing travel the budget allows from the latch position (gap units)."""
@@ -207,6 +208,8 @@ class StrainController(GraspController):
         if u is None or guard is None or guard.budget.anchor is None:
             return
         anchor = guard.budget.anchor[0]
+        if self._latch_anchor_gap is None:
+            self._latch_anchor_gap = anchor  # relief's cap stays at x_L (method.md section 6)
         x = max(s.gap_m, self._prev_gap if self._prev_gap is not None else s.gap_m)
         if s.push_tick is None:  # the floor's quantile assumes a close that met it at rest
             u = min(u, look.offline(anchor, x, self._diameter))
@@ -282,7 +285,8 @@ class StrainController(GraspController):
             k=s.k_used,
             diameter_m=self._diameter,
             goal_gap=goal,
-            cap_gap=self.guard.budget.anchor[0] + relief.cfg.max_open_strain * self._diameter,
+            cap_gap=(self._latch_anchor_gap or self.guard.budget.anchor[0])
+            + relief.cfg.max_open_strain * self._diameter,
         )
         s.relief_events = relief.events
         s.relief_m = relief.opening(target)
