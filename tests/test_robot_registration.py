@@ -106,3 +106,12 @@ def test_yaml_with_an_invalid_field_is_refused(tmp_path):
     # which LeRobot's parser prints as its one `error:` line
     assert str(info.value).startswith("robot.controller='gentle' is invalid: expected one of")
     assert isinstance(info.value, draccus.utils.DecodingError)
+
+
+def test_controller_off_as_the_docs_spell_it_on_the_command_line_is_off():
+    # draccus decodes `off` as YAML 1.1's false; the docs' `--robot.controller=off` must still
+    # mean the pass-through, not an error about 'False'
+    cfg = draccus.parse(
+        _Holder, args=["--robot.type=so101_dsgrasp_sim", "--robot.controller=off"]
+    ).robot
+    assert cfg.controller == "off"

@@ -132,6 +132,10 @@ class DsgraspGripperConfig:
         return cal
 
     def _validate_gripper(self) -> None:
+        # draccus decodes command-line values as YAML 1.1, which reads a bare `off` as false:
+        # `--robot.controller=off` (the docs' spelling) arrives as 'False', which nobody types.
+        if self.controller in ("False", False):
+            self.controller = "off"
         check_types(self, DsgraspGripperConfig)
         require_choice("controller", self.controller, CONTROLLERS)
         require_choice("gripper_action_mode", self.gripper_action_mode, ACTION_MODES)
