@@ -1,12 +1,11 @@
 """The package's shape (docs/architecture.md): layers import only downward, no two modules
 import each other (directly or round a longer loop), the package root holds only __init__.py,
-no module is over 400 lines, the one-release aliases hold no logic, and the code fingerprint
+no module is over 400 lines, no module is an alias of another, and the code fingerprint
 covers exactly the code that decides a trial's numbers."""
 
 from __future__ import annotations
 
 import ast
-import importlib
 from pathlib import Path
 
 import pytest
@@ -28,17 +27,6 @@ LAYERS = (
 # Imports between folders of one layer, each with its reason.
 PEER_IMPORTS = {
     ("hardware", "audit"): "hardware/recorder.py checks a dataset folder with audit.dataset",
-}
-# The old module paths, kept for one release as re-export modules (docstring, imports,
-# __all__): they may import anything, and nothing in the package may import them.
-ALIASES = {
-    "lerobot_dsgrasp.sim.paper_reference": "lerobot_dsgrasp.studies",
-    "lerobot_dsgrasp.sim.report": "lerobot_dsgrasp.studies.report",
-    "lerobot_dsgrasp.sim.sweep": "lerobot_dsgrasp.studies",
-    "lerobot_dsgrasp.robots.gripper_config": "lerobot_dsgrasp.gripper.config",
-    "lerobot_dsgrasp.robots.gripper_gate": "lerobot_dsgrasp.gripper.gate",
-    "lerobot_dsgrasp.robots.jaw": "lerobot_dsgrasp.gripper.jaw",
-    "lerobot_dsgrasp.robots.telemetry": "lerobot_dsgrasp.gripper.telemetry",
 }
 MAX_LINES = 400
 
@@ -141,13 +129,14 @@ def test_the_cycle_finder_finds_a_loop():
     assert cycle[0] == cycle[-1] and {draws, trial_config} <= set(cycle)
 
 
-def test_aliases_are_exactly_the_modules_that_say_so():
+def test_no_module_is_an_alias_of_another():
+    # No release has been made, so no old import path needs keeping: a moved module moves.
     said = {
         m
         for m, p in MODULES.items()
-        if "this alias stays for one release" in (ast.get_docstring(ast.parse(p.read_text())) or "")
+        if (ast.get_docstring(ast.parse(p.read_text())) or "").startswith("Moved to")
     }
-    assert said == set(ALIASES)
+    assert not said
 
 
 def upward_imports(module: str) -> list[str]:
@@ -156,9 +145,7 @@ def upward_imports(module: str) -> list[str]:
     bad = []
     for target in sorted(imported_modules(module)):
         other = folder_of(target)
-        if target in ALIASES:
-            bad.append(f"{target} (a one-release alias: import {ALIASES[target]})")
-        elif other is None or other == own:
+        if other is None or other == own:
             continue
         elif own is None:
             bad.append(f"{target} (the package root imports nothing)")
@@ -168,7 +155,7 @@ def upward_imports(module: str) -> list[str]:
 
 
 def test_imports_point_down_the_layers():
-    bad = {m: upward_imports(m) for m in MODULES if m not in ALIASES}
+    bad = {m: upward_imports(m) for m in MODULES}
     assert not {m: b for m, b in bad.items() if b}
 
 
@@ -176,7 +163,6 @@ def test_the_peer_exceptions_are_still_needed():
     used = {
         (folder_of(m), folder_of(t))
         for m in MODULES
-        if m not in ALIASES
         for t in imported_modules(m)
     }
     assert set(PEER_IMPORTS) <= used
@@ -185,21 +171,6 @@ def test_the_peer_exceptions_are_still_needed():
 def test_no_module_is_over_400_lines():
     lines = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
     assert not {m: n for m, n in lines.items() if n > MAX_LINES}, "split them along their concepts"
-
-
-@pytest.mark.parametrize("alias", sorted(ALIASES))
-def test_an_alias_only_re_exports_its_new_home(alias: str):
-    tree = ast.parse(MODULES[alias].read_text())
-    body = tree.body[1:]  # after the docstring
-    assert body and all(
-        isinstance(n, ast.ImportFrom)
-        or (isinstance(n, ast.Assign) and [t.id for t in n.targets] == ["__all__"])
-        for n in body
-    ), f"{alias} holds more than re-exports"
-    imports = [n for n in body if isinstance(n, ast.ImportFrom)]
-    assert all(n.module.startswith(ALIASES[alias]) for n in imports)
-    exported = {a.asname or a.name for n in imports for a in n.names}
-    assert set(importlib.import_module(alias).__all__) == exported
 
 
 def test_the_fingerprint_hashes_the_physics_and_nothing_of_the_studies():
@@ -215,8 +186,8 @@ def test_the_fingerprint_hashes_the_physics_and_nothing_of_the_studies():
         seen.add(m)
         todo += imported_modules(m)
     assert seen - {NAME} <= hashed
-    # ... with every module of control/ and sim/ but the analytic plant and the aliases ...
+    # ... with every module of control/ and sim/ but the analytic plant ...
     physics = {m for m in MODULES if folder_of(m) in ("control", "sim")}
-    assert hashed == physics - set(ALIASES) - {"lerobot_dsgrasp.sim.plant"}
+    assert hashed == physics - {"lerobot_dsgrasp.sim.plant"}
     # ... and no file of the study code (grids, results folder, reports, the paper's numbers).
     assert not {m for m in hashed if folder_of(m) == "studies"}

@@ -192,10 +192,9 @@ class ResultStore:
 
 # What decides a trial's numbers: every module of control/ and sim/ but these. The studies
 # package (grids, results folder, reports, the paper's numbers) is outside both folders, so
-# editing it keeps results fresh; the analytic plant runs in no trial; and sim/sweep.py,
-# sim/report.py, sim/paper_reference.py are one-release aliases of studies/ modules.
+# editing it keeps results fresh; and the analytic plant runs in no trial.
 PHYSICS_PACKAGES = ("sim", "control")
-NOT_PHYSICS = {"sim": frozenset({"plant.py", "sweep.py", "report.py", "paper_reference.py"})}
+NOT_PHYSICS = {"sim": frozenset({"plant.py"})}
 
 
 def physics_files() -> list[Path]:
