@@ -8,8 +8,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 PACKAGE = Path(__file__).resolve().parents[1] / "lerobot_dsgrasp"
 NAME = "lerobot_dsgrasp"
 
@@ -160,11 +158,7 @@ def test_imports_point_down_the_layers():
 
 
 def test_the_peer_exceptions_are_still_needed():
-    used = {
-        (folder_of(m), folder_of(t))
-        for m in MODULES
-        for t in imported_modules(m)
-    }
+    used = {(folder_of(m), folder_of(t)) for m in MODULES for t in imported_modules(m)}
     assert set(PEER_IMPORTS) <= used
 
 
