@@ -76,6 +76,17 @@ def test_the_cue_needs_the_raw_tick_it_is_counted_in():
         TrackingConfig(lag_s=-1)
 
 
+def test_the_cue_lag_must_cover_the_servo_lag_the_certificate_admits():
+    from lerobot_dsgrasp.control.admitted import AdmittedModel
+
+    slow = AdmittedModel(servo_lag_ms=60.0)
+    with pytest.raises(ValueError, match="tracking.lag_s=0.04 is invalid with admitted") as err:
+        dataclasses.replace(hardware_control_defaults(), admitted=slow)
+    assert str(err.value).endswith("expected tracking.lag_s >= 0.06")
+    cue = TrackingConfig(gain_per_tick=4.0, lag_s=0.06)
+    assert dataclasses.replace(hardware_control_defaults(), admitted=slow, tracking=cue)
+
+
 def test_the_real_robot_refuses_a_p_gain_the_cue_does_not_know(tmp_path):
     from lerobot_dsgrasp.robots.so101_dsgrasp import SO101DsgraspConfig
 

@@ -112,4 +112,13 @@ def check_controller_config(cfg) -> None:  # a ControllerConfig (config.py impor
         require_in_range, "net_tolerance_mm", cfg.net_tolerance_mm, 0.0, 100.0, "mm", False
     )
     cfg.tracking.check_tick(cfg.goal_resolution_mm)
+    lag_ms = cfg.admitted.servo_lag_ms
+    if cfg.tracking.gain_per_tick is not None and cfg.tracking.lag_s * 1e3 < lag_ms:
+        # the cue's free lead is v_close times its lag: a servo the certificate admits as
+        # slower leads its goal by more closing free, and the cue would read that as a force
+        raise ValueError(
+            f"tracking.lag_s={cfg.tracking.lag_s!r} is invalid with admitted.servo_lag_ms="
+            f"{lag_ms!r}: the tracking cue's lag must cover the servo's admitted one; expected "
+            f"tracking.lag_s >= {lag_ms / 1e3:g}"
+        )
     check_finite(cfg, type(cfg))
