@@ -34,15 +34,52 @@ def _feed(relief, values, goal, cap=1.0):
 
 def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
     relief = _relief()
-    m = relief.margin(K_MIN, D)
-    assert 0.002 < m < 0.006  # z sqrt(sigma^2 / 3 + se^2) / (alpha k_min D): about 0.4 %
+    m1, m2, m3 = (relief.margin(K_MIN, D, m) for m in (1, 2, 3))
+    # z sqrt(sigma^2 / m + se^2) / (alpha k_min D): about 0.6 % for one estimate, 0.4 % for 3
+    assert 0.002 < m3 < m2 < m1 < 0.008 and relief.margin(K_MIN, D) == m3
     goal = 0.039
-    assert _feed(relief, [EPS + 0.9 * m] * 20, goal) == [goal] * 20 and relief.events == 0
+    assert _feed(relief, [EPS + 0.9 * m3] * 20, goal) == [goal] * 20 and relief.events == 0
     relief.reset()
-    goals = _feed(relief, [EPS + 2 * m] * 3, goal)
-    # opened by D (mean + 2 z sigma_w - epsilon) on the third sample, once
-    assert goals[:2] == [goal, goal] and goals[2] == pytest.approx(goal + D * 4 * m)
+    r = EPS + 0.5 * (m2 + m3)  # clears the margin of three estimates, not of one or two
+    goals = _feed(relief, [r] * 3, goal)
+    # opened by D (mean + 2 z sigma_3 - epsilon) on the third sample, once
+    assert goals[:2] == [goal, goal] and goals[2] == pytest.approx(goal + D * (r + 2 * m3 - EPS))
     assert relief.events == 1 and relief.hold_goal == goal
+
+
+def test_one_estimate_far_above_epsilon_acts_at_once():
+    # the window tests every run of the last m = 1..N estimates: a load that one estimate
+    # already shows with confidence opens the jaw on that tick, by that estimate's own bound
+    relief = _relief()
+    m1 = relief.margin(K_MIN, D, 1)
+    r = EPS + 1.2 * m1
+    goals = _feed(relief, [r], 0.039)
+    assert goals[0] == pytest.approx(0.039 + D * (r + 2 * m1 - EPS)) and relief.events == 1
+
+
+def test_the_margin_takes_the_admitted_models_sigma_bound_and_ar1():
+    from lerobot_dsgrasp.control.admitted import AdmittedModel, ar1_mean_factor
+    from lerobot_dsgrasp.control.gaussian import normal_isf
+    from lerobot_dsgrasp.control.second_look import online_risk_share
+
+    ideal = ControllerConfig(epsilon_pct=3.0)
+    servo = ControllerConfig(epsilon_pct=3.0, admitted=AdmittedModel.servo())
+    a = servo.admitted
+    for cfg in (ideal, servo):
+        r = cfg.build().relief
+        n, se = r.cfg.window_ticks, r.cfg.baseline_se
+        # z: the online share over the N window lengths the relief tests
+        assert r.cfg.z == pytest.approx(normal_isf(online_risk_share(cfg) / n))
+        sigma = cfg.detector.noise_sigma * cfg.admitted.sigma_factor()
+        for m in (1, n):
+            var = sigma**2 * ar1_mean_factor(m, cfg.admitted.ar1_rho) / m + se**2
+            want = r.cfg.z * math.sqrt(var) / (cfg.alpha * K_MIN * D)
+            assert r.margin(K_MIN, D, m) == pytest.approx(want)
+    # rho 0.5 and sigma at its 0.999 bound widen the margin of a mean of 3 by more than
+    # the sigma bound alone
+    wide, plain = servo.build().relief, ideal.build().relief
+    assert a.sigma_factor() > 1.2 and a.mean_variance_factor(3) > 1.5
+    assert wide.margin(K_MIN, D) > a.sigma_factor() * plain.margin(K_MIN, D)
 
 
 def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
@@ -150,6 +187,50 @@ def test_held_out_arm_motions_keep_the_true_strain_off_epsilon_with_relief(name,
     assert on.relief_events >= 1 and not on.damaged, on
     fixed = run_case(motion, controller="fixed_high", relief=False, diameter_mm=diameter)
     assert fixed.damaged and fixed.relief_events == 0
+
+
+def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
+    """At k = k_min the wrist's pitch keeps the true strain above epsilon for 67 ticks without
+    relief; with it, under the damage rule's 5, and the pads still hold the cube after."""
+    from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
+
+    pitch = next(m for m in MOTIONS if m.name == "pitch wrist_flex +8")
+    on = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
+    assert on.relief_events >= 1 and not on.damaged and on.held_after, on
+    off = run_case(pitch, relief=False, diameter_mm=40.0, k_n_per_m=K_MIN)
+    assert off.longest_above >= 60 and off.held_after, off
+
+
+def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_can():
+    """Without relief at k_min: the pitch's squeeze is the pads' friction floor (their
+    tangential load over mu, which MuJoCo's elliptic cone makes the normal force), above
+    epsilon for as long as the true strain; the roll's is the jaw's own compression."""
+    from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
+
+    by_name = {m.name: m for m in MOTIONS}
+    pitch = run_case(by_name["pitch wrist_flex +8"], relief=False, k_n_per_m=K_MIN)
+    assert pitch.floor_run >= pitch.longest_above - 2 >= 60 and pitch.jaw_run <= 1, pitch
+    roll = run_case(by_name["roll wrist_roll +15"], relief=False, k_n_per_m=K_MIN)
+    assert roll.longest_above >= 60 and roll.jaw_run >= 20 and roll.floor_run < 40, roll
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("diameter", [35.0, 40.0, 45.0])
+def test_k_min_pitches_and_presses_relief_on_every_size(diameter):
+    """The pitch at k_min and every size is held under the damage rule; in each k_min press
+    that still breaks it the run is the friction floor's: the ticks an opening of the
+    moving pad could lower never make 5 in a row."""
+    from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
+
+    for motion in MOTIONS:
+        if motion.name.split()[0] not in ("press", "pitch"):
+            continue
+        on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN)
+        assert on.relief_events >= 1 and on.jaw_run < DAMAGE_TICKS, on
+        if motion.name.startswith("pitch"):
+            assert not on.damaged and on.held_after, on
+        elif on.damaged:
+            assert on.floor_run >= on.longest_above - 2, on
 
 
 def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():

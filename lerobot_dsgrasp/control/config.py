@@ -276,12 +276,15 @@ class ControllerConfig:
         return HoldRelief(
             ReliefConfig(
                 window_ticks=self.relief_window_ticks,
-                z=normal_isf(online_risk_share(self)),  # the online bound's share
+                # the online bound's share, split over the N window lengths it tests
+                z=normal_isf(online_risk_share(self) / self.relief_window_ticks),
                 noise_sigma=self.detector.noise_sigma,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
                 alpha=self.alpha,
                 slope_error=self.jaw_slope_error,
                 max_open_strain=self.relief_max_open_pct / 100.0,
+                sigma_factor=self.admitted.sigma_factor(),
+                ar1_rho=self.admitted.ar1_rho,
             )
         )
 

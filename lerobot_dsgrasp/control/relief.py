@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .admitted import ar1_mean_factor
 from .validation import require_int_in_range
 
 
@@ -55,13 +56,15 @@ from .validation import require_int_in_range
 class ReliefConfig:
     """What the relief needs, in SI and effort units (built by ControllerConfig)."""
 
-    window_ticks: int  # N: estimates averaged before a relief acts
-    z: float  # the certificate's online quantile (risk / 2)
+    window_ticks: int  # N: the longest run of estimates a relief test averages
+    z: float  # each test's quantile (the online share of the risk over the N tests)
     noise_sigma: float  # calibrated per-tick effort noise, effort units
-    baseline_se: float  # standard error of I0, effort units
+    baseline_se: float  # standard error of I0, effort units (the admitted model's, inflated)
     alpha: float  # effort units per newton
     slope_error: float  # the jaw map's slope error (the jaw may travel this much less)
     max_open_strain: float  # the goal opens at most this times D past the latch anchor
+    sigma_factor: float = 1.0  # the admitted model's sigma upper bound over the calibrated
+    ar1_rho: float = 0.0  # the admitted model's AR(1) coefficient (a window mean's variance)
 
     def __post_init__(self) -> None:
         require_int_in_range("relief_window_ticks", self.window_ticks, 1, 1000)
@@ -73,19 +76,30 @@ class HoldRelief:
     def __init__(self, cfg: ReliefConfig):
         self.cfg = cfg
         n = cfg.window_ticks
-        # effort-units noise of the window's mean: averaged noise plus the baseline's error
-        self._sigma_w = math.sqrt(cfg.noise_sigma**2 / n + cfg.baseline_se**2)
+        sigma = cfg.noise_sigma * cfg.sigma_factor
+        # effort-units noise of the mean of the last m estimates (m = 1..N): the averaged
+        # noise, AR(1)-correlated at the admitted rho, plus the baseline's error
+        self._sigma = [0.0] + [
+            math.sqrt(sigma**2 * ar1_mean_factor(m, cfg.ar1_rho) / m + cfg.baseline_se**2)
+            for m in range(1, n + 1)
+        ]
         self._window = [0.0] * n
         self.reset()
 
     def reset(self) -> None:
-        self._n = 0
+        self._n = 0  # estimates since the grasp's first held tick or the last act
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
 
-    def margin(self, k: float, diameter_m: float) -> float:
-        """z sigma_w in strain: how far the window's mean must clear epsilon."""
-        return self.cfg.z * self._sigma_w / (self.cfg.alpha * k * diameter_m)
+    def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
+        """z sigma_m in strain: how far the mean of the last m (default N) estimates must
+        clear epsilon."""
+        m = self.cfg.window_ticks if m is None else m
+        return self.cfg.z * self._sigma[m] / (self.cfg.alpha * k * diameter_m)
+
+    def _last_mean(self, m: int) -> float:
+        w, n = self._window, self.cfg.window_ticks
+        return sum(w[(self._n - 1 - j) % n] for j in range(m)) / m
 
     def step(
         self,
@@ -100,32 +114,37 @@ class HoldRelief:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
         Never wider than cap_gap."""
-        cfg, w = self.cfg, self._window
+        cfg = self.cfg
         n = cfg.window_ticks
-        w[self._n % n] = r_hat
+        self._window[self._n % n] = r_hat
         self._n += 1
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
-        if self._n < n:
-            return goal_gap
-        mean = sum(w) / n
-        z_sigma = self.margin(k, diameter_m)
-        if mean - z_sigma > epsilon and goal_gap < cap_gap:
-            # the true excess is <= UCB - epsilon; the act opens a margin more, so that the
-            # reading's upper bound lands a margin below epsilon (a hysteresis: the close-back
-            # below needs UCB < epsilon, and a load that keeps rising a margin's rise before
-            # the next act); the jaw may travel (1 - e) of what is measured
-            excess = mean + 2.0 * z_sigma - epsilon
-            opening = diameter_m * excess / (1.0 - cfg.slope_error)
-            target = min(cap_gap, goal_gap + opening)
-            if self.hold_goal is None:
-                self.hold_goal = goal_gap
-        elif self.hold_goal is not None and mean + z_sigma < epsilon:
-            # the load eased: close back by what the room below epsilon allows (a jaw that
-            # travels 1 + e of what is measured), never past the hold's own goal
-            closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
-            target = max(self.hold_goal, goal_gap - closing)
-        else:
+        target = goal_gap
+        if goal_gap < cap_gap:
+            # the longest run of estimates since the last act whose lower bound clears
+            # epsilon: one estimate far above it acts at once, a mean of N a small excess
+            for m in range(min(n, self._n), 0, -1):
+                mean, z_sigma = self._last_mean(m), self.margin(k, diameter_m, m)
+                if mean - z_sigma > epsilon:
+                    # the true excess is <= UCB - epsilon; the act opens a margin more, so
+                    # that the reading's upper bound lands a margin below epsilon (a
+                    # hysteresis: the close-back below needs UCB < epsilon); the jaw may
+                    # travel (1 - e) of what is measured
+                    excess = mean + 2.0 * z_sigma - epsilon
+                    opening = diameter_m * excess / (1.0 - cfg.slope_error)
+                    target = min(cap_gap, goal_gap + opening)
+                    if self.hold_goal is None:
+                        self.hold_goal = goal_gap
+                    break
+        if target == goal_gap and self.hold_goal is not None and self._n >= n:
+            mean, z_sigma = self._last_mean(n), self.margin(k, diameter_m)
+            if mean + z_sigma < epsilon:
+                # the load eased: close back by what the room below epsilon allows (a jaw
+                # that travels 1 + e of what is measured), never past the hold's own goal
+                closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
+                target = max(self.hold_goal, goal_gap - closing)
+        if target == goal_gap:
             return goal_gap
         self.events += target > goal_gap
         self._n = 0  # the next act reads the jaw where this one put it

@@ -182,3 +182,29 @@ def contact_pad_forces(
         fixed = float(data.efc_force[adr[(first == fixed_geom) & (adr >= 0)]].sum())
         moving = float(data.efc_force[adr[(first == moving_geom) & (adr >= 0)]].sum())
     return fixed, moving
+
+
+def pad_friction_floor(
+    model: mujoco.MjModel, data: mujoco.MjData, fixed_geom: int, moving_geom: int
+) -> tuple[float, float]:
+    """Per pad, the tangential force its contacts carry over their friction coefficient (N):
+    the least normal force that carries it without slipping (|f_t| <= mu f_n). When the arm
+    loads a held object along the pads (a press into the table), MuJoCo's elliptic cone
+    keeps the contact stuck and raises the normal force to this floor, whatever the jaw's
+    compression (docs/method.md section 6); no jaw position that keeps both pads on the
+    object holds the squeeze below it."""
+    fixed = moving = 0.0
+    if data.ncon:
+        force = np.zeros(6)
+        for i in range(data.ncon):
+            con = data.contact[i]
+            pad = con.geom[0]
+            if pad not in (fixed_geom, moving_geom) or con.efc_address < 0:
+                continue
+            mujoco.mj_contactForce(model, data, i, force)
+            floor = math.hypot(force[1], force[2]) / con.friction[0]
+            if pad == fixed_geom:
+                fixed += floor
+            else:
+                moving += floor
+    return fixed, moving

@@ -314,6 +314,11 @@ class GraspScene:
         """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
         return pads.contact_pad_forces(self.data, self._pad_fixed_geom, self._pad_moving_geom)
 
+    def pad_friction_floor(self) -> tuple[float, float]:
+        """Per pad, its contacts' tangential force over their friction coefficient (N)."""
+        ids = self._pad_fixed_geom, self._pad_moving_geom
+        return pads.pad_friction_floor(self.model, self.data, *ids)
+
     @property
     def arm_torque_fraction(self) -> float:
         """Largest |arm actuator force| as a fraction of its force range (1 = saturated)."""

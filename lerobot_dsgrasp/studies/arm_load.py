@@ -70,6 +70,8 @@ class Outcome:
     longest_above: int  # ticks in a row with the true strain above epsilon
     relief_events: int
     held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
+    floor_run: int  # ticks in a row the pads' friction floor is above epsilon (see below)
+    jaw_run: int  # ticks in a row above epsilon that an opening of the moving pad could lower
 
     @property
     def damaged(self) -> bool:
@@ -107,18 +109,25 @@ def run_case(
     cfg = script.config
     back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
     true, r_hat, events, force_back = [], [], 0, 0.0
+    floor, moving = [], []
+    squeeze = k_n_per_m * diameter_mm * 1e-3
     try:
         for t in range(back):
             robot.get_observation()
             robot.send_action(script.action(t))
             tel = robot.telemetry
             true.append(tel[tm.TRUE_STRAIN])
+            floor.append(0.5 * sum(robot.scene.pad_friction_floor()) / squeeze)
+            moving.append(robot.scene.pad_forces[1])
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
     finally:
         robot.disconnect()
-    true_a = np.asarray(true)
+    true_a, floor_a, eps = np.asarray(true), np.asarray(floor), epsilon_pct / 100.0
+    # a tick the moving pad can relieve: it touches the object and the friction floor is
+    # below epsilon (else the squeeze stays above epsilon wherever the jaw keeps the object)
+    relievable = (np.asarray(moving) > 0.0) & (floor_a <= eps)
     return Outcome(
         motion=motion.name,
         controller=controller,
@@ -130,6 +139,8 @@ def run_case(
         longest_above=longest_run_above(true_a, epsilon_pct / 100.0),
         relief_events=events,
         held_after=force_back > 0.0,
+        floor_run=longest_run_above(floor_a, eps),
+        jaw_run=longest_run_above(np.where(relievable, true_a, 0.0), eps),
     )
 
 
@@ -160,14 +171,14 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(
         f"{'motion':36s} {'controller':16s} {'D':>4s} {'k':>5s} {'peak true':>9s} {'run':>4s} "
-        f"{'events':>6s} held"
+        f"{'events':>6s} held {'floor':>5s} {'jaw':>4s}"
     )
     for o in rows:
         label = o.controller + (" + relief" if o.relief else "")
         print(
             f"{o.motion:36s} {label:16s} {o.diameter_mm:4.0f} {o.k_n_per_m:5.0f} "
             f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} "
-            f"{'yes' if o.held_after else 'NO'}"
+            f"{'yes' if o.held_after else ' NO'} {o.floor_run:5d} {o.jaw_run:4d}"
         )
     for c, r in variants:
         sub = [o for o in rows if o.controller == c and o.relief == r]
