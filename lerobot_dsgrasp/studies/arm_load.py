@@ -71,7 +71,7 @@ class Outcome:
     relief_events: int
     held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
     floor_run: int  # ticks in a row the pads' friction floor is above epsilon (see below)
-    jaw_run: int  # ticks in a row above epsilon that an opening of the moving pad could lower
+    jaw_run: int  # ticks in a row above epsilon that an opening of the jaw could lower (below)
 
     @property
     def damaged(self) -> bool:
@@ -109,7 +109,7 @@ def run_case(
     cfg = script.config
     back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
     true, r_hat, events, force_back = [], [], 0, 0.0
-    floor, moving = [], []
+    floor, pads = [], []
     squeeze = k_n_per_m * diameter_mm * 1e-3
     try:
         for t in range(back):
@@ -118,16 +118,17 @@ def run_case(
             tel = robot.telemetry
             true.append(tel[tm.TRUE_STRAIN])
             floor.append(0.5 * sum(robot.scene.pad_friction_floor()) / squeeze)
-            moving.append(robot.scene.pad_forces[1])
+            pads.append(min(robot.scene.pad_forces))
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
     finally:
         robot.disconnect()
     true_a, floor_a, eps = np.asarray(true), np.asarray(floor), epsilon_pct / 100.0
-    # a tick the moving pad can relieve: it touches the object and the friction floor is
-    # below epsilon (else the squeeze stays above epsilon wherever the jaw keeps the object)
-    relievable = (np.asarray(moving) > 0.0) & (floor_a <= eps)
+    # a tick an opening of the jaw can lower: the object is squeezed between both pads (not
+    # shoved by one, as in the drag), and the friction floor is below epsilon (else the
+    # squeeze stays above epsilon wherever the jaw keeps the object between them)
+    relievable = (np.asarray(pads) > 0.0) & (floor_a <= eps)
     return Outcome(
         motion=motion.name,
         controller=controller,
@@ -189,7 +190,43 @@ def main(argv: list[str] | None = None) -> int:
             f"{max(o.longest_above for o in sub)} ticks, "
             f"{sum(not o.held_after for o in sub)} not held after"
         )
+    summarize(rows, variants, args.k)
     return 0
+
+
+def summarize(rows: list[Outcome], variants, ks) -> None:
+    """Per controller and k: the presses, pitches and rolls apart from the drags, how many
+    broke the damage rule where an opening of the jaw could have lowered the strain (jaw run
+    5+), and the cases relief lost that the hold alone kept."""
+    print("\nby class (press / pitch / roll apart from the drags):")
+    kept = {
+        (o.controller, o.motion, o.diameter_mm, o.k_n_per_m): o.held_after
+        for o in rows
+        if not o.relief
+    }
+    for c, r in variants:
+        for k in ks:
+            sub = [o for o in rows if (o.controller, o.relief, o.k_n_per_m) == (c, r, k)]
+            for group, members in (
+                ("press/pitch/roll", [o for o in sub if not o.motion.startswith("drag")]),
+                ("drag", [o for o in sub if o.motion.startswith("drag")]),
+            ):
+                if not members:
+                    continue
+                broke = [o for o in members if o.damaged]
+                lost = sum(
+                    kept.get((c, o.motion, o.diameter_mm, k), False) and not o.held_after
+                    for o in members
+                )
+                print(
+                    f"  {c + (' + relief' if r else ''):16s} k {k:5.0f} {group:16s} damaged "
+                    f"{len(broke)} of {len(members)}, longest run "
+                    f"{max(o.longest_above for o in members)}, of the damaged: jaw run 5+ "
+                    f"{sum(o.jaw_run >= DAMAGE_TICKS for o in broke)}, friction floor 5+ "
+                    f"{sum(o.floor_run >= DAMAGE_TICKS for o in broke)}; not held after "
+                    f"{sum(not o.held_after for o in members)}"
+                    + (f" (held without relief: {lost})" if r else "")
+                )
 
 
 if __name__ == "__main__":
