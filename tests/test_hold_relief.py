@@ -47,14 +47,19 @@ def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
     assert relief.events == 1 and relief.hold_goal == goal
 
 
-def test_one_estimate_far_above_epsilon_acts_at_once():
-    # the window tests every run of the last m = 1..N estimates: a load that one estimate
-    # already shows with confidence opens the jaw on that tick, by that estimate's own bound
-    relief = _relief()
-    m1 = relief.margin(K_MIN, D, 1)
+def test_one_estimate_far_above_epsilon_acts_at_once_when_short_runs_are_tested():
+    # relief_min_window_ticks = 1 tests every run of the last m = 1..N estimates: a load that
+    # one estimate already shows with confidence opens the jaw on that tick, by that
+    # estimate's own bound; the default tests the mean of N alone and waits for it
+    short, default = _relief(min_window_ticks=1), _relief()
+    m1 = short.margin(K_MIN, D, 1)
     r = EPS + 1.2 * m1
-    goals = _feed(relief, [r], 0.039)
-    assert goals[0] == pytest.approx(0.039 + D * (r + 2 * m1 - EPS)) and relief.events == 1
+    goals = _feed(short, [r], 0.039)
+    assert goals[0] == pytest.approx(0.039 + D * (r + 2 * m1 - EPS)) and short.events == 1
+    assert _feed(default, [r, r], 0.039) == [0.039, 0.039] and default.events == 0
+    assert (short.cfg.n_tests, default.cfg.n_tests) == (3, 1)
+    with pytest.raises(ValueError, match="relief_min_window_ticks=4 is invalid"):
+        ControllerConfig(relief_min_window_ticks=4)
 
 
 def test_the_margin_takes_the_admitted_models_sigma_bound_and_ar1():
@@ -64,12 +69,14 @@ def test_the_margin_takes_the_admitted_models_sigma_bound_and_ar1():
 
     ideal = ControllerConfig(epsilon_pct=3.0)
     servo = ControllerConfig(epsilon_pct=3.0, admitted=AdmittedModel.servo())
+    short = ControllerConfig(epsilon_pct=3.0, relief_min_window_ticks=1)
     a = servo.admitted
-    for cfg in (ideal, servo):
+    for cfg in (ideal, servo, short):
         r = cfg.build().relief
         n, se = r.cfg.window_ticks, r.cfg.baseline_se
-        # z: the online share over the N window lengths the relief tests
-        assert r.cfg.z == pytest.approx(normal_isf(online_risk_share(cfg) / n))
+        # z: the online share, split over the window lengths the relief tests (1 or N)
+        tests = 1 if cfg.relief_min_window_ticks is None else n
+        assert r.cfg.z == pytest.approx(normal_isf(online_risk_share(cfg) / tests))
         sigma = cfg.detector.noise_sigma * cfg.admitted.sigma_factor()
         for m in (1, n):
             var = sigma**2 * ar1_mean_factor(m, cfg.admitted.ar1_rho) / m + se**2
@@ -191,14 +198,18 @@ def test_held_out_arm_motions_keep_the_true_strain_off_epsilon_with_relief(name,
 
 def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
     """At k = k_min the wrist's pitch keeps the true strain above epsilon for 67 ticks without
-    relief; with it, under the damage rule's 5, and the pads still hold the cube after."""
+    relief; with relief testing runs of 1..3 estimates, under the damage rule's 5, and the
+    pads still hold the cube after."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     pitch = next(m for m in MOTIONS if m.name == "pitch wrist_flex +8")
-    on = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
+    on = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN, relief_min_window_ticks=1)
     assert on.relief_events >= 1 and not on.damaged and on.held_after, on
     off = run_case(pitch, relief=False, diameter_mm=40.0, k_n_per_m=K_MIN)
     assert off.longest_above >= 60 and off.held_after, off
+    # the default (the mean of 3 alone) acts a tick later: the run is the friction floor's
+    default = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
+    assert default.relief_events >= 1 and default.jaw_run < DAMAGE_TICKS <= default.floor_run
 
 
 def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_can():
@@ -217,9 +228,9 @@ def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_ca
 @pytest.mark.slow
 @pytest.mark.parametrize("diameter", [35.0, 40.0, 45.0])
 def test_k_min_pitches_and_presses_relief_on_every_size(diameter):
-    """The pitch at k_min and every size is held under the damage rule; in each k_min press
-    that still breaks it the run is the friction floor's: the ticks an opening of the
-    moving pad could lower never make 5 in a row."""
+    """At k_min and every size: relief leaves no 5 ticks in a row above epsilon that an
+    opening of the jaw could lower (a damaged pitch's run is the friction floor's), and
+    testing runs of 1..3 estimates holds the pitch under the damage rule."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     for motion in MOTIONS:
@@ -227,10 +238,13 @@ def test_k_min_pitches_and_presses_relief_on_every_size(diameter):
             continue
         on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN)
         assert on.relief_events >= 1 and on.jaw_run < DAMAGE_TICKS, on
+        if on.damaged and motion.name.startswith("pitch"):
+            assert on.floor_run >= on.longest_above - 1, on
         if motion.name.startswith("pitch"):
-            assert not on.damaged and on.held_after, on
-        elif on.damaged:
-            assert on.floor_run >= on.longest_above - 2, on
+            short = run_case(
+                motion, diameter_mm=diameter, k_n_per_m=K_MIN, relief_min_window_ticks=1
+            )
+            assert not short.damaged and short.held_after, short
 
 
 def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():

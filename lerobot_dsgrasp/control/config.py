@@ -102,6 +102,7 @@ class ControllerConfig:
     hold_relief: bool = True
     relief_window_ticks: int = 3
     relief_max_open_pct: float = 6.0  # widest relief past the latch, percent of D (method.md 6)
+    relief_min_window_ticks: int | None = None  # also test the last 1..N estimates (None: N)
     # budget law: after the commit, average this many readings at the still jaw and grant the
     # budget once more from them (control/second_look.py; 0: off, the latch's grant only)
     second_look_ticks: int = 0
@@ -276,8 +277,8 @@ class ControllerConfig:
         return HoldRelief(
             ReliefConfig(
                 window_ticks=self.relief_window_ticks,
-                # the online bound's share, split over the N window lengths it tests
-                z=normal_isf(online_risk_share(self) / self.relief_window_ticks),
+                # the online bound's share, split over the window lengths it tests
+                z=normal_isf(online_risk_share(self) / self._relief_tests()),
                 noise_sigma=self.detector.noise_sigma,
                 baseline_se=certificate.model.baseline_se_n * self.alpha,
                 alpha=self.alpha,
@@ -285,8 +286,13 @@ class ControllerConfig:
                 max_open_strain=self.relief_max_open_pct / 100.0,
                 sigma_factor=self.admitted.sigma_factor(),
                 ar1_rho=self.admitted.ar1_rho,
+                min_window_ticks=self.relief_min_window_ticks,
             )
         )
+
+    def _relief_tests(self) -> int:
+        shortest = self.relief_min_window_ticks
+        return 1 if shortest is None else max(1, self.relief_window_ticks - shortest + 1)
 
     def _admitted_bounds(self, certificate: Certificate) -> dict:
         """The guard's share of the admitted model (GuardConfig's last fields): sigma at its

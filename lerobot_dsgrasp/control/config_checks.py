@@ -105,6 +105,9 @@ def check_controller_config(cfg) -> None:  # a ControllerConfig (config.py impor
     require_in_range("hold_window_z", cfg.hold_window_z, 0.0, 10.0, "sigma", False)
     require_int_in_range("relief_window_ticks", cfg.relief_window_ticks, 1, 1000)
     require_in_range("relief_max_open_pct", cfg.relief_max_open_pct, 0.0, 20.0, "%", False)
+    if cfg.relief_min_window_ticks is not None:  # the shortest run tested: 1..N
+        n = cfg.relief_window_ticks
+        require_int_in_range("relief_min_window_ticks", cfg.relief_min_window_ticks, 1, n)
     require_int_in_range("second_look_ticks", cfg.second_look_ticks, 0, 10000)
     require_in_range("jaw_slope_error", cfg.jaw_slope_error, 0.0, 0.99, "fraction", False)
     require_in_range("goal_resolution_mm", cfg.goal_resolution_mm, 0.0, 10.0, "mm", False)

@@ -65,9 +65,23 @@ class ReliefConfig:
     max_open_strain: float  # the goal opens at most this times D past the latch anchor
     sigma_factor: float = 1.0  # the admitted model's sigma upper bound over the calibrated
     ar1_rho: float = 0.0  # the admitted model's AR(1) coefficient (a window mean's variance)
+    min_window_ticks: int | None = None  # the shortest run tested besides N (None: N only)
 
     def __post_init__(self) -> None:
         require_int_in_range("relief_window_ticks", self.window_ticks, 1, 1000)
+        if self.min_window_ticks is not None:
+            require_int_in_range(
+                "relief_min_window_ticks", self.min_window_ticks, 1, self.window_ticks
+            )
+
+    @property
+    def shortest(self) -> int:
+        return self.window_ticks if self.min_window_ticks is None else self.min_window_ticks
+
+    @property
+    def n_tests(self) -> int:
+        """How many window lengths each tick tests (the risk share is split over them)."""
+        return self.window_ticks - self.shortest + 1
 
 
 class HoldRelief:
@@ -122,9 +136,10 @@ class HoldRelief:
             self.hold_goal = None  # closed back: this relief is over
         target = goal_gap
         if goal_gap < cap_gap:
-            # the longest run of estimates since the last act whose lower bound clears
-            # epsilon: one estimate far above it acts at once, a mean of N a small excess
-            for m in range(min(n, self._n), 0, -1):
+            # the longest run of the last m estimates since the last act (m from the
+            # shortest tested to N; N alone by default) whose lower bound clears epsilon: a
+            # short run acts on a large excess, a mean of N on a small one
+            for m in range(min(n, self._n), cfg.shortest - 1, -1):
                 mean, z_sigma = self._last_mean(m), self.margin(k, diameter_m, m)
                 if mean - z_sigma > epsilon:
                     # the true excess is <= UCB - epsilon; the act opens a margin more, so

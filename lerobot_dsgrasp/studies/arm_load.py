@@ -152,9 +152,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--k", nargs="+", type=float, default=[2000.0, 4000.0])
     p.add_argument("--relief_window_ticks", type=int, default=3)
     p.add_argument("--relief_max_open_pct", type=float, default=6.0)
+    p.add_argument("--relief_min_window_ticks", type=int, default=None)
     args = p.parse_args(argv)
     control = dict(
-        relief_window_ticks=args.relief_window_ticks, relief_max_open_pct=args.relief_max_open_pct
+        relief_window_ticks=args.relief_window_ticks,
+        relief_max_open_pct=args.relief_max_open_pct,
+        relief_min_window_ticks=args.relief_min_window_ticks,
     )
     variants = [
         (c, r) for c in args.controllers for r in ((True, False) if c == "strain" else (False,))
