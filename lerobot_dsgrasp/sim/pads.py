@@ -184,27 +184,35 @@ def contact_pad_forces(
     return fixed, moving
 
 
-def pad_friction_floor(
+@dataclass(frozen=True)
+class PadLoads:
+    """Per pad (fixed, moving), from the contact list: the friction floor, N, and the mean
+    penetration of its contact points, m (the Hookean compression the pad makes)."""
+
+    floor_n: tuple[float, float]
+    penetration_m: tuple[float, float]
+
+
+def pad_loads(
     model: mujoco.MjModel, data: mujoco.MjData, fixed_geom: int, moving_geom: int
-) -> tuple[float, float]:
-    """Per pad, the tangential force its contacts carry over their friction coefficient (N):
-    the least normal force that carries it without slipping (|f_t| <= mu f_n). When the arm
-    loads a held object along the pads (a press into the table), MuJoCo's elliptic cone
-    keeps the contact stuck and raises the normal force to this floor, whatever the jaw's
-    compression (docs/method.md section 6); no jaw position that keeps both pads on the
-    object holds the squeeze below it."""
-    fixed = moving = 0.0
-    if data.ncon:
-        force = np.zeros(6)
-        for i in range(data.ncon):
-            con = data.contact[i]
-            pad = con.geom[0]
-            if pad not in (fixed_geom, moving_geom) or con.efc_address < 0:
-                continue
-            mujoco.mj_contactForce(model, data, i, force)
-            floor = math.hypot(force[1], force[2]) / con.friction[0]
-            if pad == fixed_geom:
-                fixed += floor
-            else:
-                moving += floor
-    return fixed, moving
+) -> PadLoads:
+    """The friction floor of each pad is the tangential force its contacts carry over their
+    friction coefficient: the least normal force that carries it without slipping
+    (|f_t| <= mu f_n). When the arm loads a held object along the pads (a press into the
+    table), MuJoCo's elliptic cone keeps the contact stuck and raises the normal force to this
+    floor, whatever the jaw's compression (docs/method.md section 6); no jaw position that
+    keeps both pads on the object holds the squeeze below it."""
+    floor, depth, count = [0.0, 0.0], [0.0, 0.0], [0, 0]
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        pad = con.geom[0]
+        if pad not in (fixed_geom, moving_geom) or con.efc_address < 0:
+            continue
+        j = int(pad == moving_geom)
+        mujoco.mj_contactForce(model, data, i, force)
+        floor[j] += math.hypot(force[1], force[2]) / con.friction[0]
+        depth[j] -= con.dist
+        count[j] += 1
+    mean = tuple(d / n if n else 0.0 for d, n in zip(depth, count, strict=True))
+    return PadLoads(floor_n=(floor[0], floor[1]), penetration_m=mean)

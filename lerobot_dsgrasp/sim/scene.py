@@ -314,10 +314,10 @@ class GraspScene:
         """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
         return pads.contact_pad_forces(self.data, self._pad_fixed_geom, self._pad_moving_geom)
 
-    def pad_friction_floor(self) -> tuple[float, float]:
-        """Per pad, its contacts' tangential force over their friction coefficient (N)."""
+    def pad_loads(self) -> pads.PadLoads:
+        """Per pad, its friction floor and penetration (sim/pads.py `pad_loads`)."""
         ids = self._pad_fixed_geom, self._pad_moving_geom
-        return pads.pad_friction_floor(self.model, self.data, *ids)
+        return pads.pad_loads(self.model, self.data, *ids)
 
     @property
     def arm_torque_fraction(self) -> float:

@@ -87,9 +87,11 @@ def run_case(
     k_n_per_m: float = 4000.0,
     epsilon_pct: float = 1.5,
     seed: int = 0,
+    trace: list[dict] | None = None,
     **control,
 ) -> Outcome:
-    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief."""
+    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief. `trace`:
+    a list that gets one row per tick (the ground truth beside what the controller reads)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # k below k_min is a case here, not a mistake
         robot = SO101DsgraspSim(
@@ -115,10 +117,13 @@ def run_case(
         for t in range(back):
             robot.get_observation()
             robot.send_action(script.action(t))
-            tel = robot.telemetry
+            tel, scene = robot.telemetry, robot.scene
+            loads = scene.pad_loads()
             true.append(tel[tm.TRUE_STRAIN])
-            floor.append(0.5 * sum(robot.scene.pad_friction_floor()) / squeeze)
-            pads.append(min(robot.scene.pad_forces))
+            floor.append(0.5 * sum(loads.floor_n) / squeeze)
+            pads.append(min(scene.pad_forces))
+            if trace is not None:
+                trace.append(_trace_row(t, tel, scene, loads, diameter_mm, floor[-1]))
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
@@ -145,6 +150,31 @@ def run_case(
     )
 
 
+def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
+    return {
+        "tick": t,
+        "true %": tel[tm.TRUE_STRAIN] * 100,
+        "hooke %": sum(loads.penetration_m) / (diameter_mm * 1e-3) * 100,
+        "floor %": floor * 100,
+        "r_hat %": tel[tm.STRAIN_HAT] * 100,
+        "gap mm": tel[tm.GAP_MM],
+        "relief mm": tel[tm.RELIEF_MM],
+        "acts": tel[tm.RELIEF_EVENTS],
+        "F fixed N": scene.pad_forces[0],
+        "F moving N": scene.pad_forces[1],
+        "pen fixed mm": loads.penetration_m[0] * 1e3,
+        "pen moving mm": loads.penetration_m[1] * 1e3,
+    }
+
+
+def print_trace(rows: list[dict], first: int, last: int) -> None:
+    """Ticks first..last of a trace: true strain, the Hookean compression the pads' penetration
+    makes, the friction floor and r_hat (%), the jaw, relief, the pads' forces."""
+    print(" ".join(f"{k:>13s}" for k in rows[0]))
+    for row in rows[first : last + 1]:
+        print(" ".join(f"{v:13.3f}" if isinstance(v, float) else f"{v:13d}" for v in row.values()))
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--controllers", nargs="+", default=["strain", "fixed_high"])
@@ -153,12 +183,35 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--relief_window_ticks", type=int, default=3)
     p.add_argument("--relief_max_open_pct", type=float, default=6.0)
     p.add_argument("--relief_min_window_ticks", type=int, default=None)
+    p.add_argument("--trace", default=None, help="one motion's name: print its ticks instead")
+    p.add_argument("--trace_ticks", nargs=2, type=int, default=[70, 100])
+    p.add_argument("--no_relief", action="store_true", help="the trace without hold relief")
+    p.add_argument("--epsilon_pct", type=float, default=1.5, help="the trace's epsilon")
     args = p.parse_args(argv)
     control = dict(
         relief_window_ticks=args.relief_window_ticks,
         relief_max_open_pct=args.relief_max_open_pct,
         relief_min_window_ticks=args.relief_min_window_ticks,
     )
+    if args.trace is not None:
+        by_name = {m.name: m for m in MOTIONS}
+        if args.trace not in by_name:
+            p.error(f"--trace={args.trace!r} is invalid; accepted: {', '.join(by_name)}")
+        rows: list[dict] = []
+        o = run_case(
+            by_name[args.trace],
+            controller=args.controllers[0],
+            relief=not args.no_relief,
+            diameter_mm=args.diameters[0],
+            k_n_per_m=args.k[0],
+            epsilon_pct=args.epsilon_pct,
+            trace=rows,
+            allow_below_floor=True,  # a lower epsilon is how the trace holds the jaw wider
+            **control,
+        )
+        print_trace(rows, *args.trace_ticks)
+        print(o)
+        return 0
     variants = [
         (c, r) for c in args.controllers for r in ((True, False) if c == "strain" else (False,))
     ]
