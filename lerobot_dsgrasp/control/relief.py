@@ -6,11 +6,14 @@ object: the arm pressing it into the table, dragging it, twisting it against a p
 law alone only holds (v_release = 0, paper 3.5). With relief, a window of the last
 `window_ticks` estimates that is above epsilon with the certificate's own confidence,
 
-    LCB = mean(r_hat) - z sigma_w > epsilon,   sigma_w = sqrt(sigma^2 / N + se^2) / (alpha k D)
+    LCB = mean(r_hat) - z sigma_w > epsilon,
+    sigma_w = sqrt((f_s sigma)^2 f_AR(N) / N + se^2) / (alpha k D)
 
-(z = the online latch bound's quantile at risk / 2, sigma the calibrated noise, se the
+(z = the online latch bound's quantile at risk / 2, sigma the calibrated noise raised to the
+admitted model's upper bound f_s and f_AR its AR(1) variance factor of a mean of N, se the
 baseline's standard error, which does not average out), opens the goal by what the excess
-implies through the budget's geometry:
+implies through the budget's geometry (`min_window_ticks` m also tests the means of the last
+m..N estimates, each against its own sigma_m, with z split over the tests):
 
     opening = D (UCB + z sigma_w - epsilon) / (1 - e),   UCB = mean(r_hat) + z sigma_w
 
@@ -36,9 +39,11 @@ jaw close further than the budget law alone would.
 
 What it cannot bound (docs/method.md section 6): a load that reaches the object faster than one
 window (an impact: it opens only after it, one window and the servo's lag later), a load that
-the moving pad's opening does not take off (the object pressed or dragged against the fixed
-pad, a wedge wider than the cap), and an excess inside the noise margin (at k = k_min a true
-strain up to epsilon + z sigma_w is not seen with confidence). A stiff object whose r_hat
+the moving pad's opening does not take off (the object shoved by one pad, as in a drag, a
+wedge wider than the cap, a press whose load along the pads needs a normal force above
+epsilon k D: the friction floor, which no opening that keeps the object between the pads
+lowers), and an excess inside the noise margin (at k = k_min a true strain up to epsilon +
+z sigma_w is not seen with confidence). A stiff object whose r_hat
 over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
 jaw, up to the cap, on a load that was harmless.
 """
