@@ -133,9 +133,11 @@ def _hold(cfg: ControllerConfig, load_m: float, *, spikes=(), nans=(), seed=0):
     return np.array(true), np.array(goals), ctrl.guard.limit(), before, s
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_an_outside_load_is_relieved_and_the_jaw_closes_back_when_it_goes(seed):
-    on = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5, k_min_n_per_m=K_MIN)
+@pytest.mark.parametrize(("seed", "shortest"), [(0, None), (1, None), (2, None), (0, 1)])
+def test_an_outside_load_is_relieved_and_the_jaw_closes_back_when_it_goes(seed, shortest):
+    on = ControllerConfig(
+        diameter_mm=40.0, epsilon_pct=1.5, k_min_n_per_m=K_MIN, relief_min_window_ticks=shortest
+    )
     true, goals, limit, before, s = _hold(on, 0.6e-3, seed=seed)
     assert longest_run_above(true[:100], EPS) < DAMAGE_TICKS and s.relief_events >= 1
     assert goals.min() >= limit - 1e-12  # never past the budget's limit
@@ -147,8 +149,9 @@ def test_an_outside_load_is_relieved_and_the_jaw_closes_back_when_it_goes(seed):
     assert longest_run_above(true_off[:100], EPS) >= 90 and np.ptp(goals_off) < 1e-9
 
 
-def test_bad_samples_never_close_the_jaw_further():
-    cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5)
+@pytest.mark.parametrize("shortest", [None, 1])
+def test_bad_samples_never_close_the_jaw_further(shortest):
+    cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=1.5, relief_min_window_ticks=shortest)
     spikes, nans = set(range(120, 250, 7)), set(range(123, 250, 11))
     true, goals, limit, before, s = _hold(cfg, 0.0, spikes=spikes, nans=nans)
     # spikes may open the jaw (the safe way), NaNs hold it: the goal is never below the hold's
