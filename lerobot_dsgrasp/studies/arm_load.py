@@ -8,8 +8,15 @@ truth judges: the longest run of ticks with the true strain above epsilon (damag
 sim/metrics.py) and whether the pads still hold the cube when the arm is back at the grasp
 pose (a relief must not drop what it relieves).
 
+Beside them, from the scene alone: the longest run of the pads' friction floor above epsilon
+(their tangential load over mu, the normal force MuJoCo's stuck contact then carries whatever
+the jaw does) and the longest run above epsilon an opening of the jaw could lower (the cube
+between both pads, the floor below epsilon): what is relief's and what is not (docs/method.md
+section 6).
+
     python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
     python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
+    python -m lerobot_dsgrasp.studies.arm_load --trace "press elbow_flex +12" --k 2000
 """
 
 from __future__ import annotations
