@@ -95,10 +95,12 @@ def run_case(
     epsilon_pct: float = 1.5,
     seed: int = 0,
     trace: list[dict] | None = None,
+    scene: dict | None = None,
     **control,
 ) -> Outcome:
     """One case; `control`: ControllerConfig fields besides epsilon and hold_relief. `trace`:
-    a list that gets one row per tick (the ground truth beside what the controller reads)."""
+    a list that gets one row per tick (the ground truth beside what the controller reads).
+    `scene`: SO101DsgraspSimConfig fields of the contact (`contact`, `object_friction`)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # k below k_min is a case here, not a mistake
         robot = SO101DsgraspSim(
@@ -109,6 +111,7 @@ def run_case(
                 object_diameter_mm=diameter_mm,
                 object_k_n_per_m=k_n_per_m,
                 table_friction=motion.table_friction,
+                **(scene or {}),
                 seed=seed,
                 control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
@@ -194,7 +197,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trace_ticks", nargs=2, type=int, default=[70, 100])
     p.add_argument("--no_relief", action="store_true", help="the trace without hold relief")
     p.add_argument("--epsilon_pct", type=float, default=1.5, help="the trace's epsilon")
+    p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
+    p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
     args = p.parse_args(argv)
+    scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
         relief_window_ticks=args.relief_window_ticks,
         relief_max_open_pct=args.relief_max_open_pct,
@@ -213,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             k_n_per_m=args.k[0],
             epsilon_pct=args.epsilon_pct,
             trace=rows,
+            scene=scene,
             allow_below_floor=True,  # a lower epsilon is how the trace holds the jaw wider
             **control,
         )
@@ -230,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         for k in args.k
     ]
     rows = [
-        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k, **control)
+        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k, scene=scene, **control)
         for m, c, r, d, k in tqdm(cases, desc="arm motions")
     ]
     print(
