@@ -6,11 +6,14 @@ object: the arm pressing it into the table, dragging it, twisting it against a p
 law alone only holds (v_release = 0, paper 3.5). With relief, a window of the last
 `window_ticks` estimates that is above epsilon with the certificate's own confidence,
 
-    LCB = mean(r_hat) - z sigma_w > epsilon,   sigma_w = sqrt(sigma^2 / N + se^2) / (alpha k D)
+    LCB = mean(r_hat) - z sigma_w > epsilon,
+    sigma_w = sqrt((f_s sigma)^2 f_AR(N) / N + se^2) / (alpha k D)
 
-(z = the online latch bound's quantile at risk / 2, sigma the calibrated noise, se the
+(z = the online latch bound's quantile at risk / 2, sigma the calibrated noise raised to the
+admitted model's upper bound f_s and f_AR its AR(1) variance factor of a mean of N, se the
 baseline's standard error, which does not average out), opens the goal by what the excess
-implies through the budget's geometry:
+implies through the budget's geometry (`min_window_ticks` m also tests the means of the last
+m..N estimates, each against its own sigma_m, with z split over the tests):
 
     opening = D (UCB + z sigma_w - epsilon) / (1 - e),   UCB = mean(r_hat) + z sigma_w
 
@@ -36,9 +39,11 @@ jaw close further than the budget law alone would.
 
 What it cannot bound (docs/method.md section 6): a load that reaches the object faster than one
 window (an impact: it opens only after it, one window and the servo's lag later), a load that
-the moving pad's opening does not take off (the object pressed or dragged against the fixed
-pad, a wedge wider than the cap), and an excess inside the noise margin (at k = k_min a true
-strain up to epsilon + z sigma_w is not seen with confidence). A stiff object whose r_hat
+the moving pad's opening does not take off (the object shoved by one pad, as in a drag, a
+wedge wider than the cap, a press whose load along the pads needs a normal force above
+epsilon k D: the friction floor, which no opening that keeps the object between the pads
+lowers), and an excess inside the noise margin (at k = k_min a true strain up to epsilon +
+z sigma_w is not seen with confidence). A stiff object whose r_hat
 over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
 jaw, up to the cap, on a load that was harmless.
 """
@@ -48,6 +53,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .admitted import ar1_mean_factor
 from .validation import require_int_in_range
 
 
@@ -55,16 +61,32 @@ from .validation import require_int_in_range
 class ReliefConfig:
     """What the relief needs, in SI and effort units (built by ControllerConfig)."""
 
-    window_ticks: int  # N: estimates averaged before a relief acts
-    z: float  # the certificate's online quantile (risk / 2)
+    window_ticks: int  # N: the longest run of estimates a relief test averages
+    z: float  # each test's quantile (the online share of the risk over the N tests)
     noise_sigma: float  # calibrated per-tick effort noise, effort units
-    baseline_se: float  # standard error of I0, effort units
+    baseline_se: float  # standard error of I0, effort units (the admitted model's, inflated)
     alpha: float  # effort units per newton
     slope_error: float  # the jaw map's slope error (the jaw may travel this much less)
     max_open_strain: float  # the goal opens at most this times D past the latch anchor
+    sigma_factor: float = 1.0  # the admitted model's sigma upper bound over the calibrated
+    ar1_rho: float = 0.0  # the admitted model's AR(1) coefficient (a window mean's variance)
+    min_window_ticks: int | None = None  # the shortest run tested besides N (None: N only)
 
     def __post_init__(self) -> None:
         require_int_in_range("relief_window_ticks", self.window_ticks, 1, 1000)
+        if self.min_window_ticks is not None:
+            require_int_in_range(
+                "relief_min_window_ticks", self.min_window_ticks, 1, self.window_ticks
+            )
+
+    @property
+    def shortest(self) -> int:
+        return self.window_ticks if self.min_window_ticks is None else self.min_window_ticks
+
+    @property
+    def n_tests(self) -> int:
+        """How many window lengths each tick tests (the risk share is split over them)."""
+        return self.window_ticks - self.shortest + 1
 
 
 class HoldRelief:
@@ -73,19 +95,30 @@ class HoldRelief:
     def __init__(self, cfg: ReliefConfig):
         self.cfg = cfg
         n = cfg.window_ticks
-        # effort-units noise of the window's mean: averaged noise plus the baseline's error
-        self._sigma_w = math.sqrt(cfg.noise_sigma**2 / n + cfg.baseline_se**2)
+        sigma = cfg.noise_sigma * cfg.sigma_factor
+        # effort-units noise of the mean of the last m estimates (m = 1..N): the averaged
+        # noise, AR(1)-correlated at the admitted rho, plus the baseline's error
+        self._sigma = [0.0] + [
+            math.sqrt(sigma**2 * ar1_mean_factor(m, cfg.ar1_rho) / m + cfg.baseline_se**2)
+            for m in range(1, n + 1)
+        ]
         self._window = [0.0] * n
         self.reset()
 
     def reset(self) -> None:
-        self._n = 0
+        self._n = 0  # estimates since the grasp's first held tick or the last act
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
 
-    def margin(self, k: float, diameter_m: float) -> float:
-        """z sigma_w in strain: how far the window's mean must clear epsilon."""
-        return self.cfg.z * self._sigma_w / (self.cfg.alpha * k * diameter_m)
+    def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
+        """z sigma_m in strain: how far the mean of the last m (default N) estimates must
+        clear epsilon."""
+        m = self.cfg.window_ticks if m is None else m
+        return self.cfg.z * self._sigma[m] / (self.cfg.alpha * k * diameter_m)
+
+    def _last_mean(self, m: int) -> float:
+        w, n = self._window, self.cfg.window_ticks
+        return sum(w[(self._n - 1 - j) % n] for j in range(m)) / m
 
     def step(
         self,
@@ -100,32 +133,38 @@ class HoldRelief:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
         Never wider than cap_gap."""
-        cfg, w = self.cfg, self._window
+        cfg = self.cfg
         n = cfg.window_ticks
-        w[self._n % n] = r_hat
+        self._window[self._n % n] = r_hat
         self._n += 1
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
-        if self._n < n:
-            return goal_gap
-        mean = sum(w) / n
-        z_sigma = self.margin(k, diameter_m)
-        if mean - z_sigma > epsilon and goal_gap < cap_gap:
-            # the true excess is <= UCB - epsilon; the act opens a margin more, so that the
-            # reading's upper bound lands a margin below epsilon (a hysteresis: the close-back
-            # below needs UCB < epsilon, and a load that keeps rising a margin's rise before
-            # the next act); the jaw may travel (1 - e) of what is measured
-            excess = mean + 2.0 * z_sigma - epsilon
-            opening = diameter_m * excess / (1.0 - cfg.slope_error)
-            target = min(cap_gap, goal_gap + opening)
-            if self.hold_goal is None:
-                self.hold_goal = goal_gap
-        elif self.hold_goal is not None and mean + z_sigma < epsilon:
-            # the load eased: close back by what the room below epsilon allows (a jaw that
-            # travels 1 + e of what is measured), never past the hold's own goal
-            closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
-            target = max(self.hold_goal, goal_gap - closing)
-        else:
+        target = goal_gap
+        if goal_gap < cap_gap:
+            # the longest run of the last m estimates since the last act (m from the
+            # shortest tested to N; N alone by default) whose lower bound clears epsilon: a
+            # short run acts on a large excess, a mean of N on a small one
+            for m in range(min(n, self._n), cfg.shortest - 1, -1):
+                mean, z_sigma = self._last_mean(m), self.margin(k, diameter_m, m)
+                if mean - z_sigma > epsilon:
+                    # the true excess is <= UCB - epsilon; the act opens a margin more, so
+                    # that the reading's upper bound lands a margin below epsilon (a
+                    # hysteresis: the close-back below needs UCB < epsilon); the jaw may
+                    # travel (1 - e) of what is measured
+                    excess = mean + 2.0 * z_sigma - epsilon
+                    opening = diameter_m * excess / (1.0 - cfg.slope_error)
+                    target = min(cap_gap, goal_gap + opening)
+                    if self.hold_goal is None:
+                        self.hold_goal = goal_gap
+                    break
+        if target == goal_gap and self.hold_goal is not None and self._n >= n:
+            mean, z_sigma = self._last_mean(n), self.margin(k, diameter_m)
+            if mean + z_sigma < epsilon:
+                # the load eased: close back by what the room below epsilon allows (a jaw
+                # that travels 1 + e of what is measured), never past the hold's own goal
+                closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
+                target = max(self.hold_goal, goal_gap - closing)
+        if target == goal_gap:
             return goal_gap
         self.events += target > goal_gap
         self._n = 0  # the next act reads the jaw where this one put it

@@ -8,8 +8,15 @@ truth judges: the longest run of ticks with the true strain above epsilon (damag
 sim/metrics.py) and whether the pads still hold the cube when the arm is back at the grasp
 pose (a relief must not drop what it relieves).
 
+Beside them, from the scene alone: the longest run of the pads' friction floor above epsilon
+(their tangential load over mu, the normal force MuJoCo's stuck contact then carries whatever
+the jaw does) and the longest run above epsilon an opening of the jaw could lower (the cube
+between both pads, the floor below epsilon): what is relief's and what is not (docs/method.md
+section 6).
+
     python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
     python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
+    python -m lerobot_dsgrasp.studies.arm_load --trace "press elbow_flex +12" --k 2000
 """
 
 from __future__ import annotations
@@ -70,6 +77,8 @@ class Outcome:
     longest_above: int  # ticks in a row with the true strain above epsilon
     relief_events: int
     held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
+    floor_run: int  # ticks in a row the pads' friction floor is above epsilon (see below)
+    jaw_run: int  # ticks in a row above epsilon that an opening of the jaw could lower (below)
 
     @property
     def damaged(self) -> bool:
@@ -85,9 +94,13 @@ def run_case(
     k_n_per_m: float = 4000.0,
     epsilon_pct: float = 1.5,
     seed: int = 0,
+    trace: list[dict] | None = None,
+    scene: dict | None = None,
     **control,
 ) -> Outcome:
-    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief."""
+    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief. `trace`:
+    a list that gets one row per tick (the ground truth beside what the controller reads).
+    `scene`: SO101DsgraspSimConfig fields of the contact (`contact`, `object_friction`)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # k below k_min is a case here, not a mistake
         robot = SO101DsgraspSim(
@@ -98,6 +111,7 @@ def run_case(
                 object_diameter_mm=diameter_mm,
                 object_k_n_per_m=k_n_per_m,
                 table_friction=motion.table_friction,
+                **(scene or {}),
                 seed=seed,
                 control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
@@ -107,18 +121,29 @@ def run_case(
     cfg = script.config
     back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
     true, r_hat, events, force_back = [], [], 0, 0.0
+    floor, pads = [], []
+    squeeze = k_n_per_m * diameter_mm * 1e-3
     try:
         for t in range(back):
             robot.get_observation()
             robot.send_action(script.action(t))
-            tel = robot.telemetry
+            tel, scene = robot.telemetry, robot.scene
+            loads = scene.pad_loads()
             true.append(tel[tm.TRUE_STRAIN])
+            floor.append(0.5 * sum(loads.floor_n) / squeeze)
+            pads.append(min(scene.pad_forces))
+            if trace is not None:
+                trace.append(_trace_row(t, tel, scene, loads, diameter_mm, floor[-1]))
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
     finally:
         robot.disconnect()
-    true_a = np.asarray(true)
+    true_a, floor_a, eps = np.asarray(true), np.asarray(floor), epsilon_pct / 100.0
+    # a tick an opening of the jaw can lower: the object is squeezed between both pads (not
+    # shoved by one, as in the drag), and the friction floor is below epsilon (else the
+    # squeeze stays above epsilon wherever the jaw keeps the object between them)
+    relievable = (np.asarray(pads) > 0.0) & (floor_a <= eps)
     return Outcome(
         motion=motion.name,
         controller=controller,
@@ -130,7 +155,34 @@ def run_case(
         longest_above=longest_run_above(true_a, epsilon_pct / 100.0),
         relief_events=events,
         held_after=force_back > 0.0,
+        floor_run=longest_run_above(floor_a, eps),
+        jaw_run=longest_run_above(np.where(relievable, true_a, 0.0), eps),
     )
+
+
+def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
+    return {
+        "tick": t,
+        "true %": tel[tm.TRUE_STRAIN] * 100,
+        "hooke %": sum(loads.penetration_m) / (diameter_mm * 1e-3) * 100,
+        "floor %": floor * 100,
+        "r_hat %": tel[tm.STRAIN_HAT] * 100,
+        "gap mm": tel[tm.GAP_MM],
+        "relief mm": tel[tm.RELIEF_MM],
+        "acts": tel[tm.RELIEF_EVENTS],
+        "F fixed N": scene.pad_forces[0],
+        "F moving N": scene.pad_forces[1],
+        "pen fixed mm": loads.penetration_m[0] * 1e3,
+        "pen moving mm": loads.penetration_m[1] * 1e3,
+    }
+
+
+def print_trace(rows: list[dict], first: int, last: int) -> None:
+    """Ticks first..last of a trace: true strain, the Hookean compression the pads' penetration
+    makes, the friction floor and r_hat (%), the jaw, relief, the pads' forces."""
+    print(" ".join(f"{k:>13s}" for k in rows[0]))
+    for row in rows[first : last + 1]:
+        print(" ".join(f"{v:13.3f}" if isinstance(v, float) else f"{v:13d}" for v in row.values()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,10 +192,40 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--k", nargs="+", type=float, default=[2000.0, 4000.0])
     p.add_argument("--relief_window_ticks", type=int, default=3)
     p.add_argument("--relief_max_open_pct", type=float, default=6.0)
+    p.add_argument("--relief_min_window_ticks", type=int, default=None)
+    p.add_argument("--trace", default=None, help="one motion's name: print its ticks instead")
+    p.add_argument("--trace_ticks", nargs=2, type=int, default=[70, 100])
+    p.add_argument("--no_relief", action="store_true", help="the trace without hold relief")
+    p.add_argument("--epsilon_pct", type=float, default=1.5, help="the trace's epsilon")
+    p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
+    p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
     args = p.parse_args(argv)
+    scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
-        relief_window_ticks=args.relief_window_ticks, relief_max_open_pct=args.relief_max_open_pct
+        relief_window_ticks=args.relief_window_ticks,
+        relief_max_open_pct=args.relief_max_open_pct,
+        relief_min_window_ticks=args.relief_min_window_ticks,
     )
+    if args.trace is not None:
+        by_name = {m.name: m for m in MOTIONS}
+        if args.trace not in by_name:
+            p.error(f"--trace={args.trace!r} is invalid; accepted: {', '.join(by_name)}")
+        rows: list[dict] = []
+        o = run_case(
+            by_name[args.trace],
+            controller=args.controllers[0],
+            relief=not args.no_relief,
+            diameter_mm=args.diameters[0],
+            k_n_per_m=args.k[0],
+            epsilon_pct=args.epsilon_pct,
+            trace=rows,
+            scene=scene,
+            allow_below_floor=True,  # a lower epsilon is how the trace holds the jaw wider
+            **control,
+        )
+        print_trace(rows, *args.trace_ticks)
+        print(o)
+        return 0
     variants = [
         (c, r) for c in args.controllers for r in ((True, False) if c == "strain" else (False,))
     ]
@@ -155,19 +237,19 @@ def main(argv: list[str] | None = None) -> int:
         for k in args.k
     ]
     rows = [
-        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k, **control)
+        run_case(m, controller=c, relief=r, diameter_mm=d, k_n_per_m=k, scene=scene, **control)
         for m, c, r, d, k in tqdm(cases, desc="arm motions")
     ]
     print(
         f"{'motion':36s} {'controller':16s} {'D':>4s} {'k':>5s} {'peak true':>9s} {'run':>4s} "
-        f"{'events':>6s} held"
+        f"{'events':>6s} held {'floor':>5s} {'jaw':>4s}"
     )
     for o in rows:
         label = o.controller + (" + relief" if o.relief else "")
         print(
             f"{o.motion:36s} {label:16s} {o.diameter_mm:4.0f} {o.k_n_per_m:5.0f} "
             f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} "
-            f"{'yes' if o.held_after else 'NO'}"
+            f"{'yes' if o.held_after else ' NO'} {o.floor_run:5d} {o.jaw_run:4d}"
         )
     for c, r in variants:
         sub = [o for o in rows if o.controller == c and o.relief == r]
@@ -178,7 +260,43 @@ def main(argv: list[str] | None = None) -> int:
             f"{max(o.longest_above for o in sub)} ticks, "
             f"{sum(not o.held_after for o in sub)} not held after"
         )
+    summarize(rows, variants, args.k)
     return 0
+
+
+def summarize(rows: list[Outcome], variants, ks) -> None:
+    """Per controller and k: the presses, pitches and rolls apart from the drags, how many
+    broke the damage rule where an opening of the jaw could have lowered the strain (jaw run
+    5+), and the cases relief lost that the hold alone kept."""
+    print("\nby class (press / pitch / roll apart from the drags):")
+    kept = {
+        (o.controller, o.motion, o.diameter_mm, o.k_n_per_m): o.held_after
+        for o in rows
+        if not o.relief
+    }
+    for c, r in variants:
+        for k in ks:
+            sub = [o for o in rows if (o.controller, o.relief, o.k_n_per_m) == (c, r, k)]
+            for group, members in (
+                ("press/pitch/roll", [o for o in sub if not o.motion.startswith("drag")]),
+                ("drag", [o for o in sub if o.motion.startswith("drag")]),
+            ):
+                if not members:
+                    continue
+                broke = [o for o in members if o.damaged]
+                lost = sum(
+                    kept.get((c, o.motion, o.diameter_mm, k), False) and not o.held_after
+                    for o in members
+                )
+                print(
+                    f"  {c + (' + relief' if r else ''):16s} k {k:5.0f} {group:16s} damaged "
+                    f"{len(broke)} of {len(members)}, longest run "
+                    f"{max(o.longest_above for o in members)}, of the damaged: jaw run 5+ "
+                    f"{sum(o.jaw_run >= DAMAGE_TICKS for o in broke)}, friction floor 5+ "
+                    f"{sum(o.floor_run >= DAMAGE_TICKS for o in broke)}; not held after "
+                    f"{sum(not o.held_after for o in members)}"
+                    + (f" (held without relief: {lost})" if r else "")
+                )
 
 
 if __name__ == "__main__":
