@@ -28,8 +28,9 @@ takes to draw and check the full form's trials (measured once, with --measure_dr
 --draw_s from an earlier run; `dsgrasp-sweep --preset=robustness --dry_run` is that draw).
 The per-trial figure at 1000 trials still pays each worker's first latch models of the
 settings it meets, so it is the upper end for the full form (docs/scaling.md).
-The timer costs two perf_counter calls per mj_step (~0.1 us against ~25 us). Nothing is
-asserted: numbers depend on the machine and on what else runs on it, so the load average is
+The timer costs a Python call and two perf_counter calls per mj_step (about 0.3 us against
+10-20 us): its cost is measured after the run and printed with the wall it would leave. Nothing
+is asserted: numbers depend on the machine and on what else runs on it, so the load average is
 printed too.
 """
 
@@ -59,19 +60,47 @@ def load() -> str:
         return "n/a"
 
 
+def _timed(real, acc: list):
+    """`real` wrapped to add its time and steps to acc = [seconds, steps]. A plain function
+    with its clock and accumulators bound as defaults: the sweep makes about 1 160 mj_step
+    calls a trial, and a bound method with attribute updates cost about twice as much per
+    call (which the wall carries and a user's sweep does not)."""
+
+    def step(m, d, nstep=1, _real=real, _clock=time.perf_counter, _acc=acc):
+        t0 = _clock()
+        _real(m, d, nstep)
+        _acc[0] += _clock() - t0
+        _acc[1] += nstep
+
+    return step
+
+
 class _TimedStep:
-    """Stand-in for mujoco.mj_step that adds up the time spent inside the real one."""
+    """Stand-in for mujoco.mj_step (`step`) that adds up the time spent inside the real one."""
 
     def __init__(self):
-        self.real = mujoco.mj_step
-        self.seconds = 0.0
-        self.calls = 0
+        self.acc = [0.0, 0]  # seconds inside mj_step, steps
+        self.step = _timed(mujoco.mj_step, self.acc)
 
-    def __call__(self, m, d, nstep: int = 1):
-        t0 = time.perf_counter()
-        self.real(m, d, nstep)
-        self.seconds += time.perf_counter() - t0
-        self.calls += nstep
+    @property
+    def seconds(self) -> float:
+        return self.acc[0]
+
+    @property
+    def calls(self) -> int:
+        return self.acc[1]
+
+    @staticmethod
+    def overhead_s(n: int = 20000) -> float:
+        """What one timed call costs beyond the call it times, from `n` calls of a C no-op
+        with and without the timer (the wall carries it; a user's sweep does not)."""
+        spent = []
+        for fn in (_timed(slice, [0.0, 0]), slice):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn(None, None, 1)
+            spent.append(time.perf_counter() - t0)
+        return max(0.0, (spent[0] - spent[1]) / n)
 
 
 # One per process: each sweep worker imports this module afresh (forkserver) and installs
@@ -91,8 +120,9 @@ class _Timed:
 
 
 def timed_trial(cfg):
-    if mujoco.mj_step is not TIMER:
-        mujoco.mj_step = TIMER  # the scene calls mujoco.mj_step by attribute, so this sees all
+    if mujoco.mj_step is not TIMER.step:
+        # the scene calls mujoco.mj_step by attribute, so this sees all
+        mujoco.mj_step = TIMER.step
     s0, c0 = TIMER.seconds, TIMER.calls
     result = trial_module.run_trial(cfg)
     return _Timed(result, TIMER.seconds - s0, TIMER.calls - c0)
@@ -157,6 +187,12 @@ def report(args, executor: str, outcome) -> float:
     print(
         f"   = trial Python around mj_step {in_workers / phys:.3f}x (time inside the "
         f"workers / its mj_step time) x executor overhead {wall * w / in_workers:.3f}x"
+    )
+    timer = TIMER.overhead_s() * calls / w  # measured here, in the driver, after the sweep
+    print(
+        f"   the mj_step timer's own cost, {timer / calls * w * 1e6:.2f} us a call: about "
+        f"{timer:.2f} s of the wall; without it the wall / physics alone would be about "
+        f"{(wall - timer) / alone:.3f}x"
     )
     print(f"   load average after: {load()}")
     return n / wall / w

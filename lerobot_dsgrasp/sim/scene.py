@@ -129,10 +129,9 @@ class GraspScene:
         self.grasp_pose = self.planner.grasp_pose
         self._settled: dict[float, _Settled] = {}
         self._arm_act = self._act[:-1]
-        self._arm_force_limits = [
-            (int(i), float(limit))
-            for i, limit in zip(self._arm_act, m.actuator_forcerange[self._arm_act, 1], strict=True)
-        ]
+        self._arm_force_limits = m.actuator_forcerange[self._arm_act, 1].copy()
+        # actuator_force, like every mjData array, never moves: one view of its bytes
+        self._actuator_force_bytes = memoryview(self.data.actuator_force).cast("B")
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
@@ -144,6 +143,7 @@ class GraspScene:
         self.pad_forces = (0.0, 0.0)
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
         self._goal_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
+        self._uses_goal_speed = False  # the effort model reads it (set per reset)
         # the gripper goal as requested before a bus's raw-tick grid (None: as written)
         self._request_q = self._request_prev_q = None
 
@@ -239,9 +239,9 @@ class GraspScene:
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
         self._request_q = self._request_prev_q = None
-        self._effort_model = EffortModel(
-            get_preset(effort_preset), np.random.default_rng(seed), cfg.control_period_s
-        )
+        preset = get_preset(effort_preset)
+        self._effort_model = EffortModel(preset, np.random.default_rng(seed), cfg.control_period_s)
+        self._uses_goal_speed = bool(preset.closing_offset or preset.opening_offset)
         self.tick = 0
         self._read_sensors()
 
@@ -249,7 +249,9 @@ class GraspScene:
     def set_arm_goal(self, q_arm: np.ndarray) -> None:
         """Arm joint goals (rad, ARM_JOINTS order), reached linearly across the next tick."""
         q_arm = np.asarray(q_arm, dtype=float)
-        if q_arm.shape != (len(ARM_JOINTS),) or not np.isfinite(q_arm).all():
+        # math.isfinite on Python floats: a lift sets one goal a tick, and np.isfinite's
+        # per-call cost on five numbers was most of this
+        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, q_arm.tolist())):
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )
@@ -281,16 +283,16 @@ class GraspScene:
 
     def step(self) -> None:
         """One control tick: `substeps` physics steps with goals interpolated across them."""
-        prev, goal = self._goal_prev, self._goal
+        goal = self._goal
         goal_list = goal.tolist()
-        prev_list = prev.tolist()
+        prev_list = self._goal_prev.tolist()
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
         moved = goal_list[-1] - prev_list[-1]
         if self._request_q is not None and self._request_prev_q is not None:
             moved, self._request_prev_q = self._request_q - self._request_prev_q, self._request_q
-        self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
-        # equal lists are equal goals: a finite a - b is zero exactly when a == b
-        self._substepper.tick(prev, goal, goal_list == prev_list)
+        if self._uses_goal_speed:  # only a drive with a friction offset reads it
+            self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
+        self._substepper.tick(prev_list, goal_list)
         self._goal_prev = goal.copy()
         self.tick += 1
         self._read_sensors()
@@ -314,12 +316,17 @@ class GraspScene:
         """Pad normal forces summed from the contact list (the touch sensors' cross-check)."""
         return pads.contact_pad_forces(self.data, self._pad_fixed_geom, self._pad_moving_geom)
 
-    @property
-    def arm_torque_fraction(self) -> float:
-        """Largest |arm actuator force| as a fraction of its force range (1 = saturated)."""
-        # Python floats: numpy's per-call cost on five numbers is most of this, every tick
-        force = self.data.actuator_force.tolist()
-        return max([abs(force[i]) / limit for i, limit in self._arm_force_limits])
+    def actuator_forces(self) -> bytes:
+        """The actuator forces now, as raw bytes: the cheapest copy, taken every tick of a
+        trial and read once at its end by `arm_torque_peak`."""
+        return self._actuator_force_bytes.tobytes()
+
+    def arm_torque_peak(self, snapshots: Sequence[bytes]) -> float:
+        """Largest |arm actuator force| as a fraction of its force range (1 = saturated) over
+        `actuator_forces()` snapshots; 0.0 for none (a NaN force never counts as the peak)."""
+        forces = np.frombuffer(b"".join(snapshots)).reshape(len(snapshots), self.model.nu)
+        fractions = np.abs(forces[:, self._arm_act]) / self._arm_force_limits
+        return float(np.fmax.reduce(fractions, axis=None, initial=0.0))
 
     # -- readings -------------------------------------------------------------------------------
     @property

@@ -140,11 +140,12 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
     )
     rec = Recorder(cfg.record_trace, scene)
     state = ctrl.state
-    watch = {"fixed_tick": -1, "push_peak": 0.0, "arm_peak": 0.0}
+    watch = {"fixed_tick": -1, "push_peak": 0.0}
+    arm_forces: list[bytes] = []  # the actuator forces each tick saw; their peak at the end
     # bound once: tick() is the sweep's inner loop, and attribute lookups add up there
     ctrl_step, rec_add, r_hook = ctrl.step, rec.add, rec.r_hook
     close_gripper, scene_step = scene.close_gripper, scene.step
-    arm_torque = type(scene).arm_torque_fraction.fget
+    keep_arm_forces, actuator_forces = arm_forces.append, scene.actuator_forces
 
     def tick(segment: int) -> None:
         v = ctrl_step(scene.gap_m, scene.effort)
@@ -155,9 +156,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
                 watch["fixed_tick"] = len(r_hook) - 1
             elif moving > watch["push_peak"]:
                 watch["push_peak"] = moving
-        arm = arm_torque(scene)
-        if arm > watch["arm_peak"]:
-            watch["arm_peak"] = arm
+        keep_arm_forces(actuator_forces())
         close_gripper(v)
         scene_step()
 
@@ -305,7 +304,7 @@ def run_trial(cfg: TrialConfig) -> TrialResult:
         fixed_contact_tick=fixed_tick,
         push_force_peak_n=float(watch["push_peak"]),
         latched_during_push=bool(latch_tick >= 0 and (fixed_tick < 0 or latch_tick < fixed_tick)),
-        arm_torque_peak_frac=float(watch["arm_peak"]),
+        arm_torque_peak_frac=scene.arm_torque_peak(arm_forces),
         sim_time_s=len(rec.r_hook) * CONTROL_PERIOD_S,
         trace=rec.arrays() if cfg.record_trace else None,
     )
