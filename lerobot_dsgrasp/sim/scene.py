@@ -130,13 +130,17 @@ class GraspScene:
         self._settled: dict[float, _Settled] = {}
         self._arm_act = self._act[:-1]
         self._arm_force_limits = m.actuator_forcerange[self._arm_act, 1].copy()
-        # actuator_force, like every mjData array, never moves: one view of its bytes
+        # mjData's arrays never move: views of them read Python floats at a fraction of a
+        # numpy scalar's cost (the encoder and the touch sensors are read every tick)
         self._actuator_force_bytes = memoryview(self.data.actuator_force).cast("B")
+        self._qpos = memoryview(self.data.qpos)
+        self._sensordata = memoryview(self.data.sensordata)
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
-        self._goal = np.zeros(len(JOINTS))
-        self._goal_prev = np.zeros(len(JOINTS))
+        # the joint goals (JOINTS order) as Python floats: they are read and written every tick
+        self._goal = [0.0] * len(JOINTS)
+        self._goal_prev = list(self._goal)
         self._effort_model: EffortModel | None = None
         self.tick = 0
         self.effort = float("nan")
@@ -236,8 +240,8 @@ class GraspScene:
         self._bias_ref = float(d.qfrc_bias[self._gripper_dadr])
         self._goal_speed = 0.0
 
-        self._goal = settled.arm_goal.copy()
-        self._goal_prev = self._goal.copy()
+        self._goal = settled.arm_goal.tolist()
+        self._goal_prev = list(self._goal)
         self._request_q = self._request_prev_q = None
         preset = get_preset(effort_preset)
         self._effort_model = EffortModel(preset, np.random.default_rng(seed), cfg.control_period_s)
@@ -251,11 +255,12 @@ class GraspScene:
         q_arm = np.asarray(q_arm, dtype=float)
         # math.isfinite on Python floats: a lift sets one goal a tick, and np.isfinite's
         # per-call cost on five numbers was most of this
-        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, q_arm.tolist())):
+        values = q_arm.tolist()
+        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, values)):
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )
-        self._goal[:-1] = q_arm
+        self._goal[:-1] = values
 
     def set_gripper_goal(self, q: float, requested_q: float | None = None) -> None:
         """Gripper joint goal (rad), clipped to the joint range. `requested_q`: the goal asked
@@ -264,11 +269,11 @@ class GraspScene:
         if not math.isfinite(q):
             raise ValueError(f"gripper goal q={q!r} is invalid; accepted: a finite angle in rad")
         lo, hi = self._gripper_range
-        self._goal[-1] = min(max(q, lo), hi)
+        self._goal[-1] = float(min(max(q, lo), hi))
         if requested_q is not None and math.isfinite(requested_q):
             self._request_q = min(max(requested_q, lo), hi)
             if self._request_prev_q is None:
-                self._request_prev_q = float(self._goal_prev[-1])
+                self._request_prev_q = self._goal_prev[-1]
 
     def close_gripper(self, v_m_s: float) -> None:
         """Move the gripper goal by v * control period of jaw gap (v > 0 closes).
@@ -283,9 +288,7 @@ class GraspScene:
 
     def step(self) -> None:
         """One control tick: `substeps` physics steps with goals interpolated across them."""
-        goal = self._goal
-        goal_list = goal.tolist()
-        prev_list = self._goal_prev.tolist()
+        goal_list, prev_list = self._goal, self._goal_prev
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
         moved = goal_list[-1] - prev_list[-1]
         if self._request_q is not None and self._request_prev_q is not None:
@@ -293,12 +296,12 @@ class GraspScene:
         if self._uses_goal_speed:  # only a drive with a friction offset reads it
             self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
         self._substepper.tick(prev_list, goal_list)
-        self._goal_prev = goal.copy()
+        self._goal_prev = list(goal_list)
         self.tick += 1
         self._read_sensors()
 
     def _read_sensors(self) -> None:
-        sensordata = self.data.sensordata.tolist()
+        sensordata = self._sensordata
         moving = sensordata[self._touch_moving]
         self.pad_forces = (sensordata[self._touch_fixed], moving)
         effort_model = self._effort_model
@@ -340,11 +343,11 @@ class GraspScene:
 
     @property
     def gripper_goal_q(self) -> float:
-        return float(self._goal[-1])
+        return self._goal[-1]
 
     @property
     def arm_goal(self) -> np.ndarray:
-        return self._goal[:-1].copy()
+        return np.array(self._goal[:-1])
 
     def gap_from_q(self, q: float) -> float:
         """Jaw gap (m) between this trial's pad faces at gripper angle q."""
@@ -357,7 +360,7 @@ class GraspScene:
     def gap_m(self) -> float:
         """Jaw gap from the gripper encoder, what the controller sees."""
         # gap_from_q(gripper_q), inlined: the controller reads it every tick
-        return self.jaw.gap(float(self.data.qpos[self._gripper_qadr])) + self._gap_offset
+        return self.jaw.gap(self._qpos[self._gripper_qadr]) + self._gap_offset
 
     @property
     def force_n(self) -> float:
