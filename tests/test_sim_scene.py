@@ -96,6 +96,33 @@ def test_lift_path_rises_straight_up(scene: GraspScene) -> None:
     assert np.hypot(rise[0], rise[1]) < 0.002
 
 
+def test_arm_torque_peak_is_the_largest_fraction_any_snapshot_held(scene: GraspScene) -> None:
+    """The trial's arm-torque peak, from raw per-tick snapshots read once at its end, is the
+    largest |arm actuator force| / its force range of any tick (the gripper's never counts)."""
+    path = scene.lift_path(0.06, 20)
+    scene.reset(ObjectParams(k_n_per_m=4000.0, diameter_m=0.040), seed=0)
+    m, d = scene.model, scene.data
+    arm = [m.actuator(f"{j}").id for j in ("shoulder_pan", "shoulder_lift", "elbow_flex",
+                                           "wrist_flex", "wrist_roll")]  # fmt: skip
+    snapshots, by_hand = [], []
+    for q in path:
+        scene.set_arm_goal(q)
+        snapshots.append(scene.actuator_forces())
+        by_hand.append(max(abs(d.actuator_force[i]) / m.actuator_forcerange[i, 1] for i in arm))
+        scene.step()
+    assert scene.arm_torque_peak(snapshots) == max(by_hand) > 0.0
+    assert scene.arm_torque_peak(snapshots[:1]) == by_hand[0]
+    assert scene.arm_torque_peak([]) == 0.0
+    # a snapshot is a copy: the scene moving on does not change it
+    first = snapshots[0]
+    scene.step()
+    assert snapshots[0] == first
+    # a NaN force (a blown-up step) is never the peak
+    nan = np.frombuffer(first).copy()
+    nan[arm[0]] = np.nan
+    assert scene.arm_torque_peak([nan.tobytes(), *snapshots]) == max(by_hand)
+
+
 def test_effort_noise_is_seeded_and_sized() -> None:
     a = [EffortModel(PAPER, np.random.default_rng(3)).sample(1.0) for _ in range(3)]
     b = EffortModel(PAPER, np.random.default_rng(3))

@@ -138,9 +138,8 @@ class GraspScene:
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
-        # the joint goals (JOINTS order) as Python floats: they are read and written every tick
-        self._goal = [0.0] * len(JOINTS)
-        self._goal_prev = list(self._goal)
+        self._goal = np.zeros(len(JOINTS))
+        self._goal_prev = np.zeros(len(JOINTS))
         self._effort_model: EffortModel | None = None
         self.tick = 0
         self.effort = float("nan")
@@ -240,8 +239,8 @@ class GraspScene:
         self._bias_ref = float(d.qfrc_bias[self._gripper_dadr])
         self._goal_speed = 0.0
 
-        self._goal = settled.arm_goal.tolist()
-        self._goal_prev = list(self._goal)
+        self._goal = settled.arm_goal.copy()
+        self._goal_prev = self._goal.copy()
         self._request_q = self._request_prev_q = None
         preset = get_preset(effort_preset)
         self._effort_model = EffortModel(preset, np.random.default_rng(seed), cfg.control_period_s)
@@ -255,12 +254,11 @@ class GraspScene:
         q_arm = np.asarray(q_arm, dtype=float)
         # math.isfinite on Python floats: a lift sets one goal a tick, and np.isfinite's
         # per-call cost on five numbers was most of this
-        values = q_arm.tolist()
-        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, values)):
+        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, q_arm.tolist())):
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )
-        self._goal[:-1] = values
+        self._goal[:-1] = q_arm
 
     def set_gripper_goal(self, q: float, requested_q: float | None = None) -> None:
         """Gripper joint goal (rad), clipped to the joint range. `requested_q`: the goal asked
@@ -269,11 +267,11 @@ class GraspScene:
         if not math.isfinite(q):
             raise ValueError(f"gripper goal q={q!r} is invalid; accepted: a finite angle in rad")
         lo, hi = self._gripper_range
-        self._goal[-1] = float(min(max(q, lo), hi))
+        self._goal[-1] = min(max(q, lo), hi)
         if requested_q is not None and math.isfinite(requested_q):
             self._request_q = min(max(requested_q, lo), hi)
             if self._request_prev_q is None:
-                self._request_prev_q = self._goal_prev[-1]
+                self._request_prev_q = float(self._goal_prev[-1])
 
     def close_gripper(self, v_m_s: float) -> None:
         """Move the gripper goal by v * control period of jaw gap (v > 0 closes).
@@ -288,15 +286,18 @@ class GraspScene:
 
     def step(self) -> None:
         """One control tick: `substeps` physics steps with goals interpolated across them."""
-        goal_list, prev_list = self._goal, self._goal_prev
+        prev, goal = self._goal_prev, self._goal
+        goal_list = goal.tolist()
+        prev_list = prev.tolist()
         # the goal's jaw-gap speed this tick (closing is decreasing q; the gap moves slope * dq)
         moved = goal_list[-1] - prev_list[-1]
         if self._request_q is not None and self._request_prev_q is not None:
             moved, self._request_prev_q = self._request_q - self._request_prev_q, self._request_q
         if self._uses_goal_speed:  # only a drive with a friction offset reads it
             self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
-        self._substepper.tick(prev_list, goal_list)
-        self._goal_prev = list(goal_list)
+        # equal lists are equal goals: a finite a - b is zero exactly when a == b
+        self._substepper.tick(prev, goal, goal_list == prev_list)
+        self._goal_prev = goal.copy()
         self.tick += 1
         self._read_sensors()
 
@@ -343,11 +344,11 @@ class GraspScene:
 
     @property
     def gripper_goal_q(self) -> float:
-        return self._goal[-1]
+        return float(self._goal[-1])
 
     @property
     def arm_goal(self) -> np.ndarray:
-        return np.array(self._goal[:-1])
+        return self._goal[:-1].copy()
 
     def gap_from_q(self, q: float) -> float:
         """Jaw gap (m) between this trial's pad faces at gripper angle q."""
