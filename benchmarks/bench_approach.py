@@ -216,7 +216,11 @@ def plot(figure: list, v: float, path: str) -> None:
     robot = next(row for row in figure if row[0] == "robot")
     eps = np.array([row[1] for row in sweep])
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
-    names = ("default close (v_close)", f"fast {v:g} mm/s, impact cap", "no cap (exceeds eps)")
+    names = (
+        "default close (v_close)",
+        f"fast {v:g} mm/s, impact cap",
+        "no cap (a contact met fast can pass eps)",
+    )
     styles = (("k", "-o"), ("C0", "-o"), ("C3", "--o"))
     for i, (name, (color, style)) in enumerate(zip(names, styles, strict=True)):
         med = [np.median(row[3][i]) for row in sweep]

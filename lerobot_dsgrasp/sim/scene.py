@@ -130,8 +130,7 @@ class GraspScene:
         self._settled: dict[float, _Settled] = {}
         self._arm_act = self._act[:-1]
         self._arm_force_limits = m.actuator_forcerange[self._arm_act, 1].copy()
-        # mjData's arrays never move: views of them read Python floats at a fraction of a
-        # numpy scalar's cost (the encoder and the touch sensors are read every tick)
+        # mjData's arrays never move: views of them read Python floats, not numpy scalars
         self._actuator_force_bytes = memoryview(self.data.actuator_force).cast("B")
         self._qpos = memoryview(self.data.qpos)
         self._sensordata = memoryview(self.data.sensordata)
@@ -252,8 +251,7 @@ class GraspScene:
     def set_arm_goal(self, q_arm: np.ndarray) -> None:
         """Arm joint goals (rad, ARM_JOINTS order), reached linearly across the next tick."""
         q_arm = np.asarray(q_arm, dtype=float)
-        # math.isfinite on Python floats: a lift sets one goal a tick, and np.isfinite's
-        # per-call cost on five numbers was most of this
+        # math.isfinite: a lift sets one a tick, and np.isfinite on five numbers was most of it
         if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, q_arm.tolist())):
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
@@ -321,8 +319,7 @@ class GraspScene:
         return pads.contact_pad_forces(self.data, self._pad_fixed_geom, self._pad_moving_geom)
 
     def actuator_forces(self) -> bytes:
-        """The actuator forces now, as raw bytes: the cheapest copy, taken every tick of a
-        trial and read once at its end by `arm_torque_peak`."""
+        """The actuator forces now as raw bytes (the cheapest copy), for `arm_torque_peak`."""
         return self._actuator_force_bytes.tobytes()
 
     def arm_torque_peak(self, snapshots: Sequence[bytes]) -> float:
