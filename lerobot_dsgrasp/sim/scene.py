@@ -1,22 +1,20 @@
 """The MuJoCo grasp scene: Menagerie SO-101, flat parallel jaw pads, a Hookean object, a table.
 
-`GraspScene` compiles the model once (the edits are in sim/model_edit.py, the pads in
-sim/pads.py, the parameters in sim/scene_config.py) and is reset per trial. The arm is posed
-by IK with the grasp centre at (x, z) = (0.24, 0.045) m, pan 0, the gripper pitched 0.6 rad
-off vertical and rolled so its squeeze axis is world y, parallel to the pitch joints: the
-pads stay vertical through the whole lift (a straight-down gripper runs wrist_flex into its
-limit before a 90 mm lift ends).
+`GraspScene` compiles the model once (edits: sim/model_edit.py, pads: sim/pads.py, parameters:
+sim/scene_config.py) and is reset per trial. The arm is posed by IK with the grasp centre at
+(x, z) = (0.24, 0.045) m, pan 0, the gripper pitched 0.6 rad off vertical and rolled so its
+squeeze axis is world y, parallel to the pitch joints: the pads stay vertical through the
+lift (a straight-down gripper runs wrist_flex into its limit before a 90 mm lift ends).
 
-Which pad carries the force (DESIGN.md section 8, point 1). The paper preset: the cube rests on
-a frictionless table 20 um off the fixed pad, so the moving pad squeezes it against a wall and
-both pads carry the same normal force (median difference under 1 % from contact to the top of
-the lift). The realistic preset places the object anywhere between the jaws on a table with
-friction: the moving pad pushes it across first, and the pads' forces part while it rests on
-the table (docs/results.md, realistic section).
-The "true force" F is the squeeze through the object, the mean of the two pads' normal
-forces, so r_hook = F / (k D) is exactly the geometric strain delta / D (total compression
-delta = F_fixed / 2k + F_moving / 2k). The effort signal sees the moving pad's force, the
-only load on the gripper motor.
+Which pad carries the force. The paper preset: the cube rests on a frictionless table 20 um
+off the fixed pad, so the moving pad squeezes it against a wall and both pads carry the same
+normal force (within 1 % up to the top of the lift). The realistic preset places the object
+anywhere between the jaws on a table with friction: the moving pad pushes it across first, and
+the pads' forces part while it rests on the table.
+The "true force" F is the squeeze through the object, the mean of the two pads' normal forces,
+so r_hook = F / (k D) is the geometric strain delta / D (delta = F_fixed / 2k + F_moving / 2k;
+not under a load along the pads, docs/method.md section 6). The effort signal sees the moving
+pad's force, the only load on the gripper motor.
 
 Driving the scene (one call per 50 Hz tick):
 
@@ -26,10 +24,8 @@ Driving the scene (one call per 50 Hz tick):
     scene.set_arm_goal(q5)                     # optional; arm goal for the end of the tick
     scene.step()                               # 10 substeps, goals interpolated across them
     scene.gap_m, scene.effort, scene.force_n, scene.true_strain, scene.joint_positions
-
-Goals are interpolated linearly across the 10 substeps of a tick, as the servo's own
-trajectory generator does: stepping arm targets once per 20 ms jerks the cube and makes it
-slip millimetres during a lift. See sim/kinematics.py for the gripper joint -> gap mapping.
+Goals are interpolated across a tick's substeps, as the servo's trajectory generator does (a
+step per 20 ms jerks the cube in a lift); sim/kinematics.py maps the gripper joint to the gap.
 """
 
 from __future__ import annotations
@@ -129,10 +125,11 @@ class GraspScene:
         self.grasp_pose = self.planner.grasp_pose
         self._settled: dict[float, _Settled] = {}
         self._arm_act = self._act[:-1]
-        self._arm_force_limits = [
-            (int(i), float(limit))
-            for i, limit in zip(self._arm_act, m.actuator_forcerange[self._arm_act, 1], strict=True)
-        ]
+        self._arm_force_limits = m.actuator_forcerange[self._arm_act, 1].copy()
+        # mjData's arrays never move: views of them read Python floats, not numpy scalars
+        self._actuator_force_bytes = memoryview(self.data.actuator_force).cast("B")
+        self._qpos = memoryview(self.data.qpos)
+        self._sensordata = memoryview(self.data.sensordata)
 
         self.obj: ObjectParams | None = None
         self._gap_offset = 0.0
@@ -144,6 +141,7 @@ class GraspScene:
         self.pad_forces = (0.0, 0.0)
         self._bias_ref = 0.0  # the gripper's bias torque at the grasp pose
         self._goal_speed = 0.0  # the gripper goal's jaw-gap speed over the last tick
+        self._uses_goal_speed = False  # the effort model reads it (set per reset)
         # the gripper goal as requested before a bus's raw-tick grid (None: as written)
         self._request_q = self._request_prev_q = None
 
@@ -239,9 +237,9 @@ class GraspScene:
         self._goal = settled.arm_goal.copy()
         self._goal_prev = self._goal.copy()
         self._request_q = self._request_prev_q = None
-        self._effort_model = EffortModel(
-            get_preset(effort_preset), np.random.default_rng(seed), cfg.control_period_s
-        )
+        preset = get_preset(effort_preset)
+        self._effort_model = EffortModel(preset, np.random.default_rng(seed), cfg.control_period_s)
+        self._uses_goal_speed = bool(preset.closing_offset or preset.opening_offset)
         self.tick = 0
         self._read_sensors()
 
@@ -249,7 +247,8 @@ class GraspScene:
     def set_arm_goal(self, q_arm: np.ndarray) -> None:
         """Arm joint goals (rad, ARM_JOINTS order), reached linearly across the next tick."""
         q_arm = np.asarray(q_arm, dtype=float)
-        if q_arm.shape != (len(ARM_JOINTS),) or not np.isfinite(q_arm).all():
+        # math.isfinite: a lift sets one a tick, and np.isfinite on five numbers was most of it
+        if q_arm.shape != (len(ARM_JOINTS),) or not all(map(math.isfinite, q_arm.tolist())):
             raise ValueError(
                 f"q_arm={q_arm!r} is invalid; accepted: {len(ARM_JOINTS)} finite angles in rad"
             )
@@ -288,7 +287,8 @@ class GraspScene:
         moved = goal_list[-1] - prev_list[-1]
         if self._request_q is not None and self._request_prev_q is not None:
             moved, self._request_prev_q = self._request_q - self._request_prev_q, self._request_q
-        self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
+        if self._uses_goal_speed:  # only a drive with a friction offset reads it
+            self._goal_speed = -moved * self.jaw.slope(goal_list[-1]) / self._period
         # equal lists are equal goals: a finite a - b is zero exactly when a == b
         self._substepper.tick(prev, goal, goal_list == prev_list)
         self._goal_prev = goal.copy()
@@ -296,7 +296,7 @@ class GraspScene:
         self._read_sensors()
 
     def _read_sensors(self) -> None:
-        sensordata = self.data.sensordata.tolist()
+        sensordata = self._sensordata
         moving = sensordata[self._touch_moving]
         self.pad_forces = (sensordata[self._touch_fixed], moving)
         effort_model = self._effort_model
@@ -316,15 +316,18 @@ class GraspScene:
 
     def pad_loads(self) -> pads.PadLoads:
         """Per pad, its friction floor and penetration (sim/pads.py `pad_loads`)."""
-        ids = self._pad_fixed_geom, self._pad_moving_geom
-        return pads.pad_loads(self.model, self.data, *ids)
+        return pads.pad_loads(self.model, self.data, self._pad_fixed_geom, self._pad_moving_geom)
 
-    @property
-    def arm_torque_fraction(self) -> float:
-        """Largest |arm actuator force| as a fraction of its force range (1 = saturated)."""
-        # Python floats: numpy's per-call cost on five numbers is most of this, every tick
-        force = self.data.actuator_force.tolist()
-        return max([abs(force[i]) / limit for i, limit in self._arm_force_limits])
+    def actuator_forces(self) -> bytes:
+        """The actuator forces now as raw bytes (the cheapest copy), for `arm_torque_peak`."""
+        return self._actuator_force_bytes.tobytes()
+
+    def arm_torque_peak(self, snapshots: Sequence[bytes]) -> float:
+        """Largest |arm actuator force| as a fraction of its force range (1 = saturated) over
+        `actuator_forces()` snapshots; 0.0 for none (a NaN force never counts as the peak)."""
+        forces = np.frombuffer(b"".join(snapshots)).reshape(len(snapshots), self.model.nu)
+        fractions = np.abs(forces[:, self._arm_act]) / self._arm_force_limits
+        return float(np.fmax.reduce(fractions, axis=None, initial=0.0))
 
     # -- readings -------------------------------------------------------------------------------
     @property
@@ -355,7 +358,7 @@ class GraspScene:
     def gap_m(self) -> float:
         """Jaw gap from the gripper encoder, what the controller sees."""
         # gap_from_q(gripper_q), inlined: the controller reads it every tick
-        return self.jaw.gap(float(self.data.qpos[self._gripper_qadr])) + self._gap_offset
+        return self.jaw.gap(self._qpos[self._gripper_qadr]) + self._gap_offset
 
     @property
     def force_n(self) -> float:
