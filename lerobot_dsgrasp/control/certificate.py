@@ -130,12 +130,19 @@ def latch_quantile_m(m: LatchModel, risk: float) -> float:
     if m.sigma_n <= 0.0:
         free = baseline_only_latch_m(m, risk) if m.baseline_se_n > 0 else noise_free_latch_m(m)
         return free + m.timing_m
+    q = _tail_quantile(_LatchTail(m), m, risk)
     if m.rho > 0.0:
-        from .correlated import CorrelatedTail  # it uses this module's grids
+        from .correlated import ar1_tails  # it uses this module's grids
 
-        tail = CorrelatedTail(m)
-    else:
-        tail = _LatchTail(m)
+        for tail in ar1_tails(m):  # the worst over a grid of rho in [0, m.rho]
+            q = max(q, _tail_quantile(tail, m, risk))
+    # A phase between grid points can do a little worse than the grid's worst (the tail's
+    # plateaus are a slow tick wide, sampled 4 times): a quarter slow tick more covers it.
+    return q + 0.25 * m.s_slow + m.timing_m
+
+
+def _tail_quantile(tail, m: LatchModel, risk: float) -> float:
+    """The smallest x (to 1 nm) with tail(x) <= risk; inf if past a metre."""
     lo, hi = 0.0, noise_free_latch_m(m) + 20.0 * (m.sigma_n + m.baseline_se_n) / m.k + 4 * m.s_fast
     while tail(hi) > risk:  # the bracket must hold the quantile
         hi *= 2.0
@@ -149,9 +156,7 @@ def latch_quantile_m(m: LatchModel, risk: float) -> float:
             lo = mid
         else:
             hi = mid
-    # A phase between grid points can do a little worse than the grid's worst (the tail's
-    # plateaus are a slow tick wide, sampled 4 times): a quarter slow tick more covers it.
-    return hi + 0.25 * m.s_slow + m.timing_m
+    return hi
 
 
 class _LatchTail:
