@@ -58,8 +58,10 @@ def test_the_floor_covers_what_the_calibration_file_says():
     assert parts.timing == pytest.approx(2 * 4e-3 * 0.02 / 0.035)
     assert parts.drift > 1.2 * 0.003 / 0.025 / 70.0  # the drift at sigma's bound, and a quantum
     assert parts.total > plain.total + parts.timing + parts.drift
-    # no correlation shown, none written; an undetermined delay is not written either
+    # no correlation shown: its upper bound is written all the same (it replaces the real
+    # robot's default 0.5); an undetermined delay is not written
     quiet = nm.admitted_values(
         rho=0.01, rho_upper=0.1, drift_sigmas=0.0, delay_ticks=None, quantum=0.0, n_samples=500
     )
-    assert "control.admitted.ar1_rho" not in quiet and "control.admitted.delay_ticks" not in quiet
+    assert quiet["control.admitted.ar1_rho"] == pytest.approx(0.1)
+    assert "control.admitted.delay_ticks" not in quiet

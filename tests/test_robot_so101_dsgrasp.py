@@ -193,8 +193,10 @@ def test_only_changed_protection_registers_are_rewritten(rig):
 
 def test_controller_off_passes_through_but_reports_the_estimate(rig):
     robot, fake, _ = rig(controller="off")
-    # a leader closing over 40 ticks: the shadow's baseline is taken before the contact
-    requests = [35.0 - 25.0 * i / 39 for i in range(40)]
+    # a leader closing from 35 to 10 units, slowly enough that the shadow's baseline (n_warm
+    # samples) is taken before the contact at 30
+    n = 5 * (robot.config.control.detector.n_warm + 4)
+    requests = [35.0 - 25.0 * i / n for i in range(n + 1)]
     obs = [o for r in requests for o in run(robot, r, 1)]
     assert fake.gripper_goals == pytest.approx(requests)
     assert obs[-1]["dsgrasp.strain_hat"] > 0.0  # the shadow estimator saw the squeeze

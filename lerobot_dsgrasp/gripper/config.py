@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot_dsgrasp.control import ControllerConfig, DetectorConfig
+from lerobot_dsgrasp.control.admitted import AdmittedModel
 from lerobot_dsgrasp.control.tracking import FEETECH_GAIN_PER_TICK, TrackingConfig
 from lerobot_dsgrasp.control.validation import (
     check_finite,
@@ -24,24 +25,33 @@ from lerobot_dsgrasp.gripper.gate import ACTION_MODES, CONTROLLERS, GripperGate
 
 
 def hardware_control_defaults() -> ControllerConfig:
-    """The paper's hardware settings (section 4.2) in Feetech Present_Load units.
+    """The paper's hardware settings (section 4.2) in Feetech Present_Load units, under the
+    real servo the certificate admits with nothing declared.
 
     Threshold 20 load units against a free-closing noise of +-3 to 5; alpha = 25 units per
-    0.75 N; fixed_high at 25 units above contact; baseline from 10 samples at rest before
-    motion. Noise sigma 4 units (the middle of +-3..5), readings in whole units. epsilon 2.0 %
-    sits above this configuration's certified floor (1.83 % at k_min = 2000 N/m, D = 40 +- 1 mm,
-    v_close 4 mm/s, the slow window 0.2 mm/s, with the jaw map's 10 % slope allowance and one
-    goal tick); measure your own noise, alpha and k_min (docs/hardware.md) before trusting it.
+    0.75 N; fixed_high at 25 units above contact. Noise sigma 4 units (the middle of +-3..5),
+    readings in whole units. The certificate admits issue 19's real servo
+    (`AdmittedModel.servo()`: a +-2 sigma level drift, the effort a tick late, a 20 ms lag,
+    AR(1) rho 0.5, sigma from 160 samples) with the reading's quantum of 1 unit, until
+    dsgrasp-calibrate-noise measures this arm's (docs/hardware.md). The baseline is the median
+    of 40 samples at rest before motion (0.8 s at the 50 Hz loop, 0.6 s more than 10 would
+    take): under AR(1) a 10-sample baseline's error is 1.6x an iid one's. Its certified floor
+    at k_min = 2000 N/m, D = 40 - 1 mm, v_close 4 mm/s, the slow window 0.2 mm/s, the jaw
+    map's 10 % slope allowance and one goal tick is 2.85 % (the ideal sensor's 1.83 %), so
+    epsilon is 3 %, the smallest round value above it: 2 % is out of reach under this model
+    (the threshold, the drift, the goal tick and the baseline alone are 1.70 %). The second
+    look (50 readings at the still jaw) holds the grip nearer epsilon. Measure your own
+    noise, alpha and k_min (docs/hardware.md) before trusting it.
     """
     return ControllerConfig(
-        epsilon_pct=2.0,
+        epsilon_pct=3.0,
         diameter_mm=40.0,
         # A size measured by hand (calipers on produce, across its orientations) is good to
-        # about a millimetre: the floor and the net cover 39-41 mm (floor 1.83 % for 1.79 %).
+        # about a millimetre: the floor and the net cover 39-41 mm.
         diameter_tolerance_mm=1.0,
         alpha=25.0 / 0.75,
         detector=DetectorConfig(
-            threshold=20.0, n_warm=10, n_persist=3, noise_sigma=4.0, effort_quantum=1.0
+            threshold=20.0, n_warm=40, n_persist=3, noise_sigma=4.0, effort_quantum=1.0
         ),
         f_th_effort=25.0,
         close_during_warmup=False,
@@ -53,6 +63,8 @@ def hardware_control_defaults() -> ControllerConfig:
         # The servo's P loop (LeRobot writes P = 16: 4 duty units per raw tick of error): its
         # position tracking is a contact cue that does not read Present_Load.
         tracking=TrackingConfig(gain_per_tick=FEETECH_GAIN_PER_TICK),
+        second_look_ticks=50,
+        admitted=AdmittedModel.servo(quantum=1.0),
     )
 
 
@@ -67,6 +79,15 @@ SENSOR_FIELDS = (
     "control.detector.threshold",
     "control.detector.noise_sigma",
     "control.detector.effort_quantum",
+    "control.detector.n_warm",
+    # the admitted model: the robot's default (the real servo) counts as unset, so what
+    # dsgrasp-calibrate-noise measured of this arm replaces it (gripper/calibration.py)
+    "control.admitted.drift_sigmas",
+    "control.admitted.delay_ticks",
+    "control.admitted.servo_lag_ms",
+    "control.admitted.ar1_rho",
+    "control.admitted.sigma_samples",
+    "control.admitted.quantum",
 )
 
 

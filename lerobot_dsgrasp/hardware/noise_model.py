@@ -3,8 +3,8 @@
 From the free closings it already records:
 
 - the noise's lag-1 autocorrelation, pooled over the closings with each closing's own mean
-  removed: where it is clear of zero (3 standard errors, 1 / sqrt(n)) its upper bound is the
-  AR(1) rho;
+  removed: its upper bound (3 standard errors, 1 / sqrt(n), above the estimate) is the AR(1)
+  rho;
 - the level's drift over the session: the largest distance of one rest group's baseline (per
   closing and per pose) from the session's rest level, in sigmas, less what a baseline's own
   noise explains, no lower than zero;
@@ -15,8 +15,8 @@ From the free closings it already records:
 
 Each is written as measured (at its upper bound), so the floor and the budget cover what the
 file says; a delay that could not be determined is not written, nor is the servo's lag (the
-gap telemetry reads the jaw, not its goal in mm): those stay at the config's (the ideal
-sensor's unless declared, AdmittedModel.servo() for issue 19's real servo).
+gap telemetry reads the jaw, not its goal in mm): those stay at the config's (the real
+robot's default is AdmittedModel.servo(), gripper/config.py; the ideal sensor's elsewhere).
 """
 
 from __future__ import annotations
@@ -75,14 +75,10 @@ def admitted_values(*, rho, rho_upper, drift_sigmas, delay_ticks, quantum, n_sam
     return {
         "control.admitted.drift_sigmas": _up(drift_sigmas, 0.1),
         **({} if delay_ticks is None else {"control.admitted.delay_ticks": int(delay_ticks)}),
-        # a correlation the closings show (its estimate past Z_UPPER standard errors), at its
-        # upper bound; none shown, none written (the bound for any rho > 0 drops the chain's
-        # independence and costs about 0.16 % at the corner even for a tiny rho)
-        **(
-            {"control.admitted.ar1_rho": min(0.95, _up(rho_upper, 0.05))}
-            if rho > rho_upper - rho
-            else {}
-        ),
+        # the correlation at its upper bound whether or not the closings show one: the
+        # exact AR(1) tail (control/correlated.py) costs in proportion to rho, so a bound near
+        # zero replaces the robot's default 0.5 and buys its floor back
+        "control.admitted.ar1_rho": min(0.95, _up(max(rho_upper, 0.0), 0.05)),
         "control.admitted.quantum": float(quantum),
         # sigma's confidence bound needs a count (a result built without one leaves it exact)
         **({"control.admitted.sigma_samples": int(n_samples)} if n_samples >= 10 else {}),
