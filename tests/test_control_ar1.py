@@ -24,11 +24,17 @@ def quantile_m(m, tail, risk=5e-5):
 
 @pytest.mark.parametrize("admitted", [AdmittedModel.ideal(), AdmittedModel.servo()])
 def test_at_rho_zero_the_ar1_chain_is_the_iid_one(admitted):
+    """The same chain: the tails differ only by the slow tables' margin grids (kappa apart
+    here, 0.02 sigma in the iid one, both interpolated linearly) and by the slow window's
+    closing, which the iid chain counts and the AR(1) one bounds apart."""
     m = dataclasses.replace(corner(admitted).certificate().model, rho=0.0)
-    iid, ar1 = cert._LatchTail(m), AR1Tail(m, 0.0)
-    for x in np.linspace(0.4e-3, 0.8e-3, 9):
-        assert ar1(x) == pytest.approx(iid(x), rel=1e-6, abs=1e-12)
-    assert quantile_m(m, ar1) == quantile_m(m, iid)
+    for model in (m, dataclasses.replace(m, window_ticks=10**6)):  # and a window never closing
+        iid, ar1 = cert._LatchTail(model), AR1Tail(model, 0.0)
+        for x in np.linspace(0.4e-3, 0.8e-3, 9):
+            assert ar1(x) == pytest.approx(iid(x), abs=1e-4)
+        q = quantile_m(model, iid)
+        assert quantile_m(model, ar1) == q
+        assert ar1(q) == pytest.approx(iid(q), rel=1e-5)  # in the tail: the same to 1e-5
 
 
 def test_the_latch_quantile_grows_with_rho_so_the_grid_ends_suffice():

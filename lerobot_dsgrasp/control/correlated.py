@@ -32,6 +32,7 @@ certificate._LatchTail).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -59,69 +60,71 @@ def _cdf(x):
     return normal_sf(-np.asarray(x, dtype=float))
 
 
-class AR1Tail:
-    """x -> max over contact phases of P(compression at the latch > x), for AR(1) noise with
-    coefficient `rho` (the module docstring)."""
+class _NoiseGrid:
+    """The previous tick's noise on bins `_Z_STEP` wide, and one tick's transition."""
 
-    def __init__(self, m: LatchModel, rho: float):
-        self.m = m
-        sig = m.sigma_n
-        s = math.sqrt(max(1.0 - rho * rho, 1e-12))
-        # -- the noise grid: bins and the transition from each bin's midpoint -----------------
+    def __init__(self, rho: float):
         g = int(round(2 * _Z_SPAN / _Z_STEP))
         inner = -_Z_SPAN + _Z_STEP * np.arange(1, g)
         self.edges = np.concatenate([[-np.inf], inner, [np.inf]])
         self.z = -_Z_SPAN + _Z_STEP * (np.arange(g) + 0.5)
-        self.rho, self.s = rho, s
-        cdf = _cdf((self.edges[None, :] - rho * self.z[:, None]) / s)
-        self.T = np.diff(cdf, axis=1)  # T[i, b]: from the midpoint of bin i into bin b
-        self.cdf = cdf
-        self._slow_table(m)
-        self._fast_phase(m, sig)
+        self.rho, self.s = rho, math.sqrt(max(1.0 - rho * rho, 1e-12))
+        self.cdf = _cdf((self.edges[None, :] - rho * self.z[:, None]) / self.s)
+        self.T = np.diff(self.cdf, axis=1)  # T[i, b]: from the midpoint of bin i into bin b
 
-    # -- shared: one tick's split of a noise distribution at margin mu (sigmas) ----------------
-    def _split(self, p: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def split(self, p: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(hit, miss) mass per noise bin after one tick: rows of p are distributions over
         the previous noise's bins, mu the rows' margins (a hit: noise >= -mu)."""
         full = p @ self.T
         miss_total = np.einsum(
             "ri,ri->r", p, _cdf((-mu[:, None] - self.rho * self.z[None, :]) / self.s)
         )
-        c = np.clip(np.searchsorted(self.edges, -mu, side="right") - 1, 0, len(self.z) - 1)
-        below = np.cumsum(full, axis=1)
-        before_c = np.where(c > 0, below[np.arange(len(c)), np.maximum(c - 1, 0)], 0.0)
-        cols = np.arange(len(self.z))[None, :]
-        miss = np.where(cols < c[:, None], full, 0.0)
-        at_c = np.clip(miss_total - before_c, 0.0, None)
-        miss[np.arange(len(c)), c] = np.minimum(at_c, full[np.arange(len(c)), c])
+        c = self.cut(mu)
+        rows = np.arange(len(c))
+        before_c = np.where(c > 0, np.cumsum(full, axis=1)[rows, np.maximum(c - 1, 0)], 0.0)
+        miss = np.where(np.arange(len(self.z))[None, :] < c[:, None], full, 0.0)
+        miss[rows, c] = np.minimum(np.clip(miss_total - before_c, 0.0, None), full[rows, c])
         return np.clip(full - miss, 0.0, None), miss
 
-    # -- slow phase ---------------------------------------------------------------------------
-    def _slow_table(self, m: LatchModel) -> None:
-        kappa = m.k * m.s_slow / m.sigma_n
+    def cut(self, mu: np.ndarray) -> np.ndarray:
+        """The bin holding the threshold -mu."""
+        return np.clip(np.searchsorted(self.edges, -mu, side="right") - 1, 0, len(self.z) - 1)
+
+
+@lru_cache(maxsize=2)  # a speed search (control/floor.py) varies v_close, not the slow window
+def _slow_phase(kappa: float, n_persist: int, window_ticks: int, rho: float) -> _SlowPhase:
+    return _SlowPhase(_NoiseGrid(rho), kappa, n_persist, window_ticks)
+
+
+class _SlowPhase:
+    """After a first hit with margin u (a grid kappa apart) and noise z0: surv[j, u, z0] =
+    P(no latch in the next j slow ticks), and closing[u] bounding P(the window closes)."""
+
+    def __init__(self, grid: _NoiseGrid, kappa: float, n_persist: int, window_ticks: int):
+        self.grid = grid
         n_u = int(math.ceil((_U_HI - _U_LO) / max(kappa, 1e-9))) + 1
         if n_u > _MAX_SLOW_GRID:
             raise ValueError(
-                f"the AR(1) latch tail needs {n_u} slow-phase margin points (a slow window of "
-                f"{m.s_slow * 1e6:.3g} um a tick against sigma {m.sigma_n:.3g} N); accepted: at "
-                f"most {_MAX_SLOW_GRID} (a faster slow window, or admitted.ar1_rho=0)"
+                f"the AR(1) latch tail needs {n_u} slow-phase margin points (the slow window "
+                f"gains {kappa:.3g} sigma a tick); accepted: at most {_MAX_SLOW_GRID} (a faster "
+                "slow window v_persist_mm_s, or admitted.ar1_rho=0)"
             )
         self.kappa, self.u_grid = kappa, _U_LO + kappa * np.arange(n_u)
-        n_j = n_u + 4 * m.n_persist + 8
-        n_b = len(self.z)
+        n_j = n_u + 4 * n_persist + 8
+        n_b = len(grid.z)
         self.surv = np.zeros((n_j, n_u, n_b), dtype=np.float32)
         self.closing = np.zeros(n_u)
-        if m.n_persist == 1:  # the first hit latches
+        if n_persist == 1:  # the first hit latches
             return
         # the next tick's margin from grid point i is grid point i + 1 (clamped at the top)
         nxt = np.minimum(np.arange(n_u) + 1, n_u - 1)
         mu = self.u_grid[nxt]
-        c = np.clip(np.searchsorted(self.edges, -mu, side="right") - 1, 0, n_b - 1)
+        c = grid.cut(mu)
         above = np.arange(n_b)[None, :] > c[:, None]  # bins wholly above the threshold
         # hit mass into the cut bin from each previous bin: F(upper edge) - F(-mu)
-        up = self.cdf[:, c + 1].T  # (u, i)
-        part = np.clip(up - _cdf((-mu[:, None] - self.rho * self.z[None, :]) / self.s), 0, None)
-        n_state = m.n_persist  # runs 1 .. N-1 and "missed since"
+        low = _cdf((-mu[:, None] - grid.rho * grid.z[None, :]) / grid.s)
+        part = np.clip(grid.cdf[:, c + 1].T - low, 0.0, None)  # (u, previous bin)
+        n_state = n_persist  # runs 1 .. N-1 and "missed since"
         v = np.ones((n_state, n_u, n_b))
         self.surv[0] = 1.0
         idx = np.arange(n_u)
@@ -132,38 +135,46 @@ class AR1Tail:
             hit_val[: n_state - 2] = nv[1 : n_state - 1]
             hit_val[-1] = nv[0]
             d = hit_val - miss_val[None]
-            y = (miss_val[None] + np.where(above[None], d, 0.0)) @ self.T.T
+            y = (miss_val[None] + np.where(above[None], d, 0.0)) @ grid.T.T
             y += part[None] * d[:, idx, c][:, :, None]
             v = np.clip(y, 0.0, 1.0)
             self.surv[j] = v[0]
-        self._closing_bound(m)
+        if window_ticks < n_j:
+            self._closing_bound(window_ticks, n_j)
 
-    def _closing_bound(self, m: LatchModel) -> None:
+    def _closing_bound(self, w: int, n_j: int) -> None:
         """closing[i]: an upper bound on P(the slow window closes before the latch) after a
         first hit at margin grid point i (the module docstring)."""
-        w = m.window_ticks
-        n_u = len(self.u_grid)
-        n_j = self.surv.shape[0]
-        if w >= n_j:
-            return  # it cannot close within the tabulated close
+        grid, n_u = self.grid, len(self.u_grid)
         run = min(w, _RUN_MISSES)
         z0 = np.clip(-self.u_grid, -_Z_SPAN, _Z_SPAN)  # the first hit just at the threshold
         total = np.zeros(n_u)
         for a in range(w, n_j):
             t0 = a - run + 1  # the first of the L misses, t0 >= 1 slow ticks after the hit
-            start = self.u_grid + t0 * self.kappa
-            rows = np.nonzero(start <= _MISS_MARGIN)[0]
+            rows = np.nonzero(self.u_grid + t0 * self.kappa <= _MISS_MARGIN)[0]
             if rows.size == 0:
                 break
             # the law of the noise at tick t0 - 1 given z0 at the hit, then L misses
-            r_p = self.rho ** (t0 - 1)
+            r_p = grid.rho ** (t0 - 1)
             sd_p = math.sqrt(max(1.0 - r_p * r_p, 1e-12))
-            cdf = _cdf((self.edges[None, :] - r_p * z0[rows, None]) / sd_p)
-            q = np.diff(cdf, axis=1)
+            q = np.diff(_cdf((grid.edges[None, :] - r_p * z0[rows, None]) / sd_p), axis=1)
             for t in range(t0, a + 1):
-                _, q = self._split(q, np.minimum(self.u_grid[rows] + t * self.kappa, _U_HI))
+                _, q = grid.split(q, np.minimum(self.u_grid[rows] + t * self.kappa, _U_HI))
             total[rows] += q.sum(1)
         self.closing = np.minimum(total, 1.0)
+
+
+class AR1Tail:
+    """x -> max over contact phases of P(compression at the latch > x), for AR(1) noise with
+    coefficient `rho` (the module docstring)."""
+
+    def __init__(self, m: LatchModel, rho: float):
+        self.m = m
+        kappa = m.k * m.s_slow / m.sigma_n
+        slow = _slow_phase(kappa, m.n_persist, m.window_ticks, rho)
+        self.grid, self.u_grid, self.kappa = slow.grid, slow.u_grid, slow.kappa
+        self.surv, self.closing = slow.surv, slow.closing
+        self._fast_phase(m, m.sigma_n)
 
     # -- fast phase ---------------------------------------------------------------------------
     def _fast_phase(self, m: LatchModel, sig: float) -> None:
@@ -181,43 +192,53 @@ class AR1Tail:
         ph = np.repeat(np.arange(n_phases), len(e0))
         e_rows = np.tile(e0, n_phases)
         w_rows = np.tile(w, n_phases)
-        p = np.tile(np.diff(_cdf(self.edges)), (len(ph), 1))  # stationary, before contact
-        rows, ticks, d_list, u_list, mass = [], [], [], [], []
+        p = np.tile(np.diff(_cdf(self.grid.edges)), (len(ph), 1))  # stationary, before contact
+        rows, d_list, u_list, mass = [], [], [], []
+        dropped = np.zeros(n_phases)  # mass too small to carry: counted as never latching
         for t in range(n_fast):
             d = (phases[ph] + t) * m.s_fast
             mu = (m.k * d + m.offset_n - m.threshold_n - m.level_n - e_rows) / sig
-            hit, p = self._split(p, mu)
+            hit, p = self.grid.split(p, mu)
             keep = hit.sum(1) * w_rows > 1e-16
+            dropped += np.bincount(ph[~keep], hit[~keep].sum(1) * w_rows[~keep], n_phases)
             rows.append(ph[keep])
             d_list.append(d[keep])
             u_list.append(mu[keep])
             mass.append(hit[keep] * w_rows[keep, None])
-            ticks.append(np.full(keep.sum(), t))
             if p.sum(1).max() < 1e-15:
                 break
         self.n_phases = n_phases
-        self.unhit = np.bincount(ph, p.sum(1) * w_rows, minlength=n_phases)
-        self.phase = np.concatenate(rows)
-        self.d = np.concatenate(d_list)
-        self.mass = np.concatenate(mass)  # (entries, noise bins)
+        mass = np.concatenate(mass)  # (first hits, noise bins)
         u = np.concatenate(u_list)
         pos = (np.clip(u, _U_LO, self.u_grid[-1]) - _U_LO) / self.kappa
-        self.iu = np.minimum(np.floor(pos).astype(int), len(self.u_grid) - 2)
-        self.fu = pos - self.iu
-        self.below = u < _U_LO  # a first hit this far below the threshold: never latches
-        self.close = (1 - self.fu) * self.closing[self.iu] + self.fu * self.closing[self.iu + 1]
+        iu = np.minimum(np.floor(pos).astype(int), len(self.u_grid) - 2)
+        fu = pos - iu
+        close = (1 - fu) * self.closing[iu] + fu * self.closing[iu + 1]
+        # flat (first hit, noise bin) pairs that carry mass, for the tail's gathers
+        entry, b = np.nonzero(mass > 1e-18)
+        dropped += np.bincount(np.concatenate(rows), mass.sum(1), n_phases)
+        dropped -= np.bincount(np.concatenate(rows)[entry], mass[entry, b], n_phases)
+        self.unhit = np.bincount(ph, p.sum(1) * w_rows, minlength=n_phases) + np.maximum(
+            dropped, 0.0
+        )
+        self.phase = np.concatenate(rows)[entry]
+        self.d = np.concatenate(d_list)[entry]
+        self.pmass = mass[entry, b]
+        self.fu, self.close = fu[entry], close[entry]
+        self.below = (u < _U_LO)[entry]  # a first hit this far below the threshold: never latches
+        n_b = self.surv.shape[2]
+        self.flat = self.surv.reshape(-1)
+        self.stride = self.surv.shape[1] * n_b  # one slow tick in the flat table
+        self.base = iu[entry] * n_b + b
+        self.next_u = n_b
 
     def __call__(self, x: float) -> float:
         ticks = np.floor(np.minimum((x - self.d) / self.m.s_slow, 2.0**62)).astype(np.int64)
-        j = np.clip(ticks, 0, self.surv.shape[0] - 1)
-        lo = self.surv[j, self.iu]
-        hi = self.surv[j, self.iu + 1]
-        v = (1.0 - self.fu)[:, None] * lo + self.fu[:, None] * hi
-        v = np.minimum(1.0, v + self.close[:, None])
-        v[ticks < 0] = 1.0
-        v[self.below] = 1.0
-        per_entry = np.einsum("eb,eb->e", self.mass, v)
-        per_phase = np.bincount(self.phase, per_entry, minlength=self.n_phases)
+        at = np.clip(ticks, 0, self.surv.shape[0] - 1) * self.stride + self.base
+        lo, hi = self.flat[at], self.flat[at + self.next_u]
+        v = np.minimum(1.0, lo + self.fu * (hi - lo) + self.close)
+        v[(ticks < 0) | self.below] = 1.0
+        per_phase = np.bincount(self.phase, self.pmass * v, minlength=self.n_phases)
         return float(min(1.0, (per_phase + self.unhit).max()))
 
 
