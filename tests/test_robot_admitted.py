@@ -62,7 +62,10 @@ def test_the_certify_config_of_the_robot_is_its_default_at_the_binding_corner():
     controller with the declared 40 +- 1 mm as the exact 39 mm its floor binds at."""
     got = parse_args(["--config_path=configs/certify/robot_servo.yaml"]).control
     want = dataclasses.replace(
-        hardware_control_defaults(), diameter_mm=39.0, diameter_tolerance_mm=0.0, min_diameter_mm=39.0
+        hardware_control_defaults(),
+        diameter_mm=39.0,
+        diameter_tolerance_mm=0.0,
+        min_diameter_mm=39.0,
     )
     assert got == want
     assert got.build().floor == pytest.approx(hardware_control_defaults().build().floor)
