@@ -27,12 +27,15 @@ robot:
     closed_pos: 0.0             # gripper.pos with the jaws touching
     rad_per_unit: null          # from the calibration's encoder range
     gap_mm_per_rad: 69.0
-  # The sensor's numbers (alpha, threshold, noise sigma, offsets, effort sign) come from your
-  # calibration file, else from the robot's Feetech defaults (threshold 20 load units, sigma 4,
-  # alpha 25 units / 0.75 N, a 10 % jaw-slope allowance, one goal tick, baseline at rest):
+  # The sensor's numbers (alpha, threshold, noise sigma, offsets, effort sign) and the servo
+  # model the certificate admits come from your calibration file, else from the robot's
+  # Feetech defaults (threshold 20 load units, sigma 4, alpha 25 units / 0.75 N, a 10 %
+  # jaw-slope allowance, one goal tick, a 40-sample baseline at rest, a real servo's drift,
+  # delay, lag and correlation: docs/hardware.md step 5):
   # effort_calibration: outputs/calibration/so101_dsgrasp_my_follower.yaml
   control:
-    epsilon_pct: 2.0            # certified floor 1.79 % with the defaults (docs/hardware.md)
+    epsilon_pct: 3.0            # certified floor 2.85 % with the defaults (docs/hardware.md)
+    second_look_ticks: 50       # re-grant once from 50 readings at the still jaw
     diameter_mm: 40.0
     k_min_n_per_m: 2000.0
     f_th_effort: 25.0           # fixed_high: 25 load units above contact
