@@ -52,7 +52,7 @@ def saturated(t: int, effort: float, plant: ServoPlant, c: ControllerConfig) -> 
 
 def zero_every_third(t: int, effort: float, plant, c) -> float:
     """Reads 0 every 3rd tick after the warm-up: no persistence run ever completes."""
-    return 0.0 if t > 12 and t % 3 == 2 else effort
+    return 0.0 if t > c.detector.n_warm + 2 and t % 3 == 2 else effort
 
 
 def live(t: int, effort: float, plant, c) -> float:
