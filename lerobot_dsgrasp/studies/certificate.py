@@ -105,10 +105,8 @@ def simulate(base: ControllerConfig, run: Run) -> Outcome:
     sigma = cfg.detector.noise_sigma
     rng = np.random.default_rng([run.seed, 11])
     step = cfg.v_close_mm_s * 1e-3 * DT
-    # far enough out for a warm-up while closing, and outside the net (a wide one on the
-    # hardware defaults, the jaw map's slope allowance: inside it the close starts in contact)
-    gap0 = run.diameter_m + run.clearance_m
-    gap0 += max((cfg.detector.n_warm + 6) * step, cfg.net_tolerance_m + 6 * step)
+    warm = (cfg.detector.n_warm + 6) * step  # a warm-up closing; outside a wide net (hardware)
+    gap0 = run.diameter_m + run.clearance_m + max(warm, cfg.net_tolerance_m + 6 * step)
     gap0 += rng.random() * step
     plant = HookeanPlant(
         k=run.k,
