@@ -44,7 +44,7 @@ def test_each_admitted_size_moves_its_own_part_by_its_physics():
     assert ar.baseline_noise == pytest.approx(
         base.baseline_noise * np.sqrt(ar1_mean_factor(10, 0.5)), rel=0.02
     )
-    assert ar.latch_noise > base.latch_noise  # the dependence-free tail is wider
+    assert ar.latch_noise > base.latch_noise  # correlated misses: late latches likelier
     wide = corner(AdmittedModel(sigma_samples=160)).build().floor_parts()
     assert wide.latch_noise > base.latch_noise and wide.baseline_noise > base.baseline_noise
     servo = corner(AdmittedModel.servo()).build().floor

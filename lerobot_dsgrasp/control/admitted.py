@@ -17,8 +17,8 @@ sensor and servo inside this model, each departure at up to its stated size:
   jaw travels up to (v_close - v_slow) tau more than the goal after the first crossing;
 - the noise is AR(1) with a coefficient up to `ar1_rho` (the same marginal sigma): the warm-up
   mean's and every window mean's variance grows by the factor `mean_variance_factor`, and
-  the latch chain, no longer Markov in its run counter alone, is bounded without independence
-  (control/certificate.py, `_CorrelatedTail`);
+  the latch chain, Markov in (run counter, the previous tick's noise), is computed on a grid
+  of that noise (control/correlated.py), the worst of rho = 0 and rho_max;
 - sigma is the calibrated one raised to its upper confidence bound from the calibration's
   `sigma_samples` (at `sigma_confidence`); None: sigma is exact (a simulated sensor).
 
