@@ -245,8 +245,10 @@ def test_plan_recommends_and_writes_a_robot_config(tmp_path, capsys):
         "--diameter_mm=[30, 50]",
         "--sigma=4",
         "--effort_preset=feetech",
-        "--damage_strain_pct=4",
-        "--epsilon_max_pct=4",
+        # the real robot admits a real servo by default: its floor at k_min 1500, D 30 - 1 mm
+        # is 4.29 % at 3 mm/s (docs/method.md section 1)
+        "--damage_strain_pct=6",
+        "--epsilon_max_pct=6",
         "--v_close_mm_s=[3, 4]",
         "--n_trials=24",
         "--workers=2",
@@ -259,7 +261,7 @@ def test_plan_recommends_and_writes_a_robot_config(tmp_path, capsys):
     control = written["robot"]["control"]
     assert written["robot"]["type"] == "so101_dsgrasp"
     assert control["k_min_n_per_m"] == 1500 and control["min_diameter_mm"] == 30
-    assert control["epsilon_pct"] <= 4.0  # never above the declared damage strain
+    assert control["epsilon_pct"] <= 6.0  # never above the declared damage strain
     # the robot's own controller takes it: epsilon at or above its certified floor
     hw = hardware_control_defaults()
     detector = dataclasses.replace(hw.detector, **control.pop("detector"))

@@ -23,10 +23,10 @@ worst). The baseline error is independent of the ticks' noise in this model; for
 they correlate positively (the warm-up's noise persists), which lifts the readings of the
 closes whose baseline read high, the late ones, so leaving it out is the safe side.
 
-`worst_ar1_tail` takes the worst over a grid of rho in [0, rho_max] (docs/method.md section 1
-says why the grid suffices). At rho = 0 the transition does not depend on the previous noise
-and the tail is the iid chain's (tests/test_control_admitted.py checks it against
-certificate._LatchTail).
+The floor takes the worst of rho = 0 (the iid chain) and rho_max (`ar1_tails`; the quantile
+is increasing in rho: docs/method.md section 1). At rho = 0 the transition does not depend on
+the previous noise and the tail is the iid chain's (tests/test_control_ar1.py checks it
+against certificate._LatchTail).
 """
 
 from __future__ import annotations
