@@ -305,6 +305,10 @@ def parser_for(path: Path):
     keys = set(yaml.safe_load(path.read_text()))
     if path.parent.name == "sweep":
         return (lambda argv: cli_sweep.parse_args(argv)[0]), SweepConfig
+    if path.parent.name == "certify":
+        from lerobot_dsgrasp.cli import certify as cli_certify
+
+        return cli_certify.parse_args, cli_certify.CertifyConfig
     if "protocol" in keys:
         return cli_trial.parse_args, cli_trial.TrialCLIConfig
     if "reference" in keys:

@@ -338,7 +338,7 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
             "--config_path=configs/trial/hardware.yaml",
             f"--robot.calibration_dir={tmp_path}",
             "--robot.port=/dev/fake",
-            "--protocol.methods=[strain@2.0, fixed_high]",
+            "--protocol.methods=[strain@3.0, fixed_high]",
             "--protocol.objects=[medium]",
             "--protocol.seeds=[0]",
             "--protocol.pace=false",
@@ -362,16 +362,17 @@ def test_hardware_robot_on_a_fake_bus_runs_the_protocol_with_prompts(tmp_path):
     op = ConsoleOperator(ask=lambda p: next(answers), say=lambda s: None)
     out = run_session(cfg.protocol, tmp_path / "hw.csv", make_robot, op, say=lambda s: None)
     by = {r["method"]: r for r in out.rows}
-    assert [int(by[m]["damage_score"]) for m in ("strain@2.0", "fixed_high")] == [1, 0]
+    assert [int(by[m]["damage_score"]) for m in ("strain@3.0", "fixed_high")] == [1, 0]
     for r in out.rows:
         assert r["score_source"] == "operator" and r["timeout"] == "False"
         assert r["success"] == "True" and float(r["top_min_effort"]) > 10.0  # load units
-    # the budget law at eps = 2 % holds within eps * k_min * D * alpha = 53 load units above
-    # the baseline. The fake servo lags its goal by 70 % of the squeeze (position error under
-    # load), and the budget counts from where the jaw is, so the goal is pulled back to it at
-    # the latch and the grip settles below the contact threshold: still holding.
-    grip = float(by["strain@2.0"]["grip_effort"])
-    assert 5.0 < grip <= 0.02 * 2000 * 0.04 * 25 / 0.75 + 1.0
+    # the budget law at eps = 3 % (above the 2.78 % floor of the real servo the robot admits by
+    # default) holds within eps * k_min * D * alpha = 80 load units above the baseline. The
+    # fake servo lags its goal by 70 % of the squeeze (position error under load), and the
+    # budget counts from where the jaw is, so the goal is pulled back to it at the latch and
+    # the grip settles below the contact threshold: still holding.
+    grip = float(by["strain@3.0"]["grip_effort"])
+    assert 5.0 < grip <= 0.03 * 2000 * 0.04 * 25 / 0.75 + 1.0
     assert all(f.gripper_goals for f in fakes)
 
 

@@ -14,7 +14,8 @@ robot:
   # N is one too): a calibration file fills every field still at its default, and a changed
   # value here wins over the file.
   control:                      # Feetech Present_Load units (paper 4.2)
-    epsilon_pct: 2.0            # the base must pass the floor check; methods set their own
+    epsilon_pct: 3.0            # the base must pass the floor check (2.78 % under the real
+                                # servo the robot admits by default); methods set their own
     diameter_mm: 40.0           # the TPU cubes
     k_min_n_per_m: 2000.0
     k_max_n_per_m: 10000.0
