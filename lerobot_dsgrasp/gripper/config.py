@@ -37,7 +37,7 @@ def hardware_control_defaults() -> ControllerConfig:
     of 40 samples at rest before motion (0.8 s at the 50 Hz loop, 0.6 s more than 10 would
     take): under AR(1) a 10-sample baseline's error is 1.6x an iid one's. Its certified floor
     at k_min = 2000 N/m, D = 40 - 1 mm, v_close 4 mm/s, the slow window 0.2 mm/s, the jaw
-    map's 10 % slope allowance and one goal tick is 2.85 % (the ideal sensor's 1.83 %), so
+    map's 10 % slope allowance and one goal tick is 2.85 % (1.78 % on the ideal sensor), so
     epsilon is 3 %, the smallest round value above it: 2 % is out of reach under this model
     (the threshold, the drift, the goal tick and the baseline alone are 1.70 %). The second
     look (50 readings at the still jaw) holds the grip nearer epsilon. Measure your own
