@@ -250,7 +250,7 @@ def test_plan_recommends_and_writes_a_robot_config(tmp_path, capsys):
         "--damage_strain_pct=6",
         "--epsilon_max_pct=6",
         "--v_close_mm_s=[3, 4]",
-        "--n_trials=24",
+        "--n_trials=60",  # cells between that floor and 6 % need their 3 trials each
         "--workers=2",
         f"--output_dir={out}",
     ]
