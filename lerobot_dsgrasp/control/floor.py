@@ -117,6 +117,7 @@ def check_floor(
 
 
 MIN_SUGGESTED_SPEED_M_S = 0.05e-3  # the slowest slow window a floor refusal suggests
+SPEED_FLOOR_SLACK = 1e-4  # strain: how far below epsilon a suggested speed's floor may sit
 
 
 def speeds_for_floor(
@@ -125,7 +126,7 @@ def speeds_for_floor(
     """(v_close, v_slow) in m/s whose certified floor at D is epsilon, or None if none is.
 
     First with the slow window's speed kept and only v_close lowered (down to it); if that is
-    not enough, both lowered together. Bisection on the exact floor (each step one DP).
+    not enough, both lowered together. Regula falsi on the exact floor (each step one DP).
     """
     m = certificate.model
     scale = m.s_fast / m.s_slow if m.s_slow > 0 else 1.0
@@ -135,24 +136,31 @@ def speeds_for_floor(
     if static / (m.k * diameter_m) > epsilon:
         return None
 
+    seen: dict[tuple[float, float], float] = {}
+
     def floor_at(s_fast: float, s_slow: float) -> float:
-        # The slow window's quiet spell is ticks of slow travel (ControllerConfig.
-        # slow_window_ticks): a slower window waits proportionally longer.
-        window = max(m.window_ticks, int(math.ceil(m.window_ticks * m.s_slow / s_slow)))
-        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow, window_ticks=window)
-        return dataclasses.replace(certificate, model=model).parts(diameter_m).total
+        # each point is one DP, seconds under a correlated admitted model: none twice
+        if (s_fast, s_slow) not in seen:
+            # The slow window's quiet spell is ticks of slow travel (ControllerConfig.
+            # slow_window_ticks): a slower window waits proportionally longer.
+            window = max(m.window_ticks, int(math.ceil(m.window_ticks * m.s_slow / s_slow)))
+            model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow, window_ticks=window)
+            cert = dataclasses.replace(certificate, model=model)
+            seen[s_fast, s_slow] = cert.parts(diameter_m).total
+        return seen[s_fast, s_slow]
 
     per = m.travel_scale * control_period_s  # commanded speed (m/s) -> true travel per tick
 
-    def solve(make, lo: float = 0.05) -> float | None:
-        """The t in [lo, 1] where the floor (increasing in t) meets epsilon: regula falsi
+    def solve(make, lo: float = 0.05, hi: float = 1.0) -> float | None:
+        """The t in [lo, hi] where the floor (increasing in t) meets epsilon: regula falsi
         (Illinois), since the floor is nearly linear in the speed; a few DPs suffice."""
-        hi = 1.0  # at most 20x slower: beyond that the answer is "none"
         f_lo, f_hi = floor_at(*make(lo)) - epsilon, floor_at(*make(hi)) - epsilon
         if f_lo > 0.0:
             return None
         if f_hi <= 0.0:
             return hi
+        if f_lo >= -SPEED_FLOOR_SLACK:
+            return lo
         side = 0
         for _ in range(8):
             t = hi - f_hi * (hi - lo) / (f_hi - f_lo)
@@ -167,13 +175,26 @@ def speeds_for_floor(
                 if side == -1:
                     f_hi *= 0.5
                 side = -1
-            if hi - lo < 1e-3:
+            # a speed whose floor is within SPEED_FLOOR_SLACK below epsilon is the answer: a
+            # closer one is not worth another DP (a user rounds the suggestion anyway)
+            if hi - lo < 1e-3 or -SPEED_FLOOR_SLACK <= f_lo <= 0.0:
                 break
         return lo
 
-    if floor_at(m.s_slow, m.s_slow) <= epsilon:
-        f = solve(lambda t: (m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow))
-        s_fast, s_slow = m.s_slow + f * (m.s_fast - m.s_slow), m.s_slow
+    def along(t: float) -> tuple[float, float]:  # v_close lowered toward the slow window's
+        return m.s_slow + t * (m.s_fast - m.s_slow), m.s_slow
+
+    # Down from the current speed by halves before trying the slowest close: each point is a
+    # cheaper DP than that one (which tabulates the most fast ticks), and the first whose floor
+    # is below epsilon brackets the answer with the point above it.
+    hi, f = 1.0, None
+    for t in (0.5, 0.25, 0.125, 0.0625, 0.0):
+        if floor_at(*along(t)) <= epsilon:
+            f = solve(along, t, hi)
+            break
+        hi = t
+    if f is not None:
+        s_fast, s_slow = along(f)
     else:
         # A slow window below MIN_SUGGESTED_SPEED takes minutes to close 5 mm (no use as
         # advice), and its DP grows as 1 / speed: the search stops there.
