@@ -34,6 +34,20 @@ from typing import Any
 
 logger = logging.getLogger(__name__)
 
+# The admitted sensor and servo model (control/admitted.py) as dsgrasp-calibrate-noise
+# measures it (hardware/noise_model.py); the confidence of sigma's bound is the config's.
+ADMITTED_FIELDS = tuple(
+    f"control.admitted.{name}"
+    for name in (
+        "drift_sigmas",
+        "delay_ticks",
+        "servo_lag_ms",
+        "ar1_rho",
+        "sigma_samples",
+        "quantum",
+    )
+)
+
 # The fields a calibration may set, by their path in a dsgrasp robot config.
 CALIBRATED = (
     "effort_sign",
@@ -47,14 +61,7 @@ CALIBRATED = (
     "control.detector.effort_quantum",
     "control.detector.n_warm",
     "control.detector.n_persist",
-    # the admitted sensor and servo model (control/admitted.py) as dsgrasp-calibrate-noise
-    # measured it (hardware/noise_model.py)
-    "control.admitted.drift_sigmas",
-    "control.admitted.delay_ticks",
-    "control.admitted.servo_lag_ms",
-    "control.admitted.ar1_rho",
-    "control.admitted.sigma_samples",
-    "control.admitted.quantum",
+    *ADMITTED_FIELDS,
 )
 
 

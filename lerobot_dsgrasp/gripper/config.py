@@ -17,6 +17,7 @@ from lerobot_dsgrasp.control.validation import (
     require_int_in_range,
 )
 from lerobot_dsgrasp.gripper.calibration import (
+    ADMITTED_FIELDS,
     EffortCalibration,
     load_effort_calibration,
     resolve_sensor_fields,
@@ -82,12 +83,7 @@ SENSOR_FIELDS = (
     "control.detector.n_warm",
     # the admitted model: the robot's default (the real servo) counts as unset, so what
     # dsgrasp-calibrate-noise measured of this arm replaces it (gripper/calibration.py)
-    "control.admitted.drift_sigmas",
-    "control.admitted.delay_ticks",
-    "control.admitted.servo_lag_ms",
-    "control.admitted.ar1_rho",
-    "control.admitted.sigma_samples",
-    "control.admitted.quantum",
+    *ADMITTED_FIELDS,
 )
 
 
