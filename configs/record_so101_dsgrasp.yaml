@@ -37,6 +37,10 @@ robot:
     epsilon_pct: 3.0            # certified floor 2.85 % with the defaults (docs/hardware.md)
     second_look_ticks: 50       # re-grant once from 50 readings at the still jaw
     diameter_mm: 40.0
+    diameter_tolerance_mm: 1.0  # a size measured by hand (the floor and net cover 39-41 mm)
+    goal_resolution_mm: 0.11    # one raw STS3215 tick at the jaw (the cue's gain is per tick)
+    tracking:
+      gain_per_tick: 4.0        # the STS3215's P loop at LeRobot's P = 16: the hidden-contact cue
     k_min_n_per_m: 2000.0
     f_th_effort: 25.0           # fixed_high: 25 load units above contact
     v_close_mm_s: 4.0           # to the first threshold crossing ...

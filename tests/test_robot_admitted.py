@@ -57,6 +57,25 @@ def test_a_calibration_files_measured_model_replaces_the_servo_default(tmp_path)
     assert cfg.control.admitted.ar1_rho == 0.1
 
 
+@pytest.mark.parametrize(
+    "field, explicit, measured",
+    [("ar1_rho", 0.3, 0.7), ("drift_sigmas", 1.0, 3.0), ("sigma_samples", 4000, 300)],
+)
+def test_an_explicit_model_narrower_than_the_calibration_is_refused(
+    tmp_path, field, explicit, measured
+):
+    # the file measured more than the config declares: keeping the declared value would
+    # certify this arm for less than it showed, so the config says which bound it needs
+    path = tmp_path / "cal.yaml"
+    write_calibration(path, {field: measured})
+    narrow = AdmittedModel.servo(quantum=1.0, **{field: explicit})
+    control = dataclasses.replace(hardware_control_defaults(), admitted=narrow, epsilon_pct=6.0)
+    with pytest.raises(ValueError, match=f"control.admitted.{field}={explicit!r} is invalid") as e:
+        SO101DsgraspConfig(port="/dev/fake", effort_calibration=str(path), control=control)
+    sign = "<=" if field == "sigma_samples" else ">="
+    assert f"expected control.admitted.{field} {sign} {measured!r}" in str(e.value)
+
+
 def test_the_certify_config_of_the_robot_is_its_default_at_the_binding_corner():
     """configs/certify/robot_servo.yaml (docs/results.md's robot rows) is the robot's default
     controller with the declared 40 +- 1 mm as the exact 39 mm its floor binds at."""
@@ -69,3 +88,22 @@ def test_the_certify_config_of_the_robot_is_its_default_at_the_binding_corner():
     )
     assert got == want
     assert got.build().floor == pytest.approx(hardware_control_defaults().build().floor)
+
+
+def test_a_yaml_control_block_keeps_the_robots_own_choices(tmp_path, caplog):
+    # a `control:` block decodes from ControllerConfig's class defaults; the real arm's
+    # tolerance and second look must survive one that does not name them, and a block that
+    # leaves the tracking cue out (null is also how one turns it off) is warned about
+    import draccus
+
+    path = tmp_path / "robot.yaml"
+    path.write_text("port: /dev/fake\ncontrol:\n  epsilon_pct: 3.5\n")
+    with caplog.at_level("WARNING"):
+        cfg = draccus.parse(SO101DsgraspConfig, config_path=str(path), args=[])
+    defaults = hardware_control_defaults()
+    assert cfg.control.epsilon_pct == 3.5
+    assert cfg.control.diameter_tolerance_mm == defaults.diameter_tolerance_mm == 1.0
+    assert cfg.control.second_look_ticks == defaults.second_look_ticks > 0
+    assert cfg.control.tracking.gain_per_tick is None
+    assert "hidden-contact cue is off" in caplog.text
+    assert "gain_per_tick: 4" in caplog.text

@@ -140,6 +140,13 @@ def resolve_sensor_fields(
                 setattr(owner, name, values[key])
                 taken.append(f"{key}={values[key]!r}")
             elif current != values[key]:
+                if key in ADMITTED_FIELDS and _admits_less(name, current, values[key]):
+                    raise ValueError(
+                        f"{key}={current!r} is invalid with effort_calibration={cal.path!r}: "
+                        f"the arm measured {values[key]!r}, and the certificate must admit at "
+                        f"least what was measured; expected {_at_least(name, values[key])} (or "
+                        "leave the field out)"
+                    )
                 kept.append(f"{key}={current!r} (calibration: {values[key]!r})")
         elif current in unset and current != sensor_defaults[key]:
             setattr(owner, name, sensor_defaults[key])
@@ -156,6 +163,21 @@ def resolve_sensor_fields(
 
 
 _MISSING = object()
+
+
+def _admits_less(name: str, explicit: Any, measured: Any) -> bool:
+    """Does an explicit admitted-model value cover less than the calibration measured? More
+    drift, delay, lag, correlation or quantum admits more; for sigma_samples fewer samples
+    do (a wider bound on sigma), and None (sigma exact) admits the least."""
+    if name == "sigma_samples":
+        return measured is not None and (explicit is None or explicit > measured)
+    return explicit < measured
+
+
+def _at_least(name: str, measured: Any) -> str:
+    if name == "sigma_samples":
+        return f"control.admitted.sigma_samples <= {measured!r}"
+    return f"control.admitted.{name} >= {measured!r}"
 
 
 def check_units(cal: EffortCalibration, units: str, field: str, value: str) -> None:

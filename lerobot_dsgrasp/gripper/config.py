@@ -81,6 +81,12 @@ SENSOR_FIELDS = (
     "control.detector.noise_sigma",
     "control.detector.effort_quantum",
     "control.detector.n_warm",
+    # the robot's own choices for a real arm (a hand-measured size, the second look): a YAML
+    # `control:` block starts from the class defaults and would drop them silently. (Not
+    # the tracking gain: its class default, None, is also how a user turns the cue off; the
+    # robot warns when it is off, robots/so101_dsgrasp.)
+    "control.diameter_tolerance_mm",
+    "control.second_look_ticks",
     # the admitted model: the robot's default (the real servo) counts as unset, so what
     # dsgrasp-calibrate-noise measured of this arm replaces it (gripper/calibration.py)
     *ADMITTED_FIELDS,

@@ -9,6 +9,7 @@ file `lerobot-calibrate --robot.type=so101_follower --robot.id=<id>` wrote, by d
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,8 @@ from lerobot_dsgrasp.gripper.config import (
 from lerobot_dsgrasp.gripper.jaw import JawGeometry
 
 # What LeRobot's SOFollower.configure() hard-codes for the gripper.
+logger = logging.getLogger(__name__)
+
 LEROBOT_MAX_TORQUE_LIMIT = 500
 LEROBOT_PROTECTION_CURRENT = 250
 LEROBOT_OVERLOAD_TORQUE = 25
@@ -108,6 +111,14 @@ class SO101DsgraspConfig(RobotConfig, SOFollowerConfig, DsgraspGripperConfig):
                 f"control.tracking.gain_per_tick={gain!r} is invalid with position_p_coefficient="
                 f"{self.position_p_coefficient}: the STS3215's duty is P / 4 load units per raw "
                 f"tick of error; expected {self.position_p_coefficient / 4:g} (or null: no cue)"
+            )
+        if gain is None and self.controller == "strain":
+            # a YAML `control:` block that leaves `tracking` out turns the cue off too
+            logger.warning(
+                "control.tracking.gain_per_tick is null: the hidden-contact cue is off, so a "
+                "reading that hides a contact squeezes to the net (docs/method.md section 3); "
+                "set control.tracking.gain_per_tick: %g to keep it",
+                self.position_p_coefficient / 4,
             )
         # every retry is one more bus round trip inside the same 20 ms control tick
         require_int_in_range("num_read_retries", self.num_read_retries, 0, MAX_READ_RETRIES)
