@@ -2,9 +2,11 @@
 
 With iid noise the detector is a Markov chain in its run counter (control/certificate.py).
 With AR(1) noise, n_t = rho n_(t-1) + sqrt(1 - rho^2) w_t, it is one in (run counter, the
-previous tick's noise): the tail is computed exactly on a grid of that noise (`_Z_STEP`
-sigma wide bins over +-_Z_SPAN, each bin's mass carried at its midpoint; the hit at each tick
-is split at the threshold exactly from the bin's point), the same way in both phases:
+previous tick's noise): the tail is computed on a grid of that noise (`_Z_STEP` sigma wide
+bins over +-_Z_SPAN, each bin's mass carried at its midpoint; the hit at each tick is split at
+the threshold exactly from the bin's point), the same way in both phases. The midpoint rule is
+not one-sided; against grids 2 and 4 times finer it over-states the tail at the floor's risk
+by 1-3 % (rho 0.5, 0.8 and the robot's defaults: the review of issue 19's second round):
 
 - fast phase, per (contact phase, baseline error): from the noise's stationary law, each
   tick splits the noise grid into the mass that hits (the first hit, at that tick, carrying
@@ -23,8 +25,9 @@ worst). The baseline error is independent of the ticks' noise in this model; for
 they correlate positively (the warm-up's noise persists), which lifts the readings of the
 closes whose baseline read high, the late ones, so leaving it out is the safe side.
 
-The floor takes the worst of rho = 0 (the iid chain) and rho_max (`ar1_tails`; the quantile
-is increasing in rho: docs/method.md section 1). At rho = 0 the transition does not depend on
+The floor takes the worst of rho = 0 (the iid chain) and rho_max (`ar1_tails`): the quantile
+is non-decreasing in rho in every setting measured (docs/method.md section 1), an observation,
+not a theorem. At rho = 0 the transition does not depend on
 the previous noise and the tail is the iid chain's (tests/test_control_ar1.py checks it
 against certificate._LatchTail).
 """
