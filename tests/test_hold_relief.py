@@ -24,12 +24,24 @@ def _relief(**kw) -> HoldRelief:
     return HoldRelief(ReliefConfig(**{**cfg, **kw}))
 
 
-def _feed(relief, values, goal, cap=1.0):
+def _feed(relief, values, goal, cap=1.0, **kw):
     out = []
     for r in values:
-        goal = relief.step(r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap)
+        goal = relief.step(
+            r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap, **kw
+        )
         out.append(goal)
     return out
+
+
+HOLD_R = 0.010  # the commit window's reading: the jaw's own squeeze, below epsilon
+
+
+def _committed(relief, goal=0.039, r=HOLD_R, **kw):
+    """The first N held estimates (the commit window, whose reading bounds the stiffness):
+    no act on them."""
+    assert _feed(relief, [r] * relief.cfg.window_ticks, goal, **kw) == [goal] * 3
+    return relief
 
 
 def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
@@ -38,8 +50,11 @@ def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
     # z sqrt(sigma^2 / m + se^2) / (alpha k_min D): about 0.6 % for one estimate, 0.4 % for 3
     assert 0.002 < m3 < m2 < m1 < 0.008 and relief.margin(K_MIN, D) == m3
     goal = 0.039
+    _committed(relief)
     assert _feed(relief, [EPS + 0.9 * m3] * 20, goal) == [goal] * 20 and relief.events == 0
     relief.reset()
+    _committed(relief)
+    assert relief.k_lo == K_MIN  # a commit reading below epsilon says nothing stiffer
     r = EPS + 0.5 * (m2 + m3)  # clears the margin of three estimates, not of one or two
     goals = _feed(relief, [r] * 3, goal)
     # opened by D (mean + 2 z sigma_3 - epsilon) on the third sample, once
@@ -51,7 +66,7 @@ def test_one_estimate_far_above_epsilon_acts_at_once_when_short_runs_are_tested(
     # relief_min_window_ticks = 1 tests every run of the last m = 1..N estimates: a load that
     # one estimate already shows with confidence opens the jaw on that tick, by that
     # estimate's own bound; the default tests the mean of N alone and waits for it
-    short, default = _relief(min_window_ticks=1), _relief()
+    short, default = _committed(_relief(min_window_ticks=1)), _committed(_relief())
     m1 = short.margin(K_MIN, D, 1)
     r = EPS + 1.2 * m1
     goals = _feed(short, [r], 0.039)
@@ -90,7 +105,7 @@ def test_the_margin_takes_the_admitted_models_sigma_bound_and_ar1():
 
 
 def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
-    relief = _relief()
+    relief = _committed(_relief(), cap=0.0392)
     goal, cap = 0.039, 0.0392
     goals = _feed(relief, [0.20] * 12, goal, cap)  # a huge reading: every act hits the cap
     assert max(goals) == cap and min(goals) >= goal
@@ -100,7 +115,7 @@ def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
 
 
 def test_a_slope_error_opens_more_and_closes_back_less():
-    plain, sloped = _relief(), _relief(slope_error=0.1)
+    plain, sloped = _committed(_relief()), _committed(_relief(slope_error=0.1))
     a = _feed(plain, [0.03] * 3, 0.039)[-1] - 0.039
     b = _feed(sloped, [0.03] * 3, 0.039)[-1] - 0.039
     assert b == pytest.approx(a / 0.9)

@@ -109,6 +109,7 @@ class HoldRelief:
         self._n = 0  # estimates since the grasp's first held tick or the last act
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
+        self.k_lo: float | None = None  # the stiffness bound from the commit window (N/m)
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
@@ -129,14 +130,29 @@ class HoldRelief:
         diameter_m: float,
         goal_gap: float,
         cap_gap: float,
+        strain_bound: float | None = None,
+        k_close: float | None = None,
+        k_max: float | None = None,
     ) -> float:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
-        Never wider than cap_gap."""
+        Never wider than cap_gap. `strain_bound`: the certificate's bound on the true strain
+        at the hold's jaw (None: epsilon) and `k_close` the close's own stiffness bound
+        (control/close_stiffness.py; None: none), both read once, when the commit window is
+        full; `k_max`: the stiffest admitted object (None: no cap on the stiffness bound)."""
         cfg = self.cfg
         n = cfg.window_ticks
         self._window[self._n % n] = r_hat
         self._n += 1
+        if self.k_lo is None:
+            if self._n < n:
+                return goal_gap  # the commit window: the jaw's own squeeze, still filling
+            bound = epsilon if strain_bound is None else strain_bound
+            self.k_lo = stiffness_lower_bound(
+                self._last_mean(n) - self.margin(k, diameter_m), bound, k, k_max, k_close
+            )
+        # from here on in the bound's units: r_hat k / k_lo >= the true strain (k >= k_lo)
+        scale, k = k / self.k_lo, self.k_lo
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
         target = goal_gap
@@ -145,7 +161,7 @@ class HoldRelief:
             # shortest tested to N; N alone by default) whose lower bound clears epsilon: a
             # short run acts on a large excess, a mean of N on a small one
             for m in range(min(n, self._n), cfg.shortest - 1, -1):
-                mean, z_sigma = self._last_mean(m), self.margin(k, diameter_m, m)
+                mean, z_sigma = scale * self._last_mean(m), self.margin(k, diameter_m, m)
                 if mean - z_sigma > epsilon:
                     # the true excess is <= UCB - epsilon; the act opens a margin more, so
                     # that the reading's upper bound lands a margin below epsilon (a
@@ -158,7 +174,7 @@ class HoldRelief:
                         self.hold_goal = goal_gap
                     break
         if target == goal_gap and self.hold_goal is not None and self._n >= n:
-            mean, z_sigma = self._last_mean(n), self.margin(k, diameter_m)
+            mean, z_sigma = scale * self._last_mean(n), self.margin(k, diameter_m)
             if mean + z_sigma < epsilon:
                 # the load eased: close back by what the room below epsilon allows (a jaw
                 # that travels 1 + e of what is measured), never past the hold's own goal
@@ -175,3 +191,25 @@ class HoldRelief:
         if self.hold_goal is None or goal_gap is None:
             return 0.0
         return max(0.0, goal_gap - self.hold_goal)
+
+
+def stiffness_lower_bound(
+    r_lcb: float,
+    strain_bound: float,
+    k: float,
+    k_max: float | None = None,
+    k_close: float | None = None,
+) -> float:
+    """k_lo: a lower bound of the object's stiffness at the commit (N/m).
+
+    r_lcb is the commit window's lower bound of F / (k D) (a reading at stiffness k),
+    strain_bound the certificate's bound on the true strain F / (k_true D) at the same jaw:
+    both hold at their confidence, so k_true >= k r_lcb / strain_bound. k_close is the close's
+    force-against-travel bound (control/close_stiffness.py). The larger of the two, never
+    below k (the prior) nor above k_max (the class's stiffest; None: no cap)."""
+    k_lo = k * r_lcb / strain_bound if strain_bound > 0.0 else k
+    if k_close is not None:
+        k_lo = max(k_lo, k_close)
+    if k_max is not None:
+        k_lo = min(k_lo, max(k, k_max))
+    return max(k, k_lo)

@@ -75,6 +75,11 @@ class StiffnessFit:
         fit = self._slope()
         return None if fit is None else fit[0]
 
+    def lower_bound(self, z: float) -> float | None:
+        """k_hat - z se(k_hat) with no gate beyond the fit's own (None: no spread yet)."""
+        fit = self._slope()
+        return None if fit is None else fit[0] - z * fit[1]
+
     def accepted(self) -> float | None:
         """The slope's lower confidence bound if the fit passes the gate, else None."""
         fit = self._slope()

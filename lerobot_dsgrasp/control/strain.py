@@ -21,11 +21,13 @@ import math
 import warnings
 
 from .certificate import Certificate, FloorParts
+from .close_stiffness import CloseStiffness
 from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
 from .relief import HoldRelief
+from .state import Phase
 from .spec import EPSILON_MAX, GraspSpec
 from .stiffness_fit import StiffnessFit
 from .validation import (
@@ -96,6 +98,7 @@ class StrainController(GraspController):
         if relief is not None and hold_law != "budget":
             raise ValueError("hold relief belongs to hold_law='budget' (it opens from its anchor)")
         self.relief = relief
+        self._close_fit = CloseStiffness() if relief is not None else None
         self.second_look = second_look  # control/second_look.py: one re-grant in the hold
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
@@ -192,6 +195,7 @@ class StrainController(GraspController):
         self._window[:] = [0.0] * self.hold_window_ticks
         if self.relief is not None:
             self.relief.reset()
+            self._close_fit.reset()
         self._latch_anchor_gap: float | None = None  # x_L, kept when a second look re-grants
 
     def _granted(self) -> float:
@@ -287,12 +291,42 @@ class StrainController(GraspController):
             goal_gap=goal,
             cap_gap=(self._latch_anchor_gap or self.guard.budget.anchor[0])
             + relief.cfg.max_open_strain * self._diameter,
+            strain_bound=None if relief.k_lo is not None else self._held_strain_bound(),
+            k_close=None if relief.k_lo is not None else self._close_k(),
+            k_max=self.k_max,
         )
         s.relief_events = relief.events
         s.relief_m = relief.opening(target)
         if relief.hold_goal is None:
             return None
         return -(target - goal) / self.control_period_s
+
+
+    def step(self, gap_m: float | None, effort: float | None) -> float:
+        command = super().step(gap_m, effort)
+        s = self.state
+        # the close's force against its travel, for relief's stiffness bound: valid samples
+        # after the warm-up (a rejected one leaves s.gap_m and s.f_hat stale) above the
+        # threshold (the free close's flat samples would only flatten the fit)
+        if self._close_fit is not None and not s.committed and s.fault is None:
+            if s.phase != Phase.WARMUP and s.f_hat * self.alpha > self.detector.threshold:
+                self._close_fit.add(s.gap_m, s.f_hat)
+        return command
+
+    def _close_k(self) -> float | None:
+        cfg = self.relief.cfg
+        return self._close_fit.lower_bound(cfg.z, cfg.slope_error, cfg.ar1_rho)
+
+    def _held_strain_bound(self) -> float:
+        """The budget's bound on the true strain at the hold's goal: the grant's U at its
+        anchor x plus the travel past x (over the slope's upper bound), the lag and the goal's
+        resolution (control/budget.py). It is epsilon less the budget the hold left unused."""
+        budget = self.guard.budget
+        if budget.anchor is None or budget.travel is None:
+            return self.state.epsilon
+        (x, u), t = budget.anchor, budget.travel
+        travel = max(0.0, x - self.state.goal_gap_m) * (1.0 + t.slope_error)
+        return u + (travel + t.lag_m + t.goal_resolution_m) / t.diameter_m
 
 
 # A close slower than this is no practical hint (a 10 mm approach would take 20 s).
