@@ -27,9 +27,7 @@ def _relief(**kw) -> HoldRelief:
 def _feed(relief, values, goal, cap=1.0, **kw):
     out = []
     for r in values:
-        goal = relief.step(
-            r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap, **kw
-        )
+        goal = relief.step(r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap, **kw)
         out.append(goal)
     return out
 

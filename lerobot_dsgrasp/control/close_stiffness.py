@@ -4,20 +4,23 @@ Hold relief (control/relief.py) bounds the true strain by r_hat = F / (k_min D),
 stiff object k / k_min times its true strain: the realistic preset's k = 10000 N/m cubes,
 pushed across the table onto the fixed pad, commit at r_hat 4-5 % with a true strain of
 0.8 % (docs/method.md section 6). The close already measured what tells them apart: while
-both pads compress the object, the force rises k times the jaw's travel. This keeps the
-last `window` samples of the close at which the jaw had travelled further than ever before
-(by 2 um at least: a still or creeping jaw adds nothing, its samples carry no slope), and at the commit fits
-F_hat = a + k delta with an intercept (control/stiffness_fit.py) over them. Its lower
-confidence bound k_hat - z se(k_hat), over the jaw map's slope upper bound 1 + e (a jaw that
-travelled more than measured compressed the object more per newton), is the stiffness relief
-may assume.
+both pads compress the object, the force rises k times the jaw's travel. This keeps the last
+`window` samples of the close above the detector's threshold at which the jaw had travelled
+further than ever before (by 2 um at least: a still or creeping jaw adds nothing, its samples
+carry no slope), and at the commit fits F_hat = a + k delta with an intercept
+(control/stiffness_fit.py) over them. Its lower confidence bound k_hat - z se(k_hat), over
+the jaw map's slope upper bound 1 + e (a jaw that travelled more than measured compressed the
+object more per newton), is the stiffness relief may assume.
 
 Why it errs soft: samples before both pads carry the object (the moving pad sliding it across
-the table, the free close) have a flat force, so a window that reaches into them fits a
-smaller slope; a short or noisy window has a large se. What it assumes: during the close the
-force proxy rises only by the compression (no outside load then, no drift of the effort level
-as fast as the squeeze). A load that grows with the travel (the arm pressing while the jaw
-closes) reads as stiffness; docs/method.md section 6 states it among what relief cannot bound.
+the table) have a flat force, so a window that reaches into them fits a smaller slope; the
+samples left out below the threshold are the low ones at the low-travel end, which only
+flattens it too; a short or noisy window has a large se (at the relief's z, with the effort's
+AR(1) factor: the sim robot's short close of a k = 4000 N/m cube passes no bound at all).
+What it assumes: during the close the force proxy rises only by the compression (no outside
+load then, no drift of the effort level as fast as the squeeze). A load that grows with the
+travel (the arm pressing while the jaw closes) reads as stiffness; docs/method.md section 6
+states it among what relief cannot bound.
 """
 
 from __future__ import annotations

@@ -27,8 +27,8 @@ from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
 from .relief import HoldRelief
-from .state import Phase
 from .spec import EPSILON_MAX, GraspSpec
+from .state import Phase
 from .stiffness_fit import StiffnessFit
 from .validation import (
     require_choice,
@@ -301,16 +301,16 @@ class StrainController(GraspController):
             return None
         return -(target - goal) / self.control_period_s
 
-
     def step(self, gap_m: float | None, effort: float | None) -> float:
         command = super().step(gap_m, effort)
         s = self.state
         # the close's force against its travel, for relief's stiffness bound: valid samples
         # after the warm-up (a rejected one leaves s.gap_m and s.f_hat stale) above the
         # threshold (the free close's flat samples would only flatten the fit)
-        if self._close_fit is not None and not s.committed and s.fault is None:
-            if s.phase != Phase.WARMUP and s.f_hat * self.alpha > self.detector.threshold:
-                self._close_fit.add(s.gap_m, s.f_hat)
+        fit = self._close_fit
+        closing = fit is not None and not s.committed and s.fault is None
+        if closing and s.phase != Phase.WARMUP and s.f_hat * self.alpha > self.detector.threshold:
+            fit.add(s.gap_m, s.f_hat)
         return command
 
     def _close_k(self) -> float | None:
