@@ -297,3 +297,102 @@ def test_a_second_look_leaves_reliefs_cap_at_the_latch_anchor():
         goals.append(s.goal_gap_m)
     assert s.relief_events >= 1
     assert max(goals) <= x_latch + cfg.relief_max_open_pct / 100 * D + 1e-12
+
+
+# -- a stiff object: relief's stiffness bound at the commit (control/close_stiffness.py) -------
+def test_a_commit_reading_above_the_budgets_bound_raises_the_stiffness_bound():
+    """The certificate bounds the true strain at the hold's jaw (the budget's U plus the travel
+    past its anchor); a commit window reading more is a stiffer object: k >= k_min LCB / U.
+    Readings at that level are then no load (no act); a rise by a factor is."""
+    from lerobot_dsgrasp.control.relief import stiffness_lower_bound
+
+    relief, r_c, bound = _relief(), 0.042, 0.014
+    m3 = relief.margin(K_MIN, D)
+    _committed(relief, r=r_c, strain_bound=bound, k_max=10000.0)
+    assert relief.k_lo == pytest.approx(K_MIN * (r_c - m3) / bound)
+    # the commit's own level, up to the room epsilon / U leaves above it: no load
+    top = (r_c - m3) * EPS / bound + m3
+    assert _feed(relief, [0.999 * top] * 30, 0.039) == [0.039] * 30 and relief.events == 0
+    relief.reset()
+    _committed(relief, r=r_c, strain_bound=bound, k_max=10000.0)
+    goals = _feed(relief, [2.5 * r_c], 0.039)  # the force 2.5 times the commit's
+    # opened at once (the window's mean, 1.5 r_c, clears the bound) by what the excess implies
+    # at k_lo: D (mean k_min / k_lo + 2 z sigma at k_lo - eps)
+    scale = K_MIN / relief.k_lo
+    assert goals[0] == pytest.approx(0.039 + D * (scale * (1.5 * r_c + 2 * m3) - EPS))
+    assert relief.events == 1
+    # the same reading with no bound but epsilon: a weaker one; the close's fit, when larger,
+    # wins; never below k, never above k_max
+    assert stiffness_lower_bound(r_c - m3, EPS, K_MIN) < relief.k_lo
+    assert stiffness_lower_bound(0.01, EPS, K_MIN, 10000.0, k_close=7000.0) == 7000.0
+    assert stiffness_lower_bound(0.01, EPS, K_MIN, 10000.0, k_close=1500.0) == K_MIN
+    assert stiffness_lower_bound(r_c, 0.001, K_MIN, 10000.0) == 10000.0
+
+
+def _stiff_hold(k: float, *, seed: int = 0, load: float = 0.0, ticks: int = 80):
+    """A close on the Hookean plant at stiffness k (epsilon 3 %), then `load` times the
+    commit's force added to the readings while the compression stays: the pads' friction
+    floor under a lift (MuJoCo's stuck contact raises the normal force, docs/method.md 6).
+    (controller, compressions over the load)."""
+    cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=3.0, k_min_n_per_m=K_MIN)
+    ctrl = cfg.build()
+    plant = HookeanPlant(k, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
+    s = ctrl.state
+    for _ in range(1500):
+        plant.advance(ctrl.step(*plant.read()))
+        if s.committed and s.tick >= s.commit_tick + 10:
+            break
+    assert s.phase == Phase.HOLD
+    extra = cfg.alpha * load * plant.force
+    compression = []
+    for _ in range(ticks):
+        gap, effort = plant.read()
+        plant.advance(ctrl.step(gap, effort + extra))
+        compression.append(plant.compression_m)
+    return ctrl, np.array(compression)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_close_reads_a_lower_bound_of_the_stiffness(seed):
+    """The close's force against its travel: below the object's stiffness on every plant, near
+    it for a stiff one, and k_min for a k_min one (relief then acts as it always did)."""
+    # over seeds 0-19: 3287-8813 N/m at k = 10000, 2531-3761 at 4000, 2000 at k_min
+    for k, at_least in ((10000.0, 1.5 * K_MIN), (4000.0, 1.2 * K_MIN), (K_MIN, K_MIN)):
+        ctrl, _ = _stiff_hold(k, seed=seed, ticks=1)
+        assert at_least <= ctrl.relief.k_lo <= k, (k, ctrl.relief.k_lo)
+
+
+def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
+    """k = 10000 N/m, its commit force raised by half at a still jaw (a lift's friction floor):
+    with the stiffness bound relief reads the true strain (below epsilon) and holds on; read
+    at k_min it would open past the object's whole compression and let it go."""
+    ctrl, compression = _stiff_hold(10000.0, load=0.5)
+    assert ctrl.relief.k_lo > 7000.0 and ctrl.state.relief_events == 0
+    assert compression.min() > 0.9 * compression[0] > 0.0
+    from lerobot_dsgrasp.control.strain import StrainController
+
+    monkeypatch.setattr(StrainController, "_close_k", lambda self: None)
+    monkeypatch.setattr(StrainController, "_held_strain_bound", lambda self: math.inf)
+    ctrl, compression = _stiff_hold(10000.0, load=0.5)
+    assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
+    assert compression.min() == 0.0  # the moving pad left the object
+
+
+def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
+    """The realistic preset's k = 10000 N/m cube at epsilon 3 % (seed 2): pushed across the
+    table, it commits at r_hat 4.2 % (true 0.8 %). With the close's stiffness bound it is held
+    through the lift and the shake; read at k_min, relief opened and closed on it 10 times and
+    it slipped in the lift."""
+    import dataclasses
+
+    from lerobot_dsgrasp.control.strain import StrainController
+    from lerobot_dsgrasp.sim.trial import run_trial
+    from lerobot_dsgrasp.studies.config import repo_preset_trial
+
+    cfg = dataclasses.replace(
+        repo_preset_trial("realistic"), k_n_per_m=10000.0, epsilon_pct=3.0, seed=2
+    )
+    held = run_trial(cfg)
+    assert held.outcome == "held" and not held.damage, held.outcome
+    monkeypatch.setattr(StrainController, "_close_k", lambda self: None)
+    assert run_trial(cfg).outcome == "slipped_lift"

@@ -26,6 +26,7 @@ from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
+from .gaussian import normal_isf, normal_sf
 from .relief import HoldRelief
 from .spec import EPSILON_MAX, GraspSpec
 from .state import Phase
@@ -305,17 +306,16 @@ class StrainController(GraspController):
         command = super().step(gap_m, effort)
         s = self.state
         # the close's force against its travel, for relief's stiffness bound: valid samples
-        # after the warm-up (a rejected one leaves s.gap_m and s.f_hat stale) above the
-        # threshold (the free close's flat samples would only flatten the fit)
+        # after the warm-up (a rejected one leaves s.gap_m and s.f_hat stale)
         fit = self._close_fit
-        closing = fit is not None and not s.committed and s.fault is None
-        if closing and s.phase != Phase.WARMUP and s.f_hat * self.alpha > self.detector.threshold:
-            fit.add(s.gap_m, s.f_hat)
+        if fit is not None and not s.committed and s.fault is None and s.phase != Phase.WARMUP:
+            fit.add(s.gap_m, s.f_hat, s.f_hat * self.alpha > self.detector.threshold)
         return command
 
     def _close_k(self) -> float | None:
         cfg = self.relief.cfg
-        return self._close_fit.lower_bound(cfg.z, cfg.slope_error, cfg.ar1_rho)
+        z = normal_isf(float(normal_sf(cfg.z)) / 2.0)  # two windows: half the risk each
+        return self._close_fit.lower_bound(z, cfg.slope_error, cfg.ar1_rho)
 
     def _held_strain_bound(self) -> float:
         """The budget's bound on the true strain at the hold's goal: the grant's U at its
