@@ -357,23 +357,25 @@ def test_the_close_reads_a_lower_bound_of_the_stiffness(seed):
     """The close's force against its travel: below the object's stiffness on every plant, near
     it for a stiff one, and k_min for a k_min one (relief then acts as it always did)."""
     # over seeds 0-19: 3287-8813 N/m at k = 10000, 2531-3761 at 4000, 2000 at k_min
-    for k, at_least in ((10000.0, 1.5 * K_MIN), (4000.0, 1.2 * K_MIN), (K_MIN, K_MIN)):
+    for k, at_least in ((10000.0, 1.5 * K_MIN), (4000.0, 1.2 * K_MIN), (K_MIN, 0.0)):
         ctrl, _ = _stiff_hold(k, seed=seed, ticks=1)
-        assert at_least <= ctrl.relief.k_lo <= k, (k, ctrl.relief.k_lo)
+        k_close = ctrl.close_stiffness() or 0.0
+        assert at_least <= k_close <= k, (k, k_close)
 
 
 def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
-    """k = 10000 N/m, its commit force raised by half at a still jaw (a lift's friction floor):
-    with the stiffness bound relief reads the true strain (below epsilon) and holds on; read
-    at k_min it would open past the object's whole compression and let it go."""
-    ctrl, compression = _stiff_hold(10000.0, load=0.5)
+    """k = 10000 N/m, its commit force doubled at a still jaw (a lift's friction floor): the
+    commit's bound alone (k_lo 3266 N/m) would read that above epsilon, so relief asks the
+    close's fit, reads the true strain below epsilon and holds on; read at k_min it would open
+    past the object's whole compression and let it go."""
+    ctrl, compression = _stiff_hold(10000.0, load=1.0)
     assert ctrl.relief.k_lo > 7000.0 and ctrl.state.relief_events == 0
     assert compression.min() > 0.9 * compression[0] > 0.0
     from lerobot_dsgrasp.control.strain import StrainController
 
-    monkeypatch.setattr(StrainController, "_close_k", lambda self: None)
+    monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
     monkeypatch.setattr(StrainController, "_held_strain_bound", lambda self: math.inf)
-    ctrl, compression = _stiff_hold(10000.0, load=0.5)
+    ctrl, compression = _stiff_hold(10000.0, load=1.0)
     assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
     assert compression.min() == 0.0  # the moving pad left the object
 
@@ -394,5 +396,5 @@ def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     )
     held = run_trial(cfg)
     assert held.outcome == "held" and not held.damage, held.outcome
-    monkeypatch.setattr(StrainController, "_close_k", lambda self: None)
+    monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
     assert run_trial(cfg).outcome == "slipped_lift"

@@ -51,6 +51,7 @@ jaw, up to the cap, on a load that was harmless.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .admitted import ar1_mean_factor
@@ -110,6 +111,7 @@ class HoldRelief:
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
         self.k_lo: float | None = None  # the stiffness bound from the commit window (N/m)
+        self._fit_read = False  # the close's fit asked (once per grasp)
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
@@ -131,15 +133,16 @@ class HoldRelief:
         goal_gap: float,
         cap_gap: float,
         strain_bound: float | None = None,
-        k_close: float | None = None,
+        k_close: Callable[[], float | None] | None = None,
         k_max: float | None = None,
     ) -> float:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
         Never wider than cap_gap. `strain_bound`: the certificate's bound on the true strain
-        at the hold's jaw (None: epsilon) and `k_close` the close's own stiffness bound
-        (control/close_stiffness.py; None: none), both read once, when the commit window is
-        full; `k_max`: the stiffest admitted object (None: no cap on the stiffness bound)."""
+        at the hold's jaw (None: epsilon), read once, when the commit window is full;
+        `k_close`: the close's own stiffness bound (control/close_stiffness.py; None: none),
+        asked once, when a window first clears epsilon at the bound relief has then;
+        `k_max`: the stiffest admitted object (None: no cap on the stiffness bound)."""
         cfg = self.cfg
         n = cfg.window_ticks
         self._window[self._n % n] = r_hat
@@ -149,32 +152,35 @@ class HoldRelief:
                 return goal_gap  # the commit window: the jaw's own squeeze, still filling
             bound = epsilon if strain_bound is None else strain_bound
             self.k_lo = stiffness_lower_bound(
-                self._last_mean(n) - self.margin(k, diameter_m), bound, k, k_max, k_close
+                self._last_mean(n) - self.margin(k, diameter_m), bound, k, k_max
             )
-        # from here on in the bound's units: r_hat k / k_lo >= the true strain (k >= k_lo)
-        scale, k = k / self.k_lo, self.k_lo
+        k_prior = k
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
         target = goal_gap
         if goal_gap < cap_gap:
-            # the longest run of the last m estimates since the last act (m from the
-            # shortest tested to N; N alone by default) whose lower bound clears epsilon: a
-            # short run acts on a large excess, a mean of N on a small one
-            for m in range(min(n, self._n), cfg.shortest - 1, -1):
-                mean, z_sigma = scale * self._last_mean(m), self.margin(k, diameter_m, m)
-                if mean - z_sigma > epsilon:
-                    # the true excess is <= UCB - epsilon; the act opens a margin more, so
-                    # that the reading's upper bound lands a margin below epsilon (a
-                    # hysteresis: the close-back below needs UCB < epsilon); the jaw may
-                    # travel (1 - e) of what is measured
-                    excess = mean + 2.0 * z_sigma - epsilon
-                    opening = diameter_m * excess / (1.0 - cfg.slope_error)
-                    target = min(cap_gap, goal_gap + opening)
-                    if self.hold_goal is None:
-                        self.hold_goal = goal_gap
-                    break
+            clears = self._clearing(k_prior, epsilon, diameter_m)
+            if clears is not None and k_close is not None and not self._fit_read:
+                # one look at the fit per grasp (its z holds for one): the close's samples
+                # and the hold's own re-closes, up to the first act it could prevent
+                self._fit_read = True
+                self.k_lo = stiffness_lower_bound(0.0, 1.0, self.k_lo, k_max, k_close())
+                clears = self._clearing(k_prior, epsilon, diameter_m)
+            if clears is not None:
+                # the true excess is <= UCB - epsilon; the act opens a margin more, so that
+                # the reading's upper bound lands a margin below epsilon (a hysteresis: the
+                # close-back below needs UCB < epsilon); the jaw may travel (1 - e) of what
+                # is measured
+                mean, z_sigma = clears
+                excess = mean + 2.0 * z_sigma - epsilon
+                opening = diameter_m * excess / (1.0 - cfg.slope_error)
+                target = min(cap_gap, goal_gap + opening)
+                if self.hold_goal is None:
+                    self.hold_goal = goal_gap
         if target == goal_gap and self.hold_goal is not None and self._n >= n:
-            mean, z_sigma = scale * self._last_mean(n), self.margin(k, diameter_m)
+            # in the bound's units: r_hat k / k_lo >= the true strain (k_true >= k_lo)
+            scale = k_prior / self.k_lo
+            mean, z_sigma = scale * self._last_mean(n), self.margin(self.k_lo, diameter_m)
             if mean + z_sigma < epsilon:
                 # the load eased: close back by what the room below epsilon allows (a jaw
                 # that travels 1 + e of what is measured), never past the hold's own goal
@@ -185,6 +191,18 @@ class HoldRelief:
         self.events += target > goal_gap
         self._n = 0  # the next act reads the jaw where this one put it
         return target
+
+    def _clearing(self, k: float, epsilon: float, diameter_m: float):
+        """(mean, z sigma) in the bound's units (r_hat k / k_lo) of the longest run of the last
+        m estimates since the last act (m from the shortest tested to N; N alone by default)
+        whose lower bound clears epsilon, or None: a short run acts on a large excess, a mean
+        of N on a small one."""
+        scale = k / self.k_lo
+        for m in range(min(self.cfg.window_ticks, self._n), self.cfg.shortest - 1, -1):
+            mean, z_sigma = scale * self._last_mean(m), self.margin(self.k_lo, diameter_m, m)
+            if mean - z_sigma > epsilon:
+                return mean, z_sigma
+        return None
 
     def opening(self, goal_gap: float | None) -> float:
         """How far the relief holds the goal open beyond the hold's goal (m; 0: none)."""

@@ -293,7 +293,7 @@ class StrainController(GraspController):
             cap_gap=(self._latch_anchor_gap or self.guard.budget.anchor[0])
             + relief.cfg.max_open_strain * self._diameter,
             strain_bound=None if relief.k_lo is not None else self._held_strain_bound(),
-            k_close=None if relief.k_lo is not None else self._close_k(),
+            k_close=self.close_stiffness,
             k_max=self.k_max,
         )
         s.relief_events = relief.events
@@ -305,14 +305,17 @@ class StrainController(GraspController):
     def step(self, gap_m: float | None, effort: float | None) -> float:
         command = super().step(gap_m, effort)
         s = self.state
-        # the close's force against its travel, for relief's stiffness bound: valid samples
-        # after the warm-up (a rejected one leaves s.gap_m and s.f_hat stale)
+        # the force against the jaw's travel (the close, the hold's own re-closes), for
+        # relief's stiffness bound: valid samples after the warm-up (a rejected one leaves
+        # s.gap_m and s.f_hat stale), none while a relief holds the jaw open
         fit = self._close_fit
-        if fit is not None and not s.committed and s.fault is None and s.phase != Phase.WARMUP:
+        if fit is not None and s.relief_m == 0.0 and s.fault is None and s.phase != Phase.WARMUP:
             fit.add(s.gap_m, s.f_hat, s.f_hat * self.alpha > self.detector.threshold)
         return command
 
-    def _close_k(self) -> float | None:
+    def close_stiffness(self) -> float | None:
+        """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),
+        control/close_stiffness.py; hold relief asks it once per grasp."""
         cfg = self.relief.cfg
         z = normal_isf(float(normal_sf(cfg.z)) / 2.0)  # two windows: half the risk each
         return self._close_fit.lower_bound(z, cfg.slope_error, cfg.ar1_rho)
