@@ -100,6 +100,7 @@ class StrainController(GraspController):
             raise ValueError("hold relief belongs to hold_law='budget' (it opens from its anchor)")
         self.relief = relief
         self._close_fit = CloseStiffness() if relief is not None else None
+        self._closed_into = False  # the last command closed the jaw (the next sample's travel)
         self.second_look = second_look  # control/second_look.py: one re-grant in the hold
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
@@ -197,6 +198,7 @@ class StrainController(GraspController):
         if self.relief is not None:
             self.relief.reset()
             self._close_fit.reset()
+        self._closed_into = False
         self._latch_anchor_gap: float | None = None  # x_L, kept when a second look re-grants
 
     def _granted(self) -> float:
@@ -305,12 +307,17 @@ class StrainController(GraspController):
     def step(self, gap_m: float | None, effort: float | None) -> float:
         command = super().step(gap_m, effort)
         s = self.state
-        # the force against the jaw's travel (the close, the hold's own re-closes), for
-        # relief's stiffness bound: valid samples after the warm-up (a rejected one leaves
-        # s.gap_m and s.f_hat stale), none while a relief holds the jaw open
+        # the force against the jaw's travel (the close, and the hold's samples the jaw was
+        # commanded closed into), for relief's stiffness bound: valid samples after the
+        # warm-up (a rejected one leaves s.gap_m and s.f_hat stale), none while a relief holds
+        # the jaw open
         fit = self._close_fit
-        if fit is not None and s.relief_m == 0.0 and s.fault is None and s.phase != Phase.WARMUP:
-            fit.add(s.gap_m, s.f_hat, s.f_hat * self.alpha > self.detector.threshold)
+        if fit is not None and s.fault is None and s.phase != Phase.WARMUP:
+            if not s.committed:
+                fit.add(s.gap_m, s.f_hat, s.f_hat * self.alpha > self.detector.threshold)
+            elif self._closed_into and s.relief_m == 0.0:
+                fit.add_held(s.gap_m, s.f_hat)
+            self._closed_into = command > 0.0  # the next sample is the jaw's own travel
         return command
 
     def close_stiffness(self) -> float | None:
