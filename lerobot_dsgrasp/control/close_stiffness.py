@@ -29,10 +29,10 @@ may assume; se takes the effort noise's AR(1) factor.
 Why it errs soft: the samples before both pads carry the object have a flat force, and the
 ones left out below the threshold are the low ones at the low-travel end: either flattens the
 fit; a short or noisy window has a large se (the sim robot's short close of a k = 4000 N/m
-cube passes no bound at all). What it assumes: during the close the force proxy rises only by
-the compression (no outside load then, no drift of the effort level as fast as the squeeze).
-A load that grows with the travel (the arm pressing while the jaw closes) reads as stiffness;
-docs/method.md section 6 states it among what relief cannot bound.
+cube on a frictionless table passes no bound). What it assumes: during the close the force
+proxy rises only by the compression (no outside load then, no drift of the effort level as
+fast as the squeeze). A load that grows with the travel (the arm pressing while the jaw
+closes) reads as stiffness; docs/method.md section 6 states it among what relief cannot bound.
 """
 
 from __future__ import annotations
