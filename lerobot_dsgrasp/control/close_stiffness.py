@@ -4,10 +4,10 @@ Hold relief (control/relief.py) bounds the true strain by r_hat = F / (k_min D),
 stiff object k / k_min times its true strain: the realistic preset's k = 10000 N/m cubes,
 pushed across the table onto the fixed pad, commit at r_hat 4-5 % with a true strain of
 0.8 % (docs/method.md section 6). The close already measured what tells them apart: while
-both pads compress the object, the force rises k times the jaw's travel. At the commit this
-fits F_hat = a + k delta with an intercept (control/stiffness_fit.py) over two windows of the
-close's samples, each the last `window` at which the jaw had travelled further than ever
-before (by 2 um at least: a still or creeping jaw adds nothing, its samples carry no slope):
+both pads compress the object, the force rises k times the jaw's travel. When relief asks
+(once per grasp) this fits F_hat = a + k delta with an intercept (control/stiffness_fit.py)
+over two windows of the close's samples, each the last `window` at which the jaw had
+travelled further than ever before (by 2 um at least: a still or creeping jaw adds nothing, its samples carry no slope):
 
 - all of them: the rise and what came just before it (a push's or the free close's flat
   force, which only flattens the fit);
@@ -17,7 +17,7 @@ before (by 2 um at least: a still or creeping jaw adds nothing, its samples carr
 
 Both windows also take the hold's samples that the jaw was commanded closed into (the hold
 law's re-closes, each a little travel with its force rise) without pushing the close's out:
-a close too short to pass the bound often passes it with them. A hold sample the jaw was not
+a close too short to pass the bound can pass it with them. A hold sample the jaw was not
 commanded into (the arm's load pressing the jaw closed) is left out: its force is not the
 jaw's travel's.
 
