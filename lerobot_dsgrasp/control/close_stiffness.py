@@ -7,7 +7,8 @@ pushed across the table onto the fixed pad, commit at r_hat 4-5 % with a true st
 both pads compress the object, the force rises k times the jaw's travel. When relief asks
 (once per grasp) this fits F_hat = a + k delta with an intercept (control/stiffness_fit.py)
 over two windows of the close's samples, each the last `window` at which the jaw had
-travelled further than ever before (by 2 um at least: a still or creeping jaw adds nothing, its samples carry no slope):
+travelled further than ever before (by 2 um at least: a still or creeping jaw adds nothing,
+its samples carry no slope):
 
 - all of them: the rise and what came just before it (a push's or the free close's flat
   force, which only flattens the fit);
