@@ -32,27 +32,14 @@ def _feed(relief, values, goal, cap=1.0, **kw):
     return out
 
 
-HOLD_R = 0.010  # the commit window's reading: the jaw's own squeeze, below epsilon
-
-
-def _committed(relief, goal=0.039, r=HOLD_R, **kw):
-    """The first N held estimates (the commit window, whose reading bounds the stiffness):
-    no act on them."""
-    assert _feed(relief, [r] * relief.cfg.window_ticks, goal, **kw) == [goal] * 3
-    return relief
-
-
 def test_no_act_within_the_noise_margin_and_an_act_by_the_excess_above_it():
     relief = _relief()
     m1, m2, m3 = (relief.margin(K_MIN, D, m) for m in (1, 2, 3))
     # z sqrt(sigma^2 / m + se^2) / (alpha k_min D): about 0.6 % for one estimate, 0.4 % for 3
     assert 0.002 < m3 < m2 < m1 < 0.008 and relief.margin(K_MIN, D) == m3
     goal = 0.039
-    _committed(relief)
     assert _feed(relief, [EPS + 0.9 * m3] * 20, goal) == [goal] * 20 and relief.events == 0
     relief.reset()
-    _committed(relief)
-    assert relief.k_lo == K_MIN  # a commit reading below epsilon says nothing stiffer
     r = EPS + 0.5 * (m2 + m3)  # clears the margin of three estimates, not of one or two
     goals = _feed(relief, [r] * 3, goal)
     # opened by D (mean + 2 z sigma_3 - epsilon) on the third sample, once
@@ -64,7 +51,7 @@ def test_one_estimate_far_above_epsilon_acts_at_once_when_short_runs_are_tested(
     # relief_min_window_ticks = 1 tests every run of the last m = 1..N estimates: a load that
     # one estimate already shows with confidence opens the jaw on that tick, by that
     # estimate's own bound; the default tests the mean of N alone and waits for it
-    short, default = _committed(_relief(min_window_ticks=1)), _committed(_relief())
+    short, default = _relief(min_window_ticks=1), _relief()
     m1 = short.margin(K_MIN, D, 1)
     r = EPS + 1.2 * m1
     goals = _feed(short, [r], 0.039)
@@ -103,7 +90,7 @@ def test_the_margin_takes_the_admitted_models_sigma_bound_and_ar1():
 
 
 def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
-    relief = _committed(_relief(), cap=0.0392)
+    relief = _relief()
     goal, cap = 0.039, 0.0392
     goals = _feed(relief, [0.20] * 12, goal, cap)  # a huge reading: every act hits the cap
     assert max(goals) == cap and min(goals) >= goal
@@ -113,7 +100,7 @@ def test_the_opening_is_capped_and_the_close_back_stops_at_the_hold_goal():
 
 
 def test_a_slope_error_opens_more_and_closes_back_less():
-    plain, sloped = _committed(_relief()), _committed(_relief(slope_error=0.1))
+    plain, sloped = _relief(), _relief(slope_error=0.1)
     a = _feed(plain, [0.03] * 3, 0.039)[-1] - 0.039
     b = _feed(sloped, [0.03] * 3, 0.039)[-1] - 0.039
     assert b == pytest.approx(a / 0.9)
@@ -300,33 +287,36 @@ def test_a_second_look_leaves_reliefs_cap_at_the_latch_anchor():
 
 
 # -- a stiff object: relief's stiffness bound at the commit (control/close_stiffness.py) -------
-def test_a_commit_reading_above_the_budgets_bound_raises_the_stiffness_bound():
-    """The certificate bounds the true strain at the hold's jaw (the budget's U plus the travel
-    past its anchor); a commit window reading more is a stiffer object: k >= k_min LCB / U.
-    Readings at that level are then no load (no act); a rise by a factor is."""
+def test_the_jaws_stiffness_bound_is_asked_once_and_read_for_the_trigger_and_the_opening():
+    """A window that clears epsilon at k_min asks the jaw's fit (once per grasp); a stiffer
+    bound then reads the same estimates k_min / k_lo times lower: no act on a stiff object's
+    over-read, an act by the excess at k_lo on a load that is one even at k_lo."""
     from lerobot_dsgrasp.control.relief import stiffness_lower_bound
 
-    relief, r_c, bound = _relief(), 0.042, 0.014
+    asked = []
+
+    def fit():
+        asked.append(1)
+        return 7000.0
+
+    relief = _relief()
     m3 = relief.margin(K_MIN, D)
-    _committed(relief, r=r_c, strain_bound=bound, k_max=10000.0)
-    assert relief.k_lo == pytest.approx(K_MIN * (r_c - m3) / bound)
-    # the commit's own level, up to the room epsilon / U leaves above it: no load
-    top = (r_c - m3) * EPS / bound + m3
-    assert _feed(relief, [0.999 * top] * 30, 0.039) == [0.039] * 30 and relief.events == 0
-    relief.reset()
-    _committed(relief, r=r_c, strain_bound=bound, k_max=10000.0)
-    goals = _feed(relief, [2.5 * r_c], 0.039)  # the force 2.5 times the commit's
-    # opened at once (the window's mean, 1.5 r_c, clears the bound) by what the excess implies
-    # at k_lo: D (mean k_min / k_lo + 2 z sigma at k_lo - eps)
-    scale = K_MIN / relief.k_lo
-    assert goals[0] == pytest.approx(0.039 + D * (scale * (1.5 * r_c + 2 * m3) - EPS))
-    assert relief.events == 1
-    # the same reading with no bound but epsilon: a weaker one; the close's fit, when larger,
-    # wins; never below k, never above k_max
-    assert stiffness_lower_bound(r_c - m3, EPS, K_MIN) < relief.k_lo
-    assert stiffness_lower_bound(0.01, EPS, K_MIN, 10000.0, k_close=7000.0) == 7000.0
-    assert stiffness_lower_bound(0.01, EPS, K_MIN, 10000.0, k_close=1500.0) == K_MIN
-    assert stiffness_lower_bound(r_c, 0.001, K_MIN, 10000.0) == 10000.0
+    r = 0.042  # 2.8 epsilon at k_min: 0.8 epsilon at 7000 N/m
+    assert _feed(relief, [r] * 30, 0.039, k_close=fit, k_max=10000.0) == [0.039] * 30
+    assert relief.events == 0 and relief.k_lo == 7000.0 and len(asked) == 1
+    goals = _feed(relief, [2.5 * r], 0.039, k_close=fit, k_max=10000.0)  # a load on top
+    scale = K_MIN / 7000.0  # opened by D (mean k_min / k_lo + 2 z sigma at k_lo - eps)
+    mean = (2 * r + 2.5 * r) / 3
+    assert goals[0] == pytest.approx(0.039 + D * (scale * (mean + 2 * m3) - EPS))
+    assert relief.events == 1 and len(asked) == 1
+    # no bound from the fit: the same over-read opens the jaw, as relief always did
+    plain = _relief()
+    assert _feed(plain, [r] * 3, 0.039, k_close=lambda: None)[-1] > 0.039
+    assert plain.k_lo == K_MIN
+    # never below k, never above k_max
+    assert stiffness_lower_bound(None, K_MIN, 10000.0) == K_MIN
+    assert stiffness_lower_bound(1500.0, K_MIN, 10000.0) == K_MIN
+    assert stiffness_lower_bound(20000.0, K_MIN, 10000.0) == 10000.0
 
 
 def _stiff_hold(k: float, *, seed: int = 0, load: float = 0.0, ticks: int = 80):
@@ -364,17 +354,16 @@ def test_the_close_reads_a_lower_bound_of_the_stiffness(seed):
 
 
 def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
-    """k = 10000 N/m, its commit force doubled at a still jaw (a lift's friction floor): the
-    commit's bound alone (k_lo 3266 N/m) would read that above epsilon, so relief asks the
-    close's fit, reads the true strain below epsilon and holds on; read at k_min it would open
-    past the object's whole compression and let it go."""
+    """k = 10000 N/m, its commit force doubled at a still jaw (a lift's friction floor): read
+    at k_min that is far above epsilon, so relief asks the jaw's fit, reads the true strain
+    below epsilon and holds on; without the fit it opens past the object's whole compression
+    and lets it go."""
     ctrl, compression = _stiff_hold(10000.0, load=1.0)
     assert ctrl.relief.k_lo > 7000.0 and ctrl.state.relief_events == 0
     assert compression.min() > 0.9 * compression[0] > 0.0
     from lerobot_dsgrasp.control.strain import StrainController
 
     monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
-    monkeypatch.setattr(StrainController, "_held_strain_bound", lambda self: math.inf)
     ctrl, compression = _stiff_hold(10000.0, load=1.0)
     assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
     assert compression.min() == 0.0  # the moving pad left the object

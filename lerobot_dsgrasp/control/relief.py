@@ -110,8 +110,8 @@ class HoldRelief:
         self._n = 0  # estimates since the grasp's first held tick or the last act
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
-        self.k_lo: float | None = None  # the stiffness bound from the commit window (N/m)
-        self._fit_read = False  # the close's fit asked (once per grasp)
+        self.k_lo: float | None = None  # the stiffness bound relief reads at (N/m)
+        self._fit_read = False  # the jaw's fit asked (once per grasp)
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
@@ -132,28 +132,20 @@ class HoldRelief:
         diameter_m: float,
         goal_gap: float,
         cap_gap: float,
-        strain_bound: float | None = None,
         k_close: Callable[[], float | None] | None = None,
         k_max: float | None = None,
     ) -> float:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
-        Never wider than cap_gap. `strain_bound`: the certificate's bound on the true strain
-        at the hold's jaw (None: epsilon), read once, when the commit window is full;
-        `k_close`: the close's own stiffness bound (control/close_stiffness.py; None: none),
-        asked once, when a window first clears epsilon at the bound relief has then;
-        `k_max`: the stiffest admitted object (None: no cap on the stiffness bound)."""
+        Never wider than cap_gap. `k_close`: the jaw's own stiffness bound
+        (control/close_stiffness.py; None: none), asked once per grasp, when a window first
+        clears epsilon at k; `k_max`: the stiffest admitted object (None: no cap on it)."""
         cfg = self.cfg
         n = cfg.window_ticks
         self._window[self._n % n] = r_hat
         self._n += 1
         if self.k_lo is None:
-            if self._n < n:
-                return goal_gap  # the commit window: the jaw's own squeeze, still filling
-            bound = epsilon if strain_bound is None else strain_bound
-            self.k_lo = stiffness_lower_bound(
-                self._last_mean(n) - self.margin(k, diameter_m), bound, k, k_max
-            )
+            self.k_lo = k  # the prior until the fit says more
         k_prior = k
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
@@ -164,7 +156,7 @@ class HoldRelief:
                 # one look at the fit per grasp (its z holds for one): the close's samples
                 # and the hold's own re-closes, up to the first act it could prevent
                 self._fit_read = True
-                self.k_lo = stiffness_lower_bound(0.0, 1.0, self.k_lo, k_max, k_close())
+                self.k_lo = stiffness_lower_bound(k_close(), k_prior, k_max)
                 clears = self._clearing(k_prior, epsilon, diameter_m)
             if clears is not None:
                 # the true excess is <= UCB - epsilon; the act opens a margin more, so that
@@ -211,23 +203,11 @@ class HoldRelief:
         return max(0.0, goal_gap - self.hold_goal)
 
 
-def stiffness_lower_bound(
-    r_lcb: float,
-    strain_bound: float,
-    k: float,
-    k_max: float | None = None,
-    k_close: float | None = None,
-) -> float:
-    """k_lo: a lower bound of the object's stiffness at the commit (N/m).
-
-    r_lcb is the commit window's lower bound of F / (k D) (a reading at stiffness k),
-    strain_bound the certificate's bound on the true strain F / (k_true D) at the same jaw:
-    both hold at their confidence, so k_true >= k r_lcb / strain_bound. k_close is the close's
-    force-against-travel bound (control/close_stiffness.py). The larger of the two, never
-    below k (the prior) nor above k_max (the class's stiffest; None: no cap)."""
-    k_lo = k * r_lcb / strain_bound if strain_bound > 0.0 else k
-    if k_close is not None:
-        k_lo = max(k_lo, k_close)
+def stiffness_lower_bound(k_close: float | None, k: float, k_max: float | None = None) -> float:
+    """k_lo: the jaw's force-against-travel bound (control/close_stiffness.py; None: none),
+    never below k (the prior, k_min) nor above k_max (the class's stiffest; None: no cap)."""
+    if k_close is None:
+        return k
     if k_max is not None:
-        k_lo = min(k_lo, max(k, k_max))
-    return max(k, k_lo)
+        k_close = min(k_close, max(k, k_max))
+    return max(k, k_close)

@@ -294,7 +294,6 @@ class StrainController(GraspController):
             goal_gap=goal,
             cap_gap=(self._latch_anchor_gap or self.guard.budget.anchor[0])
             + relief.cfg.max_open_strain * self._diameter,
-            strain_bound=None if relief.k_lo is not None else self._held_strain_bound(),
             k_close=self.close_stiffness,
             k_max=self.k_max,
         )
@@ -326,17 +325,6 @@ class StrainController(GraspController):
         cfg = self.relief.cfg
         z = normal_isf(float(normal_sf(cfg.z)) / 2.0)  # two windows: half the risk each
         return self._close_fit.lower_bound(z, cfg.slope_error, cfg.ar1_rho)
-
-    def _held_strain_bound(self) -> float:
-        """The budget's bound on the true strain at the hold's goal: the grant's U at its
-        anchor x plus the travel past x (over the slope's upper bound), the lag and the goal's
-        resolution (control/budget.py). It is epsilon less the budget the hold left unused."""
-        budget = self.guard.budget
-        if budget.anchor is None or budget.travel is None:
-            return self.state.epsilon
-        (x, u), t = budget.anchor, budget.travel
-        travel = max(0.0, x - self.state.goal_gap_m) * (1.0 + t.slope_error)
-        return u + (travel + t.lag_m + t.goal_resolution_m) / t.diameter_m
 
 
 # A close slower than this is no practical hint (a 10 mm approach would take 20 s).
