@@ -43,9 +43,17 @@ the moving pad's opening does not take off (the object shoved by one pad, as in 
 wedge wider than the cap, a press whose load along the pads needs a normal force above
 epsilon k D: the friction floor, which no opening that keeps the object between the pads
 lowers), and an excess inside the noise margin (at k = k_min a true strain up to epsilon +
-z sigma_w is not seen with confidence). A stiff object whose r_hat
-over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
-jaw, up to the cap, on a load that was harmless.
+z sigma_w is not seen with confidence).
+
+A stiff object reads k / k_min times its true strain, and read at k_min it is relieved before
+it is at risk, by more than its whole compression: the pads let it go (the realistic preset's
+k = 10000 N/m cubes at epsilon 3 %). So the first time a window clears epsilon in a grasp,
+relief asks the jaw's own stiffness bound k_close (control/close_stiffness.py: the force
+against the jaw's travel, a lower confidence bound) and from then on reads every estimate as
+r_hat k / k_lo with k_lo = max(k, min(k_close, k_max)), its margins at k_lo: the true strain
+is at most that for any object at least k_lo stiff, so the trigger, the opening and the
+close-back keep their meaning; at k = k_min the fit reads below k_min and nothing changes.
+What it cannot tell: a load that grew with the close's travel reads as stiffness.
 """
 
 from __future__ import annotations
