@@ -346,7 +346,7 @@ def _stiff_hold(k: float, *, seed: int = 0, load: float = 0.0, ticks: int = 80):
 def test_the_close_reads_a_lower_bound_of_the_stiffness(seed):
     """The close's force against its travel: below the object's stiffness on every plant, near
     it for a stiff one, and k_min for a k_min one (relief then acts as it always did)."""
-    # over seeds 0-19: 3287-8813 N/m at k = 10000, 2531-3761 at 4000, 2000 at k_min
+    # over seeds 0-19: 4103-9251 N/m at k = 10000, 2687-3785 at 4000, 1436-1798 at k_min
     for k, at_least in ((10000.0, 1.5 * K_MIN), (4000.0, 1.2 * K_MIN), (K_MIN, 0.0)):
         ctrl, _ = _stiff_hold(k, seed=seed, ticks=1)
         k_close = ctrl.close_stiffness() or 0.0
@@ -387,3 +387,11 @@ def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     assert held.outcome == "held" and not held.damage, held.outcome
     monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
     assert run_trial(cfg).outcome == "slipped_lift"
+
+
+def test_a_k_min_press_is_still_relieved_at_k_min():
+    """The same doubled force on a k_min object: the jaw's fit reads below k_min, relief reads
+    the hold at k_min and opens, as it did before the stiffness bound."""
+    ctrl, compression = _stiff_hold(K_MIN, load=1.0)
+    assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
+    assert compression.min() < compression[0]  # the jaw gave way
