@@ -24,10 +24,10 @@ def _relief(**kw) -> HoldRelief:
     return HoldRelief(ReliefConfig(**{**cfg, **kw}))
 
 
-def _feed(relief, values, goal, cap=1.0):
+def _feed(relief, values, goal, cap=1.0, **kw):
     out = []
     for r in values:
-        goal = relief.step(r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap)
+        goal = relief.step(r, epsilon=EPS, k=K_MIN, diameter_m=D, goal_gap=goal, cap_gap=cap, **kw)
         out.append(goal)
     return out
 
@@ -284,3 +284,114 @@ def test_a_second_look_leaves_reliefs_cap_at_the_latch_anchor():
         goals.append(s.goal_gap_m)
     assert s.relief_events >= 1
     assert max(goals) <= x_latch + cfg.relief_max_open_pct / 100 * D + 1e-12
+
+
+# -- a stiff object: relief's stiffness bound at the commit (control/close_stiffness.py) -------
+def test_the_jaws_stiffness_bound_is_asked_once_and_read_for_the_trigger_and_the_opening():
+    """A window that clears epsilon at k_min asks the jaw's fit (once per grasp); a stiffer
+    bound then reads the same estimates k_min / k_lo times lower: no act on a stiff object's
+    over-read, an act by the excess at k_lo on a load that is one even at k_lo."""
+    from lerobot_dsgrasp.control.relief import stiffness_lower_bound
+
+    asked = []
+
+    def fit():
+        asked.append(1)
+        return 7000.0
+
+    relief = _relief()
+    m3 = relief.margin(K_MIN, D)
+    r = 0.042  # 2.8 epsilon at k_min: 0.8 epsilon at 7000 N/m
+    assert _feed(relief, [r] * 30, 0.039, k_close=fit, k_max=10000.0) == [0.039] * 30
+    assert relief.events == 0 and relief.k_lo == 7000.0 and len(asked) == 1
+    goals = _feed(relief, [2.5 * r], 0.039, k_close=fit, k_max=10000.0)  # a load on top
+    scale = K_MIN / 7000.0  # opened by D (mean k_min / k_lo + 2 z sigma at k_lo - eps)
+    mean = (2 * r + 2.5 * r) / 3
+    assert goals[0] == pytest.approx(0.039 + D * (scale * (mean + 2 * m3) - EPS))
+    assert relief.events == 1 and len(asked) == 1
+    # no bound from the fit: the same over-read opens the jaw, as relief always did
+    plain = _relief()
+    assert _feed(plain, [r] * 3, 0.039, k_close=lambda: None)[-1] > 0.039
+    assert plain.k_lo == K_MIN
+    # never below k, never above k_max
+    assert stiffness_lower_bound(None, K_MIN, 10000.0) == K_MIN
+    assert stiffness_lower_bound(1500.0, K_MIN, 10000.0) == K_MIN
+    assert stiffness_lower_bound(20000.0, K_MIN, 10000.0) == 10000.0
+
+
+def _stiff_hold(k: float, *, seed: int = 0, load: float = 0.0, ticks: int = 80):
+    """A close on the Hookean plant at stiffness k (epsilon 3 %), then `load` times the
+    commit's force added to the readings while the compression stays: the pads' friction
+    floor under a lift (MuJoCo's stuck contact raises the normal force, docs/method.md 6).
+    (controller, compressions over the load)."""
+    cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=3.0, k_min_n_per_m=K_MIN)
+    ctrl = cfg.build()
+    plant = HookeanPlant(k, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
+    s = ctrl.state
+    for _ in range(1500):
+        plant.advance(ctrl.step(*plant.read()))
+        if s.committed and s.tick >= s.commit_tick + 10:
+            break
+    assert s.phase == Phase.HOLD
+    extra = cfg.alpha * load * plant.force
+    compression = []
+    for _ in range(ticks):
+        gap, effort = plant.read()
+        plant.advance(ctrl.step(gap, effort + extra))
+        compression.append(plant.compression_m)
+    return ctrl, np.array(compression)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_close_reads_a_lower_bound_of_the_stiffness(seed):
+    """The close's force against its travel: below the object's stiffness on every plant, near
+    it for a stiff one, and k_min for a k_min one (relief then acts as it always did)."""
+    # over seeds 0-19: 4103-9251 N/m at k = 10000, 2687-3785 at 4000, 1436-1798 at k_min
+    for k, at_least in ((10000.0, 1.5 * K_MIN), (4000.0, 1.2 * K_MIN), (K_MIN, 0.0)):
+        ctrl, _ = _stiff_hold(k, seed=seed, ticks=1)
+        k_close = ctrl.close_stiffness() or 0.0
+        assert at_least <= k_close <= k, (k, k_close)
+
+
+def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
+    """k = 10000 N/m, its commit force doubled at a still jaw (a lift's friction floor): read
+    at k_min that is far above epsilon, so relief asks the jaw's fit, reads the true strain
+    below epsilon and holds on; without the fit it opens past the object's whole compression
+    and lets it go."""
+    ctrl, compression = _stiff_hold(10000.0, load=1.0)
+    assert ctrl.relief.k_lo > 7000.0 and ctrl.state.relief_events == 0
+    assert compression.min() > 0.9 * compression[0] > 0.0
+    from lerobot_dsgrasp.control.strain import StrainController
+
+    monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
+    ctrl, compression = _stiff_hold(10000.0, load=1.0)
+    assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
+    assert compression.min() == 0.0  # the moving pad left the object
+
+
+def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
+    """The realistic preset's k = 10000 N/m cube at epsilon 3 % (seed 2): pushed across the
+    table, it commits at r_hat 4.2 % (true 0.8 %). With the close's stiffness bound it is held
+    through the lift and the shake; read at k_min, relief opened and closed on it 10 times and
+    it slipped in the lift."""
+    import dataclasses
+
+    from lerobot_dsgrasp.control.strain import StrainController
+    from lerobot_dsgrasp.sim.trial import run_trial
+    from lerobot_dsgrasp.studies.config import repo_preset_trial
+
+    cfg = dataclasses.replace(
+        repo_preset_trial("realistic"), k_n_per_m=10000.0, epsilon_pct=3.0, seed=2
+    )
+    held = run_trial(cfg)
+    assert held.outcome == "held" and not held.damage, held.outcome
+    monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
+    assert run_trial(cfg).outcome == "slipped_lift"
+
+
+def test_a_k_min_press_is_still_relieved_at_k_min():
+    """The same doubled force on a k_min object: the jaw's fit reads below k_min, relief reads
+    the hold at k_min and opens, as it did before the stiffness bound."""
+    ctrl, compression = _stiff_hold(K_MIN, load=1.0)
+    assert ctrl.relief.k_lo == K_MIN and ctrl.state.relief_events >= 1
+    assert compression.min() < compression[0]  # the jaw gave way

@@ -43,14 +43,23 @@ the moving pad's opening does not take off (the object shoved by one pad, as in 
 wedge wider than the cap, a press whose load along the pads needs a normal force above
 epsilon k D: the friction floor, which no opening that keeps the object between the pads
 lowers), and an excess inside the noise margin (at k = k_min a true strain up to epsilon +
-z sigma_w is not seen with confidence). A stiff object whose r_hat
-over-reads its true strain (k > k_min) is relieved before it is at risk: it costs an open
-jaw, up to the cap, on a load that was harmless.
+z sigma_w is not seen with confidence).
+
+A stiff object reads k / k_min times its true strain, and read at k_min it is relieved before
+it is at risk, by more than its whole compression: the pads let it go (the realistic preset's
+k = 10000 N/m cubes at epsilon 3 %). So the first time a window clears epsilon in a grasp,
+relief asks the jaw's own stiffness bound k_close (control/close_stiffness.py: the force
+against the jaw's travel, a lower confidence bound) and from then on reads every estimate as
+r_hat k / k_lo with k_lo = max(k, min(k_close, k_max)), its margins at k_lo: the true strain
+is at most that for any object at least k_lo stiff, so the trigger, the opening and the
+close-back keep their meaning; at k = k_min the fit reads below k_min and nothing changes.
+What it cannot tell: a load that grew with the close's travel reads as stiffness.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .admitted import ar1_mean_factor
@@ -109,6 +118,8 @@ class HoldRelief:
         self._n = 0  # estimates since the grasp's first held tick or the last act
         self.events = 0  # relief acts this grasp
         self.hold_goal: float | None = None  # the goal before the first act of this relief
+        self.k_lo: float | None = None  # the stiffness bound relief reads at (N/m)
+        self._fit_read = False  # the jaw's fit asked (once per grasp)
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
@@ -129,36 +140,47 @@ class HoldRelief:
         diameter_m: float,
         goal_gap: float,
         cap_gap: float,
+        k_close: Callable[[], float | None] | None = None,
+        k_max: float | None = None,
     ) -> float:
         """This tick's estimate in; the goal gap the relief wants: wider (a load), back toward
         the hold's goal (the load eased, never past that goal), or goal_gap itself (no act).
-        Never wider than cap_gap."""
+        Never wider than cap_gap. `k_close`: the jaw's own stiffness bound
+        (control/close_stiffness.py; None: none), asked once per grasp, when a window first
+        clears epsilon at k; `k_max`: the stiffest admitted object (None: no cap on it)."""
         cfg = self.cfg
         n = cfg.window_ticks
         self._window[self._n % n] = r_hat
         self._n += 1
+        if self.k_lo is None:
+            self.k_lo = k  # the prior until the fit says more
+        k_prior = k
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
         target = goal_gap
         if goal_gap < cap_gap:
-            # the longest run of the last m estimates since the last act (m from the
-            # shortest tested to N; N alone by default) whose lower bound clears epsilon: a
-            # short run acts on a large excess, a mean of N on a small one
-            for m in range(min(n, self._n), cfg.shortest - 1, -1):
-                mean, z_sigma = self._last_mean(m), self.margin(k, diameter_m, m)
-                if mean - z_sigma > epsilon:
-                    # the true excess is <= UCB - epsilon; the act opens a margin more, so
-                    # that the reading's upper bound lands a margin below epsilon (a
-                    # hysteresis: the close-back below needs UCB < epsilon); the jaw may
-                    # travel (1 - e) of what is measured
-                    excess = mean + 2.0 * z_sigma - epsilon
-                    opening = diameter_m * excess / (1.0 - cfg.slope_error)
-                    target = min(cap_gap, goal_gap + opening)
-                    if self.hold_goal is None:
-                        self.hold_goal = goal_gap
-                    break
+            clears = self._clearing(k_prior, epsilon, diameter_m)
+            if clears is not None and k_close is not None and not self._fit_read:
+                # one look at the fit per grasp (its z holds for one): the close's samples
+                # and the hold's own re-closes, up to the first act it could prevent
+                self._fit_read = True
+                self.k_lo = stiffness_lower_bound(k_close(), k_prior, k_max)
+                clears = self._clearing(k_prior, epsilon, diameter_m)
+            if clears is not None:
+                # the true excess is <= UCB - epsilon; the act opens a margin more, so that
+                # the reading's upper bound lands a margin below epsilon (a hysteresis: the
+                # close-back below needs UCB < epsilon); the jaw may travel (1 - e) of what
+                # is measured
+                mean, z_sigma = clears
+                excess = mean + 2.0 * z_sigma - epsilon
+                opening = diameter_m * excess / (1.0 - cfg.slope_error)
+                target = min(cap_gap, goal_gap + opening)
+                if self.hold_goal is None:
+                    self.hold_goal = goal_gap
         if target == goal_gap and self.hold_goal is not None and self._n >= n:
-            mean, z_sigma = self._last_mean(n), self.margin(k, diameter_m)
+            # in the bound's units: r_hat k / k_lo >= the true strain (k_true >= k_lo)
+            scale = k_prior / self.k_lo
+            mean, z_sigma = scale * self._last_mean(n), self.margin(self.k_lo, diameter_m)
             if mean + z_sigma < epsilon:
                 # the load eased: close back by what the room below epsilon allows (a jaw
                 # that travels 1 + e of what is measured), never past the hold's own goal
@@ -170,8 +192,30 @@ class HoldRelief:
         self._n = 0  # the next act reads the jaw where this one put it
         return target
 
+    def _clearing(self, k: float, epsilon: float, diameter_m: float):
+        """(mean, z sigma) in the bound's units (r_hat k / k_lo) of the longest run of the last
+        m estimates since the last act (m from the shortest tested to N; N alone by default)
+        whose lower bound clears epsilon, or None: a short run acts on a large excess, a mean
+        of N on a small one."""
+        scale = k / self.k_lo
+        for m in range(min(self.cfg.window_ticks, self._n), self.cfg.shortest - 1, -1):
+            mean, z_sigma = scale * self._last_mean(m), self.margin(self.k_lo, diameter_m, m)
+            if mean - z_sigma > epsilon:
+                return mean, z_sigma
+        return None
+
     def opening(self, goal_gap: float | None) -> float:
         """How far the relief holds the goal open beyond the hold's goal (m; 0: none)."""
         if self.hold_goal is None or goal_gap is None:
             return 0.0
         return max(0.0, goal_gap - self.hold_goal)
+
+
+def stiffness_lower_bound(k_close: float | None, k: float, k_max: float | None = None) -> float:
+    """k_lo: the jaw's force-against-travel bound (control/close_stiffness.py; None: none),
+    never below k (the prior, k_min) nor above k_max (the class's stiffest; None: no cap)."""
+    if k_close is None:
+        return k
+    if k_max is not None:
+        k_close = min(k_close, max(k, k_max))
+    return max(k, k_close)

@@ -21,12 +21,15 @@ import math
 import warnings
 
 from .certificate import Certificate, FloorParts
+from .close_stiffness import CloseStiffness
 from .controller import GraspController
 from .detector import ContactDetector
 from .estimate import strain_estimate
 from .floor import FloorCheck, FloorError, check_floor, speeds_for_floor
+from .gaussian import normal_isf, normal_sf
 from .relief import HoldRelief
 from .spec import EPSILON_MAX, GraspSpec
+from .state import Phase
 from .stiffness_fit import StiffnessFit
 from .validation import (
     require_choice,
@@ -96,6 +99,8 @@ class StrainController(GraspController):
         if relief is not None and hold_law != "budget":
             raise ValueError("hold relief belongs to hold_law='budget' (it opens from its anchor)")
         self.relief = relief
+        self._close_fit = CloseStiffness() if relief is not None else None
+        self._closed_into = False  # the last command closed the jaw (the next sample's travel)
         self.second_look = second_look  # control/second_look.py: one re-grant in the hold
         super().__init__(spec, detector, alpha=alpha, v_close=v_close, v_slow=v_persist, **common)
         self.v_persist = v_persist
@@ -192,6 +197,8 @@ class StrainController(GraspController):
         self._window[:] = [0.0] * self.hold_window_ticks
         if self.relief is not None:
             self.relief.reset()
+            self._close_fit.reset()
+        self._closed_into = False
         self._latch_anchor_gap: float | None = None  # x_L, kept when a second look re-grants
 
     def _granted(self) -> float:
@@ -287,12 +294,37 @@ class StrainController(GraspController):
             goal_gap=goal,
             cap_gap=(self._latch_anchor_gap or self.guard.budget.anchor[0])
             + relief.cfg.max_open_strain * self._diameter,
+            k_close=self.close_stiffness,
+            k_max=self.k_max,
         )
         s.relief_events = relief.events
         s.relief_m = relief.opening(target)
         if relief.hold_goal is None:
             return None
         return -(target - goal) / self.control_period_s
+
+    def step(self, gap_m: float | None, effort: float | None) -> float:
+        command = super().step(gap_m, effort)
+        s = self.state
+        # the force against the jaw's travel (the close, and the hold's samples the jaw was
+        # commanded closed into), for relief's stiffness bound: valid samples after the
+        # warm-up (a rejected one leaves s.gap_m and s.f_hat stale), none while a relief holds
+        # the jaw open
+        fit = self._close_fit
+        if fit is not None and s.fault is None and s.phase != Phase.WARMUP:
+            if not s.committed:
+                fit.add(s.gap_m, s.f_hat, s.f_hat * self.alpha > self.detector.threshold)
+            elif self._closed_into and s.relief_m == 0.0:
+                fit.add_held(s.gap_m, s.f_hat)
+            self._closed_into = command > 0.0  # the next sample is the jaw's own travel
+        return command
+
+    def close_stiffness(self) -> float | None:
+        """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),
+        control/close_stiffness.py; hold relief asks it once per grasp."""
+        cfg = self.relief.cfg
+        z = normal_isf(float(normal_sf(cfg.z)) / 2.0)  # two windows: half the risk each
+        return self._close_fit.lower_bound(z, cfg.slope_error, cfg.ar1_rho)
 
 
 # A close slower than this is no practical hint (a 10 mm approach would take 20 s).
