@@ -136,18 +136,14 @@ def speeds_for_floor(
     if static / (m.k * diameter_m) > epsilon:
         return None
 
-    seen: dict[tuple[float, float], float] = {}
-
     def floor_at(s_fast: float, s_slow: float) -> float:
-        # each point is one DP, seconds under a correlated admitted model: none twice
-        if (s_fast, s_slow) not in seen:
-            # The slow window's quiet spell is ticks of slow travel (ControllerConfig.
-            # slow_window_ticks): a slower window waits proportionally longer.
-            window = max(m.window_ticks, int(math.ceil(m.window_ticks * m.s_slow / s_slow)))
-            model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow, window_ticks=window)
-            cert = dataclasses.replace(certificate, model=model)
-            seen[s_fast, s_slow] = cert.parts(diameter_m).total
-        return seen[s_fast, s_slow]
+        # one DP a point (seconds under a correlated admitted model); a point asked again is
+        # certificate.latch_quantile_m's cache
+        # The slow window's quiet spell is ticks of slow travel (ControllerConfig.
+        # slow_window_ticks): a slower window waits proportionally longer.
+        window = max(m.window_ticks, int(math.ceil(m.window_ticks * m.s_slow / s_slow)))
+        model = dataclasses.replace(m, s_fast=s_fast, s_slow=s_slow, window_ticks=window)
+        return dataclasses.replace(certificate, model=model).parts(diameter_m).total
 
     per = m.travel_scale * control_period_s  # commanded speed (m/s) -> true travel per tick
 

@@ -32,20 +32,16 @@ import logging
 from pathlib import Path
 from typing import Any
 
+from lerobot_dsgrasp.control.admitted import AdmittedModel
+
 logger = logging.getLogger(__name__)
 
 # The admitted sensor and servo model (control/admitted.py) as dsgrasp-calibrate-noise
 # measures it (hardware/noise_model.py); the confidence of sigma's bound is the config's.
 ADMITTED_FIELDS = tuple(
-    f"control.admitted.{name}"
-    for name in (
-        "drift_sigmas",
-        "delay_ticks",
-        "servo_lag_ms",
-        "ar1_rho",
-        "sigma_samples",
-        "quantum",
-    )
+    f"control.admitted.{f.name}"
+    for f in dataclasses.fields(AdmittedModel)
+    if f.name != "sigma_confidence"
 )
 
 # The fields a calibration may set, by their path in a dsgrasp robot config.
