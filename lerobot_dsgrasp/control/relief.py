@@ -120,6 +120,10 @@ class HoldRelief:
         self.hold_goal: float | None = None  # the goal before the first act of this relief
         self.k_lo: float | None = None  # the stiffness bound relief reads at (N/m)
         self._fit_read = False  # the jaw's fit asked (once per grasp)
+        # a load from outside the jaw: set when a window clears epsilon (also at the cap,
+        # where the jaw can do no more), cleared when a whole window's UCB is below it; the
+        # arm's hold reads it (gripper/arm_hold.py)
+        self.loaded = False
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
@@ -158,15 +162,16 @@ class HoldRelief:
         if self.hold_goal is not None and goal_gap <= self.hold_goal:
             self.hold_goal = None  # closed back: this relief is over
         target = goal_gap
-        if goal_gap < cap_gap:
+        clears = self._clearing(k_prior, epsilon, diameter_m)
+        if clears is not None and k_close is not None and not self._fit_read:
+            # one look at the fit per grasp (its z holds for one): the close's samples
+            # and the hold's own re-closes, up to the first act it could prevent
+            self._fit_read = True
+            self.k_lo = stiffness_lower_bound(k_close(), k_prior, k_max)
             clears = self._clearing(k_prior, epsilon, diameter_m)
-            if clears is not None and k_close is not None and not self._fit_read:
-                # one look at the fit per grasp (its z holds for one): the close's samples
-                # and the hold's own re-closes, up to the first act it could prevent
-                self._fit_read = True
-                self.k_lo = stiffness_lower_bound(k_close(), k_prior, k_max)
-                clears = self._clearing(k_prior, epsilon, diameter_m)
-            if clears is not None:
+        if clears is not None:
+            self.loaded = True
+            if goal_gap < cap_gap:
                 # the true excess is <= UCB - epsilon; the act opens a margin more, so that
                 # the reading's upper bound lands a margin below epsilon (a hysteresis: the
                 # close-back below needs UCB < epsilon); the jaw may travel (1 - e) of what
@@ -177,15 +182,19 @@ class HoldRelief:
                 target = min(cap_gap, goal_gap + opening)
                 if self.hold_goal is None:
                     self.hold_goal = goal_gap
-        if target == goal_gap and self.hold_goal is not None and self._n >= n:
+        eased = False
+        if target == goal_gap and self._n >= n:
             # in the bound's units: r_hat k / k_lo >= the true strain (k_true >= k_lo)
             scale = k_prior / self.k_lo
             mean, z_sigma = scale * self._last_mean(n), self.margin(self.k_lo, diameter_m)
-            if mean + z_sigma < epsilon:
-                # the load eased: close back by what the room below epsilon allows (a jaw
-                # that travels 1 + e of what is measured), never past the hold's own goal
-                closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
-                target = max(self.hold_goal, goal_gap - closing)
+            eased = mean + z_sigma < epsilon
+            if eased:
+                self.loaded = False
+        if eased and self.hold_goal is not None:
+            # the load eased: close back by what the room below epsilon allows (a jaw that
+            # travels 1 + e of what is measured), never past the hold's own goal
+            closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
+            target = max(self.hold_goal, goal_gap - closing)
         if target == goal_gap:
             return goal_gap
         self.events += target > goal_gap

@@ -61,3 +61,4 @@ class GraspState:
     r_hat_mean: float | None = None  # mean r_hat over the hold window (budget law, held)
     relief_m: float = 0.0  # how far hold relief holds the goal open beyond the hold's goal
     relief_events: int = 0  # relief acts this grasp (control/relief.py)
+    outside_load: bool = False  # relief reads a load from outside the jaw (HoldRelief.loaded)

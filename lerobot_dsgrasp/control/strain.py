@@ -298,6 +298,7 @@ class StrainController(GraspController):
             k_max=self.k_max,
         )
         s.relief_events = relief.events
+        s.outside_load = relief.loaded
         s.relief_m = relief.opening(target)
         if relief.hold_goal is None:
             return None

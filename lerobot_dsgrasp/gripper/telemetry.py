@@ -38,6 +38,10 @@ BASELINE = "dsgrasp.baseline"
 # of jaw gap; 0: no relief in force), and its acts in the grasp so far.
 RELIEF_MM = "dsgrasp.relief_mm"
 RELIEF_EVENTS = "dsgrasp.relief_events"
+# The arm's hold (gripper/arm_hold.py): 1.0 while the arm is held at the pose it was measured
+# at when relief first read a load from outside the jaw, and the stops in the grasp so far.
+ARM_HOLD = "dsgrasp.arm_hold"
+ARM_HOLD_EVENTS = "dsgrasp.arm_hold_events"
 POSITION_STALE = "dsgrasp.position_stale"
 BUS_FAULTS = "dsgrasp.bus_faults"
 TRUE_STRAIN = "dsgrasp.true_strain"
@@ -68,7 +72,7 @@ CONTROLLER_KEYS = (
     RELIEF_MM,
     RELIEF_EVENTS,
 )
-ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
+ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS, ARM_HOLD, ARM_HOLD_EVENTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
 HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT, GRIPPER_TEMPERATURE)
 SIM_HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT)

@@ -37,6 +37,7 @@ from lerobot_dsgrasp.control.validation import (
     prefixed,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import GripperGate
 from lerobot_dsgrasp.gripper.jaw import JawGeometry
@@ -83,6 +84,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
         )
         self._sidecar = None
+        self._arm = ArmHold(tm.MOTORS[:-1], enabled=self.arm_hold)
 
     def action(self, action: RobotAction) -> RobotAction:
         observation = self.transition.get(TransitionKey.OBSERVATION) or {}
@@ -112,11 +114,20 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             del action[self.position_key]  # nothing safe to send yet: the robot keeps its goal
         else:
             action[self.position_key] = goal
+        return self._arm_goals(action)
+
+    def _arm_goals(self, action: RobotAction) -> RobotAction:
+        """The arm's hold (gripper/arm_hold.py) on the action's `<joint>.pos` keys."""
+        joints = self._arm.joints
+        asked = {j: float(action[f"{j}.pos"]) for j in joints if f"{j}.pos" in action}
+        goals = self._arm.follow(self.gate, asked)
+        for j, v in goals.items():
+            action[f"{j}.pos"] = v
         return action
 
     @property
     def telemetry(self) -> dict[str, float]:
-        return self.gate.telemetry()
+        return {**self.gate.telemetry(), **self._arm.telemetry()}
 
     def _write_sidecar(self, observation: dict, action: RobotAction) -> None:
         """This tick: the observation, the gate's telemetry on its sample and the request it
@@ -141,11 +152,12 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
                     },
                 },
             )
-        self._sidecar.observe(observation, self.gate.telemetry())
+        self._sidecar.observe(observation, self.telemetry)
         self._sidecar.act(action)
 
     def reset(self) -> None:
         self.gate.reset()
+        self._arm.reset()
 
     def get_config(self) -> dict[str, Any]:
         return {f.name: draccus.encode(getattr(self, f.name)) for f in fields(self) if f.init}

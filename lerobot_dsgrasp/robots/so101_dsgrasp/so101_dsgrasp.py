@@ -25,6 +25,7 @@ from lerobot.robots.so_follower.so_follower import SOFollower
 from lerobot.utils.decorators import check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 
 from ..bus_guard import PORT_ERRORS, BusGuard
@@ -44,6 +45,7 @@ logger = logging.getLogger(__name__)
 
 GRIPPER = "gripper"
 GRIPPER_POS = "gripper.pos"
+ARM = tuple(m for m in MOTORS if m != GRIPPER)
 # LeRobot's 0-100 range is clamped at the calibration limits; a reading well outside is noise.
 POS_PLAUSIBLE = (-5.0, 105.0)
 
@@ -110,6 +112,7 @@ class SO101Dsgrasp(Robot):
             max_abs_effort=MAX_ABS_LOAD,
         )
         self.holding = HoldingReads(self.guard)  # current 5 Hz, temperature 1 Hz
+        self.arm_hold = ArmHold(ARM, enabled=cfg.arm_hold)
         return gate
 
     # -- features ----------------------------------------------------------------------------
@@ -265,6 +268,7 @@ class SO101Dsgrasp(Robot):
             goal = self.guard.command(_as_float(action[GRIPPER_POS]))
             if goal is not None:  # None: nothing safe to send yet, the servo keeps its goal
                 goals[GRIPPER] = goal
+        goals = self.arm_hold.follow(self.gate, goals)
         written = self.guard.write_goals(goals)
         return {f"{m}.pos": v for m, v in written.items()}
 
@@ -283,6 +287,7 @@ class SO101Dsgrasp(Robot):
             tm.POSITION_STALE: 1.0 if self.guard.positions_stale else 0.0,
             tm.BUS_FAULTS: float(self.guard.n_faults),
             **self.holding.telemetry(),
+            **self.arm_hold.telemetry(),
         }
 
 

@@ -25,69 +25,26 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 from lerobot_dsgrasp.sim import drive
 
-from ..bus_guard import STATUS_REGISTER, BusGuard
-from ..holding_reads import CURRENT_UNIT_A, HoldingReads
+from ..bus_guard import BusGuard
+from ..holding_reads import HoldingReads
 from ..loop_rate import LoopRateMonitor
 from ..sidecar_session import open_sidecar
 from .camera import SimCamera, choose_gl_backend
 from .config_so101_dsgrasp_sim import SO101DsgraspSimConfig
+from .sim_bus import ARM, GRIPPER, GRIPPER_POS, SimBus
 
 choose_gl_backend()  # before anything imports mujoco: EGL offscreen where available
 
 logger = logging.getLogger(__name__)
 
-ARM = tm.MOTORS[:-1]
-GRIPPER = "gripper"
-GRIPPER_POS = "gripper.pos"
 # A simulated effort beyond these is no reading (Feetech loads top out at 1000 units; the
 # paper preset's motor current at a few amperes).
 MAX_ABS_EFFORT = {"feetech": 1000.0, "paper": 10.0}
-
-
-class SimBus:
-    """The scene behind the registers of LeRobot's bus (sync_read / sync_write), in the
-    robot's units: arm joints in degrees, the gripper 0-100 over its joint range."""
-
-    def __init__(self, robot: SO101DsgraspSim):
-        self.robot = robot
-
-    def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
-        scene = self.robot.scene
-        if data_name == "Present_Position":
-            q = scene.joint_positions
-            values = {name: math.degrees(float(q[i])) for i, name in enumerate(ARM)}
-            values[GRIPPER] = self.robot._units(float(q[-1]))
-            return values
-        if data_name == "Present_Load":
-            return {GRIPPER: float(scene.effort)}
-        if data_name == "Present_Current":
-            return {GRIPPER: drive.current_a(self.robot.drive_torque_nm()) / CURRENT_UNIT_A}
-        if data_name == STATUS_REGISTER:
-            return {GRIPPER: 0}
-        raise KeyError(data_name)  # no Present_Temperature: the simulation models none
-
-    def sync_write(self, data_name, values, *, normalize=True, num_retry=0) -> None:
-        if data_name != "Goal_Position":
-            raise KeyError(data_name)
-        scene, robot = self.robot.scene, self.robot
-        goal = scene.arm_goal
-        for i, name in enumerate(ARM):
-            if name in values:
-                goal[i] = math.radians(float(values[name]))
-        scene.set_arm_goal(goal)
-        if GRIPPER in values:
-            written = float(values[GRIPPER])
-            # the goal as the controller asked it, before the gate's and the bus's raw grid:
-            # the drive's friction offset follows the request (sim/effort.py)
-            asked = robot.gate.goal_as_asked if robot.gate.goal_grid else None
-            requested = written if asked is None else asked
-            scene.set_gripper_goal(
-                robot._q(robot._as_the_bus_writes(written)), requested_q=robot._q(requested)
-            )
 
 
 class SO101DsgraspSim(Robot):
@@ -125,6 +82,7 @@ class SO101DsgraspSim(Robot):
         self.bus = SimBus(self)
         self.guard = self._make_guard()
         self.holding = HoldingReads(self.guard)
+        self.arm_hold = ArmHold(ARM, enabled=config.arm_hold)
         self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
 
     def _make_guard(self) -> BusGuard:
@@ -332,6 +290,7 @@ class SO101DsgraspSim(Robot):
                 self._spawn()
             if gripper_goal is not None:
                 goals[GRIPPER] = gripper_goal
+        goals = self.arm_hold.follow(self.gate, goals)
         written = self.guard.write_goals(goals)
         self._advance()
         sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
@@ -377,6 +336,7 @@ class SO101DsgraspSim(Robot):
             self.config.seed = int(seed)
             self.n_objects = 0
         self.gate.reset()
+        self.arm_hold.reset()
         self._releases_seen = self.gate.n_releases
         self._spawn()
         # The goal now in force is the respawn opening, as after a connect.
@@ -390,6 +350,7 @@ class SO101DsgraspSim(Robot):
         out[tm.POSITION_STALE] = 1.0 if self.guard.positions_stale else 0.0
         out[tm.BUS_FAULTS] = float(self.guard.n_faults)
         out.update(self.holding.telemetry())
+        out.update(self.arm_hold.telemetry())
         if self.scene is not None:
             out[tm.TRUE_STRAIN] = float(self.scene.true_strain)
             out[tm.TRUE_FORCE] = float(self.scene.force_n)
