@@ -287,6 +287,8 @@ class ControllerConfig:
                 sigma_factor=self.admitted.sigma_factor(),
                 ar1_rho=self.admitted.ar1_rho,
                 min_window_ticks=self.relief_min_window_ticks,
+                # the close-back onto the object at most at the speed the certificate covers
+                max_close_back_m=self.v_close_mm_s * 1e-3 * self.control_period_s,
             )
         )
 

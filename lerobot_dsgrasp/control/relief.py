@@ -80,6 +80,7 @@ class ReliefConfig:
     sigma_factor: float = 1.0  # the admitted model's sigma upper bound over the calibrated
     ar1_rho: float = 0.0  # the admitted model's AR(1) coefficient (a window mean's variance)
     min_window_ticks: int | None = None  # the shortest run tested besides N (None: N only)
+    max_close_back_m: float = math.inf  # the close-back's largest step a tick (v_close dt)
 
     def __post_init__(self) -> None:
         require_int_in_range("relief_window_ticks", self.window_ticks, 1, 1000)
@@ -193,12 +194,15 @@ class HoldRelief:
         if eased and self.hold_goal is not None:
             # the load eased: close back by what the room below epsilon allows (a jaw that
             # travels 1 + e of what is measured), never past the hold's own goal
+            # and at most v_close a tick: a jaw that steps back onto the object in one tick
+            # hits it (a contact's damping force: 3.2 % on a 45 mm k_min cube, docs/method.md
+            # section 6), and the certificate covers a close at v_close; reading every tick
+            # as the certified close does
             closing = diameter_m * (epsilon - mean - z_sigma) / (1.0 + cfg.slope_error)
-            target = max(self.hold_goal, goal_gap - closing)
-        if target == goal_gap:
-            return goal_gap
-        self.events += target > goal_gap
-        self._n = 0  # the next act reads the jaw where this one put it
+            target = max(self.hold_goal, goal_gap - min(closing, cfg.max_close_back_m))
+        if target > goal_gap:
+            self.events += 1
+            self._n = 0  # the next act reads the jaw where this one put it
         return target
 
     def _clearing(self, k: float, epsilon: float, diameter_m: float):

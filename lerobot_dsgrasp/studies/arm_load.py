@@ -170,6 +170,7 @@ def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
         "gap mm": tel[tm.GAP_MM],
         "relief mm": tel[tm.RELIEF_MM],
         "acts": tel[tm.RELIEF_EVENTS],
+        "arm held": tel[tm.ARM_HOLD],
         "F fixed N": scene.pad_forces[0],
         "F moving N": scene.pad_forces[1],
         "pen fixed mm": loads.penetration_m[0] * 1e3,
