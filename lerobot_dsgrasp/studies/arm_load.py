@@ -96,9 +96,11 @@ def run_case(
     seed: int = 0,
     trace: list[dict] | None = None,
     scene: dict | None = None,
+    arm_hold: bool = True,
     **control,
 ) -> Outcome:
-    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief. `trace`:
+    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief;
+    `arm_hold`: the robot's (gripper/arm_hold.py). `trace`:
     a list that gets one row per tick (the ground truth beside what the controller reads).
     `scene`: SO101DsgraspSimConfig fields of the contact (`contact`, `object_friction`)."""
     with warnings.catch_warnings():
@@ -113,6 +115,7 @@ def run_case(
                 table_friction=motion.table_friction,
                 **(scene or {}),
                 seed=seed,
+                arm_hold=arm_hold,
                 control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
         )
@@ -200,9 +203,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--epsilon_pct", type=float, default=1.5, help="the trace's epsilon")
     p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
     p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
+    p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
     args = p.parse_args(argv)
     scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
+        arm_hold=not args.no_arm_hold,
         relief_window_ticks=args.relief_window_ticks,
         relief_max_open_pct=args.relief_max_open_pct,
         relief_min_window_ticks=args.relief_min_window_ticks,
