@@ -210,9 +210,12 @@ def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
     assert on.relief_events >= 1 and not on.damaged and on.held_after, on
     off = run_case(pitch, relief=False, diameter_mm=40.0, k_n_per_m=K_MIN)
     assert off.longest_above >= 60 and off.held_after, off
-    # the default (the mean of 3 alone) acts a tick later: the run is the friction floor's
+    # relief alone (the mean of 3) acts a tick later: the run is the friction floor's ...
+    alone = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN, arm_hold=False)
+    assert alone.relief_events >= 1 and alone.jaw_run < DAMAGE_TICKS <= alone.floor_run
+    # ... which the arm's hold takes off (gripper/arm_hold.py: the arm goes back)
     default = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
-    assert default.relief_events >= 1 and default.jaw_run < DAMAGE_TICKS <= default.floor_run
+    assert default.relief_events >= 1 and not default.damaged and default.held_after, default
 
 
 def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_can():
@@ -372,8 +375,9 @@ def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
 def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     """The realistic preset's k = 10000 N/m cube at epsilon 3 % (seed 2): pushed across the
     table, it commits at r_hat 4.2 % (true 0.8 %). With the close's stiffness bound it is held
-    through the lift and the shake; read at k_min, relief opened and closed on it 10 times and
-    it slipped in the lift."""
+    through the lift and the shake; read at k_min, relief opens on it until it is let go
+    (10 acts and a slip in the lift when relief closed back in one tick; since it closes back
+    at v_close, not gripped at the lift)."""
     import dataclasses
 
     from lerobot_dsgrasp.control.strain import StrainController
@@ -386,7 +390,7 @@ def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     held = run_trial(cfg)
     assert held.outcome == "held" and not held.damage, held.outcome
     monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
-    assert run_trial(cfg).outcome == "slipped_lift"
+    assert run_trial(cfg).outcome in ("slipped_lift", "not_gripped")
 
 
 def test_a_k_min_press_is_still_relieved_at_k_min():

@@ -4,16 +4,14 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+
+from lerobot.robots.robot import Robot
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim import drive
 
 from ..bus_guard import STATUS_REGISTER
 from ..holding_reads import CURRENT_UNIT_A
-
-if TYPE_CHECKING:
-    from .so101_dsgrasp_sim import SO101DsgraspSim
 
 ARM = tm.MOTORS[:-1]
 GRIPPER = "gripper"
@@ -22,9 +20,10 @@ GRIPPER_POS = "gripper.pos"
 
 class SimBus:
     """The scene behind the registers of LeRobot's bus (sync_read / sync_write), in the
-    robot's units: arm joints in degrees, the gripper 0-100 over its joint range."""
+    robot's units: arm joints in degrees, the gripper 0-100 over its joint range. `robot`: the
+    SO101DsgraspSim it serves (its scene, gate and unit maps)."""
 
-    def __init__(self, robot: SO101DsgraspSim):
+    def __init__(self, robot: Robot):
         self.robot = robot
 
     def sync_read(self, data_name, motors=None, *, normalize=True, num_retry=0):
