@@ -61,6 +61,8 @@ class DsgraspSimEnvConfig(EnvConfig):
     # Who owns the gripper, and its settings (the simulation preset, amperes).
     controller: str = "strain"
     control: ControllerConfig = field(default_factory=ControllerConfig)
+    # The robot's arm hold (gripper/arm_hold.py): the arm goes back while relief reads a load.
+    arm_hold: bool = True
     object_k_n_per_m: float = 4000.0
     object_diameter_mm: float | None = None  # None: drawn per episode from 35 / 40 / 45 mm
     object_mass_kg: float = 0.05
@@ -141,6 +143,7 @@ class DsgraspSimEnvConfig(EnvConfig):
             id="dsgrasp_env",
             controller=self.controller,
             control=self.control,
+            arm_hold=self.arm_hold,
             object_k_n_per_m=self.object_k_n_per_m,
             object_diameter_mm=self.object_diameter_mm,
             object_mass_kg=self.object_mass_kg,
