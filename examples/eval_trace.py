@@ -22,7 +22,7 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS
 
 COLUMNS = ("t", "true %", "r_hat %", "floor %", "relief mm", "acts", "gap mm", "F fixed N",
-           "F moving N", "rise mm", "wrist_flex")  # fmt: skip
+           "F moving N", "rise mm", "wrist_flex", "arm held", "elbow req")  # fmt: skip
 
 
 def record(rows: dict[int, list[tuple]]):
@@ -45,6 +45,8 @@ def record(rows: dict[int, list[tuple]]):
                 *scene.pad_forces,
                 (float(scene.object_pos[2]) - self._cube_z0) * 1e3,
                 float(action[3]),
+                tel[tm.ARM_HOLD],
+                float(action[2]),
             )
         )
         return out

@@ -31,20 +31,30 @@ def test_a_load_sends_the_arm_back_to_its_goals_before_it_and_bars_the_way_in():
     readings = [0.010, 0.012, 0.014, 0.018, 0.022, 0.025, 0.010]
     loads = [False, False, False, False, True, True, False]
     out = _run(hold, requests, readings, loads)
-    # the newest goals a reading within epsilon answered: elbow 1 (read 0.014 at tick 2)
-    assert out[4]["elbow_flex"] == out[5]["elbow_flex"] == 1.0 and hold.events == 1
+    # the newest goals a reading within epsilon answered: elbow 1 (read 0.014 at tick 2),
+    # then, the load still read, one written goal further back a tick
+    assert out[4]["elbow_flex"] == 1.0 and out[5]["elbow_flex"] == 0.0 and hold.events == 1
     assert out[4]["gripper"] == 7.0  # the gripper's goal is not the arm hold's
-    # the load eased: the same request stays barred at the stop pose
-    assert out[6]["elbow_flex"] == pytest.approx(1.0) and not hold.stopped
+    # the load eased: the same request stays barred at the pose the arm backed out to
+    assert out[6]["elbow_flex"] == pytest.approx(0.0) and not hold.stopped
     # moving away from the press passes as asked, and so does a move across it
     away = hold.step(_pose(0.0, -3.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
     assert away["elbow_flex"] == -3.0
-    across = hold.step(_pose(4.0, 1.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert across == _pose(4.0, 1.0)
+    across = hold.step(_pose(4.0, 0.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
+    assert across == _pose(4.0, 0.0)
     # further into the press is taken back onto the barrier
     deeper = hold.step(_pose(4.0, 9.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert deeper["elbow_flex"] == pytest.approx(1.0) and deeper["shoulder_pan"] == 4.0
+    assert deeper["elbow_flex"] == pytest.approx(0.0) and deeper["shoulder_pan"] == 4.0
     assert hold.telemetry() == {tm.ARM_HOLD: 0.0, tm.ARM_HOLD_EVENTS: 1.0}
+
+
+def test_a_load_that_lasts_retraces_the_path_to_the_latch_and_no_further():
+    hold = ArmHold(JOINTS)
+    requests = [_pose(0.0, e) for e in (0.0, 1.0, 2.0, 3.0)] + [_pose(0.0, 3.0)] * 6
+    readings = [0.02] * 10  # never within epsilon: back from the oldest written, the latch's
+    loads = [False] * 4 + [True] * 6
+    out = _run(hold, requests, readings, loads)
+    assert [o["elbow_flex"] for o in out[4:]] == [0.0] * 6
 
 
 def test_a_rejected_sample_is_never_the_pose_to_go_back_to():
