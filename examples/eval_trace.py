@@ -73,6 +73,7 @@ def main() -> int:
     p.add_argument("--seed", type=int, required=True, help="the episode's seed (eval's 1000 + i)")
     p.add_argument("--epsilon_pct", type=float, default=1.5)
     p.add_argument("--before", type=int, default=8, help="ticks shown before the run")
+    p.add_argument("--all", action="store_true", help="every tick of the episode")
     args = p.parse_args(ours)
     rows: dict[int, list[tuple]] = {}
     record(rows)
@@ -87,7 +88,8 @@ def main() -> int:
     print(f"seed {args.seed}: longest run above {args.epsilon_pct:g} % {n} ticks (damage: "
           f"{DAMAGE_TICKS}+), ending at tick {ticks[end][0]}")  # fmt: skip
     print(" ".join(f"{c:>10s}" for c in COLUMNS))
-    for row in ticks[max(0, end - n - args.before) : end + 3]:
+    shown = ticks if args.all else ticks[max(0, end - n - args.before) : end + 3]
+    for row in shown:
         print(" ".join(f"{v:10.2f}" for v in row))
     return 0
 
