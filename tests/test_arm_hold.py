@@ -1,26 +1,30 @@
 """The arm's hold (gripper/arm_hold.py): while hold relief reads a load from outside the jaw the
-arm goes back to its goals before the load, and is not sent back into it for the rest of the
-grasp; on by default on both robots and the processor step."""
+arm's goals retrace the grasp's written goals back from the load (bounded), and no joint that
+pushed into it goes past the pose before it for the rest of the grasp; on by default on both
+robots, the processor step and the eval env."""
+
+import math
 
 import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.arm_hold import ArmHold
+from lerobot_dsgrasp.gripper.arm_hold import RELEASE_TICKS, RETRACE_TICKS, ArmHold
 
 EPS = 0.015
-JOINTS = ("shoulder_pan", "elbow_flex")
+JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex")
 
 
-def _pose(pan: float, elbow: float) -> dict[str, float]:
-    return {"shoulder_pan": pan, "elbow_flex": elbow, "gripper": 7.0}
+def _pose(pan: float, elbow: float, lift: float = 0.0) -> dict[str, float]:
+    return {"shoulder_pan": pan, "shoulder_lift": lift, "elbow_flex": elbow, "gripper": 7.0}
+
+
+def _tick(hold, goals, reading=0.01, loaded=False, **kw):
+    return hold.step(goals, holding=True, loaded=loaded, reading=reading, epsilon=EPS, **kw)
 
 
 def _run(hold: ArmHold, requests, readings, loads):
-    out = []
-    for goals, reading, loaded in zip(requests, readings, loads, strict=True):
-        out.append(hold.step(goals, holding=True, loaded=loaded, reading=reading, epsilon=EPS))
-    return out
+    return [_tick(hold, g, r, ld) for g, r, ld in zip(requests, readings, loads, strict=True)]
 
 
 def test_a_load_sends_the_arm_back_to_its_goals_before_it_and_bars_the_way_in():
@@ -35,34 +39,85 @@ def test_a_load_sends_the_arm_back_to_its_goals_before_it_and_bars_the_way_in():
     # then, the load still read, one written goal further back a tick
     assert out[4]["elbow_flex"] == 1.0 and out[5]["elbow_flex"] == 0.0 and hold.events == 1
     assert out[4]["gripper"] == 7.0  # the gripper's goal is not the arm hold's
-    # the load eased: the same request stays barred at the pose the arm backed out to
-    assert out[6]["elbow_flex"] == pytest.approx(0.0) and not hold.stopped
-    # moving away from the press passes as asked, and so does a move across it
-    away = hold.step(_pose(0.0, -3.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert away["elbow_flex"] == -3.0
-    across = hold.step(_pose(4.0, 0.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert across == _pose(4.0, 0.0)
-    # further into the press is taken back onto the barrier
-    deeper = hold.step(_pose(4.0, 9.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert deeper["elbow_flex"] == pytest.approx(0.0) and deeper["shoulder_pan"] == 4.0
+    # the load eased: the same request is held at the pose before the load (elbow 1)
+    assert out[6]["elbow_flex"] == 1.0 and not hold.stopped
+    # moving away from the press passes as asked, and so does a joint that did not push
+    assert _tick(hold, _pose(0.0, -3.0))["elbow_flex"] == -3.0
+    assert _tick(hold, _pose(4.0, 0.0, lift=-6.0)) == _pose(4.0, 0.0, lift=-6.0)
+    # further into the press is held at the barrier, the other joints as asked
+    deeper = _tick(hold, _pose(4.0, 9.0, lift=-6.0))
+    assert deeper == _pose(4.0, 1.0, lift=-6.0)
     assert hold.telemetry() == {tm.ARM_HOLD: 0.0, tm.ARM_HOLD_EVENTS: 1.0}
 
 
-def test_a_load_that_lasts_retraces_the_path_to_the_latch_and_no_further():
+def test_the_barrier_holds_only_the_joints_that_pushed_and_never_moves_another():
+    """A lift first, then a drag of the pan into a wall (the reviewer's case): the pose before
+    the load is after the lift, so only the pan is barred, and a request for a lift, or a
+    lift away from the wall, is written as asked."""
+    hold = ArmHold(JOINTS)
+    lift = [_pose(0.0, 0.0, lift=-s) for s in range(0, 11)]
+    drag = [_pose(float(p), 0.0, lift=-10.0) for p in range(1, 6)]
+    _run(hold, lift + drag, [0.01] * 11 + [0.01, 0.012, 0.02, 0.03, 0.04], [False] * 15 + [True])
+    for _ in range(8):  # the load lasts 8 more ticks while the arm backs out
+        _tick(hold, drag[-1], 0.03, True)
+    # the newest goals read within epsilon: pan 1 (0.012); the pan is held there ...
+    assert _tick(hold, drag[-1]) == _pose(1.0, 0.0, lift=-10.0)
+    # ... and the lift is not barred, nor moved by the pan's barrier
+    assert _tick(hold, _pose(1.0, 0.0, lift=-15.0)) == _pose(1.0, 0.0, lift=-15.0)
+    assert _tick(hold, _pose(-2.0, 0.0, lift=-15.0)) == _pose(-2.0, 0.0, lift=-15.0)
+
+
+def test_a_load_that_lasts_retraces_a_bounded_way_and_then_lets_the_arm_be():
+    hold = ArmHold(JOINTS)
+    n = RETRACE_TICKS + 10
+    requests = [_pose(0.0, float(e)) for e in range(n)]
+    # read within epsilon up to elbow n - 3 (answered a tick later), the load from then on
+    out = _run(hold, requests, [0.01] * (n - 1) + [0.02], [False] * (n - 1) + [True])
+    first = n - 3
+    assert out[-1]["elbow_flex"] == first
+    held = [_tick(hold, requests[-1], 0.03, True)["elbow_flex"] for _ in range(RELEASE_TICKS)]
+    # one written goal further back a tick, RETRACE_TICKS at most ...
+    assert held[: RETRACE_TICKS + 2] == [first - min(i + 1, RETRACE_TICKS) for i in range(17)]
+    assert min(held[:-1]) == first - RETRACE_TICKS
+    # ... and a load the backing out does not lower lets the arm be (barred at the pose)
+    assert held[-1] == first and not hold.stopped
+    assert _tick(hold, _pose(0.0, -4.0), 0.03, True)["elbow_flex"] == -4.0  # no new retrace
+    assert hold.events == 1
+
+
+def test_with_no_reading_within_epsilon_it_goes_back_to_the_latch_and_no_further():
     hold = ArmHold(JOINTS)
     requests = [_pose(0.0, e) for e in (0.0, 1.0, 2.0, 3.0)] + [_pose(0.0, 3.0)] * 6
-    readings = [0.02] * 10  # never within epsilon: back from the oldest written, the latch's
-    loads = [False] * 4 + [True] * 6
-    out = _run(hold, requests, readings, loads)
+    out = _run(hold, requests, [0.02] * 10, [False] * 4 + [True] * 6)
     assert [o["elbow_flex"] for o in out[4:]] == [0.0] * 6
 
 
-def test_a_rejected_sample_is_never_the_pose_to_go_back_to():
+def test_rejected_samples_hold_the_retrace_and_never_start_one():
     hold = ArmHold(JOINTS)
     requests = [_pose(0.0, e) for e in (0.0, 1.0, 2.0, 3.0)]
     out = _run(hold, requests, [0.010, 0.011, None, 0.030], [False, False, False, True])
     # tick 2's goals (elbow 1) were answered by no valid reading: back to tick 0's (elbow 0)
     assert out[-1]["elbow_flex"] == 0.0
+    fresh = ArmHold(JOINTS)
+    _run(fresh, requests[:3], [0.01] * 3, [False] * 3)
+    # a stale `loaded` on a rejected sample's tick starts nothing
+    assert _tick(fresh, _pose(0.0, 3.0), None, True, fault=True)["elbow_flex"] == 3.0
+    assert fresh.events == 0
+    # and while one runs, a rejected sample holds it where it is
+    _tick(fresh, _pose(0.0, 4.0), 0.03, True)
+    at = _tick(fresh, _pose(0.0, 4.0), 0.03, True)["elbow_flex"]
+    assert _tick(fresh, _pose(0.0, 4.0), None, True, fault=True)["elbow_flex"] == at
+
+
+def test_the_path_keeps_what_the_bus_took_and_never_a_nan():
+    hold = ArmHold(JOINTS)
+    _tick(hold, _pose(0.0, 0.0))
+    _tick(hold, _pose(0.0, 10.0))
+    hold.note_written({"shoulder_pan": 0.0, "shoulder_lift": 0.0, "elbow_flex": 2.0})  # clipped
+    _tick(hold, {**_pose(0.0, 11.0), "elbow_flex": math.nan})
+    hold.note_written({})  # the write failed: nothing reached the arm
+    out = _tick(hold, _pose(0.0, 12.0), 0.03, True)
+    assert out["elbow_flex"] == 2.0  # the clipped goal the bus took, not the request
 
 
 def test_the_grasp_ends_and_the_arm_is_the_requests_again():
@@ -71,9 +126,7 @@ def test_the_grasp_ends_and_the_arm_is_the_requests_again():
     assert hold.stopped and hold.events == 1
     free = hold.step(_pose(0.0, 8.0), holding=False, loaded=False)
     assert free == _pose(0.0, 8.0) and not hold.stopped and hold.events == 0
-    # a new grasp has no barrier from the last one
-    again = hold.step(_pose(0.0, 8.0), holding=True, loaded=False, reading=0.01, epsilon=EPS)
-    assert again == _pose(0.0, 8.0)
+    assert _tick(hold, _pose(0.0, 8.0)) == _pose(0.0, 8.0)  # no barrier from the last grasp
 
 
 def test_off_it_passes_every_request():
@@ -82,16 +135,57 @@ def test_off_it_passes_every_request():
     assert out[-1] == _pose(0.0, 5.0) and hold.events == 0
 
 
-def test_the_arm_hold_is_on_by_default_on_both_robots_and_the_processor_step():
+def test_the_arm_hold_is_on_by_default_everywhere_and_stays_out_of_the_state():
+    from lerobot_dsgrasp.envs import DsgraspSimEnvConfig
     from lerobot_dsgrasp.processor import DsgraspGripperStep
     from lerobot_dsgrasp.robots import SO101DsgraspConfig, SO101DsgraspSimConfig
 
     assert SO101DsgraspSimConfig(id="a", telemetry_sidecar=False).arm_hold
     assert SO101DsgraspConfig(port="/dev/null", id="a").arm_hold
+    assert DsgraspSimEnvConfig().robot_config().arm_hold
     step = DsgraspGripperStep(control=ControllerConfig(epsilon_pct=1.5))
     assert step.arm_hold and step._arm.enabled
+    assert DsgraspGripperStep(arm_hold=False).get_config()["arm_hold"] is False
     assert {tm.ARM_HOLD, tm.ARM_HOLD_EVENTS} <= set(step.telemetry)
-    assert {tm.ARM_HOLD, tm.ARM_HOLD_EVENTS} <= set(tm.state_telemetry_features())
+    assert {tm.ARM_HOLD, tm.ARM_HOLD_EVENTS} <= set(tm.telemetry_features())
+    # a telemetry_in_state dataset keeps its observation.state layout
+    assert not {tm.ARM_HOLD, tm.ARM_HOLD_EVENTS} & set(tm.state_telemetry_features())
+
+
+class _Gate:
+    """What ArmHold.follow reads of a gate: a held grasp whose relief reads a load."""
+
+    def __init__(self):
+        from types import SimpleNamespace
+
+        self.holding, self.sample_fault = True, False
+        self.ctrl = SimpleNamespace(
+            state=SimpleNamespace(outside_load=False, r_hat=0.01, k_used=2000.0, epsilon=EPS),
+            relief=SimpleNamespace(k_lo=4000.0),
+        )
+
+
+def test_follow_reads_relief_in_its_units_and_the_processor_step_rewrites_arm_keys():
+    from lerobot_dsgrasp.processor import DsgraspGripperStep
+
+    hold, gate = ArmHold(JOINTS), _Gate()
+    hold.follow(gate, _pose(0.0, 0.0))
+    gate.ctrl.state.r_hat = 0.025  # 2.5 % at k_min is 1.25 % at k_lo: within epsilon
+    hold.follow(gate, _pose(0.0, 2.0))
+    gate.ctrl.state.outside_load = True
+    assert hold.follow(gate, _pose(0.0, 4.0))["elbow_flex"] == 2.0
+    step = DsgraspGripperStep(control=ControllerConfig(epsilon_pct=1.5))
+    step.gate = gate
+    step._arm = ArmHold(JOINTS)
+    gate.ctrl.state.outside_load = False
+    for elbow in (0.0, 1.0):
+        step._arm_goals({"elbow_flex.pos": elbow, "shoulder_pan.pos": 0.0, "shoulder_lift.pos": 0})
+    gate.ctrl.state.r_hat, gate.ctrl.state.outside_load = 0.08, True
+    action = {"elbow_flex.pos": 6.0, "shoulder_pan.pos": 0.0, "shoulder_lift.pos": None}
+    out = step._arm_goals(action)
+    # elbow 1's goals were answered by 8 % (4 % at k_lo): every joint back to elbow 0's goals,
+    # also the one this action left None
+    assert out["elbow_flex.pos"] == 0.0 and out["shoulder_lift.pos"] == 0.0
 
 
 # -- the simulated arm (studies/arm_load.py) ---------------------------------------------------

@@ -234,21 +234,26 @@ def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_ca
 @pytest.mark.slow
 @pytest.mark.parametrize("diameter", [35.0, 40.0, 45.0])
 def test_k_min_pitches_and_presses_relief_on_every_size(diameter):
-    """At k_min and every size: relief leaves no 5 ticks in a row above epsilon that an
-    opening of the jaw could lower (a damaged pitch's run is the friction floor's), and
-    testing runs of 1..3 estimates holds the pitch under the damage rule."""
+    """At k_min and every size: relief (alone: the arm's hold off, tests/test_arm_hold.py has
+    it) leaves no 5 ticks in a row above epsilon that an opening of the jaw could lower (a
+    damaged pitch's run is the friction floor's), and testing runs of 1..3 estimates holds
+    the pitch under the damage rule."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     for motion in MOTIONS:
         if motion.name.split()[0] not in ("press", "pitch"):
             continue
-        on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN)
+        on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN, arm_hold=False)
         assert on.relief_events >= 1 and on.jaw_run < DAMAGE_TICKS, on
         if on.damaged and motion.name.startswith("pitch"):
             assert on.floor_run >= on.longest_above - 1, on
         if motion.name.startswith("pitch"):
             short = run_case(
-                motion, diameter_mm=diameter, k_n_per_m=K_MIN, relief_min_window_ticks=1
+                motion,
+                diameter_mm=diameter,
+                k_n_per_m=K_MIN,
+                relief_min_window_ticks=1,
+                arm_hold=False,
             )
             assert not short.damaged and short.held_after, short
 

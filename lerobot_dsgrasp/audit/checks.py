@@ -331,3 +331,8 @@ def passed_through(
 def telemetry_or(col: dict, key: str, n: int, fill: float = np.nan) -> np.ndarray:
     v = col.get(key)
     return np.full(n, fill) if v is None else v
+
+
+def telemetry_count(col: dict, key: str, n: int) -> int:
+    """A per-grasp counter's last value (its largest; 0 where the sidecar has no column)."""
+    return int(np.nanmax(telemetry_or(col, key, n, 0.0), initial=0))

@@ -247,7 +247,8 @@ def audit_grasp(
         close_dir_source=close_dir_source,
         noise_sigma=robot.control.detector.noise_sigma if robot.control is not None else None,
         k_min_d=k_min_d,
-        relief_events=int(np.nanmax(ck.telemetry_or(col, tm.RELIEF_EVENTS, n, 0.0), initial=0)),
+        relief_events=ck.telemetry_count(col, tm.RELIEF_EVENTS, n),
+        arm_hold_events=ck.telemetry_count(col, tm.ARM_HOLD_EVENTS, n),
         notes=notes,
     )
     outside = robot.outside_guarantee()

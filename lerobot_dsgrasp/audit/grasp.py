@@ -101,6 +101,7 @@ class GraspAudit:
     noise_sigma: float | None = None  # the recorded controller's, for the baseline check
     k_min_d: float | None = None  # F_hat / r_hat: the k_min * D the estimate used, N
     relief_events: int = 0  # hold relief acts (control/relief.py)
+    arm_hold_events: int = 0  # the arm's hold's stops (gripper/arm_hold.py)
     true_peak_pct: float | None = None
     true_settled_pct: float | None = None
     true_above_epsilon: bool | None = None  # true strain > epsilon for >= damage_ticks ticks

@@ -51,7 +51,7 @@ TICKS_NOTE = (
 def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
     truth = any(a.true_peak_pct is not None for a in audits)
     head = ["ep", "grasp", "start", "eps%", "contact", "commit", "timeout", "peak r^%"]
-    head += ["settled r^%", "F^ N", "grip eff", "relief", "faults"]
+    head += ["settled r^%", "F^ N", "grip eff", "relief", "arm hold", "faults"]
     if truth:
         head += ["true pk%", "true set%", "true>eps", "damage"]
     head.append("verdict")
@@ -71,6 +71,7 @@ def audit_table(audits: list[GraspAudit], damage_ticks: int = 5) -> str:
             _f(a.grip_force_n),
             _f(a.grip_effort, ".3g"),
             _i(a.relief_events if grasp else None),
+            _i(a.arm_hold_events if grasp else None),
             ",".join(a.faults) or "-",
         ]
         if truth:
@@ -174,6 +175,7 @@ def summary(audits: list[GraspAudit]) -> dict:
         "broken": broken,
         "external_load": sum(a.verdict == EXTERNAL_LOAD for a in grasps),
         "relief_events": sum(a.relief_events for a in grasps),
+        "arm_hold_events": sum(a.arm_hold_events for a in grasps),
         "bound_broken": broken,
         "violations": sum(a.violation for a in audits),
         "no_grasp_episodes": sum(a.verdict == NO_GRASP for a in audits),

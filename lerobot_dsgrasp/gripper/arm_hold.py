@@ -6,21 +6,25 @@ object shoved by one pad (a drag), pressed against the fixed pad, held by the pa
 against a press, wedged across a jaw it opened (docs/method.md section 6). Those come from
 the arm's own goals, and the robot writes them. So from the tick relief reads the load
 (`HoldRelief.loaded`: a window of estimates above epsilon by the certificate's margin, until a
-whole window's upper bound is below it) the arm retraces its own path since the latch:
+whole window's upper bound is below it) the arm retraces the goals written since the latch:
 
-- first back to the goals last written before a reading within epsilon (the newest of the
-  grasp's goals whose answering estimate, in relief's units, was at most epsilon; a rejected
-  sample answers none): the pose before the load, with the offset its servos held the arm
-  against gravity by (the measured pose would not do: a position servo whose goal is where it
-  stands lets the arm's weight down onto the object);
-- then, for as long as the load is still read, one written goal further back a tick, toward
-  the pose the grasp latched at, whatever the policy or the teleoperator asks meanwhile.
+- first back to the goals last written before a reading within epsilon (the newest of them
+  whose answering estimate, in relief's units, was at most epsilon; a rejected sample answers
+  none; the latch's own goals if none did): the pose before the load, with the offset its
+  servos held the arm against gravity by (the measured pose would not do: a position servo
+  whose goal is where it stands lets the arm's weight down onto the object);
+- then, while the load is still read, one written goal further back a tick, at most
+  `RETRACE_TICKS` past that pose, and there it stays while the load lasts, whatever the
+  policy or the teleoperator asks meanwhile;
+- a load still read `RELEASE_TICKS` after the arm began backing out is not one the arm's
+  backing out lowers (a reading that does not fall as the jaw opens: a drift, a torque on the
+  jaw): the arm is the requests' again, and the next hold waits for this load to clear.
 
-When the load has eased the arm follows its requests again, but not back into the load: the
-direction it was asked to go when the load was first read (the request less the pose it went
-back to) becomes a barrier for the rest of the grasp, and the component of every later
-request past the pose it backed out to along it is taken off. Moves across or away from it
-pass as asked (a lift after a press, a release).
+When the load has eased the arm follows its requests again, but not back into the load: each
+joint that carried a share of the push (the request less the pose before the load, when the
+load was first read) may not go past that pose in that joint's direction for the rest of the
+grasp. Other joints, and every joint's move away from the load, pass as asked (a lift after a
+press, a release). A ticks' rejected sample holds the retrace where it is.
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
 loose cube) backs the arm out as it opens the jaw, and the barrier may then forbid the move
@@ -34,14 +38,19 @@ import math
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 
-# A request this close to the pose backed out to (in the joints' units, degrees or LeRobot's
-# -100..100) gives no direction to bar: the retrace alone acts.
+# A push smaller than this (in the joints' units, degrees or LeRobot's -100..100) gives no
+# direction to bar: the retrace alone acts.
 MIN_DIRECTION = 1e-6
+# A joint whose share of the push's unit direction is at least this is barred past the pose
+# before the load (a joint that barely moved into the load stays free).
+BAR_SHARE = 0.25
 # The grasp's written goals kept to retrace (30 s at 50 Hz; a longer hold keeps its last 30 s).
 PATH_TICKS = 1500
-# Passes of the barriers' projections per tick (several barriers: alternate projections
-# converge onto their intersection's side; three are plenty for a handful of planes).
-PASSES = 3
+# How far the retrace goes past the pose before the load (0.3 s of written goals at 50 Hz:
+# past relief's window and the servo's lag, so the pose a load built over is undone).
+RETRACE_TICKS = 15
+# A load still read this long after the arm began backing out is not the arm's (1 s at 50 Hz).
+RELEASE_TICKS = 50
 
 
 class ArmHold:
@@ -57,7 +66,11 @@ class ArmHold:
         self._path: list[dict[str, float]] = []  # the arm goals written since the latch
         self._answers: list[float | None] = []  # the estimate that answered each of them
         self._back: int | None = None  # the path's index the arm is held at (None: free)
-        self._asked: dict[str, float] = {}  # the request when the load was first read
+        self._floor = 0  # the retrace goes no further back than this index
+        self._ticks = 0  # ticks since the arm began backing out
+        self._released = False  # a load the backing out did not lower: wait for it to clear
+        self._recorded = False  # this tick's goals were appended to the path
+        # (pose before the load, {joint: +1 or -1}): no joint past its pose that way
         self._barriers: list[tuple[dict[str, float], dict[str, float]]] = []
         self.events = 0
 
@@ -73,11 +86,13 @@ class ArmHold:
         loaded: bool,
         reading: float | None = None,
         epsilon: float | None = None,
+        fault: bool = False,
     ) -> dict[str, float]:
         """The goals to write this tick (joint name -> value; keys other than the arm's
         joints pass as they are). `reading`: this tick's strain estimate, which answers the
         goals written last tick (None: no valid sample); `epsilon`: the bound it is read
-        against."""
+        against; `fault`: this tick's sample was rejected (`loaded` is then last tick's)."""
+        self._recorded = False
         if not self.enabled:
             return goals
         if not holding:
@@ -86,22 +101,24 @@ class ArmHold:
             return goals
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
-        if loaded and self._path:
+        if not loaded:
+            self._released = False
+        if loaded and not self._released and self._path:
             if self._back is None:
-                self._back = self._before_the_load(epsilon)
-                self._asked = dict(goals)
-                self.events += 1
-            else:
-                self._back = max(0, self._back - 1)  # still loaded: one written goal back
+                if fault:
+                    return self._record(self._barred(goals))  # no retrace on a stale flag
+                self._start(goals, epsilon)
+            elif not fault:
+                self._ticks += 1
+                if self._ticks >= RELEASE_TICKS:
+                    self._released = True
+                    self._resume()
+                    return self._record(self._barred(goals))
+                self._back = max(self._floor, self._back - 1)  # still loaded: one further
             return {**goals, **self._path[self._back]}
         if self._back is not None:
             self._resume()
-        out = self._barred(goals)
-        if len(self._path) >= PATH_TICKS:
-            del self._path[0], self._answers[0]
-        self._path.append({j: out[j] for j in self.joints if j in out})
-        self._answers.append(None)
-        return out
+        return self._record(self._barred(goals))
 
     def follow(self, gate, goals: dict[str, float]) -> dict[str, float]:
         """`step` with the gate's grasp: holding once the latch fired, loaded while its hold
@@ -110,43 +127,72 @@ class ArmHold:
         holding = gate.holding
         s = gate.ctrl.state
         loaded = holding and bool(getattr(s, "outside_load", False))
+        fault = bool(gate.sample_fault)
         reading = None
-        if holding and not gate.sample_fault:
+        if holding and not fault:
             k_lo = getattr(getattr(gate.ctrl, "relief", None), "k_lo", None)
             reading = float(s.r_hat) * (s.k_used / k_lo if k_lo else 1.0)
-        return self.step(goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon)
+        return self.step(
+            goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon, fault=fault
+        )
 
-    def _before_the_load(self, epsilon: float | None) -> int:
-        """The newest written goals a reading within epsilon answered (else the oldest)."""
+    def note_written(self, written: dict[str, float]) -> None:
+        """What the bus took this tick (after max_relative_target; {} on a failed write): the
+        path keeps the goals the arm was actually sent, not the requests."""
+        if not self._recorded:
+            return  # retracing, or nothing recorded this tick
+        self._recorded = False
+        sent = {j: float(v) for j, v in written.items() if j in self.joints and math.isfinite(v)}
+        if sent:
+            self._path[-1] = {**self._path[-1], **sent}
+        else:
+            del self._path[-1], self._answers[-1]  # nothing reached the arm this tick
+
+    def _record(self, out: dict[str, float]) -> dict[str, float]:
+        goals = {j: float(out[j]) for j in self.joints if j in out}
+        goals = {j: v for j, v in goals.items() if math.isfinite(v)}
+        self._recorded = bool(goals)
+        if goals:
+            if len(self._path) >= PATH_TICKS:
+                del self._path[0], self._answers[0]
+            self._path.append(goals)
+            self._answers.append(None)
+        return out
+
+    def _start(self, goals: dict[str, float], epsilon: float | None) -> None:
+        """Back to the newest written goals a reading within epsilon answered (else the
+        oldest kept, the latch's); the push from there is what the barrier will bar."""
+        i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
             r = self._answers[i]
             if r is not None and epsilon is not None and r <= epsilon:
-                return i
-        return 0
-
-    def _resume(self) -> None:
-        """The load eased: forget the path past where the arm backed out to, and bar the way
-        the request went into the load from there."""
-        back = self._back
-        pose = self._path[back]
-        del self._path[back + 1 :], self._answers[back + 1 :]
-        self._back = None
-        push = {j: self._asked[j] - pose[j] for j in pose if j in self._asked}
+                i0 = i
+                break
+        self.events += 1
+        self._back, self._floor, self._ticks = i0, max(0, i0 - RETRACE_TICKS), 0
+        pose = self._path[i0]
+        push = {j: goals[j] - pose[j] for j in pose if j in goals and math.isfinite(goals[j])}
         norm = math.sqrt(sum(v * v for v in push.values()))
         if norm > MIN_DIRECTION:
-            self._barriers.append((dict(pose), {j: v / norm for j, v in push.items()}))
+            signs = {
+                j: math.copysign(1.0, v) for j, v in push.items() if abs(v) >= BAR_SHARE * norm
+            }
+            self._barriers.append((dict(pose), signs))
+
+    def _resume(self) -> None:
+        """The load eased (or was let be): forget the path past where the arm backed out to."""
+        back = self._back
+        del self._path[back + 1 :], self._answers[back + 1 :]
+        self._back = None
 
     def _barred(self, goals: dict[str, float]) -> dict[str, float]:
         if not self._barriers:
             return goals
         out = dict(goals)
-        for _ in range(PASSES if len(self._barriers) > 1 else 1):
-            for pose, u in self._barriers:
-                past = sum((out[j] - pose[j]) * u[j] for j in u if j in out)
-                if past > 0.0:
-                    for j in u:
-                        if j in out:
-                            out[j] -= past * u[j]
+        for pose, signs in self._barriers:
+            for j, sign in signs.items():
+                if j in out and math.isfinite(out[j]) and (out[j] - pose[j]) * sign > 0.0:
+                    out[j] = pose[j]  # not past the pose before the load, that way
         return out
 
     def telemetry(self) -> dict[str, float]:

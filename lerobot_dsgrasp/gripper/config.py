@@ -142,8 +142,8 @@ class DsgraspGripperConfig:
     # the fields still at their defaults (noise sigma, threshold, offsets, alpha, ...).
     effort_calibration: str | None = None
     # The arm's hold (gripper/arm_hold.py, docs/method.md section 6): while hold relief reads a
-    # load from outside the jaw the arm stays at the pose it was measured at, and afterwards it
-    # is not sent back along the direction it was pressing in (for the rest of the grasp).
+    # load from outside the jaw the arm's goals go back to those before the load, and afterwards
+    # no joint that pushed into it goes past them that way (for the rest of the grasp).
     arm_hold: bool = True
     # Rejected gripper samples in a row during a grasp before the robot raises (the jaw holds
     # meanwhile); at 50 Hz, 5 ticks is 0.1 s.

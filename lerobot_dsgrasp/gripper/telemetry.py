@@ -38,8 +38,8 @@ BASELINE = "dsgrasp.baseline"
 # of jaw gap; 0: no relief in force), and its acts in the grasp so far.
 RELIEF_MM = "dsgrasp.relief_mm"
 RELIEF_EVENTS = "dsgrasp.relief_events"
-# The arm's hold (gripper/arm_hold.py): 1.0 while the arm is held at the pose it was measured
-# at when relief first read a load from outside the jaw, and the stops in the grasp so far.
+# The arm's hold (gripper/arm_hold.py): 1.0 while the arm's goals retrace the grasp's written
+# goals back from a load relief reads from outside the jaw, and its holds in the grasp so far.
 ARM_HOLD = "dsgrasp.arm_hold"
 ARM_HOLD_EVENTS = "dsgrasp.arm_hold_events"
 POSITION_STALE = "dsgrasp.position_stale"
@@ -72,7 +72,9 @@ CONTROLLER_KEYS = (
     RELIEF_MM,
     RELIEF_EVENTS,
 )
-ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS, ARM_HOLD, ARM_HOLD_EVENTS)
+ROBOT_KEYS = (POSITION_STALE, BUS_FAULTS)
+# Sidecar only, never in the state: `telemetry_in_state` datasets keep their state's layout.
+ARM_KEYS = (ARM_HOLD, ARM_HOLD_EVENTS)
 SIM_KEYS = (TRUE_STRAIN, TRUE_FORCE)
 HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT, GRIPPER_TEMPERATURE)
 SIM_HOLDING_KEYS = (GRIPPER_LOAD, GRIPPER_CURRENT)
@@ -92,5 +94,6 @@ def telemetry_features(sim: bool = False) -> dict[str, type]:
     """Every telemetry key a robot reports (the sidecar's columns): the controller's, the
     robot's bus health, its holding load (a real bus may offer fewer of these), and ground
     truth for the simulation. Not for observation features: see state_telemetry_features."""
-    keys = CONTROLLER_KEYS + ROBOT_KEYS + (SIM_HOLDING_KEYS + SIM_KEYS if sim else HOLDING_KEYS)
+    keys = CONTROLLER_KEYS + ROBOT_KEYS + ARM_KEYS
+    keys += SIM_HOLDING_KEYS + SIM_KEYS if sim else HOLDING_KEYS
     return dict.fromkeys(keys, float)

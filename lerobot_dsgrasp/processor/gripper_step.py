@@ -3,7 +3,8 @@
 For users who build their own pipelines: put the step in the robot-action pipeline (the one
 lerobot-record and lerobot-teleoperate run between the teleop and `send_action`) and it
 rewrites the action's `gripper.pos` exactly as the so101_dsgrasp robots do, reading the
-gripper position and effort from the tick's observation. The robot must report the effort:
+gripper position and effort from the tick's observation, and applies the robots' arm hold to
+the action's `<joint>.pos` keys (gripper/arm_hold.py). The robot must report the effort:
 `so101_dsgrasp` / `so101_dsgrasp_sim` with `controller: off` (pass-through, so the
 controller does not run twice) do, or any robot with a `gripper.effort` observation key.
 
@@ -96,7 +97,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
                     "so101_dsgrasp_sim with controller=off report both)"
                 )
         if self.position_key not in action:
-            return action
+            return self._arm_goals(action)
         pos = _finite_or_none(observation[self.position_key])
         effort = _finite_or_none(observation[self.effort_key])
         if observation.get(tm.FAULT, 0.0) > 0.5:
@@ -119,10 +120,12 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     def _arm_goals(self, action: RobotAction) -> RobotAction:
         """The arm's hold (gripper/arm_hold.py) on the action's `<joint>.pos` keys."""
         joints = self._arm.joints
-        asked = {j: float(action[f"{j}.pos"]) for j in joints if f"{j}.pos" in action}
+        asked = {j: _finite_or_none(action.get(f"{j}.pos")) for j in joints}
+        asked = {j: v for j, v in asked.items() if v is not None}  # the rest pass untouched
         goals = self._arm.follow(self.gate, asked)
         for j, v in goals.items():
             action[f"{j}.pos"] = v
+        self._arm.note_written(goals)  # the step cannot see the bus: what it sent on
         return action
 
     @property
@@ -165,7 +168,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features  # same keys in and out; only the gripper value changes
+        return features  # same keys in and out; only the values change (gripper, arm's hold)
 
 
 def _decode(name: str, cls: type, raw: dict):

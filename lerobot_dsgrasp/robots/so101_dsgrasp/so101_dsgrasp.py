@@ -270,6 +270,7 @@ class SO101Dsgrasp(Robot):
                 goals[GRIPPER] = goal
         goals = self.arm_hold.follow(self.gate, goals)
         written = self.guard.write_goals(goals)
+        self.arm_hold.note_written(written)
         return {f"{m}.pos": v for m, v in written.items()}
 
     @check_if_not_connected

@@ -292,6 +292,7 @@ class SO101DsgraspSim(Robot):
                 goals[GRIPPER] = gripper_goal
         goals = self.arm_hold.follow(self.gate, goals)
         written = self.guard.write_goals(goals)
+        self.arm_hold.note_written(written)
         self._advance()
         sent = {f"{name}.pos": math.degrees(self.scene.arm_goal[i]) for i, name in enumerate(ARM)}
         if GRIPPER in written:
