@@ -49,8 +49,11 @@ PATH_TICKS = 1500
 # How far the retrace goes past the pose before the load (0.3 s of written goals at 50 Hz:
 # past relief's window and the servo's lag, so the pose a load built over is undone).
 RETRACE_TICKS = 15
-# A load still read this long after the arm began backing out is not the arm's (1 s at 50 Hz).
-RELEASE_TICKS = 50
+# A load still read this long after the arm began backing out is not the arm's: the retrace's
+# 15 ticks and 10 more, relief's window and the servo's lag twice over (0.5 s at 50 Hz). Held
+# at 50, a cube wedged across the opened jaw (the walk-through's policy, docs/method.md
+# section 6) stayed squeezed while the arm waited; the policy's own next moves freed it.
+RELEASE_TICKS = RETRACE_TICKS + 10
 
 
 class ArmHold:
