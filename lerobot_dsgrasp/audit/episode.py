@@ -3,10 +3,9 @@
 Input is the telemetry of a dsgrasp robot (keys in `lerobot_dsgrasp.gripper.telemetry`: in its
 sidecar, aligned by `audit/telemetry.py`, or in `observation.state`); output is one
 `GraspAudit` per grasp (`audit/segments.py` finds them), with its metrics (paper 4.3), the
-checks behind its verdict and the verdict itself: `held`, `broken` or `no grasp`, by the one
-rule of `audit/checks.py` (the ground truth in simulation; on hardware the jaw travel against
-the strain budget, the net, the paper's command rule for the other laws, the baseline and
-r_hat). What the robot was (jaw mapping, controller, settings, the simulated object) comes
+checks behind its verdict and the verdict itself (`audit/checks.py`: the ground truth in
+simulation; on hardware the jaw travel against the budget, the net, the paper's command rule,
+the baseline, r_hat). What the robot was (jaw mapping, controller, settings, the object) comes
 from its recording (`audit/recorded.py`), never from the data when it was recorded.
 """
 
