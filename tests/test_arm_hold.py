@@ -27,20 +27,26 @@ def _run(hold: ArmHold, requests, readings, loads):
     return [_tick(hold, g, r, ld) for g, r, ld in zip(requests, readings, loads, strict=True)]
 
 
+def _ease(hold: ArmHold, goals, n: int = 3):
+    """n ticks of low readings: the window's mean falls below epsilon, the load is read no
+    more; the last tick's goals."""
+    return [_tick(hold, goals, 0.005) for _ in range(n)][-1]
+
+
 def test_a_load_sends_the_arm_back_to_its_goals_before_it_and_bars_the_way_in():
     hold = ArmHold(JOINTS)
     # the elbow presses 0 -> 5 deg; the reading answers the previous tick's goals and rises
     # above epsilon from the third; relief reads the load on the fifth tick
-    requests = [_pose(0.0, e) for e in (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 5.0)]
-    readings = [0.010, 0.012, 0.014, 0.018, 0.022, 0.025, 0.010]
-    loads = [False, False, False, False, True, True, False]
+    requests = [_pose(0.0, e) for e in (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)]
+    readings = [0.010, 0.012, 0.014, 0.018, 0.022, 0.025]
+    loads = [False, False, False, False, True, True]
     out = _run(hold, requests, readings, loads)
     # the newest goals a reading within epsilon answered: elbow 1 (read 0.014 at tick 2),
     # then, the load still read, one written goal further back a tick
     assert out[4]["elbow_flex"] == 1.0 and out[5]["elbow_flex"] == 0.0 and hold.events == 1
     assert out[4]["gripper"] == 7.0  # the gripper's goal is not the arm hold's
     # the load eased: the same request is held at the pose before the load (elbow 1)
-    assert out[6]["elbow_flex"] == 1.0 and not hold.stopped
+    assert _ease(hold, _pose(0.0, 5.0))["elbow_flex"] == 1.0 and not hold.stopped
     # moving away from the press passes as asked, and so does a joint that did not push
     assert _tick(hold, _pose(0.0, -3.0))["elbow_flex"] == -3.0
     assert _tick(hold, _pose(4.0, 0.0, lift=-6.0)) == _pose(4.0, 0.0, lift=-6.0)
@@ -61,7 +67,7 @@ def test_the_barrier_holds_only_the_joints_that_pushed_and_never_moves_another()
     for _ in range(8):  # the load lasts 8 more ticks while the arm backs out
         _tick(hold, drag[-1], 0.03, True)
     # the newest goals read within epsilon: pan 1 (0.012); the pan is held there ...
-    assert _tick(hold, drag[-1]) == _pose(1.0, 0.0, lift=-10.0)
+    assert _ease(hold, drag[-1]) == _pose(1.0, 0.0, lift=-10.0)
     # ... and the lift is not barred, nor moved by the pan's barrier
     assert _tick(hold, _pose(1.0, 0.0, lift=-15.0)) == _pose(1.0, 0.0, lift=-15.0)
     assert _tick(hold, _pose(-2.0, 0.0, lift=-15.0)) == _pose(-2.0, 0.0, lift=-15.0)
@@ -161,7 +167,7 @@ class _Gate:
         self.holding, self.sample_fault = True, False
         self.ctrl = SimpleNamespace(
             state=SimpleNamespace(outside_load=False, r_hat=0.01, k_used=2000.0, epsilon=EPS),
-            relief=SimpleNamespace(k_lo=4000.0),
+            relief=SimpleNamespace(k_lo=4000.0, cfg=SimpleNamespace(window_ticks=3)),
         )
 
 
@@ -198,7 +204,7 @@ def test_a_drag_is_stopped_by_the_arm_hold_and_breaks_without_it(k, diameter):
 
     drag = next(m for m in MOTIONS if m.name.startswith("drag"))
     on = run_case(drag, k_n_per_m=k, diameter_mm=diameter)
-    assert not on.damaged and on.held_after and on.relief_events >= 1, on
+    assert not on.damaged and on.held_after and on.arm_holds >= 1, on
     relief_only = run_case(drag, k_n_per_m=k, diameter_mm=diameter, arm_hold=False)
     assert relief_only.longest_above >= 40, relief_only
     fixed = run_case(drag, controller="fixed_high", relief=False, k_n_per_m=k, diameter_mm=diameter)
@@ -212,6 +218,26 @@ def test_a_k_min_press_the_friction_floor_held_is_stopped_by_the_arm_hold():
 
     press = next(m for m in MOTIONS if m.name == "press elbow_flex +12")
     on = run_case(press, k_n_per_m=2000.0, diameter_mm=40.0)
-    assert not on.damaged and on.held_after, on
+    assert not on.damaged and on.held_after and on.arm_holds >= 1, on
     relief_only = run_case(press, k_n_per_m=2000.0, diameter_mm=40.0, arm_hold=False)
     assert relief_only.damaged and relief_only.floor_run >= 5, relief_only
+
+
+def test_a_mean_above_epsilon_inside_reliefs_margin_is_a_load_for_the_arm():
+    """Relief waits for its margin (it would let the object go); the arm goes back on the
+    window's mean above epsilon itself: 1.6 % read three times at epsilon 1.5 %."""
+    hold = ArmHold(JOINTS)
+    requests = [_pose(0.0, e) for e in range(6)]
+    out = _run(hold, requests, [0.010] * 3 + [0.016] * 3, [False] * 6)
+    # the newest goals a 1.0 % reading answered: elbow 1 (elbow 2's answer was 1.6 %)
+    assert hold.events == 1 and out[-1]["elbow_flex"] == 1.0
+    assert _tick(hold, _pose(0.0, 5.0), 0.014)["elbow_flex"] == 0.0  # mean 1.53 %: still
+
+
+def test_a_fault_during_a_retrace_never_holds_the_arm_for_good():
+    hold = ArmHold(JOINTS)
+    _run(hold, [_pose(0.0, e) for e in range(3)], [0.01, 0.01, 0.03], [False, False, True])
+    assert hold.stopped
+    for _ in range(RELEASE_TICKS):
+        out = _tick(hold, _pose(0.0, -6.0), None, True, fault=True)
+    assert not hold.stopped and out["elbow_flex"] == -6.0  # away from the load: as asked

@@ -188,13 +188,16 @@ def test_relief_is_on_by_default_on_both_robots_and_the_processor_step():
     ],
 )
 def test_held_out_arm_motions_keep_the_true_strain_off_epsilon_with_relief(name, diameter):
-    """Motions the relief was not tuned on, at k = 2 k_min: with relief the true strain never
-    stays above epsilon for the damage rule's 5 ticks; the fixed-force baseline still breaks."""
+    """Motions the relief was not tuned on, at k = 2 k_min: with relief alone (the arm's hold
+    off) the true strain never stays above epsilon for the damage rule's 5 ticks, and with the
+    arm's hold too (which acts first); the fixed-force baseline still breaks."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     motion = next(m for m in MOTIONS if m.name == name)
-    on = run_case(motion, diameter_mm=diameter)
+    on = run_case(motion, diameter_mm=diameter, arm_hold=False)
     assert on.relief_events >= 1 and not on.damaged, on
+    both = run_case(motion, diameter_mm=diameter)
+    assert both.arm_holds >= 1 and not both.damaged, both
     fixed = run_case(motion, controller="fixed_high", relief=False, diameter_mm=diameter)
     assert fixed.damaged and fixed.relief_events == 0
 
@@ -206,7 +209,9 @@ def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     pitch = next(m for m in MOTIONS if m.name == "pitch wrist_flex +8")
-    on = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN, relief_min_window_ticks=1)
+    on = run_case(
+        pitch, diameter_mm=40.0, k_n_per_m=K_MIN, relief_min_window_ticks=1, arm_hold=False
+    )
     assert on.relief_events >= 1 and not on.damaged and on.held_after, on
     off = run_case(pitch, relief=False, diameter_mm=40.0, k_n_per_m=K_MIN)
     assert off.longest_above >= 60 and off.held_after, off
@@ -215,7 +220,7 @@ def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
     assert alone.relief_events >= 1 and alone.jaw_run < DAMAGE_TICKS <= alone.floor_run
     # ... which the arm's hold takes off (gripper/arm_hold.py: the arm goes back)
     default = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
-    assert default.relief_events >= 1 and not default.damaged and default.held_after, default
+    assert default.arm_holds >= 1 and not default.damaged and default.held_after, default
 
 
 def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_can():
@@ -262,7 +267,7 @@ def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():
     from lerobot_dsgrasp.studies.arm_load import REPRODUCTION, run_case
 
     off = run_case(REPRODUCTION, relief=False)
-    on = run_case(REPRODUCTION)
+    on = run_case(REPRODUCTION, arm_hold=False)
     # the issue's numbers: a true strain of 4.73 % at epsilon 1.5 % while r_hat reads 19 %
     assert off.peak_true_pct == pytest.approx(4.73, abs=0.01)
     assert off.peak_r_hat_pct == pytest.approx(19.3, abs=0.1) and off.relief_events == 0

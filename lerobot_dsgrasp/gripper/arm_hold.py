@@ -4,9 +4,14 @@ Hold relief (control/relief.py) opens the jaw against a load the arm puts on the
 What it cannot take off is a load that does not go through the moving pad's squeeze: the
 object shoved by one pad (a drag), pressed against the fixed pad, held by the pads' friction
 against a press, wedged across a jaw it opened (docs/method.md section 6). Those come from
-the arm's own goals, and the robot writes them. So from the tick relief reads the load
-(`HoldRelief.loaded`: a window of estimates above epsilon by the certificate's margin, until a
-whole window's upper bound is below it) the arm retraces the goals written since the latch:
+the arm's own goals, and the robot writes them. So from the tick a load is read until it is
+read no more, the arm retraces the goals written since the latch. A load is read while relief
+reads one (`HoldRelief.loaded`: a window of estimates above epsilon by the certificate's
+margin, until a whole window's upper bound is below it) or while the mean of the last
+`window` estimates (relief's window, in relief's units) is above epsilon itself: going back a
+few ticks lets nothing go, so the arm acts on the reading's point estimate where the jaw waits
+for confidence (an excess inside relief's margin, which no window clears in time at k_min,
+would otherwise stay). The retrace:
 
 - first back to the goals last written before a reading within epsilon (the newest of them
   whose answering estimate, in relief's units, was at most epsilon; a rejected sample answers
@@ -16,15 +21,17 @@ whole window's upper bound is below it) the arm retraces the goals written since
 - then, while the load is still read, one written goal further back a tick, at most
   `RETRACE_TICKS` past that pose, and there it stays while the load lasts, whatever the
   policy or the teleoperator asks meanwhile;
-- a load still read `RELEASE_TICKS` after the arm began backing out is not one the arm's
-  backing out lowers (a reading that does not fall as the jaw opens: a drift, a torque on the
-  jaw): the arm is the requests' again, and the next hold waits for this load to clear.
+- a load still read `RELEASE_TICKS` after the arm began backing out (rejected samples count)
+  is not one the backing out lowers (a reading that does not fall as the jaw opens: a drift,
+  a torque on the jaw, a wedge): the arm is the requests' again, and the next retrace waits
+  for this load to clear. A tick with a rejected sample (or no fresh one) holds the retrace
+  where it is and starts none.
 
 When the load has eased the arm follows its requests again, but not back into the load: each
-joint that carried a share of the push (the request less the pose before the load, when the
-load was first read) may not go past that pose in that joint's direction for the rest of the
-grasp. Other joints, and every joint's move away from the load, pass as asked (a lift after a
-press, a release). A ticks' rejected sample holds the retrace where it is.
+joint that carried a share of the push (the goals that would have been written less the pose
+before the load, when the load was first read) may not go past that pose in that joint's
+direction for the rest of the grasp. Other joints, and every joint's move away from the load,
+pass as asked (a lift after a press, a release).
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
 loose cube) backs the arm out as it opens the jaw, and the barrier may then forbid the move
@@ -59,22 +66,23 @@ RELEASE_TICKS = RETRACE_TICKS + 10
 class ArmHold:
     """One per robot (or processor step); `step()` once per action with the arm's goals."""
 
-    def __init__(self, joints: tuple[str, ...], enabled: bool = True):
+    def __init__(self, joints: tuple[str, ...], enabled: bool = True, window: int = 3):
         self.joints = tuple(joints)
         self.enabled = enabled
+        self.window = window  # the estimates whose mean above epsilon is a load (relief's N)
         self.reset()
 
     def reset(self) -> None:
         """A new grasp: no retrace, no barrier, no event, no path."""
-        self._path: list[dict[str, float]] = []  # the arm goals written since the latch
+        self._path: list[dict[str, float]] = []  # the arm goals in force, tick by tick
         self._answers: list[float | None] = []  # the estimate that answered each of them
         self._back: int | None = None  # the path's index the arm is held at (None: free)
         self._floor = 0  # the retrace goes no further back than this index
         self._ticks = 0  # ticks since the arm began backing out
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
-        # (pose before the load, {joint: +1 or -1}): no joint past its pose that way
-        self._barriers: list[tuple[dict[str, float], dict[str, float]]] = []
+        self._recent: list[float] = []  # the last `window` valid estimates
+        self._bounds: dict[str, tuple[float, float]] = {}  # joint -> (lowest, highest) allowed
         self.events = 0
 
     @property
@@ -94,46 +102,50 @@ class ArmHold:
         """The goals to write this tick (joint name -> value; keys other than the arm's
         joints pass as they are). `reading`: this tick's strain estimate, which answers the
         goals written last tick (None: no valid sample); `epsilon`: the bound it is read
-        against; `fault`: this tick's sample was rejected (`loaded` is then last tick's)."""
+        against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's)."""
         self._recorded = False
         if not self.enabled:
             return goals
         if not holding:
-            if self._path or self._barriers or self.events:
+            if self._path or self._bounds or self.events:
                 self.reset()  # the grasp ended: the arm is the requests' again
             return goals
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
-        if not loaded:
+        if reading is not None and epsilon is not None and not fault:
+            self._recent = [*self._recent[1 - self.window :], reading]
+            mean_above = sum(self._recent) > epsilon * self.window
+            loaded = loaded or (len(self._recent) == self.window and mean_above)
+        if not loaded and not fault:
             self._released = False
-        if loaded and not self._released and self._path:
-            if self._back is None:
-                if fault:
-                    return self._record(self._barred(goals))  # no retrace on a stale flag
-                self._start(goals, epsilon)
-            elif not fault:
-                self._ticks += 1
-                if self._ticks >= RELEASE_TICKS:
-                    self._released = True
-                    self._resume()
-                    return self._record(self._barred(goals))
-                self._back = max(self._floor, self._back - 1)  # still loaded: one further
-            return {**goals, **self._path[self._back]}
         if self._back is not None:
+            self._ticks += 1  # rejected samples count: a fault never holds the arm for good
+            if self._ticks >= RELEASE_TICKS:
+                self._released = True
+            elif loaded or fault:
+                if not fault:
+                    self._back = max(self._floor, self._back - 1)  # still loaded: further
+                return self._barred({**goals, **self._path[self._back]})
             self._resume()
+        elif loaded and not fault and not self._released and self._path:
+            self._start(goals, epsilon)
+            return self._barred({**goals, **self._path[self._back]})
         return self._record(self._barred(goals))
 
-    def follow(self, gate, goals: dict[str, float]) -> dict[str, float]:
+    def follow(self, gate, goals: dict[str, float], observed: bool = True) -> dict[str, float]:
         """`step` with the gate's grasp: holding once the latch fired, loaded while its hold
         relief reads a load (control/relief.py), the reading in relief's units (r_hat k /
-        k_lo: the true strain's bound, a stiff object read at its stiffness bound)."""
+        k_lo: the true strain's bound, a stiff object read at its stiffness bound), the
+        window relief's. `observed`: the gate saw a sample this tick (False: all is stale)."""
         holding = gate.holding
         s = gate.ctrl.state
-        loaded = holding and bool(getattr(s, "outside_load", False))
-        fault = bool(gate.sample_fault)
+        relief = getattr(gate.ctrl, "relief", None)
+        fault = bool(gate.sample_fault) or not observed
+        loaded = holding and relief is not None and bool(s.outside_load)
         reading = None
-        if holding and not fault:
-            k_lo = getattr(getattr(gate.ctrl, "relief", None), "k_lo", None)
+        if holding and relief is not None and not fault:  # no relief: nothing reads a load
+            self.window = relief.cfg.window_ticks
+            k_lo = relief.k_lo
             reading = float(s.r_hat) * (s.k_used / k_lo if k_lo else 1.0)
         return self.step(
             goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon, fault=fault
@@ -141,30 +153,33 @@ class ArmHold:
 
     def note_written(self, written: dict[str, float]) -> None:
         """What the bus took this tick (after max_relative_target; {} on a failed write): the
-        path keeps the goals the arm was actually sent, not the requests."""
+        path keeps the goals in force on the arm, not the requests."""
         if not self._recorded:
             return  # retracing, or nothing recorded this tick
         self._recorded = False
         sent = {j: float(v) for j, v in written.items() if j in self.joints and math.isfinite(v)}
-        if sent:
-            self._path[-1] = {**self._path[-1], **sent}
+        if sent:  # a joint not written keeps the goal it had
+            before = self._path[-2] if len(self._path) > 1 else {}
+            self._path[-1] = {**before, **sent}
         else:
             del self._path[-1], self._answers[-1]  # nothing reached the arm this tick
 
     def _record(self, out: dict[str, float]) -> dict[str, float]:
         goals = {j: float(out[j]) for j in self.joints if j in out}
         goals = {j: v for j, v in goals.items() if math.isfinite(v)}
-        self._recorded = bool(goals)
         if goals:
             if len(self._path) >= PATH_TICKS:
                 del self._path[0], self._answers[0]
-            self._path.append(goals)
+            # a joint this action left out keeps the goal it had
+            self._path.append({**(self._path[-1] if self._path else {}), **goals})
             self._answers.append(None)
+            self._recorded = True
         return out
 
     def _start(self, goals: dict[str, float], epsilon: float | None) -> None:
         """Back to the newest written goals a reading within epsilon answered (else the
-        oldest kept, the latch's); the push from there is what the barrier will bar."""
+        oldest kept, the latch's); the push from there is what the barrier will bar: what
+        would have been written (the request barred), and what was written since."""
         i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
             r = self._answers[i]
@@ -173,14 +188,26 @@ class ArmHold:
                 break
         self.events += 1
         self._back, self._floor, self._ticks = i0, max(0, i0 - RETRACE_TICKS), 0
-        pose = self._path[i0]
-        push = {j: goals[j] - pose[j] for j in pose if j in goals and math.isfinite(goals[j])}
+        pose, last, asked = self._path[i0], self._path[-1], self._barred(goals)
+        push = {j: asked[j] - pose[j] for j in pose if j in asked and math.isfinite(asked[j])}
         norm = math.sqrt(sum(v * v for v in push.values()))
+        if norm <= MIN_DIRECTION:  # the request asks nothing past the pose: what was written
+            push = {j: last[j] - pose[j] for j in pose if j in last}
+            norm = math.sqrt(sum(v * v for v in push.values()))
         if norm > MIN_DIRECTION:
-            signs = {
-                j: math.copysign(1.0, v) for j, v in push.items() if abs(v) >= BAR_SHARE * norm
-            }
-            self._barriers.append((dict(pose), signs))
+            for j, v in push.items():
+                if abs(v) >= BAR_SHARE * norm:
+                    self._bar(j, pose[j], v > 0.0)
+
+    def _bar(self, joint: str, at: float, upward: bool) -> None:
+        """No goal past `at` in the push's direction; a bound that would cross one already set
+        the other way is not added (the first barrier keeps its side)."""
+        lo, hi = self._bounds.get(joint, (-math.inf, math.inf))
+        if upward and at >= lo:
+            hi = min(hi, at)
+        elif not upward and at <= hi:
+            lo = max(lo, at)
+        self._bounds[joint] = (lo, hi)
 
     def _resume(self) -> None:
         """The load eased (or was let be): forget the path past where the arm backed out to."""
@@ -189,13 +216,13 @@ class ArmHold:
         self._back = None
 
     def _barred(self, goals: dict[str, float]) -> dict[str, float]:
-        if not self._barriers:
+        if not self._bounds:
             return goals
         out = dict(goals)
-        for pose, signs in self._barriers:
-            for j, sign in signs.items():
-                if j in out and math.isfinite(out[j]) and (out[j] - pose[j]) * sign > 0.0:
-                    out[j] = pose[j]  # not past the pose before the load, that way
+        for j, (lo, hi) in self._bounds.items():
+            v = out.get(j)
+            if v is not None and math.isfinite(v):
+                out[j] = min(max(v, lo), hi)  # not past the pose before a load, that way
         return out
 
     def telemetry(self) -> dict[str, float]:

@@ -97,7 +97,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
                     "so101_dsgrasp_sim with controller=off report both)"
                 )
         if self.position_key not in action:
-            return self._arm_goals(action)
+            return self._arm_goals(action, observed=False)  # the gate saw no sample this tick
         pos = _finite_or_none(observation[self.position_key])
         effort = _finite_or_none(observation[self.effort_key])
         if observation.get(tm.FAULT, 0.0) > 0.5:
@@ -117,12 +117,12 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             action[self.position_key] = goal
         return self._arm_goals(action)
 
-    def _arm_goals(self, action: RobotAction) -> RobotAction:
+    def _arm_goals(self, action: RobotAction, observed: bool = True) -> RobotAction:
         """The arm's hold (gripper/arm_hold.py) on the action's `<joint>.pos` keys."""
         joints = self._arm.joints
         asked = {j: _finite_or_none(action.get(f"{j}.pos")) for j in joints}
         asked = {j: v for j, v in asked.items() if v is not None}  # the rest pass untouched
-        goals = self._arm.follow(self.gate, asked)
+        goals = self._arm.follow(self.gate, asked, observed=observed)
         for j, v in goals.items():
             action[f"{j}.pos"] = v
         self._arm.note_written(goals)  # the step cannot see the bus: what it sent on

@@ -76,6 +76,7 @@ class Outcome:
     peak_r_hat_pct: float
     longest_above: int  # ticks in a row with the true strain above epsilon
     relief_events: int
+    arm_holds: int  # the arm's hold's retraces (gripper/arm_hold.py)
     held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
     floor_run: int  # ticks in a row the pads' friction floor is above epsilon (see below)
     jaw_run: int  # ticks in a row above epsilon that an opening of the jaw could lower (below)
@@ -123,7 +124,7 @@ def run_case(
     script = GraspScript(GraspScriptConfig(lift_pose_deg=motion.pose()))
     cfg = script.config
     back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
-    true, r_hat, events, force_back = [], [], 0, 0.0
+    true, r_hat, events, holds, force_back = [], [], 0, 0, 0.0
     floor, pads = [], []
     squeeze = k_n_per_m * diameter_mm * 1e-3
     try:
@@ -139,6 +140,7 @@ def run_case(
                 trace.append(_trace_row(t, tel, scene, loads, diameter_mm, floor[-1]))
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
+            holds = max(holds, int(tel[tm.ARM_HOLD_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
     finally:
         robot.disconnect()
@@ -157,6 +159,7 @@ def run_case(
         peak_r_hat_pct=float(max(r_hat)) * 100,
         longest_above=longest_run_above(true_a, epsilon_pct / 100.0),
         relief_events=events,
+        arm_holds=holds,
         held_after=force_back > 0.0,
         floor_run=longest_run_above(floor_a, eps),
         jaw_run=longest_run_above(np.where(relievable, true_a, 0.0), eps),
@@ -248,13 +251,13 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(
         f"{'motion':36s} {'controller':16s} {'D':>4s} {'k':>5s} {'peak true':>9s} {'run':>4s} "
-        f"{'events':>6s} held {'floor':>5s} {'jaw':>4s}"
+        f"{'events':>6s} {'arm':>3s} held {'floor':>5s} {'jaw':>4s}"
     )
     for o in rows:
         label = o.controller + (" + relief" if o.relief else "")
         print(
             f"{o.motion:36s} {label:16s} {o.diameter_mm:4.0f} {o.k_n_per_m:5.0f} "
-            f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} "
+            f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} {o.arm_holds:3d} "
             f"{'yes' if o.held_after else ' NO'} {o.floor_run:5d} {o.jaw_run:4d}"
         )
     for c, r in variants:
