@@ -168,6 +168,7 @@ class _Gate:
         self.ctrl = SimpleNamespace(
             state=SimpleNamespace(outside_load=False, r_hat=0.01, k_used=2000.0, epsilon=EPS),
             relief=SimpleNamespace(k_lo=4000.0, cfg=SimpleNamespace(window_ticks=3)),
+            relief_sigma=lambda: 0.0005,
         )
 
 
@@ -224,14 +225,22 @@ def test_a_k_min_press_the_friction_floor_held_is_stopped_by_the_arm_hold():
 
 
 def test_a_mean_above_epsilon_inside_reliefs_margin_is_a_load_for_the_arm():
-    """Relief waits for its margin (it would let the object go); the arm goes back on the
-    window's mean above epsilon itself: 1.6 % read three times at epsilon 1.5 %."""
+    """Relief waits for its margin (3.89 sigma: it would let the object go); the arm goes back
+    once the window's mean clears epsilon by z = 2 of its sigmas (0.05 % here)."""
     hold = ArmHold(JOINTS)
-    requests = [_pose(0.0, e) for e in range(6)]
-    out = _run(hold, requests, [0.010] * 3 + [0.016] * 3, [False] * 6)
-    # the newest goals a 1.0 % reading answered: elbow 1 (elbow 2's answer was 1.6 %)
-    assert hold.events == 1 and out[-1]["elbow_flex"] == 1.0
-    assert _tick(hold, _pose(0.0, 5.0), 0.014)["elbow_flex"] == 0.0  # mean 1.53 %: still
+    hold.sigma = 0.0005
+    requests = [_pose(0.0, e) for e in range(9)]
+    # 1.58 % three times: above epsilon, inside 2 sigma: nothing
+    out = _run(hold, requests[:6], [0.010] * 3 + [0.0158] * 3, [False] * 6)
+    assert hold.events == 0 and out[-1]["elbow_flex"] == 5.0
+    # then 1.65 %: the mean of 1.58, 1.58 and 1.65 is 2.1 sigma above epsilon, inside relief's
+    # 3.89: the arm goes back, to the goals a 1.0 % reading answered (elbow 1), then further
+    out = _run(hold, requests[6:], [0.0165] * 3, [False] * 3)
+    assert hold.events == 1 and out[0]["elbow_flex"] == 1.0 and out[1]["elbow_flex"] == 0.0
+    at_zero = ArmHold(JOINTS, z=0.0)
+    at_zero.sigma = 0.0005
+    _run(at_zero, requests[:6], [0.010] * 3 + [0.0158] * 3, [False] * 6)
+    assert at_zero.events == 1  # at z = 0 the mean above epsilon itself is a load
 
 
 def test_a_fault_during_a_retrace_never_holds_the_arm_for_good():

@@ -320,6 +320,14 @@ class StrainController(GraspController):
             self._closed_into = command > 0.0  # the next sample is the jaw's own travel
         return command
 
+    def relief_sigma(self) -> float | None:
+        """One standard deviation of relief's window mean, in its units (at k_lo; None: no
+        relief): the arm's hold reads its own trigger against it (gripper/arm_hold.py)."""
+        if self.relief is None:
+            return None
+        k = self.relief.k_lo or self.state.k_used
+        return self.relief.margin(k, self._diameter) / self.relief.cfg.z
+
     def close_stiffness(self) -> float | None:
         """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),
         control/close_stiffness.py; hold relief asks it once per grasp."""

@@ -45,6 +45,12 @@ import math
 
 from lerobot_dsgrasp.gripper import telemetry as tm
 
+# The arm's own trigger: the mean of relief's window above epsilon by this many of its sigmas
+# (relief's own z is 3.89 at the default risk). Lower acts sooner on a press inside relief's
+# margin; the scripted grasp's hold sits 0.05-0.3 % below epsilon in r_hat at k_min, and at 0
+# noise stopped 2 of its 3 probed lifts, at 1 it started one hold; 2 is the least that left
+# them alone (docs/method.md section 6 has the rows).
+Z_ARM = 2.0
 # A push smaller than this (in the joints' units, degrees or LeRobot's -100..100) gives no
 # direction to bar: the retrace alone acts.
 MIN_DIRECTION = 1e-6
@@ -66,10 +72,14 @@ RELEASE_TICKS = RETRACE_TICKS + 10
 class ArmHold:
     """One per robot (or processor step); `step()` once per action with the arm's goals."""
 
-    def __init__(self, joints: tuple[str, ...], enabled: bool = True, window: int = 3):
+    def __init__(
+        self, joints: tuple[str, ...], enabled: bool = True, window: int = 3, z: float = Z_ARM
+    ):
         self.joints = tuple(joints)
         self.enabled = enabled
         self.window = window  # the estimates whose mean above epsilon is a load (relief's N)
+        self.z = z  # how many of that mean's sigmas it must clear epsilon by
+        self.sigma: float | None = None  # that mean's sigma (relief's, in its units)
         self.reset()
 
     def reset(self) -> None:
@@ -114,7 +124,8 @@ class ArmHold:
             self._answers[-1] = reading
         if reading is not None and epsilon is not None and not fault:
             self._recent = [*self._recent[1 - self.window :], reading]
-            mean_above = sum(self._recent) > epsilon * self.window
+            margin = self.z * (self.sigma or 0.0)
+            mean_above = sum(self._recent) > (epsilon + margin) * self.window
             loaded = loaded or (len(self._recent) == self.window and mean_above)
         if not loaded and not fault:
             self._released = False
@@ -144,7 +155,7 @@ class ArmHold:
         loaded = holding and relief is not None and bool(s.outside_load)
         reading = None
         if holding and relief is not None and not fault:  # no relief: nothing reads a load
-            self.window = relief.cfg.window_ticks
+            self.window, self.sigma = relief.cfg.window_ticks, gate.ctrl.relief_sigma()
             k_lo = relief.k_lo
             reading = float(s.r_hat) * (s.k_used / k_lo if k_lo else 1.0)
         return self.step(

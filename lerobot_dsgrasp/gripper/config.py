@@ -145,6 +145,9 @@ class DsgraspGripperConfig:
     # load from outside the jaw the arm's goals go back to those before the load, and afterwards
     # no joint that pushed into it goes past them that way (for the rest of the grasp).
     arm_hold: bool = True
+    # The arm's own trigger besides relief's: the mean of relief's window above epsilon by this
+    # many of its standard deviations (relief itself waits for its 3.89).
+    arm_hold_z: float = 2.0
     # Rejected gripper samples in a row during a grasp before the robot raises (the jaw holds
     # meanwhile); at 50 Hz, 5 ticks is 0.1 s.
     max_consecutive_faults: int = 5
@@ -184,6 +187,7 @@ class DsgraspGripperConfig:
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
+        require_in_range("arm_hold_z", self.arm_hold_z, 0.0, 10.0, "sigmas")
         check_finite(self, DsgraspGripperConfig)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:

@@ -85,7 +85,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
         )
         self._sidecar = None
-        self._arm = ArmHold(tm.MOTORS[:-1], enabled=self.arm_hold)
+        self._arm = ArmHold(tm.MOTORS[:-1], enabled=self.arm_hold, z=self.arm_hold_z)
 
     def action(self, action: RobotAction) -> RobotAction:
         observation = self.transition.get(TransitionKey.OBSERVATION) or {}

@@ -98,6 +98,7 @@ def run_case(
     trace: list[dict] | None = None,
     scene: dict | None = None,
     arm_hold: bool = True,
+    arm_hold_z: float = 2.0,
     **control,
 ) -> Outcome:
     """One case; `control`: ControllerConfig fields besides epsilon and hold_relief;
@@ -117,6 +118,7 @@ def run_case(
                 **(scene or {}),
                 seed=seed,
                 arm_hold=arm_hold,
+                arm_hold_z=arm_hold_z,
                 control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
         )
@@ -207,10 +209,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
     p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
     p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
+    p.add_argument("--arm_hold_z", type=float, default=2.0, help="the arm's own trigger's z")
     args = p.parse_args(argv)
     scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
         arm_hold=not args.no_arm_hold,
+        arm_hold_z=args.arm_hold_z,
         relief_window_ticks=args.relief_window_ticks,
         relief_max_open_pct=args.relief_max_open_pct,
         relief_min_window_ticks=args.relief_min_window_ticks,

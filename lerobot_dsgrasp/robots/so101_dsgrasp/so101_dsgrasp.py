@@ -112,7 +112,7 @@ class SO101Dsgrasp(Robot):
             max_abs_effort=MAX_ABS_LOAD,
         )
         self.holding = HoldingReads(self.guard)  # current 5 Hz, temperature 1 Hz
-        self.arm_hold = ArmHold(ARM, enabled=cfg.arm_hold)
+        self.arm_hold = ArmHold(ARM, enabled=cfg.arm_hold, z=cfg.arm_hold_z)
         return gate
 
     # -- features ----------------------------------------------------------------------------

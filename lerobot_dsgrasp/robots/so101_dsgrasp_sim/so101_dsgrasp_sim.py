@@ -82,7 +82,7 @@ class SO101DsgraspSim(Robot):
         self.bus = SimBus(self)
         self.guard = self._make_guard()
         self.holding = HoldingReads(self.guard)
-        self.arm_hold = ArmHold(ARM, enabled=config.arm_hold)
+        self.arm_hold = ArmHold(ARM, enabled=config.arm_hold, z=config.arm_hold_z)
         self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
 
     def _make_guard(self) -> BusGuard:
