@@ -187,7 +187,7 @@ class DsgraspGripperConfig:
         require_in_range("open_pos", self.open_pos, 0.0, 100.0, "gripper units", False)
         require_int_in_range("max_consecutive_faults", self.max_consecutive_faults, 1, 1000)
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
-        require_in_range("arm_hold_z", self.arm_hold_z, 0.0, 10.0, "sigmas")
+        require_in_range("arm_hold_z", self.arm_hold_z, 0.0, 10.0, "sigmas", False)
         check_finite(self, DsgraspGripperConfig)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:

@@ -17,6 +17,7 @@ section 6).
     python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
     python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
     python -m lerobot_dsgrasp.studies.arm_load --trace "press elbow_flex +12" --k 2000
+    python -m lerobot_dsgrasp.studies.arm_load --lifts        # the arm's trigger on a plain lift
 """
 
 from __future__ import annotations
@@ -168,6 +169,33 @@ def run_case(
     )
 
 
+def lift(seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0) -> tuple[float, int]:
+    """The grasp script's own lift (no load from outside): how far the cube rose (mm) and how
+    many times the arm's hold went back, the cost of its trigger (docs/method.md section 6)."""
+    robot = SO101DsgraspSim(
+        SO101DsgraspSimConfig(
+            id="arm_load_lift",
+            telemetry_sidecar=False,
+            object_diameter_mm=None,
+            object_k_n_per_m=k_n_per_m,
+            seed=seed,
+            arm_hold_z=arm_hold_z,
+        )
+    )
+    robot.connect()
+    script = GraspScript(GraspScriptConfig())
+    z, holds = [], 0
+    try:
+        for t in range(script.config.cycle_ticks):
+            robot.get_observation()
+            robot.send_action(script.action(t))
+            z.append(float(robot.scene.object_pos[2]))
+            holds = max(holds, int(robot.telemetry[tm.ARM_HOLD_EVENTS]))
+    finally:
+        robot.disconnect()
+    return (max(z) - z[0]) * 1e3, holds
+
+
 def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
     return {
         "tick": t,
@@ -210,7 +238,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
     p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
     p.add_argument("--arm_hold_z", type=float, default=2.0, help="the arm's own trigger's z")
+    p.add_argument("--lifts", action="store_true", help="the script's own lifts, z 0-3")
     args = p.parse_args(argv)
+    if args.lifts:
+        for z in (0.0, 1.0, 2.0, 3.0):
+            out = [lift(seed, z) for seed in (3, 4, 5)]
+            print(f"arm_hold_z {z:g}: rise " + ", ".join(f"{r:.1f} mm ({h} holds)" for r, h in out))
+        return 0
     scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
         arm_hold=not args.no_arm_hold,
