@@ -22,7 +22,7 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS
 
 COLUMNS = ("t", "true %", "r_hat %", "floor %", "relief mm", "acts", "gap mm", "F fixed N",
-           "F moving N", "rise mm", "wrist_flex")  # fmt: skip
+           "F moving N", "rise mm", "wrist_flex", "arm held", "elbow req")  # fmt: skip
 
 
 def record(rows: dict[int, list[tuple]]):
@@ -45,6 +45,8 @@ def record(rows: dict[int, list[tuple]]):
                 *scene.pad_forces,
                 (float(scene.object_pos[2]) - self._cube_z0) * 1e3,
                 float(action[3]),
+                tel[tm.ARM_HOLD],
+                float(action[2]),
             )
         )
         return out
@@ -71,6 +73,7 @@ def main() -> int:
     p.add_argument("--seed", type=int, required=True, help="the episode's seed (eval's 1000 + i)")
     p.add_argument("--epsilon_pct", type=float, default=1.5)
     p.add_argument("--before", type=int, default=8, help="ticks shown before the run")
+    p.add_argument("--all", action="store_true", help="every tick of the episode")
     args = p.parse_args(ours)
     rows: dict[int, list[tuple]] = {}
     record(rows)
@@ -85,7 +88,8 @@ def main() -> int:
     print(f"seed {args.seed}: longest run above {args.epsilon_pct:g} % {n} ticks (damage: "
           f"{DAMAGE_TICKS}+), ending at tick {ticks[end][0]}")  # fmt: skip
     print(" ".join(f"{c:>10s}" for c in COLUMNS))
-    for row in ticks[max(0, end - n - args.before) : end + 3]:
+    shown = ticks if args.all else ticks[max(0, end - n - args.before) : end + 3]
+    for row in shown:
         print(" ".join(f"{v:10.2f}" for v in row))
     return 0
 

@@ -188,13 +188,16 @@ def test_relief_is_on_by_default_on_both_robots_and_the_processor_step():
     ],
 )
 def test_held_out_arm_motions_keep_the_true_strain_off_epsilon_with_relief(name, diameter):
-    """Motions the relief was not tuned on, at k = 2 k_min: with relief the true strain never
-    stays above epsilon for the damage rule's 5 ticks; the fixed-force baseline still breaks."""
+    """Motions the relief was not tuned on, at k = 2 k_min: with relief alone (the arm's hold
+    off) the true strain never stays above epsilon for the damage rule's 5 ticks, and with the
+    arm's hold too (which acts first); the fixed-force baseline still breaks."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     motion = next(m for m in MOTIONS if m.name == name)
-    on = run_case(motion, diameter_mm=diameter)
+    on = run_case(motion, diameter_mm=diameter, arm_hold=False)
     assert on.relief_events >= 1 and not on.damaged, on
+    both = run_case(motion, diameter_mm=diameter)
+    assert both.arm_holds >= 1 and not both.damaged, both
     fixed = run_case(motion, controller="fixed_high", relief=False, diameter_mm=diameter)
     assert fixed.damaged and fixed.relief_events == 0
 
@@ -206,13 +209,18 @@ def test_a_pitch_at_k_min_is_held_below_the_damage_rule_with_relief():
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     pitch = next(m for m in MOTIONS if m.name == "pitch wrist_flex +8")
-    on = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN, relief_min_window_ticks=1)
+    on = run_case(
+        pitch, diameter_mm=40.0, k_n_per_m=K_MIN, relief_min_window_ticks=1, arm_hold=False
+    )
     assert on.relief_events >= 1 and not on.damaged and on.held_after, on
     off = run_case(pitch, relief=False, diameter_mm=40.0, k_n_per_m=K_MIN)
     assert off.longest_above >= 60 and off.held_after, off
-    # the default (the mean of 3 alone) acts a tick later: the run is the friction floor's
+    # relief alone (the mean of 3) acts a tick later: the run is the friction floor's ...
+    alone = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN, arm_hold=False)
+    assert alone.relief_events >= 1 and alone.jaw_run < DAMAGE_TICKS <= alone.floor_run
+    # ... which the arm's hold takes off (gripper/arm_hold.py: the arm goes back)
     default = run_case(pitch, diameter_mm=40.0, k_n_per_m=K_MIN)
-    assert default.relief_events >= 1 and default.jaw_run < DAMAGE_TICKS <= default.floor_run
+    assert default.arm_holds >= 1 and not default.damaged and default.held_after, default
 
 
 def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_can():
@@ -231,21 +239,26 @@ def test_the_friction_floor_tells_a_press_the_jaw_cannot_lower_from_a_roll_it_ca
 @pytest.mark.slow
 @pytest.mark.parametrize("diameter", [35.0, 40.0, 45.0])
 def test_k_min_pitches_and_presses_relief_on_every_size(diameter):
-    """At k_min and every size: relief leaves no 5 ticks in a row above epsilon that an
-    opening of the jaw could lower (a damaged pitch's run is the friction floor's), and
-    testing runs of 1..3 estimates holds the pitch under the damage rule."""
+    """At k_min and every size: relief (alone: the arm's hold off, tests/test_arm_hold.py has
+    it) leaves no 5 ticks in a row above epsilon that an opening of the jaw could lower (a
+    damaged pitch's run is the friction floor's), and testing runs of 1..3 estimates holds
+    the pitch under the damage rule."""
     from lerobot_dsgrasp.studies.arm_load import MOTIONS, run_case
 
     for motion in MOTIONS:
         if motion.name.split()[0] not in ("press", "pitch"):
             continue
-        on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN)
+        on = run_case(motion, diameter_mm=diameter, k_n_per_m=K_MIN, arm_hold=False)
         assert on.relief_events >= 1 and on.jaw_run < DAMAGE_TICKS, on
         if on.damaged and motion.name.startswith("pitch"):
             assert on.floor_run >= on.longest_above - 1, on
         if motion.name.startswith("pitch"):
             short = run_case(
-                motion, diameter_mm=diameter, k_n_per_m=K_MIN, relief_min_window_ticks=1
+                motion,
+                diameter_mm=diameter,
+                k_n_per_m=K_MIN,
+                relief_min_window_ticks=1,
+                arm_hold=False,
             )
             assert not short.damaged and short.held_after, short
 
@@ -254,7 +267,7 @@ def test_the_reproduction_reads_the_press_and_relief_takes_its_peak_down():
     from lerobot_dsgrasp.studies.arm_load import REPRODUCTION, run_case
 
     off = run_case(REPRODUCTION, relief=False)
-    on = run_case(REPRODUCTION)
+    on = run_case(REPRODUCTION, arm_hold=False)
     # the issue's numbers: a true strain of 4.73 % at epsilon 1.5 % while r_hat reads 19 %
     assert off.peak_true_pct == pytest.approx(4.73, abs=0.01)
     assert off.peak_r_hat_pct == pytest.approx(19.3, abs=0.1) and off.relief_events == 0
@@ -372,8 +385,9 @@ def test_a_stiff_object_under_a_lift_like_load_is_not_let_go(monkeypatch):
 def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     """The realistic preset's k = 10000 N/m cube at epsilon 3 % (seed 2): pushed across the
     table, it commits at r_hat 4.2 % (true 0.8 %). With the close's stiffness bound it is held
-    through the lift and the shake; read at k_min, relief opened and closed on it 10 times and
-    it slipped in the lift."""
+    through the lift and the shake; read at k_min, relief opens on it until it is let go
+    (10 acts and a slip in the lift when relief closed back in one tick; since it closes back
+    at v_close, not gripped at the lift)."""
     import dataclasses
 
     from lerobot_dsgrasp.control.strain import StrainController
@@ -386,7 +400,7 @@ def test_a_realistic_stiff_cube_pushed_onto_the_pad_is_lifted(monkeypatch):
     held = run_trial(cfg)
     assert held.outcome == "held" and not held.damage, held.outcome
     monkeypatch.setattr(StrainController, "close_stiffness", lambda self: None)
-    assert run_trial(cfg).outcome == "slipped_lift"
+    assert run_trial(cfg).outcome in ("slipped_lift", "not_gripped")
 
 
 def test_a_k_min_press_is_still_relieved_at_k_min():

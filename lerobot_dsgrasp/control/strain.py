@@ -298,6 +298,7 @@ class StrainController(GraspController):
             k_max=self.k_max,
         )
         s.relief_events = relief.events
+        s.outside_load = relief.loaded
         s.relief_m = relief.opening(target)
         if relief.hold_goal is None:
             return None
@@ -318,6 +319,14 @@ class StrainController(GraspController):
                 fit.add_held(s.gap_m, s.f_hat)
             self._closed_into = command > 0.0  # the next sample is the jaw's own travel
         return command
+
+    def relief_sigma(self) -> float | None:
+        """One standard deviation of relief's window mean, in its units (at k_lo; None: no
+        relief): the arm's hold reads its own trigger against it (gripper/arm_hold.py)."""
+        if self.relief is None:
+            return None
+        k = self.relief.k_lo or self.state.k_used
+        return self.relief.margin(k, self._diameter) / self.relief.cfg.z
 
     def close_stiffness(self) -> float | None:
         """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),

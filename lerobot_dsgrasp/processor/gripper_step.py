@@ -3,7 +3,8 @@
 For users who build their own pipelines: put the step in the robot-action pipeline (the one
 lerobot-record and lerobot-teleoperate run between the teleop and `send_action`) and it
 rewrites the action's `gripper.pos` exactly as the so101_dsgrasp robots do, reading the
-gripper position and effort from the tick's observation. The robot must report the effort:
+gripper position and effort from the tick's observation, and applies the robots' arm hold to
+the action's `<joint>.pos` keys (gripper/arm_hold.py). The robot must report the effort:
 `so101_dsgrasp` / `so101_dsgrasp_sim` with `controller: off` (pass-through, so the
 controller does not run twice) do, or any robot with a `gripper.effort` observation key.
 
@@ -37,6 +38,7 @@ from lerobot_dsgrasp.control.validation import (
     prefixed,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import GripperGate
 from lerobot_dsgrasp.gripper.jaw import JawGeometry
@@ -83,6 +85,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
         )
         self._sidecar = None
+        self._arm = ArmHold(tm.MOTORS[:-1], enabled=self.arm_hold, z=self.arm_hold_z)
 
     def action(self, action: RobotAction) -> RobotAction:
         observation = self.transition.get(TransitionKey.OBSERVATION) or {}
@@ -94,7 +97,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
                     "so101_dsgrasp_sim with controller=off report both)"
                 )
         if self.position_key not in action:
-            return action
+            return self._arm_goals(action, observed=False)  # the gate saw no sample this tick
         pos = _finite_or_none(observation[self.position_key])
         effort = _finite_or_none(observation[self.effort_key])
         if observation.get(tm.FAULT, 0.0) > 0.5:
@@ -112,11 +115,22 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             del action[self.position_key]  # nothing safe to send yet: the robot keeps its goal
         else:
             action[self.position_key] = goal
+        return self._arm_goals(action)
+
+    def _arm_goals(self, action: RobotAction, observed: bool = True) -> RobotAction:
+        """The arm's hold (gripper/arm_hold.py) on the action's `<joint>.pos` keys."""
+        joints = self._arm.joints
+        asked = {j: _finite_or_none(action.get(f"{j}.pos")) for j in joints}
+        asked = {j: v for j, v in asked.items() if v is not None}  # the rest pass untouched
+        goals = self._arm.follow(self.gate, asked, observed=observed)
+        for j, v in goals.items():
+            action[f"{j}.pos"] = v
+        self._arm.note_written(goals)  # the step cannot see the bus: what it sent on
         return action
 
     @property
     def telemetry(self) -> dict[str, float]:
-        return self.gate.telemetry()
+        return {**self.gate.telemetry(), **self._arm.telemetry()}
 
     def _write_sidecar(self, observation: dict, action: RobotAction) -> None:
         """This tick: the observation, the gate's telemetry on its sample and the request it
@@ -141,11 +155,12 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
                     },
                 },
             )
-        self._sidecar.observe(observation, self.gate.telemetry())
+        self._sidecar.observe(observation, self.telemetry)
         self._sidecar.act(action)
 
     def reset(self) -> None:
         self.gate.reset()
+        self._arm.reset()
 
     def get_config(self) -> dict[str, Any]:
         return {f.name: draccus.encode(getattr(self, f.name)) for f in fields(self) if f.init}
@@ -153,7 +168,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features  # same keys in and out; only the gripper value changes
+        return features  # same keys in and out; only the values change (gripper, arm's hold)
 
 
 def _decode(name: str, cls: type, raw: dict):

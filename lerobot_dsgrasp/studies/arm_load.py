@@ -17,6 +17,7 @@ section 6).
     python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
     python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
     python -m lerobot_dsgrasp.studies.arm_load --trace "press elbow_flex +12" --k 2000
+    python -m lerobot_dsgrasp.studies.arm_load --lifts        # the arm's trigger on a plain lift
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ class Outcome:
     peak_r_hat_pct: float
     longest_above: int  # ticks in a row with the true strain above epsilon
     relief_events: int
+    arm_holds: int  # the arm's hold's retraces (gripper/arm_hold.py)
     held_after: bool  # the pads still press on the cube with the arm back at the grasp pose
     floor_run: int  # ticks in a row the pads' friction floor is above epsilon (see below)
     jaw_run: int  # ticks in a row above epsilon that an opening of the jaw could lower (below)
@@ -96,9 +98,12 @@ def run_case(
     seed: int = 0,
     trace: list[dict] | None = None,
     scene: dict | None = None,
+    arm_hold: bool = True,
+    arm_hold_z: float = 2.0,
     **control,
 ) -> Outcome:
-    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief. `trace`:
+    """One case; `control`: ControllerConfig fields besides epsilon and hold_relief;
+    `arm_hold`: the robot's (gripper/arm_hold.py). `trace`:
     a list that gets one row per tick (the ground truth beside what the controller reads).
     `scene`: SO101DsgraspSimConfig fields of the contact (`contact`, `object_friction`)."""
     with warnings.catch_warnings():
@@ -113,6 +118,8 @@ def run_case(
                 table_friction=motion.table_friction,
                 **(scene or {}),
                 seed=seed,
+                arm_hold=arm_hold,
+                arm_hold_z=arm_hold_z,
                 control=ControllerConfig(epsilon_pct=epsilon_pct, hold_relief=relief, **control),
             )
         )
@@ -120,7 +127,7 @@ def run_case(
     script = GraspScript(GraspScriptConfig(lift_pose_deg=motion.pose()))
     cfg = script.config
     back = sum(cfg.ticks(p) for p in ("approach", "close", "lift", "hold", "lower"))
-    true, r_hat, events, force_back = [], [], 0, 0.0
+    true, r_hat, events, holds, force_back = [], [], 0, 0, 0.0
     floor, pads = [], []
     squeeze = k_n_per_m * diameter_mm * 1e-3
     try:
@@ -136,6 +143,7 @@ def run_case(
                 trace.append(_trace_row(t, tel, scene, loads, diameter_mm, floor[-1]))
             r_hat.append(tel[tm.STRAIN_HAT])
             events = max(events, int(tel[tm.RELIEF_EVENTS]))
+            holds = max(holds, int(tel[tm.ARM_HOLD_EVENTS]))
             force_back = tel[tm.TRUE_FORCE]
     finally:
         robot.disconnect()
@@ -154,10 +162,38 @@ def run_case(
         peak_r_hat_pct=float(max(r_hat)) * 100,
         longest_above=longest_run_above(true_a, epsilon_pct / 100.0),
         relief_events=events,
+        arm_holds=holds,
         held_after=force_back > 0.0,
         floor_run=longest_run_above(floor_a, eps),
         jaw_run=longest_run_above(np.where(relievable, true_a, 0.0), eps),
     )
+
+
+def lift(seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0) -> tuple[float, int]:
+    """The grasp script's own lift (no load from outside): how far the cube rose (mm) and how
+    many times the arm's hold went back, the cost of its trigger (docs/method.md section 6)."""
+    robot = SO101DsgraspSim(
+        SO101DsgraspSimConfig(
+            id="arm_load_lift",
+            telemetry_sidecar=False,
+            object_diameter_mm=None,
+            object_k_n_per_m=k_n_per_m,
+            seed=seed,
+            arm_hold_z=arm_hold_z,
+        )
+    )
+    robot.connect()
+    script = GraspScript(GraspScriptConfig())
+    z, holds = [], 0
+    try:
+        for t in range(script.config.cycle_ticks):
+            robot.get_observation()
+            robot.send_action(script.action(t))
+            z.append(float(robot.scene.object_pos[2]))
+            holds = max(holds, int(robot.telemetry[tm.ARM_HOLD_EVENTS]))
+    finally:
+        robot.disconnect()
+    return (max(z) - z[0]) * 1e3, holds
 
 
 def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
@@ -170,6 +206,7 @@ def _trace_row(t, tel, scene, loads, diameter_mm, floor) -> dict:
         "gap mm": tel[tm.GAP_MM],
         "relief mm": tel[tm.RELIEF_MM],
         "acts": tel[tm.RELIEF_EVENTS],
+        "arm held": tel[tm.ARM_HOLD],
         "F fixed N": scene.pad_forces[0],
         "F moving N": scene.pad_forces[1],
         "pen fixed mm": loads.penetration_m[0] * 1e3,
@@ -199,9 +236,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--epsilon_pct", type=float, default=1.5, help="the trace's epsilon")
     p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
     p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
+    p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
+    p.add_argument("--arm_hold_z", type=float, default=2.0, help="the arm's own trigger's z")
+    p.add_argument("--lifts", action="store_true", help="the script's own lifts, z 0-3")
     args = p.parse_args(argv)
+    if args.lifts:
+        for z in (0.0, 1.0, 2.0, 3.0):
+            out = [lift(seed, z) for seed in (3, 4, 5)]
+            print(f"arm_hold_z {z:g}: rise " + ", ".join(f"{r:.1f} mm ({h} holds)" for r, h in out))
+        return 0
     scene = dict(contact=args.contact, object_friction=args.object_friction)
     control = dict(
+        arm_hold=not args.no_arm_hold,
+        arm_hold_z=args.arm_hold_z,
         relief_window_ticks=args.relief_window_ticks,
         relief_max_open_pct=args.relief_max_open_pct,
         relief_min_window_ticks=args.relief_min_window_ticks,
@@ -242,13 +289,13 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(
         f"{'motion':36s} {'controller':16s} {'D':>4s} {'k':>5s} {'peak true':>9s} {'run':>4s} "
-        f"{'events':>6s} held {'floor':>5s} {'jaw':>4s}"
+        f"{'events':>6s} {'arm':>3s} held {'floor':>5s} {'jaw':>4s}"
     )
     for o in rows:
         label = o.controller + (" + relief" if o.relief else "")
         print(
             f"{o.motion:36s} {label:16s} {o.diameter_mm:4.0f} {o.k_n_per_m:5.0f} "
-            f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} "
+            f"{o.peak_true_pct:8.2f}% {o.longest_above:4d} {o.relief_events:6d} {o.arm_holds:3d} "
             f"{'yes' if o.held_after else ' NO'} {o.floor_run:5d} {o.jaw_run:4d}"
         )
     for c, r in variants:
