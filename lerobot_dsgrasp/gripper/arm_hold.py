@@ -27,11 +27,13 @@ would otherwise stay). The retrace:
   for this load to clear. A tick with a rejected sample (or no fresh one) holds the retrace
   where it is and starts none.
 
-When the load has eased the arm follows its requests again, but not back into the load: each
-joint that carried a share of the push (the goals that would have been written less the pose
-before the load, when the load was first read) may not go past that pose in that joint's
-direction for the rest of the grasp. Other joints, and every joint's move away from the load,
-pass as asked (a lift after a press, a release).
+When the load has eased the arm follows its requests again, but not back into it: each joint
+that carried a share of the push (the goals that would have been written less the pose before
+the load, when the load was first read) may not go past that pose in that joint's direction,
+for the rest of the grasp if relief itself read the load or it outlasted the window it was
+read over, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger also fires on noise at a
+hold near epsilon). Other joints, and every joint's move away from the load, pass as asked (a
+lift after a press, a release).
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
 loose cube) backs the arm out as it opens the jaw, and the barrier may then forbid the move
@@ -51,6 +53,11 @@ from lerobot_dsgrasp.gripper import telemetry as tm
 # noise stopped 2 of its 3 probed lifts, at 1 it started one hold; 2 is the least that left
 # them alone (docs/method.md section 6 has the rows).
 Z_ARM = 2.0
+# A barrier the arm's own trigger set (relief did not read the load, and it did not outlast the
+# window) lasts this long after the retrace (1 s at 50 Hz): at a hold sitting near epsilon that
+# trigger also fires on noise (10 times in a 20 s hold of one 35 mm cube), and such a barrier
+# for the rest of the grasp would bar a teleoperator's lift.
+UNCONFIRMED_BAR_TICKS = 50
 # A push smaller than this (in the joints' units, degrees or LeRobot's -100..100) gives no
 # direction to bar: the retrace alone acts.
 MIN_DIRECTION = 1e-6
@@ -92,7 +99,11 @@ class ArmHold:
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
         self._recent: list[float] = []  # the last `window` valid estimates
-        self._bounds: dict[str, tuple[float, float]] = {}  # joint -> (lowest, highest) allowed
+        # (joint, pose, upward, the tick it expires or None): no goal past pose that way
+        self._bars: list[tuple[str, float, bool, int | None]] = []
+        self._pending: list[tuple[str, float, bool]] = []  # this retrace's barrier
+        self._confirmed = False  # relief read this retrace's load, or it outlasted its window
+        self._clock = 0  # held ticks in this grasp
         self.events = 0
 
     @property
@@ -117,11 +128,13 @@ class ArmHold:
         if not self.enabled:
             return goals
         if not holding:
-            if self._path or self._bounds or self.events:
+            if self._path or self._bars or self.events:
                 self.reset()  # the grasp ended: the arm is the requests' again
             return goals
+        self._clock += 1
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
+        confirmed = loaded  # relief's own reading of a load, at its confidence
         if reading is not None and epsilon is not None and not fault:
             self._recent = [*self._recent[1 - self.window :], reading]
             margin = self.z * (self.sigma or 0.0)
@@ -131,6 +144,10 @@ class ArmHold:
             self._released = False
         if self._back is not None:
             self._ticks += 1  # rejected samples count: a fault never holds the arm for good
+            # a load that outlasts the window it was read over, the arm backing out, is no
+            # blip of noise
+            lasting = loaded and not fault and self._ticks > self.window
+            self._confirmed = self._confirmed or confirmed or lasting
             if self._ticks >= RELEASE_TICKS:
                 self._released = True
             elif loaded or fault:
@@ -140,6 +157,7 @@ class ArmHold:
             self._resume()
         elif loaded and not fault and not self._released and self._path:
             self._start(goals, epsilon)
+            self._confirmed = confirmed
             return self._barred({**goals, **self._path[self._back]})
         return self._record(self._barred(goals))
 
@@ -205,32 +223,41 @@ class ArmHold:
         if norm <= MIN_DIRECTION:  # the request asks nothing past the pose: what was written
             push = {j: last[j] - pose[j] for j in pose if j in last}
             norm = math.sqrt(sum(v * v for v in push.values()))
-        if norm > MIN_DIRECTION:
-            for j, v in push.items():
-                if abs(v) >= BAR_SHARE * norm:
-                    self._bar(j, pose[j], v > 0.0)
-
-    def _bar(self, joint: str, at: float, upward: bool) -> None:
-        """No goal past `at` in the push's direction; a bound that would cross one already set
-        the other way is not added (the first barrier keeps its side)."""
-        lo, hi = self._bounds.get(joint, (-math.inf, math.inf))
-        if upward and at >= lo:
-            hi = min(hi, at)
-        elif not upward and at <= hi:
-            lo = max(lo, at)
-        self._bounds[joint] = (lo, hi)
+        self._pending = [
+            (j, pose[j], v > 0.0)
+            for j, v in push.items()
+            if norm > MIN_DIRECTION and abs(v) >= BAR_SHARE * norm
+        ]
 
     def _resume(self) -> None:
-        """The load eased (or was let be): forget the path past where the arm backed out to."""
+        """The load eased (or was let be): forget the path past where the arm backed out to;
+        bar the way in only if relief itself read the load (its margin's confidence): the
+        arm's own, lower trigger also fires on noise at a hold near epsilon, and a barrier
+        set by noise would bar a teleoperator's lift for the rest of the grasp."""
         back = self._back
         del self._path[back + 1 :], self._answers[back + 1 :]
         self._back = None
+        expires = None if self._confirmed else self._clock + UNCONFIRMED_BAR_TICKS
+        self._bars += [(*bar, expires) for bar in self._pending]
+        self._pending, self._confirmed = [], False
 
     def _barred(self, goals: dict[str, float]) -> dict[str, float]:
-        if not self._bounds:
+        now = self._clock
+        self._bars = [b for b in self._bars if b[3] is None or b[3] > now]
+        if not self._bars:
             return goals
+        bounds: dict[str, tuple[float, float]] = {}
+        for joint, at, upward, _ in self._bars:
+            lo, hi = bounds.get(joint, (-math.inf, math.inf))
+            # one that would cross a bound set the other way is not added (the first keeps its
+            # side)
+            if upward and at >= lo:
+                hi = min(hi, at)
+            elif not upward and at <= hi:
+                lo = max(lo, at)
+            bounds[joint] = (lo, hi)
         out = dict(goals)
-        for j, (lo, hi) in self._bounds.items():
+        for j, (lo, hi) in bounds.items():
             v = out.get(j)
             if v is not None and math.isfinite(v):
                 out[j] = min(max(v, lo), hi)  # not past the pose before a load, that way
