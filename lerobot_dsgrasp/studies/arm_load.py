@@ -169,9 +169,12 @@ def run_case(
     )
 
 
-def lift(seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0) -> tuple[float, int]:
-    """The grasp script's own lift (no load from outside): how far the cube rose (mm) and how
-    many times the arm's hold went back, the cost of its trigger (docs/method.md section 6)."""
+def lift(
+    seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0, hold_s: float | None = None
+) -> tuple[float, int]:
+    """The grasp script's own lift (no load from outside; `hold_s`: its hold at the top, None:
+    the script's): how far the cube rose (mm) and how many times the arm's hold went back,
+    the cost of its trigger (docs/method.md section 6)."""
     robot = SO101DsgraspSim(
         SO101DsgraspSimConfig(
             id="arm_load_lift",
@@ -183,7 +186,8 @@ def lift(seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0) -> tuple
         )
     )
     robot.connect()
-    script = GraspScript(GraspScriptConfig())
+    config = GraspScriptConfig() if hold_s is None else GraspScriptConfig(hold_s=hold_s)
+    script = GraspScript(config)
     z, holds = [], 0
     try:
         for t in range(script.config.cycle_ticks):
@@ -239,10 +243,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
     p.add_argument("--arm_hold_z", type=float, default=2.0, help="the arm's own trigger's z")
     p.add_argument("--lifts", action="store_true", help="the script's own lifts, z 0-3")
+    p.add_argument("--lift_hold_s", type=float, default=None, help="--lifts: the top's hold")
     args = p.parse_args(argv)
     if args.lifts:
         for z in (0.0, 1.0, 2.0, 3.0):
-            out = [lift(seed, z) for seed in (3, 4, 5)]
+            out = [lift(seed, z, hold_s=args.lift_hold_s) for seed in (3, 4, 5)]
             print(f"arm_hold_z {z:g}: rise " + ", ".join(f"{r:.1f} mm ({h} holds)" for r, h in out))
         return 0
     scene = dict(contact=args.contact, object_friction=args.object_friction)
