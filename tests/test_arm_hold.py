@@ -167,7 +167,9 @@ class _Gate:
         self.holding, self.sample_fault = True, False
         self.ctrl = SimpleNamespace(
             state=SimpleNamespace(outside_load=False, r_hat=0.01, k_used=2000.0, epsilon=EPS),
-            relief=SimpleNamespace(k_lo=4000.0, cfg=SimpleNamespace(window_ticks=3)),
+            relief=SimpleNamespace(
+                k_lo=4000.0, cfg=SimpleNamespace(window_ticks=3), scale=lambda k: k / 4000.0
+            ),
             relief_sigma=lambda: 0.0005,
         )
 
@@ -250,3 +252,13 @@ def test_a_fault_during_a_retrace_never_holds_the_arm_for_good():
     for _ in range(RELEASE_TICKS):
         out = _tick(hold, _pose(0.0, -6.0), None, True, fault=True)
     assert not hold.stopped and out["elbow_flex"] == -6.0  # away from the load: as asked
+
+
+def test_a_window_of_one_reads_each_estimate_alone():
+    """relief_window_ticks 1: the arm's trigger is one estimate, and its window stays one."""
+    hold = ArmHold(JOINTS, window=1)
+    hold.sigma = 0.0005
+    _run(hold, [_pose(0.0, e) for e in range(4)], [0.010, 0.011, 0.012, 0.010], [False] * 4)
+    assert hold.events == 0 and len(hold._recent) == 1
+    _tick(hold, _pose(0.0, 4.0), 0.0165)
+    assert hold.events == 1

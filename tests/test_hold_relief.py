@@ -106,18 +106,26 @@ def test_a_slope_error_opens_more_and_closes_back_less():
     assert b == pytest.approx(a / 0.9)
 
 
+def _settled_hold(cfg: ControllerConfig, k: float, seed: int, *, max_ticks: int, settle: int):
+    """A close on the Hookean plant at stiffness k, run until `settle` ticks after the commit:
+    (controller, plant), the controller holding."""
+    ctrl = cfg.build()
+    plant = HookeanPlant(k, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
+    s = ctrl.state
+    for _ in range(max_ticks):
+        plant.advance(ctrl.step(*plant.read()))
+        if s.committed and s.tick >= s.commit_tick + settle:
+            break
+    assert s.phase == Phase.HOLD
+    return ctrl, plant
+
+
 def _hold(cfg: ControllerConfig, load_m: float, *, spikes=(), nans=(), seed=0):
     """A close on the Hookean plant at k = k_min, a hold, an outside load of load_m extra
     compression for 100 ticks (the object pressed wider by the arm), then none for 150.
     (true strains, goals after the commit, limit, goal before the load)."""
-    ctrl = cfg.build()
-    plant = HookeanPlant(K_MIN, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
+    ctrl, plant = _settled_hold(cfg, K_MIN, seed, max_ticks=800, settle=40)
     s = ctrl.state
-    for _ in range(800):
-        plant.advance(ctrl.step(*plant.read()))
-        if s.committed and s.tick >= s.commit_tick + 40:
-            break
-    assert s.phase == Phase.HOLD
     before = s.goal_gap_m
     true, goals = [], []
     for t in range(250):
@@ -338,14 +346,7 @@ def _stiff_hold(k: float, *, seed: int = 0, load: float = 0.0, ticks: int = 80):
     floor under a lift (MuJoCo's stuck contact raises the normal force, docs/method.md 6).
     (controller, compressions over the load)."""
     cfg = ControllerConfig(diameter_mm=40.0, epsilon_pct=3.0, k_min_n_per_m=K_MIN)
-    ctrl = cfg.build()
-    plant = HookeanPlant(k, D, cfg.alpha, sigma=cfg.detector.noise_sigma, seed=seed)
-    s = ctrl.state
-    for _ in range(1500):
-        plant.advance(ctrl.step(*plant.read()))
-        if s.committed and s.tick >= s.commit_tick + 10:
-            break
-    assert s.phase == Phase.HOLD
+    ctrl, plant = _settled_hold(cfg, k, seed, max_ticks=1500, settle=10)
     extra = cfg.alpha * load * plant.force
     compression = []
     for _ in range(ticks):

@@ -126,11 +126,20 @@ class HoldRelief:
         # arm's hold reads it (gripper/arm_hold.py)
         self.loaded = False
 
+    def sigma(self, k: float, diameter_m: float, m: int | None = None) -> float:
+        """sigma_m in strain: the noise of the mean of the last m (default N) estimates."""
+        m = self.cfg.window_ticks if m is None else m
+        return self._sigma[m] / (self.cfg.alpha * k * diameter_m)
+
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
         clear epsilon."""
-        m = self.cfg.window_ticks if m is None else m
-        return self.cfg.z * self._sigma[m] / (self.cfg.alpha * k * diameter_m)
+        return self.cfg.z * self.sigma(k, diameter_m, m)
+
+    def scale(self, k: float) -> float:
+        """What an estimate read at k is multiplied by in the bound's units (r_hat k / k_lo,
+        the true strain's bound for any object at least k_lo stiff; 1 before k_lo is set)."""
+        return 1.0 if self.k_lo is None else k / self.k_lo
 
     def _last_mean(self, m: int) -> float:
         w, n = self._window, self.cfg.window_ticks
@@ -186,8 +195,8 @@ class HoldRelief:
         eased = False
         if target == goal_gap and self._n >= n:
             # in the bound's units: r_hat k / k_lo >= the true strain (k_true >= k_lo)
-            scale = k_prior / self.k_lo
-            mean, z_sigma = scale * self._last_mean(n), self.margin(self.k_lo, diameter_m)
+            mean = self.scale(k_prior) * self._last_mean(n)
+            z_sigma = self.margin(self.k_lo, diameter_m)
             eased = mean + z_sigma < epsilon
             if eased:
                 self.loaded = False
@@ -210,7 +219,7 @@ class HoldRelief:
         m estimates since the last act (m from the shortest tested to N; N alone by default)
         whose lower bound clears epsilon, or None: a short run acts on a large excess, a mean
         of N on a small one."""
-        scale = k / self.k_lo
+        scale = self.scale(k)
         for m in range(min(self.cfg.window_ticks, self._n), self.cfg.shortest - 1, -1):
             mean, z_sigma = scale * self._last_mean(m), self.margin(self.k_lo, diameter_m, m)
             if mean - z_sigma > epsilon:

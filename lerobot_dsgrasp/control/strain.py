@@ -325,8 +325,7 @@ class StrainController(GraspController):
         relief): the arm's hold reads its own trigger against it (gripper/arm_hold.py)."""
         if self.relief is None:
             return None
-        k = self.relief.k_lo or self.state.k_used
-        return self.relief.margin(k, self._diameter) / self.relief.cfg.z
+        return self.relief.sigma(self.relief.k_lo or self.state.k_used, self._diameter)
 
     def close_stiffness(self) -> float | None:
         """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),

@@ -136,7 +136,7 @@ class ArmHold:
             self._answers[-1] = reading
         confirmed = loaded  # relief's own reading of a load, at its confidence
         if reading is not None and epsilon is not None and not fault:
-            self._recent = [*self._recent[1 - self.window :], reading]
+            self._recent = [*self._recent, reading][-self.window :]
             margin = self.z * (self.sigma or 0.0)
             mean_above = sum(self._recent) > (epsilon + margin) * self.window
             loaded = loaded or (len(self._recent) == self.window and mean_above)
@@ -174,8 +174,7 @@ class ArmHold:
         reading = None
         if holding and relief is not None and not fault:  # no relief: nothing reads a load
             self.window, self.sigma = relief.cfg.window_ticks, gate.ctrl.relief_sigma()
-            k_lo = relief.k_lo
-            reading = float(s.r_hat) * (s.k_used / k_lo if k_lo else 1.0)
+            reading = float(s.r_hat) * relief.scale(s.k_used)
         return self.step(
             goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon, fault=fault
         )
@@ -230,10 +229,10 @@ class ArmHold:
         ]
 
     def _resume(self) -> None:
-        """The load eased (or was let be): forget the path past where the arm backed out to;
-        bar the way in only if relief itself read the load (its margin's confidence): the
-        arm's own, lower trigger also fires on noise at a hold near epsilon, and a barrier
-        set by noise would bar a teleoperator's lift for the rest of the grasp."""
+        """The load eased (or was let be): forget the path past where the arm backed out to,
+        and bar the way in: for the grasp if the load was confirmed, else for
+        UNCONFIRMED_BAR_TICKS (the arm's own, lower trigger also fires on noise at a hold near
+        epsilon, and a barrier set by noise would bar a teleoperator's lift for good)."""
         back = self._back
         del self._path[back + 1 :], self._answers[back + 1 :]
         self._back = None

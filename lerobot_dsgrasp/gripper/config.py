@@ -16,6 +16,7 @@ from lerobot_dsgrasp.control.validation import (
     require_in_range,
     require_int_in_range,
 )
+from lerobot_dsgrasp.gripper.arm_hold import Z_ARM, ArmHold
 from lerobot_dsgrasp.gripper.calibration import (
     ADMITTED_FIELDS,
     EffortCalibration,
@@ -147,7 +148,7 @@ class DsgraspGripperConfig:
     arm_hold: bool = True
     # The arm's own trigger besides relief's: the mean of relief's window above epsilon by this
     # many of its standard deviations (relief itself waits for its 3.89).
-    arm_hold_z: float = 2.0
+    arm_hold_z: float = Z_ARM
     # Rejected gripper samples in a row during a grasp before the robot raises (the jaw holds
     # meanwhile); at 50 Hz, 5 ticks is 0.1 s.
     max_consecutive_faults: int = 5
@@ -189,6 +190,10 @@ class DsgraspGripperConfig:
         require_in_range("epsilon_max_pct", self.epsilon_max_pct, 0.0, 20.0, "%")
         require_in_range("arm_hold_z", self.arm_hold_z, 0.0, 10.0, "sigmas", False)
         check_finite(self, DsgraspGripperConfig)
+
+    def make_arm_hold(self, joints: tuple[str, ...]) -> ArmHold:
+        """The arm's hold this config describes, over the arm's `joints`."""
+        return ArmHold(joints, enabled=self.arm_hold, z=self.arm_hold_z)
 
     def make_gate(self, *, close_dir: float, units_per_m: float, closed_pos: float) -> GripperGate:
         """The gate this config describes; errors from the controller name their field."""

@@ -38,7 +38,6 @@ from lerobot_dsgrasp.control.validation import (
     prefixed,
 )
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.config import DsgraspGripperConfig
 from lerobot_dsgrasp.gripper.gate import GripperGate
 from lerobot_dsgrasp.gripper.jaw import JawGeometry
@@ -85,7 +84,7 @@ class DsgraspGripperStep(RobotActionProcessorStep, DsgraspGripperConfig):
             close_dir=jaw.close_dir, units_per_m=jaw.units_per_m, closed_pos=jaw.closed_pos
         )
         self._sidecar = None
-        self._arm = ArmHold(tm.MOTORS[:-1], enabled=self.arm_hold, z=self.arm_hold_z)
+        self._arm = self.make_arm_hold(tm.MOTORS[:-1])
 
     def action(self, action: RobotAction) -> RobotAction:
         observation = self.transition.get(TransitionKey.OBSERVATION) or {}

@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
+from lerobot_dsgrasp.gripper.arm_hold import Z_ARM
 from lerobot_dsgrasp.robots import SO101DsgraspSim, SO101DsgraspSimConfig
 from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS, longest_run_above
 from lerobot_dsgrasp.teleop.script import SIM_GRASP_POSE_DEG, GraspScript, GraspScriptConfig
@@ -99,7 +100,7 @@ def run_case(
     trace: list[dict] | None = None,
     scene: dict | None = None,
     arm_hold: bool = True,
-    arm_hold_z: float = 2.0,
+    arm_hold_z: float = Z_ARM,
     **control,
 ) -> Outcome:
     """One case; `control`: ControllerConfig fields besides epsilon and hold_relief;
@@ -170,7 +171,7 @@ def run_case(
 
 
 def lift(
-    seed: int, arm_hold_z: float = 2.0, k_n_per_m: float = 4000.0, hold_s: float | None = None
+    seed: int, arm_hold_z: float = Z_ARM, k_n_per_m: float = 4000.0, hold_s: float | None = None
 ) -> tuple[float, int]:
     """The grasp script's own lift (no load from outside; `hold_s`: its hold at the top, None:
     the script's): how far the cube rose (mm) and how many times the arm's hold went back,
@@ -241,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--contact", default="paper", help="the scene's friction settings by name")
     p.add_argument("--object_friction", type=float, default=5.0, help="the pads' friction on it")
     p.add_argument("--no_arm_hold", action="store_true", help="the robot's arm hold off")
-    p.add_argument("--arm_hold_z", type=float, default=2.0, help="the arm's own trigger's z")
+    p.add_argument("--arm_hold_z", type=float, default=Z_ARM, help="the arm's own trigger's z")
     p.add_argument("--lifts", action="store_true", help="the script's own lifts, z 0-3")
     p.add_argument("--lift_hold_s", type=float, default=None, help="--lifts: the top's hold")
     args = p.parse_args(argv)

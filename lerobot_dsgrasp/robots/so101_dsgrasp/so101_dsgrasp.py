@@ -25,7 +25,6 @@ from lerobot.robots.so_follower.so_follower import SOFollower
 from lerobot.utils.decorators import check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 
 from ..bus_guard import PORT_ERRORS, BusGuard
@@ -112,7 +111,7 @@ class SO101Dsgrasp(Robot):
             max_abs_effort=MAX_ABS_LOAD,
         )
         self.holding = HoldingReads(self.guard)  # current 5 Hz, temperature 1 Hz
-        self.arm_hold = ArmHold(ARM, enabled=cfg.arm_hold, z=cfg.arm_hold_z)
+        self.arm_hold = cfg.make_arm_hold(ARM)
         return gate
 
     # -- features ----------------------------------------------------------------------------

@@ -25,7 +25,6 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.arm_hold import ArmHold
 from lerobot_dsgrasp.gripper.gate import GripperFaultError, GripperGate
 from lerobot_dsgrasp.gripper.jaw import ENCODER_TICKS_PER_TURN
 from lerobot_dsgrasp.sim import drive
@@ -82,7 +81,7 @@ class SO101DsgraspSim(Robot):
         self.bus = SimBus(self)
         self.guard = self._make_guard()
         self.holding = HoldingReads(self.guard)
-        self.arm_hold = ArmHold(ARM, enabled=config.arm_hold, z=config.arm_hold_z)
+        self.arm_hold = config.make_arm_hold(ARM)
         self.loop_rate = LoopRateMonitor(config.control_period_s, slow_only=True)
 
     def _make_guard(self) -> BusGuard:
