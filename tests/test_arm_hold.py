@@ -171,6 +171,7 @@ class _Gate:
                 k_lo=4000.0, cfg=SimpleNamespace(window_ticks=3), scale=lambda k: k / 4000.0
             ),
             relief_sigma=lambda: 0.0005,
+            relief_rise_sigma=lambda: 0.0005,
         )
 
 

@@ -131,6 +131,15 @@ class HoldRelief:
         m = self.cfg.window_ticks if m is None else m
         return self._sigma[m] / (self.cfg.alpha * k * diameter_m)
 
+    def rise_sigma(self, k: float, diameter_m: float) -> float:
+        """In strain, the noise of one window's mean less the window's before it: the
+        averaged noise twice (AR(1)-correlated windows only differ less), no baseline error
+        (it is in both and cancels)."""
+        n, cfg = self.cfg.window_ticks, self.cfg
+        sigma = cfg.noise_sigma * cfg.sigma_factor
+        var = sigma**2 * ar1_mean_factor(n, cfg.ar1_rho) / n
+        return math.sqrt(2.0 * var) / (cfg.alpha * k * diameter_m)
+
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must
         clear epsilon."""

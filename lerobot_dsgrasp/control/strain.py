@@ -327,6 +327,13 @@ class StrainController(GraspController):
             return None
         return self.relief.sigma(self.relief.k_lo or self.state.k_used, self._diameter)
 
+    def relief_rise_sigma(self) -> float | None:
+        """One standard deviation of relief's window mean less the window's before it, in its
+        units (None: no relief): the arm's hold's rise test (gripper/arm_hold.py)."""
+        if self.relief is None:
+            return None
+        return self.relief.rise_sigma(self.relief.k_lo or self.state.k_used, self._diameter)
+
     def close_stiffness(self) -> float | None:
         """The jaw's force-against-travel lower bound of k so far (N/m; None: none yet),
         control/close_stiffness.py; hold relief asks it once per grasp."""

@@ -58,6 +58,17 @@ Z_ARM = 2.0
 # trigger also fires on noise (10 times in a 20 s hold of one 35 mm cube), and such a barrier
 # for the rest of the grasp would bar a teleoperator's lift.
 UNCONFIRMED_BAR_TICKS = 50
+# A lapsed barrier eases, not lifts: it moves the way it barred by this much a tick (the joints'
+# units: 5 deg/s at 50 Hz in the simulation) until a request no longer meets it. Dropped at
+# once, a policy's or script's request held past it stepped the arm back into the load in one
+# tick (the wrist roll of docs/method.md section 6 met the cube again at 5.8 %); eased, a press
+# resumed builds slower than the arm's trigger reads it.
+EASE_PER_TICK = 0.1
+# The arm's rise test: the window's mean above epsilon and above the window's before it by
+# this many sigmas of that difference (control/relief.py `rise_sigma`). A hold sits still, so
+# a reading that jumps while the jaw does not is a load arriving; at k_min a press arriving
+# inside the 2 sigma above epsilon kept the true strain above it a tick past the damage rule.
+Z_RISE = 3.0
 # A push smaller than this (in the joints' units, degrees or LeRobot's -100..100) gives no
 # direction to bar: the retrace alone acts.
 MIN_DIRECTION = 1e-6
@@ -87,6 +98,7 @@ class ArmHold:
         self.window = window  # the estimates whose mean above epsilon is a load (relief's N)
         self.z = z  # how many of that mean's sigmas it must clear epsilon by
         self.sigma: float | None = None  # that mean's sigma (relief's, in its units)
+        self.rise_sigma: float | None = None  # that mean less the window's before (None: off)
         self.reset()
 
     def reset(self) -> None:
@@ -98,7 +110,9 @@ class ArmHold:
         self._ticks = 0  # ticks since the arm began backing out
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
-        self._recent: list[float] = []  # the last `window` valid estimates
+        self._recent: list[float] = []  # the last 2 `window` valid estimates
+        self._quiet = 0  # ticks in a row with the jaw at its hold and the arm free
+        self._band: float | None = None  # this tick's drop test fired: the readings' floor
         # (joint, pose, upward, the tick it expires or None): no goal past pose that way
         self._bars: list[tuple[str, float, bool, int | None]] = []
         self._pending: list[tuple[str, float, bool]] = []  # this retrace's barrier
@@ -119,11 +133,14 @@ class ArmHold:
         reading: float | None = None,
         epsilon: float | None = None,
         fault: bool = False,
+        jaw_still: bool = True,
     ) -> dict[str, float]:
         """The goals to write this tick (joint name -> value; keys other than the arm's
         joints pass as they are). `reading`: this tick's strain estimate, which answers the
         goals written last tick (None: no valid sample); `epsilon`: the bound it is read
-        against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's)."""
+        against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's);
+        `jaw_still`: relief holds the jaw at the hold's goal (an opening lowers the reading,
+        so the drop test waits two windows after one)."""
         self._recorded = False
         if not self.enabled:
             return goals
@@ -135,11 +152,12 @@ class ArmHold:
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
         confirmed = loaded  # relief's own reading of a load, at its confidence
+        # ticks the jaw and the arm's hold both left the reading alone
+        self._quiet = self._quiet + 1 if jaw_still and self._back is None else 0
+        self._band = None
         if reading is not None and epsilon is not None and not fault:
-            self._recent = [*self._recent, reading][-self.window :]
-            margin = self.z * (self.sigma or 0.0)
-            mean_above = sum(self._recent) > (epsilon + margin) * self.window
-            loaded = loaded or (len(self._recent) == self.window and mean_above)
+            loaded = self._read(reading, epsilon) or loaded
+            confirmed = confirmed or self._band is not None  # a collapse is no blip of noise
         if not loaded and not fault:
             self._released = False
         if self._back is not None:
@@ -153,13 +171,40 @@ class ArmHold:
             elif loaded or fault:
                 if not fault:
                     self._back = max(self._floor, self._back - 1)  # still loaded: further
-                return self._barred({**goals, **self._path[self._back]})
+                return self._barred({**goals, **self._path[self._back]}, requested=False)
             self._resume()
         elif loaded and not fault and not self._released and self._path:
             self._start(goals, epsilon)
             self._confirmed = confirmed
-            return self._barred({**goals, **self._path[self._back]})
+            return self._barred({**goals, **self._path[self._back]}, requested=False)
         return self._record(self._barred(goals))
+
+    def _read(self, reading: float, epsilon: float) -> bool:
+        """The arm's own tests of this estimate's window: its mean above epsilon by z sigma;
+        above epsilon and risen from the window before it by Z_RISE sigmas of that rise; or
+        (the jaw and the arm still for both windows) collapsed from it: every estimate under
+        half the least of the window before, the means Z_RISE sigmas apart. A hold whose
+        reading collapses while nothing of the gripper's moved has the moving pad off the
+        object: the arm shoves it into the fixed pad, which the servo's effort never feels
+        (or it is slipping out), and the arm's going back puts it between the pads again."""
+        n = self.window
+        self._recent = [*self._recent, reading][-2 * n :]
+        if len(self._recent) < n:
+            return False
+        now = self._recent[-n:]
+        mean = sum(now) / n
+        if mean > epsilon + self.z * (self.sigma or 0.0):
+            return True
+        if self.rise_sigma is None or len(self._recent) < 2 * n:
+            return False
+        before = self._recent[:n]
+        step = mean - sum(before) / n
+        if mean > epsilon:
+            return step > Z_RISE * self.rise_sigma
+        if self._quiet >= 2 * n and max(now) < min(before) / 2 and -step > Z_RISE * self.rise_sigma:
+            self._band = min(before) / 2
+            return True
+        return False
 
     def follow(self, gate, goals: dict[str, float], observed: bool = True) -> dict[str, float]:
         """`step` with the gate's grasp: holding once the latch fired, loaded while its hold
@@ -174,9 +219,16 @@ class ArmHold:
         reading = None
         if holding and relief is not None and not fault:  # no relief: nothing reads a load
             self.window, self.sigma = relief.cfg.window_ticks, gate.ctrl.relief_sigma()
+            self.rise_sigma = gate.ctrl.relief_rise_sigma()
             reading = float(s.r_hat) * relief.scale(s.k_used)
         return self.step(
-            goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon, fault=fault
+            goals,
+            holding=holding,
+            loaded=loaded,
+            reading=reading,
+            epsilon=s.epsilon,
+            fault=fault,
+            jaw_still=not getattr(s, "relief_m", 0.0),
         )
 
     def note_written(self, written: dict[str, float]) -> None:
@@ -205,13 +257,13 @@ class ArmHold:
         return out
 
     def _start(self, goals: dict[str, float], epsilon: float | None) -> None:
-        """Back to the newest written goals a reading within epsilon answered (else the
-        oldest kept, the latch's); the push from there is what the barrier will bar: what
+        """Back to the newest written goals a reading within epsilon answered (and, after a
+        collapse, not within it; else the oldest kept, the latch's); the push from there is what the barrier will bar: what
         would have been written (the request barred), and what was written since."""
         i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
             r = self._answers[i]
-            if r is not None and epsilon is not None and r <= epsilon:
+            if r is not None and epsilon is not None and (self._band or 0.0) <= r <= epsilon:
                 i0 = i
                 break
         self.events += 1
@@ -240,13 +292,19 @@ class ArmHold:
         self._bars += [(*bar, expires) for bar in self._pending]
         self._pending, self._confirmed = [], False
 
-    def _barred(self, goals: dict[str, float]) -> dict[str, float]:
-        now = self._clock
-        self._bars = [b for b in self._bars if b[3] is None or b[3] > now]
-        if not self._bars:
-            return goals
-        bounds: dict[str, tuple[float, float]] = {}
-        for joint, at, upward, _ in self._bars:
+    def _barred(self, goals: dict[str, float], requested: bool = True) -> dict[str, float]:
+        """`goals` clamped to the barriers; `requested`: they are the requests (a lapsed
+        barrier a request no longer meets is dropped), not a retraced pose."""
+        now, kept, bounds = self._clock, [], {}
+        for bar in self._bars:
+            joint, at, upward, expires = bar
+            if expires is not None and expires <= now:  # lapsed: easing the way it barred
+                at += (1.0 if upward else -1.0) * EASE_PER_TICK * (now - expires)
+                v = goals.get(joint)
+                met = v is not None and math.isfinite(v) and (v > at if upward else v < at)
+                if requested and not met:
+                    continue
+            kept.append(bar)
             lo, hi = bounds.get(joint, (-math.inf, math.inf))
             # one that would cross a bound set the other way is not added (the first keeps its
             # side)
@@ -255,6 +313,7 @@ class ArmHold:
             elif not upward and at <= hi:
                 lo = max(lo, at)
             bounds[joint] = (lo, hi)
+        self._bars = kept
         out = dict(goals)
         for j, (lo, hi) in bounds.items():
             v = out.get(j)

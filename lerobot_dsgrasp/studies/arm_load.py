@@ -65,6 +65,19 @@ HELD_OUT = (
     ),
 )
 MOTIONS = (REPRODUCTION, *HELD_OUT)
+# First run after the arm's rise test and the easing barrier were chosen on the set above
+# (`--motions fresh`): other directions, joints together, none of them tuned on.
+FRESH = (
+    Motion("press shoulder_lift +10", (("shoulder_lift", 10.0),)),
+    Motion("press elbow +3, wrist_flex +4", (("elbow_flex", 3.0), ("wrist_flex", 4.0))),
+    Motion("pitch wrist_flex -8", (("wrist_flex", -8.0),)),
+    Motion("roll wrist_roll -15", (("wrist_roll", -15.0),)),
+    Motion("press elbow +8, roll +8", (("elbow_flex", 8.0), ("wrist_roll", 8.0))),
+    Motion(
+        "drag pan -10, pressed (table mu 1)", (("shoulder_pan", -10.0), ("elbow_flex", 4.0)), 1.0
+    ),
+)
+MOTION_SETS = {"default": MOTIONS, "fresh": FRESH}
 
 
 @dataclass
@@ -235,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--relief_window_ticks", type=int, default=3)
     p.add_argument("--relief_max_open_pct", type=float, default=6.0)
     p.add_argument("--relief_min_window_ticks", type=int, default=None)
+    p.add_argument("--motions", default="default", help="default or fresh (the motion set)")
     p.add_argument("--trace", default=None, help="one motion's name: print its ticks instead")
     p.add_argument("--trace_ticks", nargs=2, type=int, default=[70, 100])
     p.add_argument("--no_relief", action="store_true", help="the trace without hold relief")
@@ -246,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lifts", action="store_true", help="the script's own lifts, z 0-3")
     p.add_argument("--lift_hold_s", type=float, default=None, help="--lifts: the top's hold")
     args = p.parse_args(argv)
+    if args.motions not in MOTION_SETS:
+        p.error(f"--motions={args.motions!r} is invalid; accepted: {', '.join(MOTION_SETS)}")
     if args.lifts:
         for z in (0.0, 1.0, 2.0, 3.0):
             out = [lift(seed, z, hold_s=args.lift_hold_s) for seed in (3, 4, 5)]
@@ -260,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         relief_min_window_ticks=args.relief_min_window_ticks,
     )
     if args.trace is not None:
-        by_name = {m.name: m for m in MOTIONS}
+        by_name = {m.name: m for m in (*MOTIONS, *FRESH)}
         if args.trace not in by_name:
             p.error(f"--trace={args.trace!r} is invalid; accepted: {', '.join(by_name)}")
         rows: list[dict] = []
@@ -284,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     cases = [
         (m, c, r, d, k)
-        for m in MOTIONS
+        for m in MOTION_SETS[args.motions]
         for c, r in variants
         for d in args.diameters
         for k in args.k
