@@ -256,10 +256,97 @@ def test_a_fault_during_a_retrace_never_holds_the_arm_for_good():
 
 
 def test_a_window_of_one_reads_each_estimate_alone():
-    """relief_window_ticks 1: the arm's trigger is one estimate, and its window stays one."""
+    """relief_window_ticks 1: the arm's trigger is one estimate, and its history stays two."""
     hold = ArmHold(JOINTS, window=1)
     hold.sigma = 0.0005
     _run(hold, [_pose(0.0, e) for e in range(4)], [0.010, 0.011, 0.012, 0.010], [False] * 4)
-    assert hold.events == 0 and len(hold._recent) == 1
+    assert hold.events == 0 and len(hold._recent) == 2  # this window and the one before
     _tick(hold, _pose(0.0, 4.0), 0.0165)
     assert hold.events == 1
+
+
+def _held(hold: ArmHold, readings, elbows=None, **kw):
+    """One tick per reading, the elbow asking 0, 1, 2, ... deg (or `elbows`)."""
+    elbows = range(len(readings)) if elbows is None else elbows
+    return [_tick(hold, _pose(0.0, float(e)), r, **kw) for e, r in zip(elbows, readings)]
+
+
+def test_a_load_arriving_inside_the_2_sigma_is_read_by_its_rise():
+    """A hold at 1.0 %; the press takes the reading to 1.56 %: above epsilon, inside the mean's
+    2 sigma (1.6 %), but risen 0.56 % in a window against a rise sigma of 0.1 %."""
+    hold = ArmHold(JOINTS)
+    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    _held(hold, [0.010] * 6 + [0.0156] * 2)
+    assert hold.events == 0  # the window still holds a 1.0 % reading: its mean 1.37 %
+    _held(hold, [0.0156], elbows=[8.0])
+    assert hold.events == 1  # 1.56 % three times, 0.56 % above the window before
+    # the same readings at a hold already at 1.5 % are no rise: the mean's test alone decides
+    level = ArmHold(JOINTS)
+    level.sigma, level.rise_sigma = 0.0005, 0.001
+    _held(level, [0.0150] * 6 + [0.0156] * 3)
+    assert level.events == 0
+    # and a rise that stays within epsilon is no load, however fast
+    below = ArmHold(JOINTS)
+    below.sigma, below.rise_sigma = 0.0005, 0.001
+    _held(below, [0.002] * 6 + [0.0149] * 3)
+    assert below.events == 0
+
+
+def test_a_reading_that_collapses_while_the_jaw_holds_still_sends_the_arm_back():
+    """The arm shoves the cube into the fixed pad: the moving pad leaves it and the servo's
+    effort reads nothing (the trace of arm_load's fresh drag). The arm goes back to the newest
+    goals a reading in the hold's band answered (not to the collapsed ones), and bars the way."""
+    hold = ArmHold(JOINTS)
+    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    out = _held(hold, [0.012] * 7 + [0.001, 0.0005, 0.0])
+    assert hold.events == 1 and hold.stopped
+    # a reading answers the goals of the tick before: 1.2 % answered elbow 0..5, and elbow 6's
+    # answer was the first collapsed one
+    assert out[-1]["elbow_flex"] == 5.0
+    while hold.stopped:  # the pads on the cube again: the reading back at the hold's level
+        _tick(hold, _pose(0.0, 12.0), 0.012)
+    assert _tick(hold, _pose(0.0, 12.0), 0.012)["elbow_flex"] == 5.0  # barred for the grasp
+    # the same collapse while relief holds the jaw open is relief's own doing: no load
+    opened = ArmHold(JOINTS)
+    opened.sigma, opened.rise_sigma = 0.0005, 0.001
+    _held(opened, [0.012] * 7 + [0.001, 0.0005, 0.0], jaw_still=False)
+    assert opened.events == 0
+    # nor is a reading that halves no further than noise does at a low hold
+    low = ArmHold(JOINTS)
+    low.sigma, low.rise_sigma = 0.0005, 0.001
+    _held(low, [0.002] * 7 + [0.0009] * 3)
+    assert low.events == 0
+
+
+def test_a_lapsed_barrier_eases_the_way_it_barred_instead_of_stepping_the_arm_in():
+    """A barrier the arm's own trigger set lapses after UNCONFIRMED_BAR_TICKS; a request still
+    held past it is then let in EASE_PER_TICK a tick, never in one step."""
+    from lerobot_dsgrasp.gripper.arm_hold import EASE_PER_TICK, UNCONFIRMED_BAR_TICKS
+
+    hold = ArmHold(JOINTS)
+    hold.sigma = 0.0005
+    _held(hold, [0.010] * 3 + [0.0165] * 3)  # the mean's test: unconfirmed
+    assert hold.events == 1
+    while hold.stopped:
+        _tick(hold, _pose(0.0, 20.0), 0.005)
+    bar = _tick(hold, _pose(0.0, 20.0), 0.005)["elbow_flex"]
+    elbows = [_tick(hold, _pose(0.0, 20.0), 0.005)["elbow_flex"] for _ in range(80)]
+    assert elbows[UNCONFIRMED_BAR_TICKS - 5] == bar  # still barred
+    steps = [b - a for a, b in zip([bar, *elbows], elbows)]
+    assert max(steps) <= EASE_PER_TICK + 1e-9 and elbows[-1] > bar  # eased in, a step at most
+    # a request that leaves the eased barrier drops it: back past it is as asked
+    assert _tick(hold, _pose(0.0, -5.0), 0.005)["elbow_flex"] == -5.0
+    assert _tick(hold, _pose(0.0, 20.0), 0.005)["elbow_flex"] == 20.0
+
+
+def test_a_drag_into_the_fixed_pad_is_stopped_by_the_arm_hold_and_breaks_without_it():
+    """The pan the other way shoves the cube into the fixed pad (arm_load's fresh set): the
+    servo's effort reads the moving pad leaving it, 0 %, while the fixed pad carries 14 N.
+    The collapse is the arm's tell; relief alone, blind to it, leaves the cube crushed."""
+    from lerobot_dsgrasp.studies.arm_load import FRESH, run_case
+
+    drag = next(m for m in FRESH if m.name.startswith("drag"))
+    on = run_case(drag, k_n_per_m=2000.0, diameter_mm=40.0)
+    assert not on.damaged and on.held_after and on.arm_holds >= 1, on
+    relief_only = run_case(drag, k_n_per_m=2000.0, diameter_mm=40.0, arm_hold=False)
+    assert relief_only.longest_above >= 40 and relief_only.relief_events <= 1, relief_only

@@ -77,7 +77,22 @@ FRESH = (
         "drag pan -10, pressed (table mu 1)", (("shoulder_pan", -10.0), ("elbow_flex", 4.0)), 1.0
     ),
 )
-MOTION_SETS = {"default": MOTIONS, "fresh": FRESH}
+# First run after the collapse test was chosen on the fresh drag (`--motions fixed_pad`): other
+# motions that shove the cube into the fixed pad, which the servo's effort never feels.
+FIXED_PAD = (
+    Motion(
+        "drag pan -6, lift +4 (table mu 1)", (("shoulder_pan", -6.0), ("shoulder_lift", 4.0)), 1.0
+    ),
+    Motion(
+        "drag pan -15, elbow +2 (table mu 0.5)", (("shoulder_pan", -15.0), ("elbow_flex", 2.0)), 0.5
+    ),
+    Motion("shove pan -8 (table mu 0)", (("shoulder_pan", -8.0),)),
+    Motion(
+        "shove pan -5, wrist_flex +4 (mu 1)", (("shoulder_pan", -5.0), ("wrist_flex", 4.0)), 1.0
+    ),
+)
+SHOVES = ("drag", "shove")  # the classes the summary keeps apart: the arm moves the cube along
+MOTION_SETS = {"default": MOTIONS, "fresh": FRESH, "fixed_pad": FIXED_PAD}
 
 
 @dataclass
@@ -248,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--relief_window_ticks", type=int, default=3)
     p.add_argument("--relief_max_open_pct", type=float, default=6.0)
     p.add_argument("--relief_min_window_ticks", type=int, default=None)
-    p.add_argument("--motions", default="default", help="default or fresh (the motion set)")
+    p.add_argument("--motions", default="default", help="default, fresh or fixed_pad")
     p.add_argument("--trace", default=None, help="one motion's name: print its ticks instead")
     p.add_argument("--trace_ticks", nargs=2, type=int, default=[70, 100])
     p.add_argument("--no_relief", action="store_true", help="the trace without hold relief")
@@ -276,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         relief_min_window_ticks=args.relief_min_window_ticks,
     )
     if args.trace is not None:
-        by_name = {m.name: m for m in (*MOTIONS, *FRESH)}
+        by_name = {m.name: m for ms in MOTION_SETS.values() for m in ms}
         if args.trace not in by_name:
             p.error(f"--trace={args.trace!r} is invalid; accepted: {', '.join(by_name)}")
         rows: list[dict] = []
@@ -347,8 +362,8 @@ def summarize(rows: list[Outcome], variants, ks) -> None:
         for k in ks:
             sub = [o for o in rows if (o.controller, o.relief, o.k_n_per_m) == (c, r, k)]
             for group, members in (
-                ("press/pitch/roll", [o for o in sub if not o.motion.startswith("drag")]),
-                ("drag", [o for o in sub if o.motion.startswith("drag")]),
+                ("press/pitch/roll", [o for o in sub if not o.motion.startswith(SHOVES)]),
+                ("drag/shove", [o for o in sub if o.motion.startswith(SHOVES)]),
             ):
                 if not members:
                     continue
