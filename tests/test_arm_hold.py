@@ -9,7 +9,7 @@ import pytest
 
 from lerobot_dsgrasp.control import ControllerConfig
 from lerobot_dsgrasp.gripper import telemetry as tm
-from lerobot_dsgrasp.gripper.arm_hold import RELEASE_TICKS, RETRACE_TICKS, ArmHold
+from lerobot_dsgrasp.gripper.arm_hold import HISTORY_WINDOWS, RELEASE_TICKS, RETRACE_TICKS, ArmHold
 
 EPS = 0.015
 JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex")
@@ -256,19 +256,22 @@ def test_a_fault_during_a_retrace_never_holds_the_arm_for_good():
 
 
 def test_a_window_of_one_reads_each_estimate_alone():
-    """relief_window_ticks 1: the arm's trigger is one estimate, and its history stays two."""
+    """relief_window_ticks 1: the arm's trigger is one estimate, and its history stays bounded."""
     hold = ArmHold(JOINTS, window=1)
     hold.sigma = 0.0005
-    _run(hold, [_pose(0.0, e) for e in range(4)], [0.010, 0.011, 0.012, 0.010], [False] * 4)
-    assert hold.events == 0 and len(hold._recent) == 2  # this window and the one before
-    _tick(hold, _pose(0.0, 4.0), 0.0165)
+    readings = [0.010, 0.011, 0.012, 0.010, 0.011, 0.010]
+    _run(hold, [_pose(0.0, e) for e in range(6)], readings, [False] * 6)
+    assert hold.events == 0 and len(hold._recent) == HISTORY_WINDOWS  # a bounded history
+    _tick(hold, _pose(0.0, 6.0), 0.0165)
     assert hold.events == 1
 
 
 def _held(hold: ArmHold, readings, elbows=None, **kw):
     """One tick per reading, the elbow asking 0, 1, 2, ... deg (or `elbows`)."""
     elbows = range(len(readings)) if elbows is None else elbows
-    return [_tick(hold, _pose(0.0, float(e)), r, **kw) for e, r in zip(elbows, readings)]
+    return [
+        _tick(hold, _pose(0.0, float(e)), r, **kw) for e, r in zip(elbows, readings, strict=False)
+    ]
 
 
 def test_a_load_arriving_inside_the_2_sigma_is_read_by_its_rise():

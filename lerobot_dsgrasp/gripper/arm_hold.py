@@ -64,6 +64,9 @@ UNCONFIRMED_BAR_TICKS = 50
 # tick (the wrist roll of docs/method.md section 6 met the cube again at 5.8 %); eased, a press
 # resumed builds slower than the arm's trigger reads it.
 EASE_PER_TICK = 0.1
+# The estimates the arm's collapse test reads, in relief's windows: the hold's level is the
+# highest window mean of all but the last, so a collapse spread over two windows is still one.
+HISTORY_WINDOWS = 4
 # The arm's rise test: the window's mean above epsilon and above the window's before it by
 # this many sigmas of that difference (control/relief.py `rise_sigma`). A hold sits still, so
 # a reading that jumps while the jaw does not is a load arriving; at k_min a press arriving
@@ -110,9 +113,11 @@ class ArmHold:
         self._ticks = 0  # ticks since the arm began backing out
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
-        self._recent: list[float] = []  # the last 2 `window` valid estimates
+        self._recent: list[float] = []  # the last HISTORY_WINDOWS `window`s of valid estimates
         self._quiet = 0  # ticks in a row with the jaw at its hold and the arm free
-        self._band: float | None = None  # this tick's drop test fired: the readings' floor
+        # a collapse is read: half the hold's level before it (the readings' floor), kept
+        # while the arm backs out
+        self._band: float | None = None
         # (joint, pose, upward, the tick it expires or None): no goal past pose that way
         self._bars: list[tuple[str, float, bool, int | None]] = []
         self._pending: list[tuple[str, float, bool]] = []  # this retrace's barrier
@@ -154,7 +159,8 @@ class ArmHold:
         confirmed = loaded  # relief's own reading of a load, at its confidence
         # ticks the jaw and the arm's hold both left the reading alone
         self._quiet = self._quiet + 1 if jaw_still and self._back is None else 0
-        self._band = None
+        if self._back is None:
+            self._band = None  # a collapse is read afresh while the arm is free
         if reading is not None and epsilon is not None and not fault:
             loaded = self._read(reading, epsilon) or loaded
             confirmed = confirmed or self._band is not None  # a collapse is no blip of noise
@@ -182,27 +188,40 @@ class ArmHold:
     def _read(self, reading: float, epsilon: float) -> bool:
         """The arm's own tests of this estimate's window: its mean above epsilon by z sigma;
         above epsilon and risen from the window before it by Z_RISE sigmas of that rise; or
-        (the jaw and the arm still for both windows) collapsed from it: every estimate under
-        half the least of the window before, the means Z_RISE sigmas apart. A hold whose
-        reading collapses while nothing of the gripper's moved has the moving pad off the
-        object: the arm shoves it into the fixed pad, which the servo's effort never feels
-        (or it is slipping out), and the arm's going back puts it between the pads again."""
+        (the jaw and the arm still for two windows at least) collapsed: every estimate under
+        half the hold's level (the highest window mean of the still estimates before it,
+        HISTORY_WINDOWS windows at most), the means
+        Z_RISE sigmas apart. A hold whose reading collapses while nothing of the gripper's
+        moved has the moving pad off the object: the arm shoves it into the fixed pad, which
+        the servo's effort never feels (or it is slipping out), and the arm's going back puts
+        it between the pads again. A collapse is read for the whole retrace (RETRACE_TICKS
+        past the pose before it), and on until the window's mean is back at that level, less
+        the Z_RISE sigmas."""
         n = self.window
-        self._recent = [*self._recent, reading][-2 * n :]
+        self._recent = [*self._recent, reading][-HISTORY_WINDOWS * n :]
         if len(self._recent) < n:
             return False
         now = self._recent[-n:]
         mean = sum(now) / n
         if mean > epsilon + self.z * (self.sigma or 0.0):
             return True
+        if self._back is not None and self._band is not None:
+            # the fixed pad's load is never read, so a reading back is no sign it is gone: the
+            # whole retrace, and on while the moving pad is not back on the object as before
+            recovered = mean >= 2.0 * self._band - Z_RISE * (self.rise_sigma or 0.0)
+            return self._back > self._floor or not recovered
         if self.rise_sigma is None or len(self._recent) < 2 * n:
             return False
-        before = self._recent[:n]
-        step = mean - sum(before) / n
         if mean > epsilon:
-            return step > Z_RISE * self.rise_sigma
-        if self._quiet >= 2 * n and max(now) < min(before) / 2 and -step > Z_RISE * self.rise_sigma:
-            self._band = min(before) / 2
+            before = sum(self._recent[-2 * n : -n]) / n
+            return mean - before > Z_RISE * self.rise_sigma
+        quiet = min(self._quiet, len(self._recent))  # the estimates nothing of ours moved
+        if quiet < 2 * n:
+            return False
+        past = self._recent[-quiet:-n]
+        level = max(sum(past[i : i + n]) / n for i in range(len(past) - n + 1))
+        if max(now) < level / 2 and level - mean > Z_RISE * self.rise_sigma:
+            self._band = level / 2
             return True
         return False
 
@@ -258,7 +277,8 @@ class ArmHold:
 
     def _start(self, goals: dict[str, float], epsilon: float | None) -> None:
         """Back to the newest written goals a reading within epsilon answered (and, after a
-        collapse, not within it; else the oldest kept, the latch's); the push from there is what the barrier will bar: what
+        collapse, not under its floor; else the oldest kept, the latch's); the push from there
+        is what the barrier will bar: what
         would have been written (the request barred), and what was written since."""
         i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
@@ -290,7 +310,7 @@ class ArmHold:
         self._back = None
         expires = None if self._confirmed else self._clock + UNCONFIRMED_BAR_TICKS
         self._bars += [(*bar, expires) for bar in self._pending]
-        self._pending, self._confirmed = [], False
+        self._pending, self._confirmed, self._band = [], False, None
 
     def _barred(self, goals: dict[str, float], requested: bool = True) -> dict[str, float]:
         """`goals` clamped to the barriers; `requested`: they are the requests (a lapsed
