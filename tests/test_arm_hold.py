@@ -335,7 +335,7 @@ def test_a_lapsed_barrier_eases_the_way_it_barred_instead_of_stepping_the_arm_in
     bar = _tick(hold, _pose(0.0, 20.0), 0.005)["elbow_flex"]
     elbows = [_tick(hold, _pose(0.0, 20.0), 0.005)["elbow_flex"] for _ in range(80)]
     assert elbows[UNCONFIRMED_BAR_TICKS - 5] == bar  # still barred
-    steps = [b - a for a, b in zip([bar, *elbows], elbows)]
+    steps = [b - a for a, b in zip([bar, *elbows], elbows, strict=False)]
     assert max(steps) <= EASE_PER_TICK + 1e-9 and elbows[-1] > bar  # eased in, a step at most
     # a request that leaves the eased barrier drops it: back past it is as asked
     assert _tick(hold, _pose(0.0, -5.0), 0.005)["elbow_flex"] == -5.0
