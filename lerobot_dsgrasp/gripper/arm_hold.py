@@ -11,7 +11,11 @@ margin, until a whole window's upper bound is below it) or while the mean of the
 `window` estimates (relief's window, in relief's units) is above epsilon itself: going back a
 few ticks lets nothing go, so the arm acts on the reading's point estimate where the jaw waits
 for confidence (an excess inside relief's margin, which no window clears in time at k_min,
-would otherwise stay). The retrace:
+would otherwise stay). Two more readings of the same window (`_read`): its mean above epsilon
+and risen from the window before by Z_RISE sigmas of that rise (a load arriving inside those
+2 sigma), and, the jaw and the arm still, a collapse of every estimate to under half the hold's
+level: the object shoved into the fixed pad, which the servo's effort never feels, so the
+moving pad leaving it is all the reading shows (docs/method.md section 6). The retrace:
 
 - first back to the goals last written before a reading within epsilon (the newest of them
   whose answering estimate, in relief's units, was at most epsilon; a rejected sample answers
@@ -31,8 +35,9 @@ When the load has eased the arm follows its requests again, but not back into it
 that carried a share of the push (the goals that would have been written less the pose before
 the load, when the load was first read) may not go past that pose in that joint's direction,
 for the rest of the grasp if relief itself read the load or it outlasted the window it was
-read over, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger also fires on noise at a
-hold near epsilon). Other joints, and every joint's move away from the load, pass as asked (a
+read over, or it was a collapse, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger
+also fires on noise at a hold near epsilon), after which it eases the way it barred at
+EASE_PER_TICK, so a request held past it comes back in slowly, not in one step. Other joints, and every joint's move away from the load, pass as asked (a
 lift after a press, a release).
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
@@ -45,6 +50,7 @@ from __future__ import annotations
 
 import math
 
+from lerobot_dsgrasp.control.state import Phase
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 # The arm's own trigger: the mean of relief's window above epsilon by this many of its sigmas
@@ -114,7 +120,9 @@ class ArmHold:
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
         self._recent: list[float] = []  # the last HISTORY_WINDOWS `window`s of valid estimates
-        self._quiet = 0  # ticks in a row with the jaw at its hold and the arm free
+        self._scale: float | None = None  # the units of `_recent` (relief's scale)
+        self._held = 0  # valid estimates in a row with the jaw held still (the rise test)
+        self._quiet = 0  # valid estimates in a row with the jaw at its hold and the arm free
         # a collapse is read: half the hold's level before it (the readings' floor), kept
         # while the arm backs out
         self._band: float | None = None
@@ -139,29 +147,35 @@ class ArmHold:
         epsilon: float | None = None,
         fault: bool = False,
         jaw_still: bool = True,
+        jaw_held: bool = True,
     ) -> dict[str, float]:
         """The goals to write this tick (joint name -> value; keys other than the arm's
         joints pass as they are). `reading`: this tick's strain estimate, which answers the
         goals written last tick (None: no valid sample); `epsilon`: the bound it is read
         against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's);
-        `jaw_still`: relief holds the jaw at the hold's goal (an opening lowers the reading,
-        so the drop test waits two windows after one)."""
+        `jaw_still`: relief holds the jaw at the hold's goal (an opening lowers the reading:
+        the collapse test reads only estimates since the last); `jaw_held`: that, committed,
+        and the hold law commanding nothing (the rise test reads only estimates since the
+        jaw last moved, which would otherwise read its own squeeze as a load arriving)."""
         self._recorded = False
         if not self.enabled:
             return goals
         if not holding:
-            if self._path or self._bars or self.events:
+            if self._path or self._bars or self.events or self._recent or self._clock:
                 self.reset()  # the grasp ended: the arm is the requests' again
             return goals
         self._clock += 1
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
         confirmed = loaded  # relief's own reading of a load, at its confidence
-        # ticks the jaw and the arm's hold both left the reading alone
-        self._quiet = self._quiet + 1 if jaw_still and self._back is None else 0
         if self._back is None:
             self._band = None  # a collapse is read afresh while the arm is free
-        if reading is not None and epsilon is not None and not fault:
+        valid = reading is not None and math.isfinite(reading) and not fault
+        if not (valid and jaw_still and self._back is None):
+            self._quiet = 0  # the estimates since are the ones nothing of ours moved
+        if not (valid and jaw_held and self._back is None):
+            self._held = 0
+        if valid and epsilon is not None:
             loaded = self._read(reading, epsilon) or loaded
             confirmed = confirmed or self._band is not None  # a collapse is no blip of noise
         if not loaded and not fault:
@@ -199,6 +213,8 @@ class ArmHold:
         the Z_RISE sigmas."""
         n = self.window
         self._recent = [*self._recent, reading][-HISTORY_WINDOWS * n :]
+        self._quiet += 1
+        self._held += 1
         if len(self._recent) < n:
             return False
         now = self._recent[-n:]
@@ -210,14 +226,14 @@ class ArmHold:
             # whole retrace, and on while the moving pad is not back on the object as before
             recovered = mean >= 2.0 * self._band - Z_RISE * (self.rise_sigma or 0.0)
             return self._back > self._floor or not recovered
-        if self.rise_sigma is None or len(self._recent) < 2 * n:
+        quiet = min(self._quiet, len(self._recent))  # the estimates nothing of ours moved
+        if self.rise_sigma is None or quiet < 2 * n:
             return False
         if mean > epsilon:
+            if self._held < 2 * n:
+                return False
             before = sum(self._recent[-2 * n : -n]) / n
             return mean - before > Z_RISE * self.rise_sigma
-        quiet = min(self._quiet, len(self._recent))  # the estimates nothing of ours moved
-        if quiet < 2 * n:
-            return False
         past = self._recent[-quiet:-n]
         level = max(sum(past[i : i + n]) / n for i in range(len(past) - n + 1))
         if max(now) < level / 2 and level - mean > Z_RISE * self.rise_sigma:
@@ -239,7 +255,10 @@ class ArmHold:
         if holding and relief is not None and not fault:  # no relief: nothing reads a load
             self.window, self.sigma = relief.cfg.window_ticks, gate.ctrl.relief_sigma()
             self.rise_sigma = gate.ctrl.relief_rise_sigma()
-            reading = float(s.r_hat) * relief.scale(s.k_used)
+            scale = relief.scale(s.k_used)
+            if scale != self._scale:  # relief read its stiffness bound: other units from here
+                self._recent, self._quiet, self._scale = [], 0, scale
+            reading = float(s.r_hat) * scale
         return self.step(
             goals,
             holding=holding,
@@ -248,6 +267,10 @@ class ArmHold:
             epsilon=s.epsilon,
             fault=fault,
             jaw_still=not getattr(s, "relief_m", 0.0),
+            # committed, and the hold law moving the jaw no more than relief
+            jaw_held=getattr(s, "phase", Phase.HOLD) == Phase.HOLD
+            and not getattr(s, "relief_m", 0.0)
+            and not getattr(s, "command", 0.0),
         )
 
     def note_written(self, written: dict[str, float]) -> None:
@@ -283,7 +306,8 @@ class ArmHold:
         i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
             r = self._answers[i]
-            if r is not None and epsilon is not None and (self._band or 0.0) <= r <= epsilon:
+            within = r is not None and epsilon is not None and r <= epsilon
+            if within and (self._band is None or r >= self._band):
                 i0 = i
                 break
         self.events += 1
