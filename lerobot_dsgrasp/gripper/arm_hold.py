@@ -11,7 +11,11 @@ margin, until a whole window's upper bound is below it) or while the mean of the
 `window` estimates (relief's window, in relief's units) is above epsilon itself: going back a
 few ticks lets nothing go, so the arm acts on the reading's point estimate where the jaw waits
 for confidence (an excess inside relief's margin, which no window clears in time at k_min,
-would otherwise stay). The retrace:
+would otherwise stay). Two more readings of the same window (`_read`): its mean above epsilon
+and risen from the window before by Z_RISE sigmas of that rise (a load arriving inside those
+2 sigma), and, the jaw and the arm still, a collapse of every estimate to under half the hold's
+level: the object shoved into the fixed pad, which the servo's effort never feels, so the
+moving pad leaving it is all the reading shows (docs/method.md section 6). The retrace:
 
 - first back to the goals last written before a reading within epsilon (the newest of them
   whose answering estimate, in relief's units, was at most epsilon; a rejected sample answers
@@ -31,8 +35,9 @@ When the load has eased the arm follows its requests again, but not back into it
 that carried a share of the push (the goals that would have been written less the pose before
 the load, when the load was first read) may not go past that pose in that joint's direction,
 for the rest of the grasp if relief itself read the load or it outlasted the window it was
-read over, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger also fires on noise at a
-hold near epsilon). Other joints, and every joint's move away from the load, pass as asked (a
+read over, or it was a collapse, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger
+also fires on noise at a hold near epsilon), after which it eases the way it barred at
+EASE_PER_TICK, so a request held past it comes back in slowly, not in one step. Other joints, and every joint's move away from the load, pass as asked (a
 lift after a press, a release).
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
@@ -45,6 +50,7 @@ from __future__ import annotations
 
 import math
 
+from lerobot_dsgrasp.control.state import Phase
 from lerobot_dsgrasp.gripper import telemetry as tm
 
 # The arm's own trigger: the mean of relief's window above epsilon by this many of its sigmas
@@ -58,6 +64,20 @@ Z_ARM = 2.0
 # trigger also fires on noise (10 times in a 20 s hold of one 35 mm cube), and such a barrier
 # for the rest of the grasp would bar a teleoperator's lift.
 UNCONFIRMED_BAR_TICKS = 50
+# A lapsed barrier eases, not lifts: it moves the way it barred by this much a tick (the joints'
+# units: 5 deg/s at 50 Hz in the simulation) until a request no longer meets it. Dropped at
+# once, a policy's or script's request held past it stepped the arm back into the load in one
+# tick (the wrist roll of docs/method.md section 6 met the cube again at 5.8 %); eased, a press
+# resumed builds slower than the arm's trigger reads it.
+EASE_PER_TICK = 0.1
+# The estimates the arm's collapse test reads, in relief's windows: the hold's level is the
+# highest window mean of all but the last, so a collapse spread over two windows is still one.
+HISTORY_WINDOWS = 4
+# The arm's rise test: the window's mean above epsilon and above the window's before it by
+# this many sigmas of that difference (control/relief.py `rise_sigma`). A hold sits still, so
+# a reading that jumps while the jaw does not is a load arriving; at k_min a press arriving
+# inside the 2 sigma above epsilon kept the true strain above it a tick past the damage rule.
+Z_RISE = 3.0
 # A push smaller than this (in the joints' units, degrees or LeRobot's -100..100) gives no
 # direction to bar: the retrace alone acts.
 MIN_DIRECTION = 1e-6
@@ -87,6 +107,7 @@ class ArmHold:
         self.window = window  # the estimates whose mean above epsilon is a load (relief's N)
         self.z = z  # how many of that mean's sigmas it must clear epsilon by
         self.sigma: float | None = None  # that mean's sigma (relief's, in its units)
+        self.rise_sigma: float | None = None  # that mean less the window's before (None: off)
         self.reset()
 
     def reset(self) -> None:
@@ -98,7 +119,13 @@ class ArmHold:
         self._ticks = 0  # ticks since the arm began backing out
         self._released = False  # a load the backing out did not lower: wait for it to clear
         self._recorded = False  # this tick's goals were appended to the path
-        self._recent: list[float] = []  # the last `window` valid estimates
+        self._recent: list[float] = []  # the last HISTORY_WINDOWS `window`s of valid estimates
+        self._scale: float | None = None  # the units of `_recent` (relief's scale)
+        self._held = 0  # valid estimates in a row with the jaw held still (the rise test)
+        self._quiet = 0  # valid estimates in a row with the jaw at its hold and the arm free
+        # a collapse is read: half the hold's level before it (the readings' floor), kept
+        # while the arm backs out
+        self._band: float | None = None
         # (joint, pose, upward, the tick it expires or None): no goal past pose that way
         self._bars: list[tuple[str, float, bool, int | None]] = []
         self._pending: list[tuple[str, float, bool]] = []  # this retrace's barrier
@@ -119,27 +146,38 @@ class ArmHold:
         reading: float | None = None,
         epsilon: float | None = None,
         fault: bool = False,
+        jaw_still: bool = True,
+        jaw_held: bool = True,
     ) -> dict[str, float]:
         """The goals to write this tick (joint name -> value; keys other than the arm's
         joints pass as they are). `reading`: this tick's strain estimate, which answers the
         goals written last tick (None: no valid sample); `epsilon`: the bound it is read
-        against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's)."""
+        against; `fault`: no fresh valid sample this tick (`loaded` is then last tick's);
+        `jaw_still`: relief holds the jaw at the hold's goal (an opening lowers the reading:
+        the collapse test reads only estimates since the last); `jaw_held`: that, committed,
+        and the hold law commanding nothing (the rise test reads only estimates since the
+        jaw last moved, which would otherwise read its own squeeze as a load arriving)."""
         self._recorded = False
         if not self.enabled:
             return goals
         if not holding:
-            if self._path or self._bars or self.events:
+            if self._path or self._bars or self.events or self._recent or self._clock:
                 self.reset()  # the grasp ended: the arm is the requests' again
             return goals
         self._clock += 1
         if self._back is None and self._answers and self._answers[-1] is None:
             self._answers[-1] = reading
         confirmed = loaded  # relief's own reading of a load, at its confidence
-        if reading is not None and epsilon is not None and not fault:
-            self._recent = [*self._recent, reading][-self.window :]
-            margin = self.z * (self.sigma or 0.0)
-            mean_above = sum(self._recent) > (epsilon + margin) * self.window
-            loaded = loaded or (len(self._recent) == self.window and mean_above)
+        if self._back is None:
+            self._band = None  # a collapse is read afresh while the arm is free
+        valid = reading is not None and math.isfinite(reading) and not fault
+        if not (valid and jaw_still and self._back is None):
+            self._quiet = 0  # the estimates since are the ones nothing of ours moved
+        if not (valid and jaw_held and self._back is None):
+            self._held = 0
+        if valid and epsilon is not None:
+            loaded = self._read(reading, epsilon) or loaded
+            confirmed = confirmed or self._band is not None  # a collapse is no blip of noise
         if not loaded and not fault:
             self._released = False
         if self._back is not None:
@@ -153,13 +191,55 @@ class ArmHold:
             elif loaded or fault:
                 if not fault:
                     self._back = max(self._floor, self._back - 1)  # still loaded: further
-                return self._barred({**goals, **self._path[self._back]})
+                return self._barred({**goals, **self._path[self._back]}, requested=False)
             self._resume()
         elif loaded and not fault and not self._released and self._path:
             self._start(goals, epsilon)
             self._confirmed = confirmed
-            return self._barred({**goals, **self._path[self._back]})
+            return self._barred({**goals, **self._path[self._back]}, requested=False)
         return self._record(self._barred(goals))
+
+    def _read(self, reading: float, epsilon: float) -> bool:
+        """The arm's own tests of this estimate's window: its mean above epsilon by z sigma;
+        above epsilon and risen from the window before it by Z_RISE sigmas of that rise; or
+        (the jaw and the arm still for two windows at least) collapsed: every estimate under
+        half the hold's level (the highest window mean of the still estimates before it,
+        HISTORY_WINDOWS windows at most), the means
+        Z_RISE sigmas apart. A hold whose reading collapses while nothing of the gripper's
+        moved has the moving pad off the object: the arm shoves it into the fixed pad, which
+        the servo's effort never feels (or it is slipping out), and the arm's going back puts
+        it between the pads again. A collapse is read for the whole retrace (RETRACE_TICKS
+        past the pose before it), and on until the window's mean is back at that level, less
+        the Z_RISE sigmas."""
+        n = self.window
+        self._recent = [*self._recent, reading][-HISTORY_WINDOWS * n :]
+        self._quiet += 1
+        self._held += 1
+        if len(self._recent) < n:
+            return False
+        now = self._recent[-n:]
+        mean = sum(now) / n
+        if mean > epsilon + self.z * (self.sigma or 0.0):
+            return True
+        if self._back is not None and self._band is not None:
+            # the fixed pad's load is never read, so a reading back is no sign it is gone: the
+            # whole retrace, and on while the moving pad is not back on the object as before
+            recovered = mean >= 2.0 * self._band - Z_RISE * (self.rise_sigma or 0.0)
+            return self._back > self._floor or not recovered
+        quiet = min(self._quiet, len(self._recent))  # the estimates nothing of ours moved
+        if self.rise_sigma is None or quiet < 2 * n:
+            return False
+        if mean > epsilon:
+            if self._held < 2 * n:
+                return False
+            before = sum(self._recent[-2 * n : -n]) / n
+            return mean - before > Z_RISE * self.rise_sigma
+        past = self._recent[-quiet:-n]
+        level = max(sum(past[i : i + n]) / n for i in range(len(past) - n + 1))
+        if max(now) < level / 2 and level - mean > Z_RISE * self.rise_sigma:
+            self._band = level / 2
+            return True
+        return False
 
     def follow(self, gate, goals: dict[str, float], observed: bool = True) -> dict[str, float]:
         """`step` with the gate's grasp: holding once the latch fired, loaded while its hold
@@ -174,9 +254,23 @@ class ArmHold:
         reading = None
         if holding and relief is not None and not fault:  # no relief: nothing reads a load
             self.window, self.sigma = relief.cfg.window_ticks, gate.ctrl.relief_sigma()
-            reading = float(s.r_hat) * relief.scale(s.k_used)
+            self.rise_sigma = gate.ctrl.relief_rise_sigma()
+            scale = relief.scale(s.k_used)
+            if scale != self._scale:  # relief read its stiffness bound: other units from here
+                self._recent, self._quiet, self._scale = [], 0, scale
+            reading = float(s.r_hat) * scale
         return self.step(
-            goals, holding=holding, loaded=loaded, reading=reading, epsilon=s.epsilon, fault=fault
+            goals,
+            holding=holding,
+            loaded=loaded,
+            reading=reading,
+            epsilon=s.epsilon,
+            fault=fault,
+            jaw_still=not getattr(s, "relief_m", 0.0),
+            # committed, and the hold law moving the jaw no more than relief
+            jaw_held=getattr(s, "phase", Phase.HOLD) == Phase.HOLD
+            and not getattr(s, "relief_m", 0.0)
+            and not getattr(s, "command", 0.0),
         )
 
     def note_written(self, written: dict[str, float]) -> None:
@@ -205,13 +299,15 @@ class ArmHold:
         return out
 
     def _start(self, goals: dict[str, float], epsilon: float | None) -> None:
-        """Back to the newest written goals a reading within epsilon answered (else the
-        oldest kept, the latch's); the push from there is what the barrier will bar: what
+        """Back to the newest written goals a reading within epsilon answered (and, after a
+        collapse, not under its floor; else the oldest kept, the latch's); the push from there
+        is what the barrier will bar: what
         would have been written (the request barred), and what was written since."""
         i0 = 0
         for i in range(len(self._path) - 1, -1, -1):
             r = self._answers[i]
-            if r is not None and epsilon is not None and r <= epsilon:
+            within = r is not None and epsilon is not None and r <= epsilon
+            if within and (self._band is None or r >= self._band):
                 i0 = i
                 break
         self.events += 1
@@ -238,15 +334,21 @@ class ArmHold:
         self._back = None
         expires = None if self._confirmed else self._clock + UNCONFIRMED_BAR_TICKS
         self._bars += [(*bar, expires) for bar in self._pending]
-        self._pending, self._confirmed = [], False
+        self._pending, self._confirmed, self._band = [], False, None
 
-    def _barred(self, goals: dict[str, float]) -> dict[str, float]:
-        now = self._clock
-        self._bars = [b for b in self._bars if b[3] is None or b[3] > now]
-        if not self._bars:
-            return goals
-        bounds: dict[str, tuple[float, float]] = {}
-        for joint, at, upward, _ in self._bars:
+    def _barred(self, goals: dict[str, float], requested: bool = True) -> dict[str, float]:
+        """`goals` clamped to the barriers; `requested`: they are the requests (a lapsed
+        barrier a request no longer meets is dropped), not a retraced pose."""
+        now, kept, bounds = self._clock, [], {}
+        for bar in self._bars:
+            joint, at, upward, expires = bar
+            if expires is not None and expires <= now:  # lapsed: easing the way it barred
+                at += (1.0 if upward else -1.0) * EASE_PER_TICK * (now - expires)
+                v = goals.get(joint)
+                met = v is not None and math.isfinite(v) and (v > at if upward else v < at)
+                if requested and not met:
+                    continue
+            kept.append(bar)
             lo, hi = bounds.get(joint, (-math.inf, math.inf))
             # one that would cross a bound set the other way is not added (the first keeps its
             # side)
@@ -255,6 +357,7 @@ class ArmHold:
             elif not upward and at <= hi:
                 lo = max(lo, at)
             bounds[joint] = (lo, hi)
+        self._bars = kept
         out = dict(goals)
         for j, (lo, hi) in bounds.items():
             v = out.get(j)
