@@ -37,8 +37,9 @@ the load, when the load was first read) may not go past that pose in that joint'
 for the rest of the grasp if relief itself read the load or it outlasted the window it was
 read over, or it was a collapse, else for `UNCONFIRMED_BAR_TICKS` (the arm's lower trigger
 also fires on noise at a hold near epsilon), after which it eases the way it barred at
-EASE_PER_TICK, so a request held past it comes back in slowly, not in one step. Other joints, and every joint's move away from the load, pass as asked (a
-lift after a press, a release).
+EASE_PER_TICK, so a request held past it comes back in slowly, not in one step. Other
+joints, and every joint's move away from the load, pass as asked (a lift after a press, a
+release).
 
 The cost: a reading that is not a squeeze (a stiff object read at k_min, one pad pushing a
 loose cube) backs the arm out as it opens the jaw, and the barrier may then forbid the move
