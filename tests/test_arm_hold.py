@@ -353,3 +353,21 @@ def test_a_drag_into_the_fixed_pad_is_stopped_by_the_arm_hold_and_breaks_without
     assert not on.damaged and on.held_after and on.arm_holds >= 1, on
     relief_only = run_case(drag, k_n_per_m=2000.0, diameter_mm=40.0, arm_hold=False)
     assert relief_only.longest_above >= 40 and relief_only.relief_events <= 1, relief_only
+
+
+@pytest.mark.parametrize("motion_set", ["default", "fresh", "fixed_pad"])
+def test_every_arm_motion_of_every_set_stays_under_the_damage_rule(motion_set):
+    """The claim of docs/method.md section 6, case by case: every motion of the three sets
+    (presses, pitches, rolls, drags and shoves into the fixed pad), every size, k_min and
+    2 k_min: with the defaults no run of 5 ticks above epsilon, and the cube still held."""
+    from lerobot_dsgrasp.sim.metrics import DAMAGE_TICKS
+    from lerobot_dsgrasp.studies.arm_load import MOTION_SETS, run_case
+
+    broke = []
+    for motion in MOTION_SETS[motion_set]:
+        for diameter in (35.0, 40.0, 45.0):
+            for k in (2000.0, 4000.0):
+                o = run_case(motion, diameter_mm=diameter, k_n_per_m=k)
+                if o.longest_above >= DAMAGE_TICKS or not o.held_after:
+                    broke.append(o)
+    assert not broke, broke
