@@ -582,3 +582,32 @@ def test_help_names_the_exit_codes(capsys):
     assert "Exit codes: 0 audited" in text and "1 --fail_on_violation and a broken grasp" in text
     assert "2 bad input or a crash" in text
     assert "3 --fail_on_violation, none broken, an external load" in text
+
+
+def test_a_grasp_latched_before_the_episode_has_no_travel_anchor(recorded):
+    """A rollout's next episode begins without a reset, the cube still held: its first frame
+    is already latched and relief may hold the jaw open there. Its close-back is no travel
+    past the budget (the latch's gap is in the episode before); the net still applies."""
+    _, tel, roots = recorded
+    _, traces = _traces(roots["strain"], tel)
+    t = _no_truth(traces[0])
+    (a,) = audit_episode(t)
+    c = a.start_frame + a.commit_tick + 3  # a held frame: the new episode's first
+    cut = dataclasses.replace(
+        t,
+        state={k: v[c:].copy() for k, v in t.state.items()},
+        action={k: v[c:].copy() for k, v in t.action.items()},
+    )
+    gap = cut.state[tm.GAP_MM]
+    gap[:5] += 2.0  # relief held the jaw 2 mm open, then closed back to the hold's goal
+    (b,) = audit_episode(cut)
+    assert b.contact_tick == 0 and b.start_frame == 0
+    travel = _checks(b)["travel"]
+    assert travel["passed"] is None and "before the episode" in travel["detail"]
+    assert b.verdict == HELD and _checks(b)["net"]["passed"]
+    # the same close-back in a grasp latched inside the episode is travel past the budget
+    gap = t.state[tm.GAP_MM].copy()
+    lat = a.start_frame + a.contact_tick
+    gap[lat - 1 : lat + 1] += 2.0
+    (d,) = audit_episode(dataclasses.replace(t, state={**t.state, tm.GAP_MM: gap}))
+    assert _checks(d)["travel"]["passed"] is False and d.verdict == BROKEN

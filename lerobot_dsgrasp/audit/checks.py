@@ -151,9 +151,22 @@ def tolerance_mm(robot: RecordedRobot, base_mm: float) -> float:
     return base_mm + c.goal_resolution_mm + c.v_window_mm_s * c.control_period_s
 
 
-def travel_check(gap: np.ndarray, budget: np.ndarray, contact: int | None, tol: float) -> Check:
+def travel_check(
+    gap: np.ndarray, budget: np.ndarray, contact: int | None, tol: float, carried: bool = False
+) -> Check:
+    """`carried`: the grasp was latched at the episode's first frame (the robot was not reset
+    between episodes, and the grasp began in the one before)."""
     if contact is None:
         return Check(TRAVEL, None, "no contact latch: no budget was granted")
+    if carried:
+        # the gap the budget counts from is the latch's, in the episode before: a jaw that
+        # relief held open at this frame and closed back reads as travel past the budget
+        return Check(
+            TRAVEL,
+            None,
+            "latched before the episode's first frame (the grasp began in the episode "
+            "before): the latch's gap is not in this episode; the net check still applies",
+        )
     anchor = float(np.nanmax(gap[max(0, contact - 1) : contact + 1]))
     after, b = gap[contact:], budget[contact:]
     ok = np.isfinite(after) & np.isfinite(b)
