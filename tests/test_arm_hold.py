@@ -371,3 +371,67 @@ def test_every_arm_motion_of_every_set_stays_under_the_damage_rule(motion_set):
                 if o.longest_above >= DAMAGE_TICKS or not o.held_after:
                     broke.append(o)
     assert not broke, broke
+
+
+def test_a_rise_while_the_jaw_moves_is_no_load():
+    """The jaw's own squeeze (before the commit, or the hold law closing it) raises the
+    reading as a load arriving would: the rise test reads only a held jaw's estimates."""
+    moving = ArmHold(JOINTS)
+    moving.sigma, moving.rise_sigma = 0.0005, 0.001
+    _held(moving, [0.010] * 6 + [0.0156] * 3, jaw_held=False)
+    assert moving.events == 0
+    # one tick of the jaw moving: the estimates from before it are not a held window
+    once = ArmHold(JOINTS)
+    once.sigma, once.rise_sigma = 0.0005, 0.001
+    _held(once, [0.010] * 6)
+    _held(once, [0.010], jaw_held=False)
+    _held(once, [0.012, 0.014, 0.0156, 0.0156, 0.0156])
+    assert once.events == 0
+    # follow() reads the gate: a command this tick is a jaw that moves
+    hold, gate = ArmHold(JOINTS), _Gate()
+    gate.ctrl.relief_rise_sigma = lambda: 0.0005
+    gate.ctrl.state.k_used = 4000.0  # read at k_lo: scale 1
+    for r in [0.010] * 6 + [0.0156] * 3:
+        gate.ctrl.state.r_hat, gate.ctrl.state.command = r, 0.1
+        hold.follow(gate, _pose(0.0, 0.0))
+    assert hold.events == 0
+    gate.ctrl.state.command = 0.0
+    for r in [0.010] * 6 + [0.0156] * 3:
+        gate.ctrl.state.r_hat = r
+        hold.follow(gate, _pose(0.0, 0.0))
+    assert hold.events == 1
+
+
+def _collapse(readings):
+    hold = ArmHold(JOINTS)
+    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    out = _held(hold, readings)
+    assert hold.events == 1 and hold.stopped
+    return hold, out[-1]["elbow_flex"]
+
+
+def test_a_collapse_retraces_to_its_floor_keeps_back_while_collapsed_and_bars_for_the_grasp():
+    from lerobot_dsgrasp.gripper.arm_hold import UNCONFIRMED_BAR_TICKS
+
+    hold, at = _collapse([0.012] * 7 + [0.001, 0.0005, 0.0])
+    assert at == 5.0
+    path = []
+    while hold.stopped:
+        path.append(_tick(hold, _pose(0.0, 12.0), 0.012)["elbow_flex"])
+    assert min(path) == 0.0  # the whole retrace, though the reading recovered at once
+    still, _ = _collapse([0.012] * 7 + [0.001, 0.0005, 0.0])
+    ticks = 0
+    while still.stopped and ticks < RELEASE_TICKS + 5:
+        _tick(still, _pose(0.0, 12.0), 0.0)
+        ticks += 1
+    assert ticks == RELEASE_TICKS  # still collapsed: kept back past the floor, then let be
+    # a retrace shorter than the window (no "lasting" load): the collapse itself confirms
+    short, at = _collapse([0.012] * 4 + [0.005, 0.004, 0.0])
+    assert at == 2.0
+    while short.stopped:
+        _tick(short, _pose(0.0, 12.0), 0.012)
+    late = [
+        _tick(short, _pose(0.0, 12.0), 0.012)["elbow_flex"]
+        for _ in range(UNCONFIRMED_BAR_TICKS + 30)
+    ]
+    assert set(late) == {2.0}  # outlasts UNCONFIRMED_BAR_TICKS, no easing

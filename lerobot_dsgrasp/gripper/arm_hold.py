@@ -166,16 +166,17 @@ class ArmHold:
                 self.reset()  # the grasp ended: the arm is the requests' again
             return goals
         self._clock += 1
+        valid = reading is not None and math.isfinite(reading) and not fault
         if self._back is None and self._answers and self._answers[-1] is None:
-            self._answers[-1] = reading
+            self._answers[-1] = reading if valid else None
         confirmed = loaded  # relief's own reading of a load, at its confidence
         if self._back is None:
             self._band = None  # a collapse is read afresh while the arm is free
-        valid = reading is not None and math.isfinite(reading) and not fault
-        if not (valid and jaw_still and self._back is None):
-            self._quiet = 0  # the estimates since are the ones nothing of ours moved
-        if not (valid and jaw_held and self._back is None):
-            self._held = 0
+        # the estimates in a row since the jaw (and the arm) last moved; the one read on the
+        # tick it moved came before the move and is not one of them
+        free = valid and self._back is None
+        self._quiet = self._quiet + 1 if free and jaw_still else 0
+        self._held = self._held + 1 if free and jaw_held else 0
         if valid and epsilon is not None:
             loaded = self._read(reading, epsilon) or loaded
             confirmed = confirmed or self._band is not None  # a collapse is no blip of noise
@@ -214,8 +215,6 @@ class ArmHold:
         the Z_RISE sigmas."""
         n = self.window
         self._recent = [*self._recent, reading][-HISTORY_WINDOWS * n :]
-        self._quiet += 1
-        self._held += 1
         if len(self._recent) < n:
             return False
         now = self._recent[-n:]
@@ -258,7 +257,9 @@ class ArmHold:
             self.rise_sigma = gate.ctrl.relief_rise_sigma()
             scale = relief.scale(s.k_used)
             if scale != self._scale:  # relief read its stiffness bound: other units from here
-                self._recent, self._quiet, self._scale = [], 0, scale
+                # (the tests need 2 windows of `_recent` again; `_held` counts ticks of a
+                # still jaw, which no unit changes)
+                self._recent, self._scale = [], scale
             reading = float(s.r_hat) * scale
         return self.step(
             goals,
@@ -346,7 +347,8 @@ class ArmHold:
             if expires is not None and expires <= now:  # lapsed: easing the way it barred
                 at += (1.0 if upward else -1.0) * EASE_PER_TICK * (now - expires)
                 v = goals.get(joint)
-                met = v is not None and math.isfinite(v) and (v > at if upward else v < at)
+                # a request that leaves the joint out keeps it (the next one may step in)
+                met = v is None or not math.isfinite(v) or (v > at if upward else v < at)
                 if requested and not met:
                     continue
             kept.append(bar)
