@@ -15,7 +15,7 @@ between both pads, the floor below epsilon): what is relief's and what is not (d
 section 6).
 
     python -m lerobot_dsgrasp.studies.arm_load                # the held-out set, relief on/off
-    python -m lerobot_dsgrasp.studies.arm_load --controllers strain fixed_high
+    python -m lerobot_dsgrasp.studies.arm_load --motions fresh      # then fixed_pad: run later
     python -m lerobot_dsgrasp.studies.arm_load --trace "press elbow_flex +12" --k 2000
     python -m lerobot_dsgrasp.studies.arm_load --lifts        # the arm's trigger on a plain lift
 """
