@@ -193,8 +193,7 @@ def audit_grasp(
         )
     tol = ck.tolerance_mm(robot, st.travel_tolerance_mm)
     if law == "budget":
-        budget = ck.telemetry_or(col, tm.BUDGET_MM, n)
-        carried = start == 0 and contact_tick == 0  # latched in the episode before
+        budget, carried = ck.telemetry_or(col, tm.BUDGET_MM, n), start == 0 and contact_tick == 0
         checks.append(ck.travel_check(gap, budget, contact_tick, tol, carried))
         checks.append(ck.net_check(gap, eps, robot, k_min_d, tol))
     checks.append(ck.command_check(n_bad, first_bad, n_driven, first_driven, law))
