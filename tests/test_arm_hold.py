@@ -266,6 +266,14 @@ def test_a_window_of_one_reads_each_estimate_alone():
     assert hold.events == 1
 
 
+def _armed(**kw) -> ArmHold:
+    """An arm hold whose window mean's sigma is 0.05 % and the rise's 0.1 % (relief's, as
+    follow() would set them)."""
+    hold = ArmHold(JOINTS, **kw)
+    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    return hold
+
+
 def _held(hold: ArmHold, readings, elbows=None, **kw):
     """One tick per reading, the elbow asking 0, 1, 2, ... deg (or `elbows`)."""
     elbows = range(len(readings)) if elbows is None else elbows
@@ -277,20 +285,17 @@ def _held(hold: ArmHold, readings, elbows=None, **kw):
 def test_a_load_arriving_inside_the_2_sigma_is_read_by_its_rise():
     """A hold at 1.0 %; the press takes the reading to 1.56 %: above epsilon, inside the mean's
     2 sigma (1.6 %), but risen 0.56 % in a window against a rise sigma of 0.1 %."""
-    hold = ArmHold(JOINTS)
-    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    hold = _armed()
     _held(hold, [0.010] * 6 + [0.0156] * 2)
     assert hold.events == 0  # the window still holds a 1.0 % reading: its mean 1.37 %
     _held(hold, [0.0156], elbows=[8.0])
     assert hold.events == 1  # 1.56 % three times, 0.56 % above the window before
     # the same readings at a hold already at 1.5 % are no rise: the mean's test alone decides
-    level = ArmHold(JOINTS)
-    level.sigma, level.rise_sigma = 0.0005, 0.001
+    level = _armed()
     _held(level, [0.0150] * 6 + [0.0156] * 3)
     assert level.events == 0
     # and a rise that stays within epsilon is no load, however fast
-    below = ArmHold(JOINTS)
-    below.sigma, below.rise_sigma = 0.0005, 0.001
+    below = _armed()
     _held(below, [0.002] * 6 + [0.0149] * 3)
     assert below.events == 0
 
@@ -299,8 +304,7 @@ def test_a_reading_that_collapses_while_the_jaw_holds_still_sends_the_arm_back()
     """The arm shoves the cube into the fixed pad: the moving pad leaves it and the servo's
     effort reads nothing (the trace of arm_load's fresh drag). The arm goes back to the newest
     goals a reading in the hold's band answered (not to the collapsed ones), and bars the way."""
-    hold = ArmHold(JOINTS)
-    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    hold = _armed()
     out = _held(hold, [0.012] * 7 + [0.001, 0.0005, 0.0])
     assert hold.events == 1 and hold.stopped
     # a reading answers the goals of the tick before: 1.2 % answered elbow 0..5, and elbow 6's
@@ -310,13 +314,11 @@ def test_a_reading_that_collapses_while_the_jaw_holds_still_sends_the_arm_back()
         _tick(hold, _pose(0.0, 12.0), 0.012)
     assert _tick(hold, _pose(0.0, 12.0), 0.012)["elbow_flex"] == 5.0  # barred for the grasp
     # the same collapse while relief holds the jaw open is relief's own doing: no load
-    opened = ArmHold(JOINTS)
-    opened.sigma, opened.rise_sigma = 0.0005, 0.001
+    opened = _armed()
     _held(opened, [0.012] * 7 + [0.001, 0.0005, 0.0], jaw_still=False)
     assert opened.events == 0
     # nor is a reading that halves no further than noise does at a low hold
-    low = ArmHold(JOINTS)
-    low.sigma, low.rise_sigma = 0.0005, 0.001
+    low = _armed()
     _held(low, [0.002] * 7 + [0.0009] * 3)
     assert low.events == 0
 
@@ -376,13 +378,11 @@ def test_every_arm_motion_of_every_set_stays_under_the_damage_rule(motion_set):
 def test_a_rise_while_the_jaw_moves_is_no_load():
     """The jaw's own squeeze (before the commit, or the hold law closing it) raises the
     reading as a load arriving would: the rise test reads only a held jaw's estimates."""
-    moving = ArmHold(JOINTS)
-    moving.sigma, moving.rise_sigma = 0.0005, 0.001
+    moving = _armed()
     _held(moving, [0.010] * 6 + [0.0156] * 3, jaw_held=False)
     assert moving.events == 0
     # one tick of the jaw moving: the estimates from before it are not a held window
-    once = ArmHold(JOINTS)
-    once.sigma, once.rise_sigma = 0.0005, 0.001
+    once = _armed()
     _held(once, [0.010] * 6)
     _held(once, [0.010], jaw_held=False)
     _held(once, [0.012, 0.014, 0.0156, 0.0156, 0.0156])
@@ -403,8 +403,7 @@ def test_a_rise_while_the_jaw_moves_is_no_load():
 
 
 def _collapse(readings):
-    hold = ArmHold(JOINTS)
-    hold.sigma, hold.rise_sigma = 0.0005, 0.001
+    hold = _armed()
     out = _held(hold, readings)
     assert hold.events == 1 and hold.stopped
     return hold, out[-1]["elbow_flex"]

@@ -106,8 +106,10 @@ class HoldRelief:
         self.cfg = cfg
         n = cfg.window_ticks
         sigma = cfg.noise_sigma * cfg.sigma_factor
-        # effort-units noise of the mean of the last m estimates (m = 1..N): the averaged
-        # noise, AR(1)-correlated at the admitted rho, plus the baseline's error
+        # effort-units noise of the mean of the last N estimates, AR(1)-correlated at the
+        # admitted rho; and of the last m (m = 1..N) with the baseline's error, which does not
+        # average out
+        self._averaged = math.sqrt(sigma**2 * ar1_mean_factor(n, cfg.ar1_rho) / n)
         self._sigma = [0.0] + [
             math.sqrt(sigma**2 * ar1_mean_factor(m, cfg.ar1_rho) / m + cfg.baseline_se**2)
             for m in range(1, n + 1)
@@ -135,10 +137,7 @@ class HoldRelief:
         """In strain, the noise of one window's mean less the window's before it: the
         averaged noise twice (AR(1)-correlated windows only differ less), no baseline error
         (it is in both and cancels)."""
-        n, cfg = self.cfg.window_ticks, self.cfg
-        sigma = cfg.noise_sigma * cfg.sigma_factor
-        var = sigma**2 * ar1_mean_factor(n, cfg.ar1_rho) / n
-        return math.sqrt(2.0 * var) / (cfg.alpha * k * diameter_m)
+        return math.sqrt(2.0) * self._averaged / (self.cfg.alpha * k * diameter_m)
 
     def margin(self, k: float, diameter_m: float, m: int | None = None) -> float:
         """z sigma_m in strain: how far the mean of the last m (default N) estimates must

@@ -261,6 +261,9 @@ class ArmHold:
                 # still jaw, which no unit changes)
                 self._recent, self._scale = [], scale
             reading = float(s.r_hat) * scale
+        still = not getattr(s, "relief_m", 0.0)
+        # committed, and the hold law moving the jaw no more than relief
+        held = still and getattr(s, "phase", Phase.HOLD) == Phase.HOLD
         return self.step(
             goals,
             holding=holding,
@@ -268,11 +271,8 @@ class ArmHold:
             reading=reading,
             epsilon=s.epsilon,
             fault=fault,
-            jaw_still=not getattr(s, "relief_m", 0.0),
-            # committed, and the hold law moving the jaw no more than relief
-            jaw_held=getattr(s, "phase", Phase.HOLD) == Phase.HOLD
-            and not getattr(s, "relief_m", 0.0)
-            and not getattr(s, "command", 0.0),
+            jaw_still=still,
+            jaw_held=held and not getattr(s, "command", 0.0),
         )
 
     def note_written(self, written: dict[str, float]) -> None:
@@ -336,7 +336,7 @@ class ArmHold:
         self._back = None
         expires = None if self._confirmed else self._clock + UNCONFIRMED_BAR_TICKS
         self._bars += [(*bar, expires) for bar in self._pending]
-        self._pending, self._confirmed, self._band = [], False, None
+        self._pending, self._confirmed = [], False  # (`_band` clears on the next free tick)
 
     def _barred(self, goals: dict[str, float], requested: bool = True) -> dict[str, float]:
         """`goals` clamped to the barriers; `requested`: they are the requests (a lapsed
